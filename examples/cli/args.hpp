@@ -1,0 +1,136 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// Minimal flag parser shared by the `afford` subcommands:
+/// `--flag value`, `--flag=value` and boolean `--switch`. Unknown flags and
+/// missing values are errors that name the flag, so a typo never passes silently.
+#pragma once
+
+#include <charconv>
+#include <cstdint>
+#include <map>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace afford::cli {
+
+/// A usage error: the CLI prints it with the subcommand's --help hint, exit 2.
+class usage_error : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Parsed flags of one subcommand.
+/// Declare what the subcommand accepts (value flags and switches); parse()
+/// rejects anything else.
+class Args {
+ public:
+  /// @param command the subcommand's name, for messages
+  /// @param value_flags flags that take a value, e.g. {"--out", "--seed"}
+  /// @param switches flags without value, e.g. {"--quick", "--no-cache"}
+  Args(std::string command, std::set<std::string> value_flags, std::set<std::string> switches)
+      : command_(std::move(command)),
+        value_flags_(std::move(value_flags)),
+        switches_(std::move(switches)) {
+    switches_.insert("--help");
+  }
+
+  /// Parses argv-style words (without the program and subcommand names).
+  void parse(const std::vector<std::string>& words) {
+    for (std::size_t i = 0; i < words.size(); ++i) {
+      std::string w = words[i];
+      std::string value;
+      bool has_value = false;
+      if (const auto eq = w.find('='); eq != std::string::npos && w.rfind("--", 0) == 0) {
+        value = w.substr(eq + 1);
+        w = w.substr(0, eq);
+        has_value = true;
+      }
+      if (switches_.count(w) != 0) {
+        if (has_value) throw usage_error(command_ + ": " + w + " takes no value");
+        values_[w] = "1";
+      } else if (value_flags_.count(w) != 0) {
+        if (!has_value) {
+          if (i + 1 >= words.size()) throw usage_error(command_ + ": " + w + " needs a value");
+          value = words[++i];
+        }
+        values_[w] = value;
+      } else {
+        throw usage_error(command_ + ": unknown option '" + w + "' (see afford " + command_ +
+                          " --help)");
+      }
+    }
+  }
+
+  [[nodiscard]] bool has(const std::string& flag) const { return values_.count(flag) != 0; }
+  [[nodiscard]] bool help() const { return has("--help"); }
+
+  /// The flag's value, or @p fallback when absent.
+  [[nodiscard]] std::string get(const std::string& flag, const std::string& fallback = {}) const {
+    const auto it = values_.find(flag);
+    return it == values_.end() ? fallback : it->second;
+  }
+  /// The flag's value; a usage_error naming it when absent.
+  [[nodiscard]] std::string required(const std::string& flag) const {
+    const auto it = values_.find(flag);
+    if (it == values_.end()) throw usage_error(command_ + ": " + flag + " is required");
+    return it->second;
+  }
+  /// Integer value with range check.
+  [[nodiscard]] std::int64_t get_int(const std::string& flag, std::int64_t fallback,
+                                     std::int64_t lo = INT64_MIN, std::int64_t hi = INT64_MAX) const {
+    if (!has(flag)) return fallback;
+    const std::string s = get(flag);
+    std::int64_t v = 0;
+    const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (ec != std::errc() || p != s.data() + s.size()) {
+      throw usage_error(command_ + ": " + flag + " expects an integer, got '" + s + "'");
+    }
+    if (v < lo || v > hi) {
+      throw usage_error(command_ + ": " + flag + " must be in [" + std::to_string(lo) + ", " +
+                        std::to_string(hi) + "], got " + s);
+    }
+    return v;
+  }
+  /// Floating-point value (finite) with range check.
+  [[nodiscard]] double get_double(const std::string& flag, double fallback,
+                                  double lo = -1e300, double hi = 1e300) const {
+    if (!has(flag)) return fallback;
+    const std::string s = get(flag);
+    std::size_t used = 0;
+    double v = 0.0;
+    try {
+      v = std::stod(s, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != s.size() || s.empty() || !(v >= lo && v <= hi)) {
+      throw usage_error(command_ + ": " + flag + " expects a number in [" + std::to_string(lo) +
+                        ", " + std::to_string(hi) + "], got '" + s + "'");
+    }
+    return v;
+  }
+  [[nodiscard]] const std::string& command() const { return command_; }
+
+ private:
+  std::string command_;
+  std::set<std::string> value_flags_;
+  std::set<std::string> switches_;
+  std::map<std::string, std::string> values_;
+};
+
+/// Splits "a,b,c" into its fields (empty fields kept, so errors can name them).
+inline std::vector<std::string> split_list(const std::string& s, char sep = ',') {
+  std::vector<std::string> out;
+  std::size_t a = 0;
+  for (;;) {
+    const std::size_t b = s.find(sep, a);
+    out.push_back(s.substr(a, b == std::string::npos ? std::string::npos : b - a));
+    if (b == std::string::npos) break;
+    a = b + 1;
+  }
+  return out;
+}
+
+}  // namespace afford::cli
