@@ -7,6 +7,11 @@ function(afford_target_options target)
       -Wall -Wextra -Wpedantic -Wconversion -Wsign-conversion -Wshadow
       -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Wnull-dereference
       -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough)
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+      # GCC 12 reports a false -Wrestrict on `"literal" + std::string&&` at -O2
+      # (GCC bug 105329): silence that one warning rather than uglify every message.
+      target_compile_options(${target} PRIVATE -Wno-restrict)
+    endif()
     if(AFFORD_WERROR)
       target_compile_options(${target} PRIVATE -Werror)
     endif()

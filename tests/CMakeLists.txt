@@ -18,3 +18,4 @@ endfunction()
 
 afford_add_test(test_core SOURCES core/test_core.cpp)
 afford_add_test(test_geometry SOURCES geometry/test_geometry.cpp)
+afford_add_test(test_evaluation SOURCES evaluation/test_evaluation.cpp)

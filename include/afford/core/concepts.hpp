@@ -35,9 +35,22 @@ enum class ParameterKind : std::uint8_t {
 /// and, per instance,
 ///   Eigen::Isometry3d T_world_relation;                          // the relation's frame
 ///   Eigen::Matrix<double, K, 1> parameters;                      // α…, d1 in the order above
-/// Specialise it to adapt a type you cannot change.
+/// Specialise it to adapt a type you cannot change. The primary template is
+/// empty, so a type without these members simply fails the concept.
 template <class R>
-struct relation_traits {
+struct relation_traits {};
+
+/// The default relation_traits for types that carry the members above.
+template <class R>
+  requires requires {
+    R::order;
+    R::name;
+    R::has_boundary;
+    R::has_boundary_direction;
+    R::parameter_kinds;
+    R::parameter_names;
+  }
+struct relation_traits<R> {
   static constexpr int order = R::order;
   static constexpr std::string_view name = R::name;
   static constexpr bool has_boundary = R::has_boundary;
@@ -77,7 +90,16 @@ concept FeatureRelation = requires(const R& r) {
 ///   int kind() const;                 // template id: different kinds are never neighbours
 ///   double evaluation() const;        // E (0 or 1 for grasps)
 template <class A>
-struct action_traits {
+struct action_traits {};
+
+/// The default action_traits for types with pose(), kind() and evaluation().
+template <class A>
+  requires requires(const A& a) {
+    a.pose();
+    a.kind();
+    a.evaluation();
+  }
+struct action_traits<A> {
   static Eigen::Isometry3d pose(const A& a) { return a.pose(); }
   static int kind(const A& a) { return a.kind(); }
   static double evaluation(const A& a) { return a.evaluation(); }

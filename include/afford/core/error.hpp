@@ -35,8 +35,16 @@ class io_error : public std::runtime_error {
 inline std::string where(const std::string& file, std::size_t line = 0,
                          const std::string& field = {}) {
   std::string s = file;
-  if (line > 0) s += ":" + std::to_string(line);
-  if (!field.empty()) s += (s.empty() ? "" : ": ") + std::string("field '") + field + "'";
+  if (line > 0) {
+    s.append(":");
+    s.append(std::to_string(line));
+  }
+  if (!field.empty()) {
+    if (!s.empty()) s.append(": ");
+    s.append("field '");
+    s.append(field);
+    s.append("'");
+  }
   return s;
 }
 

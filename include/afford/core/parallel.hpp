@@ -34,7 +34,8 @@ template <class Fn>
 void parallel_for(std::size_t n, Fn&& fn, unsigned threads = 0, std::size_t grain = 1) {
   if (n == 0) return;
   grain = std::max<std::size_t>(grain, 1);
-  const unsigned t = std::min<std::size_t>(resolve_threads(threads), (n + grain - 1) / grain);
+  const auto t = static_cast<unsigned>(
+      std::min<std::size_t>(resolve_threads(threads), (n + grain - 1) / grain));
   if (t <= 1) {
     for (std::size_t i = 0; i < n; ++i) fn(i);
     return;

@@ -1,0 +1,121 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// Visually biased candidate grasps (paper §5.4, DESIGN.md §4): each gripper
+/// template is placed along a surface frame's normal, approaching from
+/// outside, and rotated in (by default) 32 steps about that normal.
+///
+/// The frames are generic (position + outward normal as z), so the
+/// generator works on σ = 3 surflings as well as on raw surface samples.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "afford/action/grasp.hpp"
+#include "afford/action/gripper.hpp"
+#include "afford/core/angles.hpp"
+#include "afford/core/error.hpp"
+
+namespace afford {
+
+/// Where the template sits relative to the surface frame it is made from.
+///
+/// The grasp origin (the midpoint between the fingertips, DESIGN.md §2) is
+/// put at p − depth·n, i.e. `depth` metres *beyond* the surface point p along
+/// the approach direction z = −n. So the fingertips reach past the sampled
+/// surface and the fingers straddle whatever lies under it:
+///  - SidePinch (default 12 mm): on a container's rim the fingertips end
+///    12 mm below the rim top, one finger inside the wall and one outside;
+///    on the flat face of a solid both fingers would penetrate, so the
+///    pre-check rejects it (collision), as a real pinch there would fail.
+///  - Top (default 30 mm): encompassing; the fingertips reach 3 cm past the
+///    surface point so the object's body lies between the opened fingers.
+/// Every depth must be smaller than the template's finger_length, or the
+/// palm would start inside the surface.
+struct CandidateParams {
+  std::size_t rotations = 32;     ///< steps of 2π/rotations about the normal (paper: 32)
+  double side_pinch_depth = 0.012;  ///< m, see above
+  double top_depth = 0.030;         ///< m, see above
+  /// The depth of template @p t.
+  [[nodiscard]] double depth(GripperTemplate t) const {
+    return t == GripperTemplate::side_pinch ? side_pinch_depth : top_depth;
+  }
+  /// @throws afford::invalid_argument naming the bad field.
+  void validate() const {
+    if (rotations == 0 || rotations > 100000) {
+      throw invalid_argument("CandidateParams: field 'rotations' must be in [1, 100000], got " +
+                             std::to_string(rotations));
+    }
+    if (!std::isfinite(side_pinch_depth) || !std::isfinite(top_depth)) {
+      throw invalid_argument("CandidateParams: depths must be finite");
+    }
+  }
+};
+
+/// The candidate grasp of template @p t for the surface frame @p T_world_surface
+/// (z = outward normal, x any tangent direction) rotated by @p angle about the
+/// normal: approach z_g = −n, closing axis x_g = R_surface·(cos a, sin a, 0),
+/// y_g = z_g × x_g, origin = p − depth·n.
+inline Grasp make_candidate(const Eigen::Isometry3d& T_world_surface, GripperTemplate t,
+                            double angle, const CandidateParams& params = {}) {
+  const Eigen::Matrix3d& R = T_world_surface.linear();
+  const Eigen::Vector3d n = R.col(2);
+  const Eigen::Vector3d x = std::cos(angle) * R.col(0) + std::sin(angle) * R.col(1);
+  const Eigen::Vector3d z = -n;
+  Grasp g;
+  g.gripper = t;
+  g.T_world_gripper.linear().col(0) = x;
+  g.T_world_gripper.linear().col(1) = z.cross(x);
+  g.T_world_gripper.linear().col(2) = z;
+  g.T_world_gripper.translation() = T_world_surface.translation() - params.depth(t) * n;
+  return g;
+}
+
+/// All candidates for @p frames: for each frame (in order), each template in
+/// @p templates (in order), each of params.rotations rotations k (angle
+/// 2πk/rotations about the normal). Output size = frames × templates ×
+/// rotations, in that nesting order; Grasp::source = the frame's index.
+/// Outcomes are `unevaluated`.
+///
+/// @param frames surface frames in the world, z = outward unit normal
+///               (e.g. surfling poses, σ = 3); their x axes fix rotation 0
+/// @throws afford::invalid_argument when a frame is not finite or not a
+///         rotation (names the frame's index), or params are invalid.
+inline std::vector<Grasp> make_candidates(std::span<const Eigen::Isometry3d> frames,
+                                          std::span<const GripperTemplate> templates,
+                                          const CandidateParams& params = {}) {
+  params.validate();
+  std::vector<Grasp> out;
+  out.reserve(frames.size() * templates.size() * params.rotations);
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const Eigen::Isometry3d& T = frames[f];
+    const Eigen::Matrix3d& R = T.linear();
+    if (!T.translation().allFinite() || !R.allFinite() ||
+        !((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-6)) {
+      throw invalid_argument("make_candidates: frame " + std::to_string(f) +
+                             " is not finite or its rotation is not orthonormal");
+    }
+    for (const GripperTemplate t : templates) {
+      for (std::size_t k = 0; k < params.rotations; ++k) {
+        const double angle = two_pi * static_cast<double>(k) / static_cast<double>(params.rotations);
+        Grasp g = make_candidate(T, t, angle, params);
+        g.source = static_cast<std::uint32_t>(f);
+        out.push_back(g);
+      }
+    }
+  }
+  return out;
+}
+
+/// make_candidates() with both templates (SidePinch, Top).
+inline std::vector<Grasp> make_candidates(std::span<const Eigen::Isometry3d> frames,
+                                          const CandidateParams& params = {}) {
+  return make_candidates(frames, std::span<const GripperTemplate>(all_gripper_templates), params);
+}
+
+}  // namespace afford

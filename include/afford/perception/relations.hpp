@@ -1,0 +1,195 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// The six feature relation types Υ of the paper (eq. 17–22) and the
+/// closed-form order-2 parameters α1…α4, d1 (DESIGN.md §3).
+///
+/// Each type is a plain aggregate: a frame T_world_relation, a fixed-size
+/// parameter vector and the indices of the surflings it was built from. Every
+/// type satisfies afford::FeatureRelation (core/concepts.hpp), so learning can
+/// stay generic over them. The builders that turn surflings into relations
+/// live in perception/pair_sampling.hpp; this header depends on core only, so
+/// that learning-side code may include it cheaply.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <string_view>
+
+#include "afford/core/angles.hpp"
+#include "afford/core/concepts.hpp"
+#include "afford/core/pose.hpp"
+
+namespace afford {
+
+/// Υ1 (eq. 17): a single surfling; frame = the surfling's PCA pose
+/// (z = normal, x = largest principal axis); no parameters.
+/// Invariant: second == first.
+struct U1 {
+  static constexpr int order = 1;
+  static constexpr std::string_view name = "U1";
+  static constexpr bool has_boundary = false;
+  static constexpr bool has_boundary_direction = false;
+  static constexpr std::array<ParameterKind, 0> parameter_kinds{};
+  static constexpr std::array<std::string_view, 0> parameter_names{};
+  Eigen::Isometry3d T_world_relation = Eigen::Isometry3d::Identity();
+  Eigen::Matrix<double, 0, 1> parameters;
+  std::uint32_t first = 0;   ///< index of the surfling it was built from
+  std::uint32_t second = 0;  ///< = first for order 1
+};
+
+/// Υ1β̂ (eq. 18): a boundary surfling whose boundary is known but whose
+/// direction is not used; frame = the PCA pose. Built from boundary surflings
+/// only. Invariant: second == first.
+struct U1BoundaryKnown {
+  static constexpr int order = 1;
+  static constexpr std::string_view name = "U1_bhat";
+  static constexpr bool has_boundary = true;
+  static constexpr bool has_boundary_direction = false;
+  static constexpr std::array<ParameterKind, 0> parameter_kinds{};
+  static constexpr std::array<std::string_view, 0> parameter_names{};
+  Eigen::Isometry3d T_world_relation = Eigen::Isometry3d::Identity();
+  Eigen::Matrix<double, 0, 1> parameters;
+  std::uint32_t first = 0;   ///< index of the (boundary) surfling
+  std::uint32_t second = 0;  ///< = first for order 1
+};
+
+/// Υ1β (eq. 19): a boundary surfling Πσ,β; frame = the boundary pose
+/// (z = normal, x = boundary direction projected on the tangent plane).
+/// Invariant: second == first.
+struct U1Boundary {
+  static constexpr int order = 1;
+  static constexpr std::string_view name = "U1_beta";
+  static constexpr bool has_boundary = true;
+  static constexpr bool has_boundary_direction = true;
+  static constexpr std::array<ParameterKind, 0> parameter_kinds{};
+  static constexpr std::array<std::string_view, 0> parameter_names{};
+  Eigen::Isometry3d T_world_relation = Eigen::Isometry3d::Identity();
+  Eigen::Matrix<double, 0, 1> parameters;
+  std::uint32_t first = 0;   ///< index of the (boundary) surfling
+  std::uint32_t second = 0;  ///< = first for order 1
+};
+
+/// Υ2 (eq. 20): a pair Π1, Π2 with d1 ≤ d_max. Frame: origin c1, z = n1,
+/// x = (c2 − c1) projected on Π1's tangent plane. Parameters
+/// (α1, α2, α3, d1), see order2_parameters().
+struct U2 {
+  static constexpr int order = 2;
+  static constexpr std::string_view name = "U2";
+  static constexpr bool has_boundary = false;
+  static constexpr bool has_boundary_direction = false;
+  static constexpr std::array<ParameterKind, 4> parameter_kinds{
+      ParameterKind::angle, ParameterKind::angle, ParameterKind::azimuth, ParameterKind::length};
+  static constexpr std::array<std::string_view, 4> parameter_names{"a1", "a2", "a3", "d1"};
+  Eigen::Isometry3d T_world_relation = Eigen::Isometry3d::Identity();
+  Eigen::Matrix<double, 4, 1> parameters = Eigen::Matrix<double, 4, 1>::Zero();
+  std::uint32_t first = 0;   ///< index of Π1
+  std::uint32_t second = 0;  ///< index of Π2
+};
+
+/// Υ2β̂ (eq. 21): as Υ2, but Π1 is a boundary surfling (direction unused).
+struct U2BoundaryKnown {
+  static constexpr int order = 2;
+  static constexpr std::string_view name = "U2_bhat";
+  static constexpr bool has_boundary = true;
+  static constexpr bool has_boundary_direction = false;
+  static constexpr std::array<ParameterKind, 4> parameter_kinds{
+      ParameterKind::angle, ParameterKind::angle, ParameterKind::azimuth, ParameterKind::length};
+  static constexpr std::array<std::string_view, 4> parameter_names{"a1", "a2", "a3", "d1"};
+  Eigen::Isometry3d T_world_relation = Eigen::Isometry3d::Identity();
+  Eigen::Matrix<double, 4, 1> parameters = Eigen::Matrix<double, 4, 1>::Zero();
+  std::uint32_t first = 0;   ///< index of Π1 (a boundary surfling)
+  std::uint32_t second = 0;  ///< index of Π2
+};
+
+/// Υ2β (eq. 22): as Υ2 with Π1 a boundary surfling whose direction is used:
+/// parameters (α1, α2, α3, α4, d1), α4 = signed angle from the relation
+/// frame's x axis to Π1's boundary direction about n1.
+struct U2Boundary {
+  static constexpr int order = 2;
+  static constexpr std::string_view name = "U2_beta";
+  static constexpr bool has_boundary = true;
+  static constexpr bool has_boundary_direction = true;
+  static constexpr std::array<ParameterKind, 5> parameter_kinds{
+      ParameterKind::angle, ParameterKind::angle, ParameterKind::azimuth, ParameterKind::azimuth,
+      ParameterKind::length};
+  static constexpr std::array<std::string_view, 5> parameter_names{"a1", "a2", "a3", "a4", "d1"};
+  Eigen::Isometry3d T_world_relation = Eigen::Isometry3d::Identity();
+  Eigen::Matrix<double, 5, 1> parameters = Eigen::Matrix<double, 5, 1>::Zero();
+  std::uint32_t first = 0;   ///< index of Π1 (a boundary surfling with direction)
+  std::uint32_t second = 0;  ///< index of Π2
+};
+
+static_assert(FeatureRelation<U1>, "U1 must model FeatureRelation");
+static_assert(FeatureRelation<U1BoundaryKnown>, "U1BoundaryKnown must model FeatureRelation");
+static_assert(FeatureRelation<U1Boundary>, "U1Boundary must model FeatureRelation");
+static_assert(FeatureRelation<U2>, "U2 must model FeatureRelation");
+static_assert(FeatureRelation<U2BoundaryKnown>, "U2BoundaryKnown must model FeatureRelation");
+static_assert(FeatureRelation<U2Boundary>, "U2Boundary must model FeatureRelation");
+
+/// The order-2 geometry of a surfling pair (DESIGN.md §3, paper eq. 20–22).
+struct Order2Geometry {
+  Eigen::Isometry3d T_world_relation = Eigen::Isometry3d::Identity();  ///< origin c1, z = n1
+  double a1 = 0.0;  ///< α1 = ∠(n1, c2 − c1) ∈ [0, π]
+  double a2 = 0.0;  ///< α2 = ∠(n1, n2) ∈ [0, π]
+  double a3 = 0.0;  ///< α3 = azimuth of n2 about n1 from the frame's x axis, (−π, π]
+  double a4 = 0.0;  ///< α4 = signed angle frame x → Π1's boundary direction about n1, (−π, π]
+  double d1 = 0.0;  ///< d1 = |c2 − c1|
+};
+
+/// Unsigned angle between two vectors in [0, π], computed with atan2 for
+/// accuracy near 0 and π; 0 when either vector is zero.
+inline double unsigned_angle(const Eigen::Vector3d& u, const Eigen::Vector3d& v) {
+  const double s = u.cross(v).norm();
+  const double c = u.dot(v);
+  if (s == 0.0 && c == 0.0) return 0.0;
+  return std::atan2(s, c);
+}
+
+/// Computes the order-2 frame and parameters of a pair (eq. 20–22).
+///
+/// Frame: origin c1, z = n1, x = (c2 − c1) projected on the plane orthogonal
+/// to n1; when that projection vanishes (c2 straight above/below c1 or
+/// c2 = c1), x falls back to Π1's own x axis @p x1 projected, then to
+/// any_orthogonal(n1), so the frame is always a proper rotation.
+/// α3 is the azimuth of n2's tangential part in that frame (0 when n2 ∥ n1).
+/// α4 is the signed angle from the frame's x to @p boundary_direction1's
+/// tangential part (0 when it is absent or vanishes).
+/// Every parameter is invariant under a rigid motion of all inputs.
+/// @param c1,n1 centre and unit normal of Π1
+/// @param x1 Π1's frame x axis (used only for the degenerate fallback)
+/// @param boundary_direction1 Π1's boundary direction (zero when none)
+/// @param c2,n2 centre and unit normal of Π2
+inline Order2Geometry order2_parameters(const Eigen::Vector3d& c1, const Eigen::Vector3d& n1,
+                                        const Eigen::Vector3d& x1,
+                                        const Eigen::Vector3d& boundary_direction1,
+                                        const Eigen::Vector3d& c2, const Eigen::Vector3d& n2) {
+  Order2Geometry g;
+  const Eigen::Vector3d d = c2 - c1;
+  g.d1 = d.norm();
+  g.a1 = unsigned_angle(n1, d);
+  g.a2 = unsigned_angle(n1, n2);
+  const Eigen::Vector3d z = n1.normalized();
+  Eigen::Vector3d x = d - d.dot(z) * z;
+  // Relative tolerance: a pair whose separation is (numerically) along n1 has
+  // no meaningful in-plane direction.
+  if (!(x.norm() > 1e-9 * std::max(1.0, g.d1))) {
+    x = x1 - x1.dot(z) * z;
+    if (!(x.norm() > 1e-9)) x = any_orthogonal(z);
+  }
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = frame_from_normal_and_direction(z, x);
+  T.translation() = c1;
+  g.T_world_relation = T;
+  const Eigen::Vector3d xf = T.linear().col(0);
+  const Eigen::Vector3d n2t = n2 - n2.dot(z) * z;
+  g.a3 = n2t.norm() > 1e-12 ? signed_angle(xf, n2t, z) : 0.0;
+  const Eigen::Vector3d bt = boundary_direction1 - boundary_direction1.dot(z) * z;
+  g.a4 = bt.norm() > 1e-12 ? signed_angle(xf, bt, z) : 0.0;
+  return g;
+}
+
+}  // namespace afford
