@@ -8,3 +8,12 @@ function(afford_add_example name)
 endfunction()
 
 afford_add_example(quickstart SOURCES quickstart.cpp)
+
+# The `afford` CLI (examples/cli): dispatch in main.cpp, one cmd_<name>.hpp per subcommand.
+find_package(ODE REQUIRED)
+find_package(CCD REQUIRED)
+find_package(assimp REQUIRED CONFIG)
+# The target is afford_cli (the name afford is the library); the binary is bin/afford.
+afford_add_example(afford_cli SOURCES cli/main.cpp LIBS ODE::ODE CCD::CCD assimp::assimp)
+set_target_properties(afford_cli PROPERTIES OUTPUT_NAME afford)
+target_include_directories(afford_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/cli)

@@ -1,7 +1,15 @@
-# A tiny consumer project: builds against an installed afford with
-# find_package(afford CONFIG REQUIRED). Run by .ci/run after `cmake --install`.
+# A tiny consumer project, run by .ci/run in two ways:
+#   - against an installed afford:  -DCMAKE_PREFIX_PATH=<prefix>  (find_package)
+#   - against a source tree:        -DAFFORD_SOURCE_DIR=<checkout> (add_subdirectory)
 cmake_minimum_required(VERSION 3.21)
 project(afford_consumer LANGUAGES CXX)
-find_package(afford 0.1 CONFIG REQUIRED)
+if(AFFORD_SOURCE_DIR)
+  add_subdirectory(${AFFORD_SOURCE_DIR} afford)   # tests/examples/benchmarks stay off
+  if(AFFORD_BUILD_TESTS OR AFFORD_BUILD_EXAMPLES OR AFFORD_BUILD_BENCHMARKS)
+    message(FATAL_ERROR "afford's options must default to OFF when consumed")
+  endif()
+else()
+  find_package(afford 0.1 CONFIG REQUIRED)
+endif()
 add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE afford::afford)

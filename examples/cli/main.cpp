@@ -1,0 +1,203 @@
+// SPDX-License-Identifier: MIT
+// afford: the command-line tool that runs every stage of the pipeline and
+// reproduces the paper's experiments. Each subcommand lives in its own
+// header cmd_<name>.hpp; this file only dispatches and maps errors to exit
+// codes (usage error 2, bad input or I/O error 1, success 0).
+#include <cstdio>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include "afford/core/error.hpp"
+#include "afford/version.hpp"
+#include "args.hpp"
+
+// Subcommands are included when their header exists, so the tool builds while
+// the pipeline grows; a missing one answers "not available in this build".
+#if __has_include("cmd_objects.hpp")
+#include "cmd_objects.hpp"
+#define AFFORD_CLI_HAS_OBJECTS 1
+#endif
+#if __has_include("cmd_sense.hpp")
+#include "cmd_sense.hpp"
+#define AFFORD_CLI_HAS_SENSE 1
+#endif
+#if __has_include("cmd_features.hpp")
+#include "cmd_features.hpp"
+#define AFFORD_CLI_HAS_FEATURES 1
+#endif
+#if __has_include("cmd_simulate.hpp")
+#include "cmd_simulate.hpp"
+#define AFFORD_CLI_HAS_SIMULATE 1
+#endif
+#if __has_include("cmd_learn.hpp")
+#include "cmd_learn.hpp"
+#define AFFORD_CLI_HAS_LEARN 1
+#endif
+#if __has_include("cmd_neighbourhood.hpp")
+#include "cmd_neighbourhood.hpp"
+#define AFFORD_CLI_HAS_NEIGHBOURHOOD 1
+#endif
+#if __has_include("cmd_predict.hpp")
+#include "cmd_predict.hpp"
+#define AFFORD_CLI_HAS_PREDICT 1
+#endif
+#if __has_include("cmd_evaluate.hpp")
+#include "cmd_evaluate.hpp"
+#define AFFORD_CLI_HAS_EVALUATE 1
+#endif
+#if __has_include("cmd_reproduce.hpp")
+#include "cmd_reproduce.hpp"
+#define AFFORD_CLI_HAS_REPRODUCE 1
+#endif
+
+namespace {
+
+using Handler = int (*)(const std::vector<std::string>&);
+
+struct Command {
+  const char* name;
+  const char* summary;
+  Handler handler;  // nullptr: not built
+};
+
+// The table, in pipeline order (this is what `afford --help` lists).
+const std::vector<Command>& commands() {
+  static const std::vector<Command> table{
+      {"objects", "write the procedural object sets (box, round, open) as meshes",
+#ifdef AFFORD_CLI_HAS_OBJECTS
+       &afford::cli::cmd_objects
+#else
+       nullptr
+#endif
+      },
+      {"sense", "render an object with the four simulated depth sensors -> point cloud",
+#ifdef AFFORD_CLI_HAS_SENSE
+       &afford::cli::cmd_sense
+#else
+       nullptr
+#endif
+      },
+      {"features", "sub-features, surflings and feature relations of a point cloud",
+#ifdef AFFORD_CLI_HAS_FEATURES
+       &afford::cli::cmd_features
+#else
+       nullptr
+#endif
+      },
+      {"simulate", "make candidate grasps on an object and simulate them (E per grasp)",
+#ifdef AFFORD_CLI_HAS_SIMULATE
+       &afford::cli::cmd_simulate
+#else
+       nullptr
+#endif
+      },
+      {"learn", "learn an ActionPerceptionDB from a built-in object set",
+#ifdef AFFORD_CLI_HAS_LEARN
+       &afford::cli::cmd_learn
+#else
+       nullptr
+#endif
+      },
+      {"neighbourhood", "neighbourhood analysis (Alg. 2) of a particle file",
+#ifdef AFFORD_CLI_HAS_NEIGHBOURHOOD
+       &afford::cli::cmd_neighbourhood
+#else
+       nullptr
+#endif
+      },
+      {"predict", "predict success of candidate grasps on a mesh with a DB (PLY)",
+#ifdef AFFORD_CLI_HAS_PREDICT
+       &afford::cli::cmd_predict
+#else
+       nullptr
+#endif
+      },
+      {"evaluate", "evaluate a DB on your own meshes: curves, summary, report",
+#ifdef AFFORD_CLI_HAS_EVALUATE
+       &afford::cli::cmd_evaluate
+#else
+       nullptr
+#endif
+      },
+      {"reproduce", "run the paper's experiment matrix and write REPORT.md",
+#ifdef AFFORD_CLI_HAS_REPRODUCE
+       &afford::cli::cmd_reproduce
+#else
+       nullptr
+#endif
+      },
+  };
+  return table;
+}
+
+void print_help(std::FILE* out) {
+  std::fprintf(out,
+               "afford %s - learn which visual feature constellations afford which grasps\n"
+               "(Thomsen, Kraft, Krueger: identifying relevant feature-action associations)\n\n"
+               "usage: afford <command> [options]      afford <command> --help\n"
+               "       afford --help | --version\n\ncommands:\n",
+               afford::version_string);
+  for (const auto& c : commands()) {
+    std::fprintf(out, "  %-14s %s%s\n", c.name, c.summary,
+                 c.handler ? "" : " (not available in this build)");
+  }
+  std::fprintf(out,
+               "\nEvery command accepts --seed N (default 1) and --threads N (0 = all cores)\n"
+               "where meaningful. Exit status: 0 ok, 1 bad input or I/O error, 2 usage error.\n"
+               "Start with:  afford reproduce --quick --out results/quick\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> words(argv + 1, argv + argc);
+  if (words.empty()) {
+    print_help(stderr);
+    return 2;
+  }
+  const std::string name = words.front();
+  if (name == "--help" || name == "-h" || name == "help") {
+    if (name == "help" && words.size() > 1) {
+      words = {words[1], "--help"};  // `afford help learn` = `afford learn --help`
+    } else {
+      print_help(stdout);
+      return 0;
+    }
+  } else if (name == "--version" || name == "-V") {
+    std::printf("afford %s\n", afford::version_string);
+    return 0;
+  }
+  const std::string cmd = words.front();
+  const Command* found = nullptr;
+  for (const auto& c : commands()) {
+    if (cmd == c.name) found = &c;
+  }
+  if (found == nullptr) {
+    std::fprintf(stderr, "afford: unknown command '%s' (see afford --help)\n", cmd.c_str());
+    return 2;
+  }
+  if (found->handler == nullptr) {
+    std::fprintf(stderr, "afford: command '%s' is not available in this build\n", cmd.c_str());
+    return 2;
+  }
+  const std::vector<std::string> rest(words.begin() + 1, words.end());
+  try {
+    return found->handler(rest);
+  } catch (const afford::cli::usage_error& e) {
+    std::fprintf(stderr, "afford %s: %s\n", cmd.c_str(), e.what());
+    return 2;
+  } catch (const afford::invalid_argument& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  } catch (const afford::io_error& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "error: out of memory (try fewer objects or particles)\n");
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
+}
