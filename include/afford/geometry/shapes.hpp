@@ -170,8 +170,10 @@ inline Profile container_profile(const Profile& outer, double wall, double max_e
       inner_clipped.push_back(inner[i]);
       continue;
     }
-    const Eigen::Vector2d& a = inner[i - 1];
+    const Eigen::Vector2d a = inner[i - 1];
     const double t = (rim_z - a.y()) / (inner[i].y() - a.y());
+    // Replace rather than append a point that would make a sliver segment.
+    if (t < 0.25 && inner_clipped.size() > 1) inner_clipped.pop_back();
     inner_clipped.push_back(a + t * (inner[i] - a));
     break;
   }
@@ -199,7 +201,8 @@ inline WallRadii wall_radii_at(const Profile& container, double z) {
   for (std::size_t i = 0; i + 1 < container.size(); ++i) {
     const Eigen::Vector2d& a = container[i];
     const Eigen::Vector2d& b = container[i + 1];
-    if ((a.y() - z) * (b.y() - z) <= 0.0 && a.y() != b.y()) {
+    // Half-open in z, so a profile vertex at height z counts once.
+    if ((a.y() <= z && z < b.y()) || (b.y() <= z && z < a.y())) {
       const double t = (z - a.y()) / (b.y() - a.y());
       hits.push_back(a.x() + t * (b.x() - a.x()));
     }
@@ -356,11 +359,15 @@ inline TriangleMesh sphere(double radius, int segments = 12) {
 ///        unit); the path should be smooth (finely sampled arcs)
 /// @param half_width semi-axis of the section within the path's plane
 /// @param half_depth semi-axis along e_u × e_v
-inline TriangleMesh sweep_planar(const std::vector<Eigen::Vector2d>& path,
+inline TriangleMesh sweep_planar(const std::vector<Eigen::Vector2d>& path_in,
                                  const Eigen::Vector3d& origin, const Eigen::Vector3d& e_u,
                                  const Eigen::Vector3d& e_v, double half_width, double half_depth,
-                                 int segments = 16) {
-  if (path.size() < 2) throw invalid_argument("sweep_planar: need at least 2 path points");
+                                 int segments = 12) {
+  std::vector<Eigen::Vector2d> path;
+  for (const auto& q : path_in) {
+    if (path.empty() || (q - path.back()).norm() > 1e-9) path.push_back(q);
+  }
+  if (path.size() < 2) throw invalid_argument("sweep_planar: need at least 2 distinct path points");
   const Eigen::Vector3d b = e_u.cross(e_v).normalized();
   std::vector<Ring> rings;
   const std::size_t n = path.size();
@@ -386,7 +393,7 @@ inline TriangleMesh sweep_planar(const std::vector<Eigen::Vector2d>& path,
 /// of radius half_span bulging towards +u, and back to (u_end, −half_span).
 /// The straight parts let the ends sit inside a container's wall.
 inline std::vector<Eigen::Vector2d> loop_handle_path(double u_start, double u_end, double u_bend,
-                                                     double half_span, double max_edge = 0.004) {
+                                                     double half_span, double max_edge = 0.006) {
   std::vector<Eigen::Vector2d> path;
   auto straight = [&](Eigen::Vector2d a, Eigen::Vector2d b, bool include_end) {
     const int n = std::max(1, static_cast<int>(std::ceil((b - a).norm() / max_edge)));

@@ -19,6 +19,8 @@
 #include <cmath>
 #include <concepts>
 #include <cstddef>
+#include <type_traits>
+#include <utility>
 
 #include "afford/core/angles.hpp"
 #include "afford/core/concepts.hpp"

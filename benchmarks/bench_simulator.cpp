@@ -1,0 +1,4 @@
+// SPDX-License-Identifier: MIT
+// Placeholder, being written (H-sim).
+#include <benchmark/benchmark.h>
+BENCHMARK_MAIN();

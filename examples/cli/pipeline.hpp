@@ -1,0 +1,463 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// The shared stages of the `afford` CLI, from a mesh to curves:
+///
+///   object mesh → sensed cloud (four depth cameras) → sub-features with
+///   boundaries → surflings at σ → relations of type R;
+///   σ = 3 surflings → candidate grasps → simulated outcomes (cached);
+///   relations × grasps → particles (Alg. 1) → two-stage analysis → DB;
+///   novel object → voting (Alg. 3) / direct proposition → curves.
+///
+/// Every stage is deterministic for a seed: random choices come from
+/// streams keyed by (seed, object key, stage), never from the thread count.
+/// Objects are processed in parallel, one object per thread.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <span>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <unistd.h>
+#include <utility>
+#include <vector>
+
+#include "afford/action/candidates.hpp"
+#include "afford/action/grasp.hpp"
+#include "afford/core/atomic_file.hpp"
+#include "afford/core/error.hpp"
+#include "afford/core/parallel.hpp"
+#include "afford/core/random.hpp"
+#include "afford/evaluation/curves.hpp"
+#include "afford/geometry/object_sets.hpp"
+#include "afford/geometry/triangle_mesh.hpp"
+#include "afford/perception/pair_sampling.hpp"
+#include "afford/perception/relations.hpp"
+#include "afford/perception/surflings.hpp"
+#include "afford/simulation/grasp_simulator.hpp"
+#include "ode_sim/depth_camera.hpp"
+#include "ode_sim/grasp_simulator.hpp"
+
+namespace afford::cli {
+
+// ---------------------------------------------------------------- timing --
+
+/// Wall time per named stage, summed over calls (thread-safe).
+class StageTimes {
+ public:
+  void add(const std::string& stage, double seconds) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    auto& e = entries_[stage];
+    e.first += seconds;
+    e.second += 1;
+  }
+  /// stage → (seconds, calls), sorted by name.
+  [[nodiscard]] std::map<std::string, std::pair<double, std::size_t>> entries() const {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    return entries_;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::map<std::string, std::pair<double, std::size_t>> entries_;
+};
+
+/// Adds the lifetime of the object to a stage of a StageTimes (if any).
+class ScopedStage {
+ public:
+  ScopedStage(StageTimes* times, std::string stage)
+      : times_(times), stage_(std::move(stage)), t0_(std::chrono::steady_clock::now()) {}
+  ScopedStage(const ScopedStage&) = delete;
+  ScopedStage& operator=(const ScopedStage&) = delete;
+  ~ScopedStage() {
+    if (times_ != nullptr) {
+      times_->add(stage_, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_)
+                              .count());
+    }
+  }
+
+ private:
+  StageTimes* times_;
+  std::string stage_;
+  std::chrono::steady_clock::time_point t0_;
+};
+
+/// Whether progress may be printed (stderr is a terminal).
+inline bool show_progress() { return ::isatty(STDERR_FILENO) != 0; }
+
+/// Prints a progress line to stderr when it is a terminal.
+inline void progress(const std::string& line) {
+  if (show_progress()) std::fprintf(stderr, "%s\n", line.c_str());
+}
+
+// ---------------------------------------------------------------- config --
+
+/// Every parameter of the perception and simulation stages. The defaults are
+/// the full reproduction's; PipelineConfig::quick() shrinks the expensive ones.
+struct PipelineConfig {
+  ode::RigOptions rig{};                 ///< the four depth sensors (Fig. 16)
+  PerceptionParams perception{};         ///< sub-features, boundaries, surflings (σ set per use)
+  std::size_t candidate_sigma = 3;       ///< σ of the surflings that carry candidates (§5.4)
+  std::size_t candidate_frames = 24;     ///< σ = 3 surflings drawn per object for candidates
+  CandidateParams candidates{};          ///< 32 rotations, template depths
+  ode::SimulatorParams simulator{};      ///< the ODE grasp simulator
+  RelationParams relations{};            ///< d_max, caps on relations per object
+  std::uint64_t seed = 1;                ///< base seed of every stream
+  unsigned threads = 0;                  ///< 0 = all cores
+  std::filesystem::path cache_dir;       ///< empty = no caching
+  StageTimes* times = nullptr;           ///< where stage wall times go (optional)
+
+  /// The reduced configuration of `reproduce --quick`.
+  static PipelineConfig quick() {
+    PipelineConfig c;
+    c.candidate_frames = 10;
+    c.relations.max_pairs = 3000;
+    return c;
+  }
+};
+
+// ----------------------------------------------------------------- cache --
+
+namespace detail {
+
+/// FNV-1a 64-bit over bytes, chainable.
+class Hasher {
+ public:
+  Hasher& bytes(const void* data, std::size_t n) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < n; ++i) {
+      h_ ^= p[i];
+      h_ *= 0x100000001b3ULL;
+    }
+    return *this;
+  }
+  Hasher& f64(double v) { return bytes(&v, sizeof v); }
+  Hasher& u64(std::uint64_t v) { return bytes(&v, sizeof v); }
+  Hasher& str(std::string_view s) {
+    u64(s.size());
+    return bytes(s.data(), s.size());
+  }
+  [[nodiscard]] std::uint64_t value() const { return h_; }
+  [[nodiscard]] std::string hex() const {
+    char buf[17];
+    std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h_));
+    return buf;
+  }
+
+ private:
+  std::uint64_t h_ = 0xcbf29ce484222325ULL;
+};
+
+inline void hash_mesh(Hasher& h, const TriangleMesh& mesh) {
+  h.u64(mesh.vertices.size());
+  for (const auto& v : mesh.vertices) h.f64(v.x()).f64(v.y()).f64(v.z());
+  h.u64(mesh.faces.size());
+  for (const auto& f : mesh.faces) h.u64(f[0]).u64(f[1]).u64(f[2]);
+}
+
+inline void hash_simulator(Hasher& h, const ode::SimulatorParams& p) {
+  // Every field that changes an outcome. Bump the version string whenever
+  // the simulator's code changes its verdicts.
+  h.str("ode-grasp-sim-v1");
+  for (const GripperTemplate t : all_gripper_templates) {
+    const GripperGeometry& g = p.grippers[t];
+    h.bytes(&g, sizeof g);  // a plain aggregate of doubles
+  }
+  h.f64(p.density).f64(p.shell_thickness).f64(p.friction).f64(p.closing_speed);
+  h.f64(p.gravity_reference).f64(p.pull_factor).f64(p.pull_duration).f64(p.time_step);
+  h.u64(static_cast<std::uint64_t>(p.solver_iterations)).f64(p.erp).f64(p.cfm);
+  h.f64(p.max_correcting_velocity).f64(p.surface_layer);
+  h.u64(static_cast<std::uint64_t>(p.max_contacts)).f64(p.close_time_limit).f64(p.stall_speed);
+  h.u64(static_cast<std::uint64_t>(p.stall_steps)).f64(p.slip_distance_tolerance);
+  h.f64(p.slip_angle_tolerance).u64(static_cast<std::uint64_t>(p.lost_contact_steps));
+  h.f64(p.precheck_tolerance).f64(p.max_speed);
+}
+
+inline void hash_grasps(Hasher& h, std::span<const Grasp> grasps) {
+  h.u64(grasps.size());
+  for (const auto& g : grasps) {
+    const Eigen::Matrix4d& m = g.T_world_gripper.matrix();
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 4; ++c) h.f64(m(r, c));
+    }
+    h.u64(static_cast<std::uint64_t>(g.gripper));
+  }
+}
+
+constexpr char grasp_cache_magic[8] = {'A', 'F', 'G', 'C', 'A', 'C', 'H', '1'};
+
+/// Reads cached outcomes; std::nullopt when absent, damaged or of another size.
+inline std::optional<std::vector<GraspOutcome>> read_grasp_cache(const std::filesystem::path& p,
+                                                                 std::size_t expected) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) return std::nullopt;
+  char magic[8];
+  std::uint64_t n = 0;
+  in.read(magic, 8);
+  in.read(reinterpret_cast<char*>(&n), sizeof n);
+  if (!in || !std::equal(magic, magic + 8, grasp_cache_magic) || n != expected) return std::nullopt;
+  std::vector<std::uint8_t> raw(static_cast<std::size_t>(n));
+  in.read(reinterpret_cast<char*>(raw.data()), static_cast<std::streamsize>(raw.size()));
+  std::uint64_t check = 0;
+  in.read(reinterpret_cast<char*>(&check), sizeof check);
+  if (!in) return std::nullopt;
+  Hasher h;
+  h.bytes(raw.data(), raw.size());
+  if (h.value() != check) return std::nullopt;
+  std::vector<GraspOutcome> out;
+  out.reserve(raw.size());
+  for (const auto b : raw) {
+    if (b > static_cast<std::uint8_t>(GraspOutcome::unevaluated)) return std::nullopt;
+    out.push_back(static_cast<GraspOutcome>(b));
+  }
+  return out;
+}
+
+inline void write_grasp_cache(const std::filesystem::path& p,
+                              const std::vector<GraspOutcome>& outcomes) {
+  std::vector<std::uint8_t> raw;
+  raw.reserve(outcomes.size());
+  for (const auto o : outcomes) raw.push_back(static_cast<std::uint8_t>(o));
+  Hasher h;
+  h.bytes(raw.data(), raw.size());
+  const std::uint64_t n = raw.size();
+  const std::uint64_t check = h.value();
+  write_file_atomically(p, [&](std::ostream& out) {
+    out.write(grasp_cache_magic, 8);
+    out.write(reinterpret_cast<const char*>(&n), sizeof n);
+    out.write(reinterpret_cast<const char*>(raw.data()), static_cast<std::streamsize>(raw.size()));
+    out.write(reinterpret_cast<const char*>(&check), sizeof check);
+  });
+}
+
+}  // namespace detail
+
+// ---------------------------------------------------------------- object --
+
+/// One object carried through the pipeline: its mesh, what the sensors saw,
+/// its sub-features and surflings, and its candidate grasps with outcomes.
+struct PipelineObject {
+  std::string name;      ///< unique within its set
+  std::string set;       ///< "box", "round", "open" or a user folder's name
+  std::string category;  ///< e.g. "mug" (user meshes: the file's stem)
+  int id = 0;            ///< index within its set (the key of its random streams)
+  int fold = 0;          ///< 0 or 1
+  TriangleMesh mesh;     ///< in the object frame (centred)
+  PointCloud cloud;      ///< fused cloud of the four sensors
+  SubFeatureSet subfeatures;  ///< with boundaries detected
+  std::map<std::size_t, std::vector<Surfling>> surflings;  ///< by σ
+  /// Candidate grasps with simulated outcomes; grasps the simulator gave no
+  /// verdict on (timeout, failure) are dropped, so every E is ground truth.
+  std::vector<Grasp> grasps;
+  std::size_t dropped_grasps = 0;  ///< candidates without a verdict
+  bool grasps_from_cache = false;
+
+  /// Stream key of this object (set and id), for every random choice about it.
+  [[nodiscard]] std::uint64_t key() const {
+    detail::Hasher h;
+    h.str(set).u64(static_cast<std::uint64_t>(id));
+    return h.value();
+  }
+  /// Mean E of the candidates (the object's random chance).
+  [[nodiscard]] double random_chance() const {
+    if (grasps.empty()) return 0.0;
+    double s = 0.0;
+    for (const auto& g : grasps) s += g.evaluation();
+    return s / static_cast<double>(grasps.size());
+  }
+};
+
+/// The surflings at σ of @p object (built on first use from its sub-features).
+/// Not thread-safe on one object.
+inline const std::vector<Surfling>& surflings_at(PipelineObject& object, std::size_t sigma,
+                                                 const PipelineConfig& config) {
+  auto it = object.surflings.find(sigma);
+  if (it != object.surflings.end()) return it->second;
+  ScopedStage stage(config.times, "features");
+  SurflingParams p = config.perception.surflings;
+  p.granularity = sigma;
+  p.threads = 1;
+  return object.surflings.emplace(sigma, extract_surflings(object.subfeatures, p)).first->second;
+}
+
+/// Senses @p object's mesh with the four-camera rig and extracts its
+/// sub-features and boundaries (single-threaded: objects run in parallel).
+inline void sense_and_extract(PipelineObject& object, const PipelineConfig& config) {
+  {
+    ScopedStage stage(config.times, "sense");
+    const ode::DepthCameraRig rig = ode::make_fig16_rig(config.rig);
+    RandomStream rng(config.seed, {0x73656e7365ULL /* sense */, object.key()});
+    object.cloud = rig.sense(object.mesh, rng);
+  }
+  ScopedStage stage(config.times, "features");
+  if (object.cloud.points.size() < 10) {
+    throw invalid_argument("object '" + object.name + "': the sensors saw only " +
+                           std::to_string(object.cloud.points.size()) +
+                           " points (is the mesh in metres and near the origin? try --scale)");
+  }
+  SubFeatureParams sp = config.perception.subfeatures;
+  sp.threads = 1;
+  object.subfeatures = extract_subfeatures(object.cloud, sp);
+  BoundaryParams bp = config.perception.boundary;
+  bp.threads = 1;
+  detect_boundaries(object.subfeatures, bp);
+}
+
+/// The candidate grasps of @p object (§5.4): config.candidate_frames of its
+/// σ = candidate_sigma surflings drawn at random (all when fewer), each
+/// carrying both templates × 32 rotations. Outcomes are unevaluated.
+inline std::vector<Grasp> candidate_grasps(PipelineObject& object, const PipelineConfig& config) {
+  const std::vector<Surfling>& s = surflings_at(object, config.candidate_sigma, config);
+  std::vector<std::uint32_t> order(s.size());
+  for (std::uint32_t i = 0; i < order.size(); ++i) order[i] = i;
+  RandomStream rng(config.seed, {0x63616e64ULL /* cand */, object.key()});
+  const std::size_t take = std::min(config.candidate_frames, order.size());
+  for (std::size_t k = 0; k < take; ++k) {
+    const std::size_t j = k + static_cast<std::size_t>(rng.below(order.size() - k));
+    std::swap(order[k], order[j]);
+  }
+  order.resize(take);
+  std::sort(order.begin(), order.end());
+  std::vector<Eigen::Isometry3d> frames;
+  frames.reserve(take);
+  for (const auto i : order) frames.push_back(s[i].T_world_surfling);
+  auto grasps = make_candidates(std::span<const Eigen::Isometry3d>(frames), config.candidates);
+  for (auto& g : grasps) g.source = order[g.source];
+  return grasps;
+}
+
+/// Simulates @p grasps on @p mesh (outcomes written in place), reading and
+/// writing the cache keyed by (mesh, grasps, simulator parameters).
+/// @return true when the outcomes came from the cache.
+inline bool simulate_grasps(const TriangleMesh& mesh, std::vector<Grasp>& grasps,
+                            const PipelineConfig& config, unsigned threads) {
+  std::filesystem::path cache_file;
+  if (!config.cache_dir.empty()) {
+    detail::Hasher h;
+    detail::hash_mesh(h, mesh);
+    detail::hash_grasps(h, grasps);
+    detail::hash_simulator(h, config.simulator);
+    cache_file = config.cache_dir / "grasps" / (h.hex() + ".bin");
+    if (auto cached = detail::read_grasp_cache(cache_file, grasps.size())) {
+      for (std::size_t i = 0; i < grasps.size(); ++i) grasps[i].outcome = (*cached)[i];
+      return true;
+    }
+  }
+  ScopedStage stage(config.times, "simulate");
+  if (!grasps.empty()) {
+    const ode::OdeGraspSimulator sim(config.simulator);
+    const ode::OdeObject prepared = sim.prepare(mesh);
+    evaluate_in_place(sim, prepared, std::span<Grasp>(grasps), threads);
+  }
+  if (!cache_file.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(cache_file.parent_path(), ec);
+    std::vector<GraspOutcome> outcomes;
+    outcomes.reserve(grasps.size());
+    for (const auto& g : grasps) outcomes.push_back(g.outcome);
+    try {
+      detail::write_grasp_cache(cache_file, outcomes);
+    } catch (const io_error&) {
+      // A cache that cannot be written only costs time next run.
+    }
+  }
+  return false;
+}
+
+/// Full preparation of one object: sense, extract, make and simulate its
+/// candidates (drops those without a verdict).
+inline void prepare_object(PipelineObject& object, const PipelineConfig& config,
+                           unsigned threads = 1) {
+  sense_and_extract(object, config);
+  std::vector<Grasp> grasps = candidate_grasps(object, config);
+  object.grasps_from_cache = simulate_grasps(object.mesh, grasps, config, threads);
+  object.grasps.clear();
+  object.dropped_grasps = 0;
+  for (const auto& g : grasps) {
+    if (usable_for_training(g.outcome)) {
+      object.grasps.push_back(g);
+    } else {
+      ++object.dropped_grasps;
+    }
+  }
+}
+
+/// The objects of a built-in set as pipeline objects (mesh and labels only).
+/// @param max_objects 0 = all; else the first objects of each fold, balanced
+///        (half from fold 0, half from fold 1), so both folds stay populated.
+inline std::vector<PipelineObject> builtin_objects(ObjectSet set, std::size_t max_objects,
+                                                   std::uint64_t seed) {
+  std::vector<Object> all = make_object_set(set, seed);
+  std::vector<PipelineObject> out;
+  std::array<std::size_t, 2> per_fold{0, 0};
+  const std::size_t cap = max_objects == 0 ? all.size() : (max_objects + 1) / 2;
+  std::size_t taken = 0;
+  for (auto& o : all) {
+    const auto f = static_cast<std::size_t>(o.info.fold == 0 ? 0 : 1);
+    if (max_objects != 0 && (per_fold[f] >= cap || taken >= max_objects)) continue;
+    ++per_fold[f];
+    ++taken;
+    PipelineObject p;
+    p.name = o.info.name;
+    p.set = std::string(format_object_set(set));
+    p.category = o.info.category;
+    p.id = o.info.id;
+    p.fold = o.info.fold;
+    p.mesh = std::move(o.mesh);
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+/// Prepares every object, in parallel over objects (one thread each).
+inline void prepare_objects(std::vector<PipelineObject>& objects, const PipelineConfig& config) {
+  parallel_for(
+      objects.size(), [&](std::size_t i) { prepare_object(objects[i], config, 1); },
+      config.threads, 1);
+}
+
+// ------------------------------------------------------------- relations --
+
+/// The relations of type R of @p object from its surflings at σ, drawn from
+/// the stream (seed, object, σ, R).
+template <FeatureRelation R>
+std::vector<R> relations_of(PipelineObject& object, std::size_t sigma,
+                            const PipelineConfig& config) {
+  const std::vector<Surfling>& s = surflings_at(object, sigma, config);
+  ScopedStage stage(config.times, "relations");
+  detail::Hasher h;
+  h.str(relation_traits<R>::name);
+  RandomStream rng(config.seed, {0x72656cULL /* rel */, object.key(), sigma, h.value()});
+  return make_relations<R>(s, config.relations, rng);
+}
+
+/// The CLI names of the six relation types, in the paper's order.
+inline constexpr std::array<std::string_view, 6> relation_names{"U1", "U1_bhat", "U1_beta",
+                                                               "U2", "U2_bhat", "U2_beta"};
+
+/// Calls fn.template operator()<R>() with the relation type named @p name.
+/// @throws afford::invalid_argument for an unknown name (listing the valid ones).
+template <class Fn>
+decltype(auto) with_relation(std::string_view name, Fn&& fn) {
+  if (name == "U1") return fn.template operator()<U1>();
+  if (name == "U1_bhat") return fn.template operator()<U1BoundaryKnown>();
+  if (name == "U1_beta") return fn.template operator()<U1Boundary>();
+  if (name == "U2") return fn.template operator()<U2>();
+  if (name == "U2_bhat") return fn.template operator()<U2BoundaryKnown>();
+  if (name == "U2_beta") return fn.template operator()<U2Boundary>();
+  throw invalid_argument("unknown relation '" + std::string(name) +
+                         "' (expected U1, U1_bhat, U1_beta, U2, U2_bhat or U2_beta)");
+}
+
+}  // namespace afford::cli

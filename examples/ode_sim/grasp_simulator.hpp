@@ -1,0 +1,798 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// OdeGraspSimulator: the grasp simulator of DESIGN.md §8 on the Open
+/// Dynamics Engine (0.16, double precision, OPCODE trimesh collider).
+/// Models afford::GraspSimulator.
+///
+/// One grasp, in the gripper frame (DESIGN.md §2, which is the simulation's
+/// world frame: the hand is fixed there):
+///  1. Pre-check, no dynamics: the open hand (palm + two box fingers) is
+///     placed at the grasp pose; if a box penetrates the object's surface
+///     deeper than `precheck_tolerance` (ODE dCollide box–trimesh), or a box
+///     centre lies inside a closed object (ray parity), the outcome is
+///     `collision`.
+///  2. Closing: each finger is a dynamic box on a prismatic joint (ODE
+///     slider, to the static palm) driven at `closing_speed` with force limit
+///     max_finger_force, until both fingers touch and stall for `stall_steps`
+///     steps. A finger that reaches full closure without touching gives
+///     `missed`; the time limit with a finger not touching gives `missed`,
+///     with both touching but the object still moving `timeout`.
+///  3. Hold test: the hand stays fixed (free-floating world, no gravity,
+///     paper §5.2); a force of pull_factor·m·g pulls the object's centre of
+///     mass along +z, −z, +x, −x, +y, −y of the gripper, each for
+///     pull_duration, while the fingers keep squeezing. The object's pose in
+///     the hand is compared to its pose after closing at every step: beyond
+///     slip_distance_tolerance or slip_angle_tolerance → `slipped` (early
+///     exit); a finger without contact for lost_contact_steps steps →
+///     `dropped`. Otherwise `success`.
+/// NaN or a speed above max_speed at any step gives `simulation_failure`.
+///
+/// Determinism: each evaluate() builds fresh bodies and joints in the
+/// simulator's own world; the trimesh collider's temporal coherence is off
+/// and ODE's constraint reordering uses a seed reset per step, so a result
+/// depends on (object, grasp, params) only.
+/// Thread-safety: one instance per thread (evaluate_batch copies it); a
+/// prepared OdeObject is immutable and may be shared by all of them.
+#pragma once
+
+#include <ode/ode.h>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <numbers>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "afford/action/grasp.hpp"
+#include "afford/action/gripper.hpp"
+#include "afford/core/error.hpp"
+#include "afford/geometry/triangle_mesh.hpp"
+#include "afford/simulation/grasp_simulator.hpp"
+#include "ode_runtime.hpp"
+
+namespace afford::ode {
+
+/// ODE's stepper.
+enum class Solver : std::uint8_t {
+  /// dWorldStep: the exact ("big matrix", Dantzig LCP) stepper. Deterministic
+  /// for any number of simulators in parallel; with a few dozen constraint
+  /// rows (3 bodies, ≤ 18 contacts) as cheap as QuickStep and jitter-free.
+  step,
+  /// dWorldQuickStep: iterative SOR. ODE 0.16 shuffles its constraint rows
+  /// with a process-wide random generator, so results depend on what other
+  /// threads do: reproducible single-threaded only.
+  quick_step,
+};
+
+/// Every physical and numerical parameter of the simulator (SI units).
+/// The defaults were tuned for hand-sized objects (3–20 cm, 0.02–1 kg); see
+/// docs/simulator.md for the reasoning and the measured behaviour.
+struct SimulatorParams {
+  /// Hand geometry per template (opening, fingers, palm, finger force).
+  GripperSet grippers{};
+  double density = 500.0;          ///< kg/m³ of the object (mass = density · volume)
+  double shell_thickness = 0.003;  ///< m; an open (non-closed) mesh weighs density · area · this
+  double friction = 0.8;           ///< Coulomb μ between fingers/palm and object (pyramid approx.)
+  double closing_speed = 0.4;      ///< m/s of each finger while closing
+  double gravity_reference = 9.81; ///< m/s², only to scale the pull force (no gravity acts)
+  double pull_factor = 1.5;        ///< pull force = pull_factor · m · g
+  double pull_duration = 0.035;    ///< s per pull direction (6 directions)
+  double time_step = 0.005;        ///< s, one dynamics step
+  Solver solver = Solver::step;    ///< see Solver (deterministic in parallel: step)
+  int solver_iterations = 12;      ///< QuickStep SOR iterations (Solver::quick_step only)
+  double erp = 0.2;                ///< world and contact error reduction parameter
+  double cfm = 1e-5;               ///< world (joint) constraint force mixing
+  double contact_erp = 0.2;        ///< contact error reduction (soft contacts)
+  double contact_cfm = 1e-3;       ///< contact constraint force mixing: ≈ 0.3 mm per 15 N
+  double max_correcting_velocity = 0.2;  ///< m/s, dWorldSetContactMaxCorrectingVel
+  double surface_layer = 0.0005;   ///< m, allowed penetration depth (stable resting contacts)
+  int max_contacts = 4;            ///< contact points per finger/palm–object pair per step
+  double close_time_limit = 0.4;   ///< s, closing gives up after this
+  double stall_speed = 0.02;       ///< m/s, mean finger (and object) speed over the window below which closing has stalled
+  int stall_steps = 5;             ///< the stall window, in steps (< 64)
+  double slip_distance_tolerance = 0.01;  ///< m, object displacement in the hand allowed
+  double slip_angle_tolerance = 20.0 * std::numbers::pi / 180.0;  ///< rad, rotation allowed
+  int lost_contact_steps = 3;      ///< consecutive steps without contact that count as dropped
+  double precheck_tolerance = 0.0005;  ///< m, start penetration tolerated as touching
+  double max_speed = 20.0;         ///< m/s (or rad/s); faster means the simulation exploded
+  /// Force limit of finger 0's mirror drive, as a multiple of max_finger_force
+  /// (finger 0 follows finger 1 symmetrically; see the closing step).
+  double mirror_force_factor = 3.0;
+  /// Fraction of finger 0's lag behind the mirror position corrected per step.
+  double mirror_gain = 0.4;
+
+  /// @throws afford::invalid_argument naming the first bad field.
+  void validate() const {
+    for (const auto& g : grippers.geometry) g.validate();
+    const auto pos = [](double v, const char* field) {
+      if (!(v > 0.0) || !std::isfinite(v)) {
+        throw invalid_argument(std::string("SimulatorParams: field '") + field +
+                               "' must be positive and finite, got " + std::to_string(v));
+      }
+    };
+    pos(density, "density");
+    pos(shell_thickness, "shell_thickness");
+    pos(closing_speed, "closing_speed");
+    pos(gravity_reference, "gravity_reference");
+    pos(pull_factor, "pull_factor");
+    pos(pull_duration, "pull_duration");
+    pos(time_step, "time_step");
+    pos(erp, "erp");
+    pos(cfm, "cfm");
+    pos(contact_erp, "contact_erp");
+    pos(contact_cfm, "contact_cfm");
+    pos(max_correcting_velocity, "max_correcting_velocity");
+    pos(close_time_limit, "close_time_limit");
+    pos(stall_speed, "stall_speed");
+    pos(slip_distance_tolerance, "slip_distance_tolerance");
+    pos(slip_angle_tolerance, "slip_angle_tolerance");
+    pos(max_speed, "max_speed");
+    pos(mirror_force_factor, "mirror_force_factor");
+    pos(mirror_gain, "mirror_gain");
+    if (!(friction >= 0.0) || !std::isfinite(friction)) {
+      throw invalid_argument("SimulatorParams: field 'friction' must be >= 0 and finite");
+    }
+    if (!(surface_layer >= 0.0) || !(precheck_tolerance >= 0.0)) {
+      throw invalid_argument("SimulatorParams: 'surface_layer' and 'precheck_tolerance' must be >= 0");
+    }
+    if (solver_iterations < 1 || max_contacts < 1 || max_contacts > 64 || stall_steps < 1 ||
+        stall_steps >= 64 ||
+        lost_contact_steps < 1) {
+      throw invalid_argument("SimulatorParams: solver_iterations, max_contacts (<= 64), "
+                             "stall_steps and lost_contact_steps must be >= 1");
+    }
+    if (erp > 1.0) throw invalid_argument("SimulatorParams: field 'erp' must be <= 1");
+  }
+};
+
+/// Mass properties of a solid (or shell) object.
+struct MassProperties {
+  double mass = 0.0;                                     ///< kg
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();    ///< centre of mass, mesh frame
+  Eigen::Matrix3d inertia = Eigen::Matrix3d::Identity(); ///< kg·m² about the centroid, mesh axes
+  bool solid = true;  ///< false: shell approximation of an open mesh
+};
+
+/// Mass properties of @p mesh with @p density: for a closed, outward mesh the
+/// exact polyhedral integrals (signed tetrahedra from the origin); for an
+/// open mesh (or non-positive volume) a shell of @p shell_thickness, its
+/// centroid area-weighted and its inertia that of a solid box of the
+/// bounding box with the same mass. A small isotropic term (radius 1 mm)
+/// keeps the inertia positive definite for flat objects.
+inline MassProperties compute_mass_properties(const TriangleMesh& mesh, double density,
+                                              double shell_thickness, bool closed) {
+  MassProperties mp;
+  double volume = 0.0;
+  Eigen::Vector3d first = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d second = Eigen::Matrix3d::Zero();  // ∫ x xᵀ dV about the origin
+  for (const auto& f : mesh.faces) {
+    const Eigen::Vector3d& a = mesh.vertices[f[0]];
+    const Eigen::Vector3d& b = mesh.vertices[f[1]];
+    const Eigen::Vector3d& c = mesh.vertices[f[2]];
+    const double det = a.dot(b.cross(c));
+    volume += det / 6.0;
+    first += det / 24.0 * (a + b + c);
+    const Eigen::Vector3d s = a + b + c;
+    second += det / 120.0 * (a * a.transpose() + b * b.transpose() + c * c.transpose() +
+                             s * s.transpose());
+  }
+  const double area = mesh.area();
+  if (closed && volume > 1e-12) {
+    mp.mass = density * volume;
+    mp.centroid = first / volume;
+    const Eigen::Matrix3d cov = density * (second - volume * mp.centroid * mp.centroid.transpose());
+    mp.inertia = cov.trace() * Eigen::Matrix3d::Identity() - cov;
+    mp.solid = true;
+  } else {
+    mp.solid = false;
+    mp.mass = density * std::max(area, 1e-8) * shell_thickness;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+      const auto& t = mesh.faces[f];
+      c += mesh.face_area(f) / 3.0 *
+           (mesh.vertices[t[0]] + mesh.vertices[t[1]] + mesh.vertices[t[2]]);
+    }
+    mp.centroid = area > 0.0 ? Eigen::Vector3d(c / area) : mesh.bounding_box().center();
+    const Eigen::Vector3d e = mesh.bounding_box().sizes();
+    mp.inertia = Eigen::Matrix3d::Zero();
+    mp.inertia(0, 0) = mp.mass / 12.0 * (e.y() * e.y() + e.z() * e.z());
+    mp.inertia(1, 1) = mp.mass / 12.0 * (e.x() * e.x() + e.z() * e.z());
+    mp.inertia(2, 2) = mp.mass / 12.0 * (e.x() * e.x() + e.y() * e.y());
+  }
+  mp.inertia += mp.mass * 1e-6 * Eigen::Matrix3d::Identity();
+  mp.inertia = 0.5 * (mp.inertia + mp.inertia.transpose()).eval();
+  return mp;
+}
+
+namespace detail {
+
+/// The immutable, shareable part of a prepared object.
+struct ObjectData {
+  std::vector<double> vertices;      ///< x,y,z per vertex, centred on the centroid (ODE layout)
+  std::vector<dTriIndex> indices;    ///< 3 per face
+  TriangleMesh centred;              ///< the same mesh, for the inside test
+  MassProperties mass;               ///< centroid in the caller's (world) frame
+  bool closed = false;               ///< closed mesh: inside test valid
+  Eigen::AlignedBox3d box;           ///< bounds of `centred`
+};
+
+/// Ray-parity inside test (valid for closed meshes): counts crossings of the
+/// ray p + t·d, t > 0, with a fixed direction chosen off any axis or diagonal.
+inline bool point_inside(const ObjectData& o, const Eigen::Vector3d& p) {
+  if (!o.box.contains(p)) return false;
+  const Eigen::Vector3d d = Eigen::Vector3d(0.5772, 0.6123, 0.5405).normalized();
+  int crossings = 0;
+  const auto& V = o.centred.vertices;
+  for (const auto& f : o.centred.faces) {
+    const Eigen::Vector3d e1 = V[f[1]] - V[f[0]];
+    const Eigen::Vector3d e2 = V[f[2]] - V[f[0]];
+    const Eigen::Vector3d h = d.cross(e2);
+    const double det = e1.dot(h);
+    if (std::fabs(det) < 1e-15) continue;
+    const double inv = 1.0 / det;
+    const Eigen::Vector3d s = p - V[f[0]];
+    const double u = inv * s.dot(h);
+    if (u < 0.0 || u > 1.0) continue;
+    const Eigen::Vector3d q = s.cross(e1);
+    const double v = inv * d.dot(q);
+    if (v < 0.0 || u + v > 1.0) continue;
+    if (inv * e2.dot(q) > 0.0) ++crossings;
+  }
+  return (crossings & 1) != 0;
+}
+
+}  // namespace detail
+
+/// An object prepared for simulation (OdeGraspSimulator::object_type):
+/// immutable, cheap to copy (shared), safe to read from several threads.
+class OdeObject {
+ public:
+  OdeObject() = default;
+  explicit OdeObject(std::shared_ptr<const detail::ObjectData> data) : data_(std::move(data)) {}
+  /// Mass properties (centroid in the mesh's frame).
+  [[nodiscard]] const MassProperties& mass_properties() const { return data_->mass; }
+  /// Whether the mesh was closed (then the pre-check also finds hands inside it).
+  [[nodiscard]] bool closed() const { return data_->closed; }
+  [[nodiscard]] const detail::ObjectData& data() const { return *data_; }
+  [[nodiscard]] const std::shared_ptr<const detail::ObjectData>& shared() const { return data_; }
+  [[nodiscard]] bool empty() const { return !data_; }
+
+ private:
+  std::shared_ptr<const detail::ObjectData> data_;
+};
+
+/// The final state of one simulated grasp, in the world, for visualisation
+/// (examples/ode_sim/grasp_scene.hpp).
+struct GraspTrace {
+  Eigen::Isometry3d T_world_palm = Eigen::Isometry3d::Identity();
+  std::array<Eigen::Isometry3d, 2> T_world_finger{Eigen::Isometry3d::Identity(),
+                                                  Eigen::Isometry3d::Identity()};
+  Eigen::Vector3d palm_half_extents = Eigen::Vector3d::Zero();
+  Eigen::Vector3d finger_half_extents = Eigen::Vector3d::Zero();
+  /// Maps the object's mesh (its input frame) to where it ended.
+  Eigen::Isometry3d T_world_object = Eigen::Isometry3d::Identity();
+  std::vector<Eigen::Vector3d> contacts;  ///< contact points of the last step
+};
+
+/// The ODE grasp simulator (see the file comment for the procedure).
+class OdeGraspSimulator {
+ public:
+  using object_type = OdeObject;
+
+  /// @throws afford::invalid_argument for invalid parameters.
+  explicit OdeGraspSimulator(SimulatorParams params = {}) : params_(std::move(params)) {
+    params_.validate();
+    ensure_ode_thread();
+    create_world();
+  }
+  /// A new, independent simulator with the same parameters (own ODE world).
+  OdeGraspSimulator(const OdeGraspSimulator& other) : OdeGraspSimulator(other.params_) {}
+  OdeGraspSimulator& operator=(const OdeGraspSimulator& other) {
+    if (this != &other) {
+      destroy_world();
+      params_ = other.params_;
+      create_world();
+    }
+    return *this;
+  }
+  ~OdeGraspSimulator() { destroy_world(); }
+
+  [[nodiscard]] const SimulatorParams& params() const { return params_; }
+
+  /// Prepares @p mesh (in the world frame the grasps refer to): validates it,
+  /// computes its mass properties and the collision arrays.
+  /// @throws afford::invalid_argument for an empty or non-finite mesh, or one
+  ///         with more than 2^31 faces.
+  [[nodiscard]] OdeObject prepare(const TriangleMesh& mesh) const {
+    const MeshReport report = validate(mesh, "simulated object");
+    auto data = std::make_shared<detail::ObjectData>();
+    data->closed = report.closed();
+    data->mass = compute_mass_properties(mesh, params_.density, params_.shell_thickness,
+                                         data->closed);
+    data->centred = mesh;
+    for (auto& v : data->centred.vertices) v -= data->mass.centroid;
+    data->box = data->centred.bounding_box();
+    data->vertices.reserve(3 * mesh.vertices.size());
+    for (const auto& v : data->centred.vertices) {
+      data->vertices.insert(data->vertices.end(), {v.x(), v.y(), v.z()});
+    }
+    data->indices.reserve(3 * mesh.faces.size());
+    for (std::size_t fi = 0; fi < mesh.faces.size(); ++fi) {
+      if (!(mesh.face_area(fi) > 0.0)) continue;  // degenerate faces only disturb the collider
+      const auto& f = mesh.faces[fi];
+      data->indices.insert(data->indices.end(), {f[0], f[1], f[2]});
+    }
+    if (data->indices.empty() || data->indices.size() > 0x7fffffffU) {
+      throw invalid_argument("simulated object: no usable (non-degenerate) faces");
+    }
+    return OdeObject(std::move(data));
+  }
+
+  /// Simulates @p grasp on @p object (see the file comment).
+  GraspResult evaluate(const OdeObject& object, const Grasp& grasp) {
+    return evaluate(object, grasp, nullptr);
+  }
+
+  /// As evaluate(object, grasp), also filling @p trace (if not null) with the
+  /// final poses and contacts.
+  GraspResult evaluate(const OdeObject& object, const Grasp& grasp, GraspTrace* trace) {
+    if (object.empty()) throw invalid_argument("OdeGraspSimulator::evaluate: empty object");
+    ensure_ode_thread();
+    use_object(object);
+    GraspResult result = run(object.data(), grasp);
+    if (trace != nullptr) fill_trace(object.data(), grasp, *trace);
+    teardown();
+    return result;
+  }
+
+ private:
+  // ---- ODE resources ------------------------------------------------------
+  void create_world() {
+    world_ = dWorldCreate();
+    // ODE's default stepping threading implementation is shared by all worlds
+    // and breaks when worlds step in parallel: give each world its own.
+    threading_ = dThreadingAllocateSelfThreadedImplementation();
+    dWorldSetStepThreadingImplementation(world_, dThreadingImplementationGetFunctions(threading_),
+                                         threading_);
+    dWorldSetStepIslandsProcessingMaxThreadCount(world_, 1);
+    dWorldSetGravity(world_, 0, 0, 0);
+    dWorldSetERP(world_, params_.erp);
+    dWorldSetCFM(world_, params_.cfm);
+    dWorldSetQuickStepNumIterations(world_, params_.solver_iterations);
+    dWorldSetContactMaxCorrectingVel(world_, params_.max_correcting_velocity);
+    dWorldSetContactSurfaceLayer(world_, params_.surface_layer);
+    dWorldSetAutoDisableFlag(world_, 0);
+    contact_group_ = dJointGroupCreate(0);
+    palm_geom_ = dCreateBox(nullptr, 0.01, 0.01, 0.01);
+    for (auto& g : finger_geom_) g = dCreateBox(nullptr, 0.01, 0.01, 0.01);
+    contacts_.resize(static_cast<std::size_t>(params_.max_contacts));
+  }
+  void destroy_world() {
+    teardown();
+    release_object();
+    if (palm_geom_ != nullptr) dGeomDestroy(palm_geom_);
+    for (auto& g : finger_geom_) {
+      if (g != nullptr) dGeomDestroy(g);
+      g = nullptr;
+    }
+    palm_geom_ = nullptr;
+    if (contact_group_ != nullptr) dJointGroupDestroy(contact_group_);
+    contact_group_ = nullptr;
+    if (world_ != nullptr) {
+      dWorldSetStepThreadingImplementation(world_, nullptr, nullptr);
+      dWorldDestroy(world_);
+    }
+    world_ = nullptr;
+    if (threading_ != nullptr) dThreadingFreeImplementation(threading_);
+    threading_ = nullptr;
+  }
+  void release_object() {
+    if (object_geom_ != nullptr) dGeomDestroy(object_geom_);
+    if (trimesh_data_ != nullptr) dGeomTriMeshDataDestroy(trimesh_data_);
+    object_geom_ = nullptr;
+    trimesh_data_ = nullptr;
+    cached_.reset();
+  }
+  /// Builds (once per object and simulator) the ODE trimesh of @p object.
+  void use_object(const OdeObject& object) {
+    if (cached_ == object.shared()) return;
+    release_object();
+    const auto& d = object.data();
+    trimesh_data_ = dGeomTriMeshDataCreate();
+    dGeomTriMeshDataBuildDouble(trimesh_data_, d.vertices.data(), 3 * sizeof(double),
+                                static_cast<int>(d.vertices.size() / 3), d.indices.data(),
+                                static_cast<int>(d.indices.size()), 3 * sizeof(dTriIndex));
+    object_geom_ = dCreateTriMesh(nullptr, trimesh_data_, nullptr, nullptr, nullptr);
+    dGeomTriMeshEnableTC(object_geom_, dBoxClass, 0);
+    cached_ = object.shared();
+  }
+  void teardown() {
+    if (contact_group_ != nullptr) dJointGroupEmpty(contact_group_);
+    for (auto& j : slider_) {
+      if (j != nullptr) dJointDestroy(j);
+      j = nullptr;
+    }
+    for (std::size_t i = 0; i < 2; ++i) {
+      if (finger_body_[i] != nullptr) {
+        dGeomSetBody(finger_geom_[i], nullptr);
+        dBodyDestroy(finger_body_[i]);
+        finger_body_[i] = nullptr;
+      }
+    }
+    if (object_body_ != nullptr) {
+      if (object_geom_ != nullptr) dGeomSetBody(object_geom_, nullptr);
+      dBodyDestroy(object_body_);
+      object_body_ = nullptr;
+    }
+  }
+
+  // ---- one grasp ---------------------------------------------------------------
+  static void set_rotation(dBodyID b, const Eigen::Matrix3d& R) {
+    dMatrix3 m;
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) m[4 * r + c] = R(r, c);
+      m[4 * r + 3] = 0.0;
+    }
+    dBodySetRotation(b, m);
+  }
+  static void set_rotation(dGeomID g, const Eigen::Matrix3d& R) {
+    dMatrix3 m;
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) m[4 * r + c] = R(r, c);
+      m[4 * r + 3] = 0.0;
+    }
+    dGeomSetRotation(g, m);
+  }
+  static Eigen::Vector3d position(dBodyID b) {
+    const dReal* p = dBodyGetPosition(b);
+    return {p[0], p[1], p[2]};
+  }
+  static Eigen::Quaterniond orientation(dBodyID b) {
+    const dReal* q = dBodyGetQuaternion(b);
+    return {q[0], q[1], q[2], q[3]};
+  }
+
+  /// Creates contact joints between @p g and the object; returns their count.
+  int collide(dGeomID g, bool make_joints, double* max_depth = nullptr) {
+    const int n = dCollide(g, object_geom_, params_.max_contacts, &contacts_[0].geom,
+                           static_cast<int>(sizeof(dContact)));
+    for (int k = 0; k < n; ++k) {
+      dContact& c = contacts_[static_cast<std::size_t>(k)];
+      if (max_depth != nullptr) *max_depth = std::max(*max_depth, c.geom.depth);
+      if (!make_joints) continue;
+      c.surface.mode = dContactApprox1 | dContactSoftERP | dContactSoftCFM;
+      c.surface.mu = params_.friction;
+      c.surface.soft_erp = params_.contact_erp;
+      c.surface.soft_cfm = params_.contact_cfm;
+      const dJointID j = dJointCreateContact(world_, contact_group_, &c);
+      dJointAttach(j, dGeomGetBody(c.geom.g1), dGeomGetBody(c.geom.g2));
+    }
+    return n;
+  }
+
+  struct StepState {
+    std::array<int, 2> finger_contacts{0, 0};
+    bool failed = false;
+  };
+
+  /// Collides, steps once, checks for NaN / explosion.
+  StepState step(const Eigen::Vector3d& pull_force) {
+    StepState s;
+    dJointGroupEmpty(contact_group_);
+    // Mirror drive of finger 0: a proportional controller on its lag behind
+    // finger 1's position, with the closing speed fed forward while finger 1
+    // moves freely (feeding finger 1's measured rate forward instead makes
+    // the squeeze oscillate).
+    const double lag = dJointGetSliderPosition(slider_[1]) - dJointGetSliderPosition(slider_[0]);
+    const double feed = last_contacts_[1] == 0 ? params_.closing_speed : 0.0;
+    const double correction = std::clamp(params_.mirror_gain * lag / params_.time_step,
+                                         -2.0 * params_.closing_speed, 2.0 * params_.closing_speed);
+    dJointSetSliderParam(slider_[0], dParamVel, feed + correction);
+    for (std::size_t i = 0; i < 2; ++i) s.finger_contacts[i] = collide(finger_geom_[i], true);
+    last_contacts_ = s.finger_contacts;
+    collide(palm_geom_, true);
+    if (pull_force.squaredNorm() > 0.0) {
+      dBodyAddForce(object_body_, pull_force.x(), pull_force.y(), pull_force.z());
+    }
+    if (params_.solver == Solver::quick_step) {
+      // QuickStep reorders constraint rows with ODE's process-wide random
+      // generator: reseeding makes a single-threaded run reproducible, but
+      // parallel simulators race on that generator (see docs/simulator.md).
+      dRandSetSeed(0);
+      dWorldQuickStep(world_, params_.time_step);
+    } else {
+      dWorldStep(world_, params_.time_step);
+    }
+    ++steps_;
+#ifdef AFFORD_ODE_SIM_DEBUG
+    {
+      const dReal* q = dBodyGetPosition(object_body_);
+      std::fprintf(stderr, "step %u c=%d,%d s=%.5f,%.5f v=%.4f,%.4f obj=%.5f,%.5f,%.5f f=%.2f,%.2f,%.2f\n",
+                   steps_, s.finger_contacts[0], s.finger_contacts[1],
+                   dJointGetSliderPosition(slider_[0]), dJointGetSliderPosition(slider_[1]),
+                   dJointGetSliderPositionRate(slider_[0]), dJointGetSliderPositionRate(slider_[1]),
+                   q[0], q[1], q[2], pull_force.x(), pull_force.y(), pull_force.z());
+    }
+#endif
+    const dReal* v = dBodyGetLinearVel(object_body_);
+    const dReal* w = dBodyGetAngularVel(object_body_);
+    const dReal* p = dBodyGetPosition(object_body_);
+    const double speed = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    const double spin = std::sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    if (!std::isfinite(speed) || !std::isfinite(spin) || !std::isfinite(p[0] + p[1] + p[2]) ||
+        speed > params_.max_speed || spin > 50.0 * params_.max_speed) {
+      s.failed = true;
+    }
+    return s;
+  }
+
+  static GraspResult make_result(GraspOutcome o, const char* reason) {
+    GraspResult r;
+    r.outcome = o;
+    r.reason = reason;
+    return r;
+  }
+
+  GraspResult run(const detail::ObjectData& obj, const Grasp& grasp) {
+    steps_ = 0;
+    last_contacts_ = {0, 0};
+    const GripperGeometry& g = params_.grippers[grasp.gripper];
+    const Eigen::Isometry3d T_gripper_world = rigid_inverse_(grasp.T_world_gripper);
+    if (!grasp.T_world_gripper.matrix().allFinite()) {
+      return make_result(GraspOutcome::simulation_failure, "non_finite_pose");
+    }
+    // Hand geometry in the gripper frame.
+    const Eigen::Vector3d palm_centre(0.0, 0.0, -g.finger_length - 0.5 * g.palm_thickness);
+    dGeomBoxSetLengths(palm_geom_, g.palm_width, g.palm_depth, g.palm_thickness);
+    dGeomSetPosition(palm_geom_, palm_centre.x(), palm_centre.y(), palm_centre.z());
+    set_rotation(palm_geom_, Eigen::Matrix3d::Identity());
+    std::array<Eigen::Vector3d, 2> finger_centre;
+    for (std::size_t i = 0; i < 2; ++i) {
+      const double side = i == 0 ? -1.0 : 1.0;
+      finger_centre[i] = Eigen::Vector3d(side * (0.5 * g.opening + 0.5 * g.finger_thickness), 0.0,
+                                         -0.5 * g.finger_length);
+      dGeomBoxSetLengths(finger_geom_[i], g.finger_thickness, g.finger_width, g.finger_length);
+      dGeomSetPosition(finger_geom_[i], finger_centre[i].x(), finger_centre[i].y(),
+                       finger_centre[i].z());
+      set_rotation(finger_geom_[i], Eigen::Matrix3d::Identity());
+    }
+    // Object pose in the gripper frame: the centred mesh keeps world axes.
+    const Eigen::Vector3d object_position = T_gripper_world * obj.mass.centroid;
+    const Eigen::Matrix3d object_rotation = T_gripper_world.linear();
+    dGeomSetPosition(object_geom_, object_position.x(), object_position.y(), object_position.z());
+    set_rotation(object_geom_, object_rotation);
+
+    // 1. Pre-check.
+    double depth = 0.0;
+    for (std::size_t i = 0; i < 2; ++i) collide(finger_geom_[i], false, &depth);
+    if (depth > params_.precheck_tolerance) {
+      return make_result(GraspOutcome::collision, "finger_penetration");
+    }
+    collide(palm_geom_, false, &depth);
+    if (depth > params_.precheck_tolerance) {
+      return make_result(GraspOutcome::collision, "palm_penetration");
+    }
+    if (obj.closed) {
+      // Box centres in the object's centred frame.
+      const Eigen::Matrix3d Rt = object_rotation.transpose();
+      const auto inside = [&](const Eigen::Vector3d& c) {
+        return detail::point_inside(obj, Rt * (c - object_position));
+      };
+      if (inside(finger_centre[0]) || inside(finger_centre[1]) || inside(palm_centre)) {
+        return make_result(GraspOutcome::collision, "hand_inside_object");
+      }
+    }
+
+    // 2. Bodies and joints.
+    object_body_ = dBodyCreate(world_);
+    dMass m;
+    const Eigen::Matrix3d& I = obj.mass.inertia;
+    dMassSetParameters(&m, obj.mass.mass, 0, 0, 0, I(0, 0), I(1, 1), I(2, 2), I(0, 1), I(0, 2),
+                       I(1, 2));
+    dBodySetMass(object_body_, &m);
+    dBodySetPosition(object_body_, object_position.x(), object_position.y(), object_position.z());
+    set_rotation(object_body_, object_rotation);
+    dGeomSetBody(object_geom_, object_body_);
+    const double travel = 0.5 * g.opening - 0.0005;
+    for (std::size_t i = 0; i < 2; ++i) {
+      finger_body_[i] = dBodyCreate(world_);
+      dMass fm;
+      dMassSetBoxTotal(&fm, g.finger_mass, g.finger_thickness, g.finger_width, g.finger_length);
+      dBodySetMass(finger_body_[i], &fm);
+      dBodySetPosition(finger_body_[i], finger_centre[i].x(), finger_centre[i].y(),
+                       finger_centre[i].z());
+      dGeomSetBody(finger_geom_[i], finger_body_[i]);
+      slider_[i] = dJointCreateSlider(world_, nullptr);
+      dJointAttach(slider_[i], finger_body_[i], nullptr);
+      const double inward = i == 0 ? 1.0 : -1.0;  // finger 0 sits at −x and closes along +x
+      dJointSetSliderAxis(slider_[i], inward, 0, 0);
+      dJointSetSliderParam(slider_[i], dParamLoStop, -0.001);
+      dJointSetSliderParam(slider_[i], dParamHiStop, travel);
+      dJointSetSliderParam(slider_[i], dParamVel, params_.closing_speed);
+      // Finger 1 is force limited (the grip force); finger 0 follows it as
+      // its mirror image through a stiff drive, so the pair moves like a
+      // symmetric one-motor gripper: the common mode is rigid, the squeeze
+      // is limited to max_finger_force (two independent force-limited
+      // fingers would let any pull along x carry the object away).
+      dJointSetSliderParam(slider_[i], dParamFMax,
+                           i == 1 ? g.max_finger_force
+                                  : params_.mirror_force_factor * g.max_finger_force);
+    }
+
+    // 3. Closing.
+    const auto close_steps =
+        static_cast<std::uint32_t>(std::ceil(params_.close_time_limit / params_.time_step));
+    bool stalled = false;
+    StepState s;
+    bool closed_ok = false;
+    for (std::uint32_t k = 0; k < close_steps; ++k) {
+      s = step(Eigen::Vector3d::Zero());
+      if (s.failed) return failure();
+      for (std::size_t i = 0; i < 2; ++i) {
+        if (s.finger_contacts[i] == 0 && dJointGetSliderPosition(slider_[i]) >= travel - 0.0005) {
+          GraspResult r = make_result(GraspOutcome::missed,
+                                      i == 0 ? "no_contact_finger0" : "no_contact_finger1");
+          return finish(r, s);
+        }
+      }
+      const bool both = s.finger_contacts[0] > 0 && s.finger_contacts[1] > 0;
+      // Stalled: both fingers touch and neither finger nor object moved
+      // more than stall_speed · window over the last stall_steps steps
+      // (a window, because contact resolution jitters step to step).
+      const std::size_t slot = k % history_.size();
+      const Eigen::Vector3d now(dJointGetSliderPosition(slider_[0]),
+                                dJointGetSliderPosition(slider_[1]),
+                                position(object_body_).norm());
+      const std::size_t window = static_cast<std::size_t>(params_.stall_steps);
+      if (k >= window) {
+        const Eigen::Vector3d then = history_[(k - window) % history_.size()];
+        const double limit = params_.stall_speed * static_cast<double>(window) * params_.time_step;
+        const bool still = (now - then).cwiseAbs().maxCoeff() < limit;
+        stalled = both && still;
+      }
+      history_[slot] = now;
+      if (stalled) {
+        closed_ok = true;
+        break;
+      }
+    }
+    if (!closed_ok) {
+      if (s.finger_contacts[0] == 0 || s.finger_contacts[1] == 0) {
+        GraspResult r = make_result(GraspOutcome::missed, s.finger_contacts[0] == 0
+                                                              ? "no_contact_finger0_time_limit"
+                                                              : "no_contact_finger1_time_limit");
+        return finish(r, s);
+      }
+      GraspResult r = make_result(GraspOutcome::timeout, "not_stalled");
+      return finish(r, s);
+    }
+
+    // 4. Hold test.
+    const Eigen::Vector3d p_ref = position(object_body_);
+    const Eigen::Quaterniond q_ref = orientation(object_body_);
+    const double force = params_.pull_factor * obj.mass.mass * params_.gravity_reference;
+    const auto pull_steps = static_cast<std::uint32_t>(
+        std::max(1.0, std::ceil(params_.pull_duration / params_.time_step)));
+    static constexpr std::array<std::array<double, 3>, 6> directions{
+        {{0, 0, 1}, {0, 0, -1}, {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}}};
+    double slip_d = 0.0;
+    double slip_a = 0.0;
+    std::array<int, 2> missing{0, 0};
+    for (const auto& d : directions) {
+      const Eigen::Vector3d f = force * Eigen::Vector3d(d[0], d[1], d[2]);
+      for (std::uint32_t k = 0; k < pull_steps; ++k) {
+        s = step(f);
+        if (s.failed) return failure();
+        slip_d = std::max(slip_d, (position(object_body_) - p_ref).norm());
+        slip_a = std::max(slip_a, orientation(object_body_).angularDistance(q_ref));
+        if (slip_d > params_.slip_distance_tolerance || slip_a > params_.slip_angle_tolerance) {
+          GraspResult r = make_result(GraspOutcome::slipped,
+                                      slip_d > params_.slip_distance_tolerance ? "slip_distance"
+                                                                               : "slip_angle");
+          r.slip_distance = slip_d;
+          r.slip_angle = slip_a;
+          return finish(r, s);
+        }
+        for (std::size_t i = 0; i < 2; ++i) {
+          missing[i] = s.finger_contacts[i] > 0 ? 0 : missing[i] + 1;
+          if (missing[i] >= params_.lost_contact_steps) {
+            GraspResult r = make_result(GraspOutcome::dropped,
+                                        i == 0 ? "lost_contact_finger0" : "lost_contact_finger1");
+            r.slip_distance = slip_d;
+            r.slip_angle = slip_a;
+            return finish(r, s);
+          }
+        }
+      }
+    }
+    GraspResult r = make_result(GraspOutcome::success, "held");
+    if (s.finger_contacts[0] == 0 || s.finger_contacts[1] == 0) {
+      r = make_result(GraspOutcome::dropped, "no_contact_at_end");
+    }
+    r.slip_distance = slip_d;
+    r.slip_angle = slip_a;
+    return finish(r, s);
+  }
+
+  GraspResult finish(GraspResult r, const StepState& s) const {
+    r.finger_contacts = s.finger_contacts;
+    r.steps = steps_;
+    r.simulated_time = static_cast<double>(steps_) * params_.time_step;
+    return r;
+  }
+  GraspResult failure() const {
+    GraspResult r = make_result(GraspOutcome::simulation_failure, "nan_or_explosion");
+    r.steps = steps_;
+    r.simulated_time = static_cast<double>(steps_) * params_.time_step;
+    return r;
+  }
+
+  static Eigen::Isometry3d rigid_inverse_(const Eigen::Isometry3d& T) {
+    Eigen::Isometry3d inv = Eigen::Isometry3d::Identity();
+    inv.linear() = T.linear().transpose();
+    inv.translation() = -(inv.linear() * T.translation());
+    return inv;
+  }
+
+  static Eigen::Isometry3d geom_pose(dGeomID g) {
+    const dReal* p = dGeomGetPosition(g);
+    const dReal* R = dGeomGetRotation(g);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) T.linear()(r, c) = R[4 * r + c];
+    }
+    T.translation() = Eigen::Vector3d(p[0], p[1], p[2]);
+    return T;
+  }
+
+  void fill_trace(const detail::ObjectData& obj, const Grasp& grasp, GraspTrace& trace) {
+    const GripperGeometry& g = params_.grippers[grasp.gripper];
+    const Eigen::Isometry3d& T = grasp.T_world_gripper;
+    trace.T_world_palm = T * geom_pose(palm_geom_);
+    for (std::size_t i = 0; i < 2; ++i) trace.T_world_finger[i] = T * geom_pose(finger_geom_[i]);
+    trace.palm_half_extents = 0.5 * Eigen::Vector3d(g.palm_width, g.palm_depth, g.palm_thickness);
+    trace.finger_half_extents =
+        0.5 * Eigen::Vector3d(g.finger_thickness, g.finger_width, g.finger_length);
+    // Object: mesh point x (input frame) ↦ T · G · (x − centroid), G = object geom pose.
+    Eigen::Isometry3d centre = Eigen::Isometry3d::Identity();
+    centre.translation() = -obj.mass.centroid;
+    trace.T_world_object = T * geom_pose(object_geom_) * centre;
+    trace.contacts.clear();
+    for (dGeomID hand : {finger_geom_[0], finger_geom_[1], palm_geom_}) {
+      const int n = dCollide(hand, object_geom_, params_.max_contacts, &contacts_[0].geom,
+                             static_cast<int>(sizeof(dContact)));
+      for (int k = 0; k < n; ++k) {
+        const dReal* p = contacts_[static_cast<std::size_t>(k)].geom.pos;
+        trace.contacts.push_back(T * Eigen::Vector3d(p[0], p[1], p[2]));
+      }
+    }
+  }
+
+  SimulatorParams params_;
+  dWorldID world_ = nullptr;
+  dThreadingImplementationID threading_ = nullptr;
+  dJointGroupID contact_group_ = nullptr;
+  dGeomID palm_geom_ = nullptr;
+  std::array<dGeomID, 2> finger_geom_{nullptr, nullptr};
+  std::array<dBodyID, 2> finger_body_{nullptr, nullptr};
+  std::array<dJointID, 2> slider_{nullptr, nullptr};
+  dBodyID object_body_ = nullptr;
+  dGeomID object_geom_ = nullptr;
+  dTriMeshDataID trimesh_data_ = nullptr;
+  std::shared_ptr<const detail::ObjectData> cached_;
+  std::vector<dContact> contacts_;
+  std::uint32_t steps_ = 0;
+  std::array<int, 2> last_contacts_{0, 0};
+  std::array<Eigen::Vector3d, 64> history_{};
+};
+
+static_assert(GraspSimulator<OdeGraspSimulator>, "OdeGraspSimulator must model GraspSimulator");
+
+}  // namespace afford::ode

@@ -1,0 +1,48 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// Process- and thread-level set-up of the Open Dynamics Engine (0.16):
+/// dInitODE2 once per process, dAllocateODEDataForThread once per thread
+/// (see <ode/odeinit.h>). Every ODE user in examples/ode_sim calls
+/// ensure_ode_thread() before touching ODE on a thread; it is cheap after the
+/// first call (a thread_local flag).
+#pragma once
+
+#include <ode/ode.h>
+
+#include <cstdarg>
+#include <mutex>
+
+#include "afford/core/error.hpp"
+
+namespace afford::ode {
+
+namespace detail {
+/// ODE prints messages (not errors) through this handler; we silence them:
+/// the library never prints, outcomes are data.
+inline void silent_message_handler(int /*errnum*/, const char* /*msg*/, va_list /*ap*/) {}
+}  // namespace detail
+
+/// Initialises ODE for the process (once, thread-safe) and allocates ODE's
+/// per-thread data for the calling thread (once per thread), including the
+/// collision data the trimesh collider needs. ODE is never closed: its data
+/// lives until the process ends (automatic per-thread clean-up is on, so a
+/// thread's data is released when the thread exits).
+/// @throws afford::invalid_argument (should not happen) if ODE refuses.
+inline void ensure_ode_thread() {
+  static std::once_flag once;
+  static bool ok = false;
+  std::call_once(once, [] {
+    ok = dInitODE2(0) != 0;
+    if (ok) dSetMessageHandler(&detail::silent_message_handler);
+  });
+  if (!ok) throw invalid_argument("ODE: dInitODE2 failed");
+  thread_local bool allocated = false;
+  if (!allocated) {
+    if (dAllocateODEDataForThread(dAllocateMaskAll) == 0) {
+      throw invalid_argument("ODE: dAllocateODEDataForThread failed");
+    }
+    allocated = true;
+  }
+}
+
+}  // namespace afford::ode

@@ -1,0 +1,593 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// Internal: the counting index behind the neighbourhood analysis. A KD-tree
+/// over the linear dimensions (x, y, z and the relation parameters, azimuths
+/// raw in (−π, π]) whose nodes also carry a rotation ball (a mean unit
+/// quaternion and an angular radius) and per-node sums of the aggregated
+/// values (E, and P for databases). Queries travel in blocks (one leaf of
+/// queries at a time, or a single query); a reference node is pruned when
+/// the block's and node's bounds prove no pair can be neighbours, accepted
+/// whole when they prove every pair is, and only otherwise opened; in leaves
+/// the exact predicate is evaluated on the raw doubles. No stability promise.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <numeric>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "afford/core/angles.hpp"
+#include "afford/core/concepts.hpp"
+#include "afford/core/parallel.hpp"
+
+namespace afford::detail {
+
+/// Thresholds prepared for one search: linear components, the rotation
+/// threshold and the cosines that decide most rotation tests without acos.
+template <std::size_t L>
+struct SearchThresholds {
+  std::array<double, L> linear{};
+  double rotation = 0.0;
+  /// |dot| > cos_in  ⇒ θ < t for sure; |dot| < cos_out ⇒ θ ≥ t for sure.
+  double cos_in = -1.0;
+  double cos_out = -2.0;
+  bool match_kind = true;
+
+  void set_rotation(double t) {
+    rotation = t;
+    if (t > pi) {  // θ ≤ π < t: every pair passes
+      cos_in = -1.0;
+      cos_out = -2.0;
+    } else {
+      const double c = std::cos(0.5 * t);
+      cos_in = c + 1e-9;
+      cos_out = c - 1e-9;
+    }
+  }
+};
+
+/// The exact rotation predicate of eq. 12 on raw quaternion components,
+/// the reference expression and evaluation order.
+inline bool rotation_within(double dot, double t) {
+  return 2.0 * std::acos(std::fmin(1.0, std::fabs(dot))) < t;
+}
+
+/// Angle bound between two unit quaternions from |⟨a, b⟩| (accurate to ~1e-7
+/// near 0, which the callers' margins absorb).
+inline double ball_angle(double abs_dot) { return 2.0 * std::acos(std::fmin(1.0, abs_dot)); }
+
+/// Counting KD-tree. @tparam R relation type (gives the parameter kinds),
+/// @tparam V number of aggregated values per point (1: E; 2: E and P).
+template <FeatureRelation R, std::size_t V>
+class AggregateTree {
+ public:
+  static constexpr std::size_t K = relation_traits<R>::parameter_count;
+  static constexpr std::size_t L = 3 + K;  ///< linear dims: x, y, z, parameters
+
+  static constexpr bool wrapped(std::size_t d) {
+    return d >= 3 && relation_traits<R>::parameter_kinds[d - 3] == ParameterKind::azimuth;
+  }
+
+  struct Node {
+    std::array<double, L> lo{};
+    std::array<double, L> hi{};
+    std::array<double, 4> qmean{1.0, 0.0, 0.0, 0.0};  ///< unit, w x y z
+    double qradius = 0.0;                             ///< max angle point→qmean (bound)
+    std::array<double, V> sum{};
+    std::uint32_t begin = 0;
+    std::uint32_t end = 0;
+    std::uint32_t left = 0;  ///< 0: leaf (node 0 is a root, never a child)
+    std::uint32_t right = 0;
+    int kind = 0;
+  };
+
+  /// Points in tree order (structure of arrays).
+  std::array<std::vector<double>, L> lin;
+  std::array<std::vector<double>, 4> quat;  ///< raw w, x, y, z
+  std::array<std::vector<double>, V> value;
+  std::vector<int> kinds;
+  std::vector<std::uint32_t> order;  ///< tree position → original index
+  std::vector<Node> nodes;
+  std::vector<std::pair<int, std::uint32_t>> roots;  ///< (kind, root node), sorted by kind
+  /// Largest | |q| − 1 | over the points: widens the rotation bounds.
+  double quat_norm_error = 0.0;
+
+  /// Builds the tree. @p get(i, lin_out, quat_out, values_out, kind_out) fills
+  /// point i. @p scale: per linear dim a threshold used to normalise spreads
+  /// when choosing split dims (and the rotation threshold).
+  template <class Get>
+  void build(std::size_t n, Get&& get, const std::array<double, L>& scale, double rotation_scale,
+             std::size_t leaf_size) {
+    leaf_ = std::max<std::size_t>(leaf_size, 1);
+    for (auto& v : lin) v.resize(n);
+    for (auto& v : quat) v.resize(n);
+    for (auto& v : value) v.resize(n);
+    kinds.resize(n);
+    order.resize(n);
+    {
+      std::array<double, L> l{};
+      std::array<double, 4> q{};
+      std::array<double, V> val{};
+      int kd = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        get(i, l, q, val, kd);
+        for (std::size_t d = 0; d < L; ++d) lin[d][i] = l[d];
+        for (std::size_t c = 0; c < 4; ++c) quat[c][i] = q[c];
+        for (std::size_t c = 0; c < V; ++c) value[c][i] = val[c];
+        kinds[i] = kd;
+        const double nrm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+        quat_norm_error = std::max(quat_norm_error, std::fabs(nrm - 1.0));
+      }
+    }
+    for (std::size_t d = 0; d < L; ++d) inv_scale_[d] = spread_weight(scale[d]);
+    inv_rot_scale_ = rotation_scale > pi ? 0.0 : spread_weight(rotation_scale);
+    // Sort by kind (stable), then one subtree per kind.
+    std::iota(order.begin(), order.end(), 0U);
+    std::vector<std::uint32_t> perm(n);
+    std::iota(perm.begin(), perm.end(), 0U);
+    std::stable_sort(perm.begin(), perm.end(),
+                     [&](std::uint32_t a, std::uint32_t b) { return kinds[a] < kinds[b]; });
+    permute(perm);
+    nodes.clear();
+    roots.clear();
+    if (n == 0) return;
+    nodes.reserve(4 * (n / leaf_ + 1) + 4 * 8);
+    std::size_t b = 0;
+    while (b < n) {
+      std::size_t e = b;
+      while (e < n && kinds[e] == kinds[b]) ++e;
+      roots.emplace_back(kinds[b], static_cast<std::uint32_t>(nodes.size()));
+      nodes.emplace_back();
+      build_node(static_cast<std::uint32_t>(nodes.size() - 1), b, e, unit_quat(b));
+      b = e;
+    }
+    // Node bounds were computed on the permuted arrays; `order` maps back.
+  }
+
+  [[nodiscard]] std::size_t size() const { return order.size(); }
+
+  /// The root of kind @p k, or UINT32_MAX.
+  [[nodiscard]] std::uint32_t root_of(int k) const {
+    const auto it = std::lower_bound(roots.begin(), roots.end(), k,
+                                     [](const auto& r, int kk) { return r.first < kk; });
+    if (it == roots.end() || it->first != k) return std::numeric_limits<std::uint32_t>::max();
+    return it->second;
+  }
+
+  /// Error margin of rotation bounds for queries whose quaternion norms are
+  /// off by at most @p query_norm_error.
+  [[nodiscard]] double rotation_margin(double query_norm_error) const {
+    const double e = std::max(quat_norm_error, query_norm_error);
+    return pi * std::sqrt(2.1 * e + 1e-14) + 1e-6;
+  }
+
+  /// A block of queries: points in SoA plus their bounds.
+  struct Block {
+    std::size_t count = 0;
+    std::array<const double*, L> lin{};
+    std::array<const double*, 4> quat{};
+    std::array<double, L> lo{};
+    std::array<double, L> hi{};
+    std::array<double, 4> qmean{1.0, 0.0, 0.0, 0.0};
+    double qradius = 0.0;
+    int kind = 0;
+  };
+
+  /// Per-query accumulators of a block.
+  struct Accumulator {
+    std::vector<std::uint32_t> count;
+    std::vector<std::array<double, V>> sum;
+    void reset(std::size_t m) {
+      count.assign(m, 0);
+      sum.assign(m, std::array<double, V>{});
+    }
+  };
+
+  /// Counts, for every query of @p blk, the points within thresholds and
+  /// sums their values, visiting nodes in a fixed order (deterministic sums).
+  void count_block(const Block& blk, const SearchThresholds<L>& t, double margin,
+                   Accumulator& acc, std::vector<std::uint32_t>& stack) const {
+    acc.reset(blk.count);
+    if (blk.count == 0) return;
+    stack.clear();
+    push_roots(blk.kind, t.match_kind, stack);
+    while (!stack.empty()) {
+      const std::uint32_t ni = stack.back();
+      stack.pop_back();
+      const Node& nd = nodes[ni];
+      const int cls = classify(blk, nd, t, margin);
+      if (cls < 0) continue;
+      if (cls > 0) {
+        const auto c = nd.end - nd.begin;
+        for (std::size_t q = 0; q < blk.count; ++q) {
+          acc.count[q] += c;
+          for (std::size_t v = 0; v < V; ++v) acc.sum[q][v] += nd.sum[v];
+        }
+        continue;
+      }
+      if (nd.left == 0) {
+        leaf_pairs(blk, nd, t, acc);
+      } else {
+        stack.push_back(nd.right);  // left is popped first
+        stack.push_back(nd.left);
+      }
+    }
+  }
+
+  /// Calls fn(tree_position) for every point within thresholds of query
+  /// block @p blk (count 1), in tree order per node visit.
+  template <class Fn>
+  void for_each_within(const Block& blk, const SearchThresholds<L>& t, double margin,
+                       Fn&& fn) const {
+    std::vector<std::uint32_t> stack;
+    push_roots(blk.kind, t.match_kind, stack);
+    while (!stack.empty()) {
+      const std::uint32_t ni = stack.back();
+      stack.pop_back();
+      const Node& nd = nodes[ni];
+      const int cls = classify(blk, nd, t, margin);
+      if (cls < 0) continue;
+      if (cls > 0) {
+        for (std::uint32_t i = nd.begin; i < nd.end; ++i) fn(i);
+        continue;
+      }
+      if (nd.left == 0) {
+        for (std::uint32_t i = nd.begin; i < nd.end; ++i) {
+          if (point_within(blk, 0, i, t)) fn(i);
+        }
+      } else {
+        stack.push_back(nd.right);
+        stack.push_back(nd.left);
+      }
+    }
+  }
+
+  /// Block made of tree positions [begin, end) with the bounds of node @p nd
+  /// (a leaf or a small subtree of this tree).
+  [[nodiscard]] Block block_of(const Node& nd) const {
+    Block b;
+    b.count = nd.end - nd.begin;
+    for (std::size_t d = 0; d < L; ++d) b.lin[d] = lin[d].data() + nd.begin;
+    for (std::size_t c = 0; c < 4; ++c) b.quat[c] = quat[c].data() + nd.begin;
+    b.lo = nd.lo;
+    b.hi = nd.hi;
+    b.qmean = nd.qmean;
+    b.qradius = nd.qradius;
+    b.kind = nd.kind;
+    return b;
+  }
+
+  /// Indices of the nodes that form the query blocks: the highest nodes with
+  /// at most @p block_size points (leaves at the latest), in tree order.
+  [[nodiscard]] std::vector<std::uint32_t> blocks(std::size_t block_size) const {
+    std::vector<std::uint32_t> out;
+    std::vector<std::uint32_t> stack;
+    for (auto it = roots.rbegin(); it != roots.rend(); ++it) stack.push_back(it->second);
+    while (!stack.empty()) {
+      const std::uint32_t ni = stack.back();
+      stack.pop_back();
+      const Node& nd = nodes[ni];
+      if (nd.left == 0 || nd.end - nd.begin <= block_size) {
+        out.push_back(ni);
+      } else {
+        stack.push_back(nd.right);
+        stack.push_back(nd.left);
+      }
+    }
+    return out;
+  }
+
+ private:
+  std::size_t leaf_ = 16;
+  std::array<double, L> inv_scale_{};
+  double inv_rot_scale_ = 0.0;
+
+  static double spread_weight(double s) {
+    if (!(s > 0.0) || std::isinf(s)) return 0.0;
+    return 1.0 / s;
+  }
+
+  void push_roots(int kind, bool match_kind, std::vector<std::uint32_t>& stack) const {
+    if (match_kind) {
+      const std::uint32_t r = root_of(kind);
+      if (r != std::numeric_limits<std::uint32_t>::max()) stack.push_back(r);
+    } else {
+      for (auto it = roots.rbegin(); it != roots.rend(); ++it) stack.push_back(it->second);
+    }
+  }
+
+  void permute(const std::vector<std::uint32_t>& perm) {
+    const std::size_t n = perm.size();
+    std::vector<double> tmp(n);
+    auto apply = [&](std::vector<double>& v) {
+      for (std::size_t i = 0; i < n; ++i) tmp[i] = v[perm[i]];
+      v.swap(tmp);
+    };
+    for (auto& v : lin) apply(v);
+    for (auto& v : quat) apply(v);
+    for (auto& v : value) apply(v);
+    std::vector<int> k2(n);
+    std::vector<std::uint32_t> o2(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      k2[i] = kinds[perm[i]];
+      o2[i] = order[perm[i]];
+    }
+    kinds.swap(k2);
+    order.swap(o2);
+  }
+
+  /// Normalised quaternion of point i (w, x, y, z).
+  [[nodiscard]] std::array<double, 4> unit_quat(std::size_t i) const {
+    std::array<double, 4> q{quat[0][i], quat[1][i], quat[2][i], quat[3][i]};
+    const double nrm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    if (nrm > 0.0) {
+      for (double& c : q) c /= nrm;
+    }
+    return q;
+  }
+
+  /// Bounds (box, ball, sums) of points [b, e) into node @p nd.
+  void compute_bounds(Node& nd, std::size_t b, std::size_t e,
+                      const std::array<double, 4>& ref) const {
+    for (std::size_t d = 0; d < L; ++d) {
+      const auto first = lin[d].begin() + static_cast<std::ptrdiff_t>(b);
+      const auto last = lin[d].begin() + static_cast<std::ptrdiff_t>(e);
+      const auto mm = std::minmax_element(first, last);
+      nd.lo[d] = *mm.first;
+      nd.hi[d] = *mm.second;
+    }
+    nd.sum = {};
+    for (std::size_t v = 0; v < V; ++v) {
+      double s = 0.0;
+      for (std::size_t i = b; i < e; ++i) s += value[v][i];
+      nd.sum[v] = s;
+    }
+    // Mean of the sign-aligned unit quaternions (aligned to ref), then radius.
+    std::array<double, 4> m{0.0, 0.0, 0.0, 0.0};
+    for (std::size_t i = b; i < e; ++i) {
+      const auto q = unit_quat(i);
+      const double dot = q[0] * ref[0] + q[1] * ref[1] + q[2] * ref[2] + q[3] * ref[3];
+      const double s = dot < 0.0 ? -1.0 : 1.0;
+      for (std::size_t c = 0; c < 4; ++c) m[c] += s * q[c];
+    }
+    double mn = std::sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2] + m[3] * m[3]);
+    if (!(mn > 1e-12)) {
+      m = ref;
+      mn = 1.0;
+    }
+    for (double& c : m) c /= mn;
+    double min_dot = 1.0;
+    for (std::size_t i = b; i < e; ++i) {
+      const auto q = unit_quat(i);
+      min_dot = std::min(min_dot,
+                         std::fabs(q[0] * m[0] + q[1] * m[1] + q[2] * m[2] + q[3] * m[3]));
+    }
+    nd.qmean = m;
+    nd.qradius = ball_angle(min_dot) + 1e-7;
+  }
+
+  void build_node(std::uint32_t ni, std::size_t b, std::size_t e,
+                  const std::array<double, 4>& ref) {
+    {
+      Node& nd = nodes[ni];
+      nd.begin = static_cast<std::uint32_t>(b);
+      nd.end = static_cast<std::uint32_t>(e);
+      nd.kind = kinds[b];
+    }
+    compute_bounds(nodes[ni], b, e, ref);
+    if (e - b <= leaf_) return;
+    // Split dim: the largest spread relative to its threshold.
+    const Node nd = nodes[ni];  // a copy: nodes grows below
+    std::size_t best = L;       // L = rotation
+    double best_spread = 2.0 * nd.qradius * inv_rot_scale_;
+    for (std::size_t d = 0; d < L; ++d) {
+      const double s = (nd.hi[d] - nd.lo[d]) * inv_scale_[d];
+      if (s > best_spread) {
+        best_spread = s;
+        best = d;
+      }
+    }
+    if (!(best_spread > 0.0)) return;  // all points alike: keep a leaf
+    const std::size_t mid = b + (e - b) / 2;
+    std::vector<std::uint32_t> perm(e - b);
+    std::iota(perm.begin(), perm.end(), static_cast<std::uint32_t>(b));
+    if (best < L) {
+      const std::vector<double>& key = lin[best];
+      std::nth_element(perm.begin(), perm.begin() + static_cast<std::ptrdiff_t>(mid - b),
+                       perm.end(), [&](std::uint32_t x, std::uint32_t y) {
+                         return key[x] < key[y] || (key[x] == key[y] && x < y);
+                       });
+    } else {
+      // Rotation split: two far-apart pivots, points go to the nearer one.
+      const std::array<double, 4> m = nd.qmean;
+      auto absdot = [&](std::size_t i, const std::array<double, 4>& p) {
+        const auto q = unit_quat(i);
+        return std::fabs(q[0] * p[0] + q[1] * p[1] + q[2] * p[2] + q[3] * p[3]);
+      };
+      std::size_t p1 = b;
+      double worst = 2.0;
+      for (std::size_t i = b; i < e; ++i) {
+        const double a = absdot(i, m);
+        if (a < worst) {
+          worst = a;
+          p1 = i;
+        }
+      }
+      const auto q1 = unit_quat(p1);
+      std::size_t p2 = b;
+      worst = 2.0;
+      for (std::size_t i = b; i < e; ++i) {
+        const double a = absdot(i, q1);
+        if (a < worst) {
+          worst = a;
+          p2 = i;
+        }
+      }
+      const auto q2 = unit_quat(p2);
+      std::vector<double> key(e - b);
+      for (std::size_t i = b; i < e; ++i) key[i - b] = absdot(i, q2) - absdot(i, q1);
+      std::nth_element(perm.begin(), perm.begin() + static_cast<std::ptrdiff_t>(mid - b),
+                       perm.end(), [&](std::uint32_t x, std::uint32_t y) {
+                         const double kx = key[x - b];
+                         const double ky = key[y - b];
+                         return kx < ky || (kx == ky && x < y);
+                       });
+    }
+    permute_range(perm, b);
+    const auto left = static_cast<std::uint32_t>(nodes.size());
+    nodes.emplace_back();
+    const auto right = static_cast<std::uint32_t>(nodes.size());
+    nodes.emplace_back();
+    nodes[ni].left = left;
+    nodes[ni].right = right;
+    build_node(left, b, mid, nd.qmean);
+    build_node(right, mid, e, nd.qmean);
+  }
+
+  /// Reorders positions [b, b + perm.size()) so that new position b + j holds old perm[j].
+  void permute_range(const std::vector<std::uint32_t>& perm, std::size_t b) {
+    const std::size_t m = perm.size();
+    std::vector<double> tmp(m);
+    auto apply = [&](std::vector<double>& v) {
+      for (std::size_t j = 0; j < m; ++j) tmp[j] = v[perm[j]];
+      std::copy(tmp.begin(), tmp.end(), v.begin() + static_cast<std::ptrdiff_t>(b));
+    };
+    for (auto& v : lin) apply(v);
+    for (auto& v : quat) apply(v);
+    for (auto& v : value) apply(v);
+    std::vector<std::uint32_t> o(m);
+    std::vector<int> k(m);
+    for (std::size_t j = 0; j < m; ++j) {
+      o[j] = order[perm[j]];
+      k[j] = kinds[perm[j]];
+    }
+    std::copy(o.begin(), o.end(), order.begin() + static_cast<std::ptrdiff_t>(b));
+    std::copy(k.begin(), k.end(), kinds.begin() + static_cast<std::ptrdiff_t>(b));
+  }
+
+  /// −1: no pair of (block, node) can be neighbours; +1: every pair is;
+  /// 0: undecided. Bounds are conservative in floating point: rounding of
+  /// x − y is monotone, so box bounds use the exact reference operations.
+  [[nodiscard]] int classify(const Block& blk, const Node& nd, const SearchThresholds<L>& t,
+                             double margin) const {
+    bool all_in = true;
+    for (std::size_t d = 0; d < L; ++d) {
+      const double td = t.linear[d];
+      const double g1 = nd.lo[d] - blk.hi[d];
+      const double g2 = blk.lo[d] - nd.hi[d];
+      const double dmin = std::max(0.0, std::max(g1, g2));
+      const double dmax = std::max(blk.hi[d] - nd.lo[d], nd.hi[d] - blk.lo[d]);
+      double lower = dmin;
+      double upper = dmax;
+      if (wrapped(d)) {
+        lower = std::min(std::fmin(dmin, two_pi - dmin), std::fmin(dmax, two_pi - dmax));
+        upper = dmax <= pi ? dmax : (dmin >= pi ? two_pi - dmin : pi);
+      }
+      if (!(lower < td)) return -1;
+      if (!(upper < td)) all_in = false;
+    }
+    if (t.rotation <= pi) {
+      const double dot = blk.qmean[0] * nd.qmean[0] + blk.qmean[1] * nd.qmean[1] +
+                         blk.qmean[2] * nd.qmean[2] + blk.qmean[3] * nd.qmean[3];
+      const double centre = ball_angle(std::fabs(dot));
+      const double reach = blk.qradius + nd.qradius + margin;
+      if (!(centre - reach < t.rotation)) return -1;
+      if (!(centre + reach < t.rotation)) all_in = false;
+    }
+    return all_in ? 1 : 0;
+  }
+
+  /// The exact predicate between query q of @p blk and tree position i.
+  [[nodiscard]] bool point_within(const Block& blk, std::size_t q, std::size_t i,
+                                  const SearchThresholds<L>& t) const {
+    for (std::size_t d = 0; d < L; ++d) {
+      double dd = std::fabs(lin[d][i] - blk.lin[d][q]);
+      if (wrapped(d)) dd = std::fmin(dd, two_pi - dd);
+      if (!(dd < t.linear[d])) return false;
+    }
+    if (t.rotation > pi) return true;
+    const double dot = quat[0][i] * blk.quat[0][q] + quat[1][i] * blk.quat[1][q] +
+                       quat[2][i] * blk.quat[2][q] + quat[3][i] * blk.quat[3][q];
+    return rotation_within(dot, t.rotation);
+  }
+
+  /// All (query, point) pairs of a block and a leaf. The loop is branch-free
+  /// (the compiler vectorises it): linear components exactly as the
+  /// reference (fmin(d, 2π − d) < t ⇔ d < t or 2π − d < t), the rotation by
+  /// the cosine bounds; pairs within 1e-9 of the rotation threshold are
+  /// counted apart and decided by the exact expression.
+  void leaf_pairs(const Block& blk, const Node& nd, const SearchThresholds<L>& t,
+                  Accumulator& acc) const {
+    const std::size_t b = nd.begin;
+    const std::size_t n = nd.end - nd.begin;
+    std::array<const double*, L> pl{};
+    for (std::size_t d = 0; d < L; ++d) pl[d] = lin[d].data() + b;
+    const double* pw = quat[0].data() + b;
+    const double* px = quat[1].data() + b;
+    const double* py = quat[2].data() + b;
+    const double* pz = quat[3].data() + b;
+    std::array<const double*, V> pv{};
+    for (std::size_t v = 0; v < V; ++v) pv[v] = value[v].data() + b;
+    const double cos_in = t.cos_in;
+    const double cos_out = t.cos_out;
+    for (std::size_t q = 0; q < blk.count; ++q) {
+      std::array<double, L> ql{};
+      for (std::size_t d = 0; d < L; ++d) ql[d] = blk.lin[d][q];
+      const double qw = blk.quat[0][q];
+      const double qx = blk.quat[1][q];
+      const double qy = blk.quat[2][q];
+      const double qz = blk.quat[3][q];
+      std::uint32_t cnt = 0;
+      std::uint32_t amb = 0;
+      std::array<double, V> s{};
+      for (std::size_t i = 0; i < n; ++i) {
+        unsigned ok = 1U;
+        for_each_dim([&](auto dc) {
+          constexpr std::size_t d = decltype(dc)::value;
+          const double dd = std::fabs(pl[d][i] - ql[d]);
+          if constexpr (wrapped(d)) {
+            ok &= static_cast<unsigned>(dd < t.linear[d]) |
+                  static_cast<unsigned>(two_pi - dd < t.linear[d]);
+          } else {
+            ok &= static_cast<unsigned>(dd < t.linear[d]);
+          }
+        });
+        const double dot = pw[i] * qw + px[i] * qx + py[i] * qy + pz[i] * qz;
+        const double a = std::fabs(dot);
+        const unsigned in = ok & static_cast<unsigned>(a > cos_in);
+        amb += ok & static_cast<unsigned>(a >= cos_out) & static_cast<unsigned>(!(a > cos_in));
+        cnt += in;
+        for (std::size_t v = 0; v < V; ++v) s[v] += in ? pv[v][i] : 0.0;
+      }
+      if (amb != 0) {  // the rare pairs at the rotation threshold: decide exactly
+        for (std::size_t i = 0; i < n; ++i) {
+          const double dot = pw[i] * qw + px[i] * qx + py[i] * qy + pz[i] * qz;
+          const double a = std::fabs(dot);
+          if (a > cos_in || a < cos_out) continue;
+          if (!point_within(blk, q, b + i, t)) continue;
+          ++cnt;
+          for (std::size_t v = 0; v < V; ++v) s[v] += pv[v][i];
+        }
+      }
+      acc.count[q] += cnt;
+      for (std::size_t v = 0; v < V; ++v) acc.sum[q][v] += s[v];
+    }
+  }
+
+  template <class F, std::size_t... D>
+  static void for_each_dim_impl(F&& f, std::index_sequence<D...> /*unused*/) {
+    (f(std::integral_constant<std::size_t, D>{}), ...);
+  }
+  template <class F>
+  static void for_each_dim(F&& f) {
+    for_each_dim_impl(f, std::make_index_sequence<L>{});
+  }
+};
+
+}  // namespace afford::detail

@@ -1,0 +1,311 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// Sub-features (paper §3.1, DESIGN.md §3): the voxel-downsampled cloud, each
+/// voxel centroid with a PCA normal over its neighbourhood, oriented towards
+/// the sensor that saw it, and a planarity measure. Surflings Πσ are built
+/// from σ sub-features (perception/surflings.hpp); boundary detection
+/// (perception/boundary.hpp) fills the boundary fields.
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numeric>
+#include <string>
+#include <vector>
+
+#include "afford/core/error.hpp"
+#include "afford/core/parallel.hpp"
+#include "afford/geometry/kdtree.hpp"
+#include "afford/geometry/point_cloud.hpp"
+#include "afford/perception/detail/pca.hpp"
+
+namespace afford {
+
+/// How sub-feature normals (whose PCA axis has no sign) are oriented.
+enum class NormalOrientation : std::uint8_t {
+  automatic,      ///< input normals if the cloud has them, else sensor, else centroid
+  input_normals,  ///< agree with the mean input normal of the voxel's points
+  sensor,         ///< point towards cloud.sensor_origins[sensor_id] (DESIGN.md §3)
+  centroid,       ///< point away from the cloud's centroid (convex objects only)
+};
+
+/// Parameters of extract_subfeatures(). Lengths in metres.
+struct SubFeatureParams {
+  /// Voxel edge for downsampling (default 5 mm, DESIGN.md §3); 0 keeps every
+  /// point as its own sub-feature.
+  double voxel_size = 0.005;
+  /// Radius of the PCA neighbourhood for normals; 0 = 1.5 × voxel_size
+  /// (small, so normals near a fold are smeared little and creases stay sharp).
+  double normal_radius = 0.0;
+  /// When the radius holds fewer than min_normal_neighbours sub-features (or
+  /// both voxel_size and normal_radius are 0), the normal uses this many
+  /// nearest sub-features instead.
+  std::size_t normal_neighbours = 12;
+  /// Minimum neighbourhood size for a radius-based normal (≥ 3).
+  std::size_t min_normal_neighbours = 6;
+  /// Normal orientation rule.
+  NormalOrientation orientation = NormalOrientation::automatic;
+  /// Split a voxel whose points face opposite sides (input normals, or the
+  /// directions to their sensors, more than ~120° apart) into one
+  /// sub-feature per side, so the two faces of a wall thinner than a voxel
+  /// (a cup's wall) are not averaged into one.
+  bool split_voxel_sides = true;
+  /// Threads for the per-sub-feature work (0 = all cores). Results do not
+  /// depend on it.
+  unsigned threads = 0;
+};
+
+/// One sub-feature: a voxel centroid with an oriented PCA normal.
+/// Invariant: normal is a unit vector; boundary_direction is a unit vector
+/// orthogonal to normal when boundary is true and zero otherwise.
+struct SubFeature {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< voxel centroid (m)
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();   ///< oriented unit normal
+  std::uint32_t point_count = 0;  ///< cloud points in the voxel
+  std::int32_t sensor_id = -1;    ///< majority sensor of the voxel, −1 when unknown
+  std::uint32_t neighbour_count = 0;  ///< sub-features in the normal's PCA neighbourhood
+  /// Planarity (λ1 − λ0) / λ2 of the neighbourhood (eigenvalues ascending):
+  /// ≈ 1 on a plane, → 0 on a line or an isotropic blob; a quality measure.
+  double planarity = 0.0;
+  /// Surface variation λ0 / (λ0 + λ1 + λ2) ∈ [0, 1/3]: 0 on a plane, large at
+  /// creases, corners and in noise.
+  double surface_variation = 0.0;
+
+  // ---- filled by detect_boundaries() (perception/boundary.hpp) ----------
+  bool boundary = false;       ///< open_boundary || crease
+  bool open_boundary = false;  ///< criterion (a): angular gap > threshold
+  bool crease = false;         ///< criterion (b): neighbours' normals turn away
+  Eigen::Vector3d boundary_direction = Eigen::Vector3d::Zero();  ///< unit, tangent, to the gap/crease
+  double largest_gap = 0.0;    ///< largest angular gap of the projected neighbours (rad)
+  double crease_angle = 0.0;   ///< robust largest normal deviation of the neighbours (rad)
+};
+
+/// Sub-features with a KD-tree over their positions (tree index = feature index)
+/// and the sampling scale of the set.
+struct SubFeatureSet {
+  std::vector<SubFeature> features;
+  KdTree3 tree;           ///< over features[i].position
+  /// Sampling scale (m): max(voxel size, median nearest-neighbour distance).
+  double spacing = 0.0;
+  [[nodiscard]] std::size_t size() const { return features.size(); }
+  [[nodiscard]] bool empty() const { return features.empty(); }
+};
+
+namespace detail {
+
+/// Median distance from each point to its nearest other point (0 for < 2 points).
+inline double median_nn_distance(const KdTree3& tree) {
+  const auto& pts = tree.points();
+  if (pts.size() < 2) return 0.0;
+  std::vector<double> d(pts.size());
+  std::vector<Neighbour> nb;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    tree.knn(pts[i], 2, nb);
+    d[i] = nb.size() > 1 ? std::sqrt(nb[1].distance_sq) : 0.0;
+  }
+  auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
+  std::nth_element(d.begin(), mid, d.end());
+  return *mid;
+}
+
+}  // namespace detail
+
+/// Extracts sub-features from a point cloud (DESIGN.md §3).
+///
+/// Steps: (1) voxel downsampling — points are grouped by the voxel
+/// floor(p / voxel_size) and each group's centroid becomes a sub-feature
+/// (voxels in lexicographic key order, points within a voxel in input order,
+/// so the result does not depend on hash order); (2) the normal is the
+/// smallest principal axis of the sub-feature positions within normal_radius
+/// (k-nearest fallback); (3) the sign follows params.orientation. The
+/// boundary fields stay false/zero: call detect_boundaries() next.
+///
+/// Deterministic, and independent of params.threads.
+/// @param cloud the input cloud (validated: finite points, consistent sizes)
+/// @param params see SubFeatureParams
+/// @throws afford::invalid_argument for an invalid cloud or parameters, or an
+///         orientation rule the cloud cannot serve (sensor without origins,
+///         input_normals without normals).
+inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
+                                         const SubFeatureParams& params = {}) {
+  validate(cloud, "extract_subfeatures: cloud");
+  if (!(params.voxel_size >= 0.0) || !std::isfinite(params.voxel_size)) {
+    throw invalid_argument("extract_subfeatures: voxel_size must be finite and >= 0");
+  }
+  if (!(params.normal_radius >= 0.0) || !std::isfinite(params.normal_radius)) {
+    throw invalid_argument("extract_subfeatures: normal_radius must be finite and >= 0");
+  }
+  if (params.normal_neighbours < 3 || params.min_normal_neighbours < 3) {
+    throw invalid_argument("extract_subfeatures: normal_neighbours and min_normal_neighbours must be >= 3");
+  }
+  const bool sensors_known = cloud.has_sensor_ids() && !cloud.sensor_origins.empty();
+  NormalOrientation orient = params.orientation;
+  if (orient == NormalOrientation::automatic) {
+    orient = cloud.has_normals() ? NormalOrientation::input_normals
+             : sensors_known     ? NormalOrientation::sensor
+                                 : NormalOrientation::centroid;
+  }
+  if (orient == NormalOrientation::sensor && !sensors_known) {
+    throw invalid_argument("extract_subfeatures: sensor orientation needs sensor_ids and sensor_origins");
+  }
+  if (orient == NormalOrientation::input_normals && !cloud.has_normals()) {
+    throw invalid_argument("extract_subfeatures: input_normals orientation needs a cloud with normals");
+  }
+
+  SubFeatureSet set;
+  const std::size_t n = cloud.size();
+  if (n == 0) return set;
+
+  // ---- (1) voxel grouping -----------------------------------------------
+  std::vector<std::uint32_t> order(n);
+  std::iota(order.begin(), order.end(), 0U);
+  std::vector<std::array<std::int64_t, 3>> keys;
+  const double v = params.voxel_size;
+  if (v > 0.0) {
+    keys.resize(n);
+    constexpr double limit = 4.0e18;
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int k = 0; k < 3; ++k) {
+        const double q = std::floor(cloud.points[i][k] / v);
+        if (!(std::fabs(q) < limit)) {
+          throw invalid_argument("extract_subfeatures: point " + std::to_string(i) +
+                                 " is too far from the origin for voxel_size " + std::to_string(v));
+        }
+        keys[i][static_cast<std::size_t>(k)] = static_cast<std::int64_t>(q);
+      }
+    }
+    std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+      return keys[a] < keys[b] || (keys[a] == keys[b] && a < b);
+    });
+  }
+  // Group boundaries in `order`.
+  std::vector<std::size_t> starts;
+  starts.reserve(v > 0.0 ? n / 4 + 1 : n + 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i == 0 || v <= 0.0 || keys[order[i]] != keys[order[i - 1]]) starts.push_back(i);
+  }
+  starts.push_back(n);
+  const std::size_t groups = starts.size() - 1;
+  // Reference direction of a point for side splitting: its input normal, or
+  // the direction to the sensor that saw it.
+  const bool can_split = params.split_voxel_sides && (cloud.has_normals() || sensors_known);
+  auto side_of = [&](std::uint32_t p) -> Eigen::Vector3d {
+    if (cloud.has_normals()) return cloud.normals[p];
+    const std::uint16_t s = cloud.sensor_ids[p];
+    if (s >= cloud.sensor_origins.size()) return Eigen::Vector3d::Zero();
+    return (cloud.sensor_origins[s] - cloud.points[p]).normalized();
+  };
+  std::vector<Eigen::Vector3d> input_normal_sum;
+  std::vector<Eigen::Vector3d> positions;
+  positions.reserve(groups);
+  struct Cluster {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    Eigen::Vector3d side = Eigen::Vector3d::Zero();
+    Eigen::Vector3d normal_sum = Eigen::Vector3d::Zero();
+    std::uint32_t count = 0;
+    std::vector<std::uint32_t> votes;
+  };
+  std::vector<Cluster> clusters;
+  for (std::size_t g = 0; g < groups; ++g) {
+    clusters.clear();
+    for (std::size_t i = starts[g]; i < starts[g + 1]; ++i) {
+      const std::uint32_t p = order[i];
+      std::size_t c = 0;
+      if (can_split) {
+        const Eigen::Vector3d r = side_of(p);
+        // Join the first cluster facing the same side (angle below ~120°).
+        while (c < clusters.size() && !(r.dot(clusters[c].side) >
+                                        -0.5 * r.norm() * clusters[c].side.norm())) {
+          ++c;
+        }
+        if (c == clusters.size()) clusters.emplace_back();
+        clusters[c].side += r;
+      } else if (clusters.empty()) {
+        clusters.emplace_back();
+      }
+      Cluster& cl = clusters[c];
+      cl.sum += cloud.points[p];
+      ++cl.count;
+      if (cloud.has_normals()) cl.normal_sum += cloud.normals[p];
+      if (cloud.has_sensor_ids()) {
+        const std::uint16_t s = cloud.sensor_ids[p];
+        if (cl.votes.size() <= s) cl.votes.resize(std::size_t{s} + 1, 0);
+        ++cl.votes[s];
+      }
+    }
+    for (const Cluster& cl : clusters) {
+      SubFeature f;
+      f.point_count = cl.count;
+      f.position = cl.sum / static_cast<double>(cl.count);
+      // Majority sensor, ties to the lowest id.
+      std::uint32_t best = 0;
+      for (std::size_t s = 0; s < cl.votes.size(); ++s) {
+        if (cl.votes[s] > best) {
+          best = cl.votes[s];
+          f.sensor_id = static_cast<std::int32_t>(s);
+        }
+      }
+      positions.push_back(f.position);
+      set.features.push_back(f);
+      if (orient == NormalOrientation::input_normals) input_normal_sum.push_back(cl.normal_sum);
+    }
+  }
+  const std::size_t m = set.features.size();
+  set.tree = KdTree3(std::move(positions));
+  // The sampling scale: the voxel size, or the median nearest-neighbour
+  // distance when that is larger (a sparse cloud). Noise scatters voxel
+  // centroids off the surface and shrinks nearest-neighbour distances, so
+  // the voxel size is the steadier floor.
+  set.spacing = std::max(v, detail::median_nn_distance(set.tree));
+
+  // ---- (2) PCA normals, (3) orientation ----------------------------------
+  Eigen::Vector3d cloud_centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : cloud.points) cloud_centroid += p;
+  cloud_centroid /= static_cast<double>(n);
+  const double radius = params.normal_radius > 0.0 ? params.normal_radius : 1.5 * v;
+  const auto& pts = set.tree.points();
+  parallel_for(
+      m,
+      [&](std::size_t i) {
+        thread_local std::vector<Neighbour> nb;
+        SubFeature& f = set.features[i];
+        if (radius > 0.0) set.tree.radius(f.position, radius, nb);
+        if (radius <= 0.0 || nb.size() < params.min_normal_neighbours) {
+          set.tree.knn(f.position, params.normal_neighbours, nb);
+        }
+        f.neighbour_count = static_cast<std::uint32_t>(nb.size());
+        const detail::Pca pc =
+            detail::pca(nb.size(), [&](std::size_t k) -> const Eigen::Vector3d& {
+              return pts[nb[k].index];
+            });
+        const Eigen::Vector3d& ev = pc.eigenvalues;
+        Eigen::Vector3d normal = pc.eigenvectors.col(0);
+        if (nb.size() < 3 || !(ev(2) > 0.0) || !normal.allFinite()) {
+          normal = Eigen::Vector3d::UnitZ();  // isolated point: no shape information
+          f.planarity = 0.0;
+          f.surface_variation = 1.0 / 3.0;
+        } else {
+          f.planarity = (ev(1) - ev(0)) / ev(2);
+          f.surface_variation = ev(0) / ev.sum();
+        }
+        normal.normalize();
+        // Orientation.
+        Eigen::Vector3d ref = Eigen::Vector3d::Zero();
+        if (orient == NormalOrientation::input_normals) ref = input_normal_sum[i];
+        if (orient == NormalOrientation::sensor && f.sensor_id >= 0 &&
+            static_cast<std::size_t>(f.sensor_id) < cloud.sensor_origins.size()) {
+          ref = cloud.sensor_origins[static_cast<std::size_t>(f.sensor_id)] - f.position;
+        }
+        if (!(ref.squaredNorm() > 0.0)) ref = f.position - cloud_centroid;
+        if (normal.dot(ref) < 0.0) normal = -normal;
+        f.normal = normal;
+      },
+      params.threads, 64);
+  return set;
+}
+
+}  // namespace afford

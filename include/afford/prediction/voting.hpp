@@ -1,0 +1,198 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// The voting scheme of the paper's §4.3.2 (Alg. 3): the candidate actions
+/// of a novel object are combined with its feature relations as in Alg. 1,
+/// but each particle remembers its origin candidate; each particle's
+/// neighbourhood in the learned database gives P_k (eq. 9), and each
+/// candidate receives the mean P_k of its particles that found neighbours.
+/// A candidate none of whose particles found a neighbour has no prediction.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <concepts>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "afford/core/concepts.hpp"
+#include "afford/core/error.hpp"
+#include "afford/core/parallel.hpp"
+#include "afford/core/pose.hpp"
+#include "afford/core/random.hpp"
+#include "afford/learning/particle.hpp"
+
+namespace afford {
+
+/// What voting needs of a database: the neighbourhood A_k of a query
+/// particle (eq. 7) as {s_k, P_k} (eq. 8–9), with P_k NaN when s_k = 0.
+/// The ActionPerceptionDB of learning/ models it.
+template <class DB, class R, class A>
+concept VotingDatabase = FeatureRelation<R> && Action<A> &&
+    requires(const DB& db, const Particle<R, A>& p) {
+  { db.query(p) } -> std::convertible_to<Neighbourhood>;
+};
+
+/// Parameters of vote().
+///
+/// Combination (Alg. 3, line 3): for each candidate, up to
+/// @ref particles_per_candidate relations are drawn at random (without
+/// replacement) among those whose origin lies within @ref locality_radius of
+/// the candidate's position, the locality rule of Alg. 1 in learning
+/// (DESIGN.md §5). Drawing per candidate rather than N particles over all
+/// pairs gives every candidate the same number of chances to be voted for,
+/// and makes the draw for candidate l depend on (seed, object, l) only.
+struct VotingParams {
+  std::size_t particles_per_candidate = 16;  ///< particles combined per candidate
+  double locality_radius = 0.12;             ///< r_loc, m (same as learning)
+  std::uint64_t seed = 1;                    ///< base seed
+  std::uint64_t object_id = 0;               ///< key of the per-object random stream
+  unsigned threads = 0;                      ///< 0 = all cores
+
+  /// @throws afford::invalid_argument naming the bad field.
+  void validate() const {
+    if (particles_per_candidate == 0) {
+      throw invalid_argument("VotingParams: field 'particles_per_candidate' must be >= 1");
+    }
+    if (!(locality_radius > 0.0) || !std::isfinite(locality_radius)) {
+      throw invalid_argument("VotingParams: field 'locality_radius' must be positive and finite");
+    }
+  }
+};
+
+/// The prediction of one candidate (Alg. 3, lines 10–14).
+/// Invariant: probability is set iff votes > 0, and then lies in [0, 1].
+struct CandidatePrediction {
+  std::optional<double> probability;  ///< P_avg, mean P_k over particles that found neighbours
+  std::uint32_t particles = 0;        ///< particles combined with this candidate
+  std::uint32_t votes = 0;            ///< of which found ≥ 1 neighbour in the database
+  double mean_support = 0.0;          ///< mean s_k over the voting particles (0 without votes)
+};
+
+/// The particle of relation @p r and action @p a (eq. 6): the action pose in
+/// the relation's frame, T_relation_action = T_world_relation⁻¹ · T_world_action,
+/// with a canonical (w ≥ 0) unit quaternion, the relation's parameters, the
+/// action's kind and E.
+template <FeatureRelation R, Action A>
+Particle<R, A> make_particle(const R& r, const A& a) {
+  const Eigen::Isometry3d T_world_relation = relation_traits<R>::frame(r);
+  const Eigen::Isometry3d T_relation_action =
+      rigid_inverse(T_world_relation) * action_traits<A>::pose(a);
+  const PoseXyzq flat = to_xyzq(T_relation_action);
+  Particle<R, A> p;
+  p.parameters = relation_traits<R>::parameters(r);
+  p.position = flat.position;
+  p.rotation = flat.rotation;
+  p.kind = action_traits<A>::kind(a);
+  p.evaluation = action_traits<A>::evaluation(a);
+  return p;
+}
+
+namespace detail {
+
+/// Indices of the relations within @p radius of @p position (origin distance).
+template <FeatureRelation R>
+std::vector<std::uint32_t> local_relations(std::span<const R> relations,
+                                           const Eigen::Vector3d& position, double radius) {
+  std::vector<std::uint32_t> out;
+  const double r2 = radius * radius;
+  for (std::size_t i = 0; i < relations.size(); ++i) {
+    const Eigen::Vector3d o = relation_traits<R>::frame(relations[i]).translation();
+    if ((o - position).squaredNorm() <= r2) out.push_back(static_cast<std::uint32_t>(i));
+  }
+  return out;
+}
+
+}  // namespace detail
+
+/// The particles of Alg. 3, line 3, for candidate @p l: up to
+/// params.particles_per_candidate local relations drawn without replacement
+/// (partial Fisher–Yates on the stream (seed, {object_id, l})), each combined
+/// with candidate l. Particle::action_index = l, relation_index = the relation.
+template <FeatureRelation R, Action A>
+std::vector<Particle<R, A>> voting_particles(std::span<const R> relations, const A& candidate,
+                                             std::uint32_t l, const VotingParams& params) {
+  const Eigen::Vector3d position = action_traits<A>::pose(candidate).translation();
+  std::vector<std::uint32_t> local =
+      detail::local_relations<R>(relations, position, params.locality_radius);
+  RandomStream rng(params.seed, {0x766f7465ULL /* "vote" */, params.object_id, l});
+  const std::size_t take = std::min(params.particles_per_candidate, local.size());
+  std::vector<Particle<R, A>> out;
+  out.reserve(take);
+  for (std::size_t k = 0; k < take; ++k) {
+    const std::size_t j = k + static_cast<std::size_t>(rng.below(local.size() - k));
+    std::swap(local[k], local[j]);
+    Particle<R, A> p = make_particle(relations[local[k]], candidate);
+    p.relation_index = local[k];
+    p.action_index = l;
+    p.object = static_cast<std::int32_t>(params.object_id);
+    out.push_back(p);
+  }
+  return out;
+}
+
+/// Alg. 3: predicts the success probability of every candidate of a novel
+/// object from its relations and a learned database.
+///
+/// For each particle ρ_C,k of candidate l, the database query gives
+/// {s_k, P_k}; particles with s_k = 0 do not vote; the candidate's
+/// prediction is the mean P_k over the voting particles (line 12).
+/// Deterministic: the result depends on (db, relations, candidates, params)
+/// only, not on the thread count. Thread-safety: db.query must be callable
+/// concurrently (const).
+/// @tparam DB a VotingDatabase for (R, A)
+/// @return one CandidatePrediction per candidate, in candidate order
+/// @throws afford::invalid_argument on bad params or a database answer
+///         outside [0, 1].
+template <FeatureRelation R, Action A, class DB>
+  requires VotingDatabase<DB, R, A>
+std::vector<CandidatePrediction> vote(const DB& db, std::span<const R> relations,
+                                      std::span<const A> candidates,
+                                      const VotingParams& params = {}) {
+  params.validate();
+  std::vector<CandidatePrediction> out(candidates.size());
+  parallel_for(
+      candidates.size(),
+      [&](std::size_t l) {
+        const auto particles =
+            voting_particles<R, A>(relations, candidates[l], static_cast<std::uint32_t>(l), params);
+        CandidatePrediction& c = out[l];
+        c.particles = static_cast<std::uint32_t>(particles.size());
+        double sum_p = 0.0;
+        double sum_s = 0.0;
+        for (const auto& p : particles) {
+          const Neighbourhood n = db.query(p);
+          if (n.support == 0) continue;
+          if (!(n.probability >= 0.0 && n.probability <= 1.0)) {
+            throw invalid_argument("vote: database answered P = " + std::to_string(n.probability) +
+                                   " for a query with support " + std::to_string(n.support));
+          }
+          sum_p += n.probability;
+          sum_s += static_cast<double>(n.support);
+          ++c.votes;
+        }
+        if (c.votes > 0) {
+          c.probability = sum_p / static_cast<double>(c.votes);
+          c.mean_support = sum_s / static_cast<double>(c.votes);
+        }
+      },
+      params.threads, 4);
+  return out;
+}
+
+/// The predictions as the evaluation layer wants them (nullopt = no vote).
+inline std::vector<std::optional<double>> predicted_probabilities(
+    const std::vector<CandidatePrediction>& predictions) {
+  std::vector<std::optional<double>> p;
+  p.reserve(predictions.size());
+  for (const auto& c : predictions) p.push_back(c.probability);
+  return p;
+}
+
+}  // namespace afford

@@ -1,0 +1,297 @@
+// SPDX-License-Identifier: MIT
+// Object sets (paper §5.1), shape primitives and the triangle BVH.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <map>
+#include <set>
+#include <string>
+
+#include "afford/core/random.hpp"
+#include "afford/geometry/bvh.hpp"
+#include "afford/geometry/object_sets.hpp"
+#include "afford/geometry/shapes.hpp"
+#include "afford/simulation/depth_sensor.hpp"
+
+using afford::ObjectSet;
+using afford::TriangleMesh;
+using Eigen::Vector3d;
+
+namespace {
+const std::array<ObjectSet, 3> all_sets{ObjectSet::box, ObjectSet::round, ObjectSet::open};
+
+void require_closed_outward(const TriangleMesh& m, const std::string& name) {
+  INFO(name);
+  const afford::MeshReport r = afford::validate(m, name);
+  CHECK(r.closed());
+  CHECK(r.boundary_edges == 0);
+  CHECK(r.nonmanifold_edges == 0);
+  CHECK(r.degenerate_faces == 0);
+  CHECK(r.unused_vertices == 0);
+  CHECK(m.volume() > 0.0);
+}
+}  // namespace
+
+TEST_CASE("object set names parse and format", "[object_sets]") {
+  for (const ObjectSet s : all_sets) CHECK(afford::parse_object_set(afford::format_object_set(s)) == s);
+  CHECK_THROWS_AS(afford::parse_object_set("boxes"), afford::invalid_argument);
+  CHECK_THROWS_WITH(afford::parse_object_set(""), Catch::Contains("expected box, round or open"));
+}
+
+TEST_CASE("primitives are closed and outward with the expected volume", "[shapes]") {
+  namespace sh = afford::shapes;
+  const double pi = 3.14159265358979323846;
+  struct Case {
+    std::string name;
+    TriangleMesh mesh;
+    double volume;
+    double tolerance;  // relative
+  };
+  const std::vector<Case> cases{
+      {"box", sh::box({0.05, 0.03, 0.02}), 0.05 * 0.03 * 0.02, 1e-12},
+      {"rounded_box", sh::rounded_box({0.06, 0.06, 0.06}, 0.01),
+       // cube minus the edge and corner material a radius-r rounding removes
+       std::pow(0.06, 3) - (12 * 0.04 * (1 - pi / 4) + 8 * (1 - pi / 6) * 0.01) * 0.01 * 0.01, 0.01},
+      {"sphere", sh::sphere(0.05), 4.0 / 3.0 * pi * std::pow(0.05, 3), 0.02},
+      {"ellipsoid", sh::ellipsoid({0.03, 0.02, 0.01}), 4.0 / 3.0 * pi * 0.03 * 0.02 * 0.01, 0.02},
+      {"cylinder", sh::cylinder(0.03, 0.1), pi * 0.03 * 0.03 * 0.1, 0.01},
+      {"frustum", sh::frustum(0.04, 0.02, 0.1), pi * 0.1 / 3 * (0.0016 + 0.0008 + 0.0004), 0.01},
+      {"open_box", sh::open_box({0.1, 0.08, 0.06}, 0.005),
+       0.1 * 0.08 * 0.06 - 0.09 * 0.07 * 0.055, 1e-9},
+      {"cup", sh::revolve(sh::container_profile({{0.03, 0.0}, {0.03, 0.1}}, 0.004), 64),
+       pi * (0.03 * 0.03 * 0.1 - 0.026 * 0.026 * 0.096), 0.01},
+  };
+  for (const auto& c : cases) {
+    require_closed_outward(c.mesh, c.name);
+    INFO(c.name);
+    CHECK(c.mesh.volume() == Approx(c.volume).epsilon(c.tolerance));
+  }
+  CHECK_THROWS_AS(sh::rounded_box({0.02, 0.02, 0.02}, 0.02), afford::invalid_argument);
+  CHECK_THROWS_AS(sh::revolve({{0.01, 0}, {0.02, 0}, {0, 0.1}}), afford::invalid_argument);
+  CHECK_THROWS_AS(sh::open_box({0.02, 0.02, 0.02}, 0.011), afford::invalid_argument);
+}
+
+TEST_CASE("container profile has a wall of the requested thickness", "[shapes]") {
+  namespace sh = afford::shapes;
+  const sh::Profile p = sh::container_profile({{0.028, 0.0}, {0.04, 0.09}}, 0.003);
+  const auto w = sh::wall_radii_at(p, 0.045);
+  // The wall is tilted, so the horizontal thickness is wall / cos(tilt).
+  const double tilt = std::atan2(0.012, 0.09);
+  CHECK(w.outer - w.inner == Approx(0.003 / std::cos(tilt)).epsilon(0.02));
+  CHECK(p.front().x() == 0.0);
+  CHECK(p.back().x() == 0.0);
+  CHECK(p.back().y() == Approx(0.003));  // inner bottom one wall above the outer bottom
+}
+
+TEST_CASE("object sets are well-formed", "[object_sets]") {
+  for (const ObjectSet set : all_sets) {
+    const auto objects = afford::make_object_set(set);
+    INFO(afford::format_object_set(set));
+    REQUIRE(objects.size() >= 12);
+    std::set<std::string> names;
+    std::map<std::string, std::set<int>> folds_of_category;
+    std::array<int, 2> fold_size{0, 0};
+    for (std::size_t i = 0; i < objects.size(); ++i) {
+      const afford::Object& o = objects[i];
+      INFO(o.info.name);
+      CHECK(o.info.id == static_cast<int>(i));
+      CHECK(o.info.set == set);
+      CHECK(names.insert(o.info.name).second);
+      REQUIRE((o.info.fold == 0 || o.info.fold == 1));
+      ++fold_size[static_cast<std::size_t>(o.info.fold)];
+      folds_of_category[o.info.category].insert(o.info.fold);
+      require_closed_outward(o.mesh, o.info.name);
+      // Hand-sized: every extent between 1.5 cm and 25 cm.
+      CHECK(o.info.size.minCoeff() > 0.015);
+      CHECK(o.info.size.maxCoeff() < 0.25);
+      CHECK((o.info.size - o.mesh.bounding_box().sizes()).norm() < 1e-12);
+      // Centred on the volume centroid.
+      CHECK(o.mesh.volume_centroid().norm() < 1e-9);
+      // Moderate triangle counts for ODE trimesh collision.
+      CHECK(o.mesh.faces.size() >= 100);
+      CHECK(o.mesh.faces.size() <= 4500);
+      CHECK(o.info.mass_hint > 0.005);
+      CHECK(o.info.mass_hint < 2.0);
+    }
+    CHECK(std::abs(fold_size[0] - fold_size[1]) <= 1);
+    for (const auto& [category, folds] : folds_of_category) {
+      INFO(category);
+      CHECK(folds.size() == 2);  // every category is in both folds
+    }
+  }
+}
+
+TEST_CASE("object sets have the expected categories and dimensions", "[object_sets]") {
+  const auto count = [](ObjectSet s, const std::string& cat) {
+    int n = 0;
+    for (const auto& o : afford::make_object_set(s)) n += o.info.category == cat ? 1 : 0;
+    return n;
+  };
+  for (const char* c : {"cube", "carton", "flat_box", "tall_box", "rounded_box"}) {
+    CHECK(count(ObjectSet::box, c) >= 2);
+  }
+  for (const char* c : {"can", "cylinder", "sphere", "ellipsoid", "bottle", "frustum"}) {
+    CHECK(count(ObjectSet::round, c) >= 2);
+  }
+  for (const char* c : {"cup", "mug", "bowl", "pitcher", "pot", "open_box"}) {
+    CHECK(count(ObjectSet::open, c) >= 2);
+  }
+  // Cubes stay cubes under jitter and span 4–8 cm.
+  for (const auto& o : afford::make_object_set(ObjectSet::box, 7)) {
+    if (o.info.category != "cube") continue;
+    CHECK(o.info.size.x() == Approx(o.info.size.y()));
+    CHECK(o.info.size.x() == Approx(o.info.size.z()));
+    CHECK(o.info.size.x() > 0.037);
+    CHECK(o.info.size.x() < 0.085);
+  }
+}
+
+TEST_CASE("open objects are hollow: a vertical ray through the opening hits the inner bottom",
+          "[object_sets]") {
+  for (const auto& o : afford::make_object_set(ObjectSet::open)) {
+    INFO(o.info.name);
+    const afford::TriangleBvh bvh(o.mesh);
+    const Eigen::AlignedBox3d box = o.mesh.bounding_box();
+    // Straight down the axis: above the outer bottom's centre (the bottom pole, the first of
+    // the lowest vertices; the centroid shift moves the axis off the origin for handled objects).
+    Vector3d pole = Vector3d::Zero();
+    double lowest = 1e9;
+    for (const auto& v : o.mesh.vertices) {
+      if (v.z() < lowest) {
+        lowest = v.z();
+        pole = v;
+      }
+    }
+    const Vector3d axis_point(pole.x(), pole.y(), box.max().z() + 0.05);
+    const auto hit = bvh.raycast(axis_point, -Vector3d::UnitZ());
+    REQUIRE(hit);
+    const double depth = hit->distance - 0.05;
+    // The inner bottom lies near the outer bottom: the cavity is deep.
+    CHECK(depth > 0.5 * box.sizes().z());
+    CHECK(hit->normal.z() > 0.9);  // the inner bottom faces up
+  }
+}
+
+TEST_CASE("object sets are deterministic and seeded", "[object_sets]") {
+  for (const ObjectSet set : all_sets) {
+    const auto a = afford::make_object_set(set, 3);
+    const auto b = afford::make_object_set(set, 3);
+    const auto c = afford::make_object_set(set, 4);
+    REQUIRE(a.size() == b.size());
+    bool any_different = false;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      CHECK(a[i].info.name == b[i].info.name);
+      CHECK(a[i].info.fold == c[i].info.fold);  // folds do not depend on the seed
+      REQUIRE(a[i].mesh.vertices.size() == b[i].mesh.vertices.size());
+      for (std::size_t v = 0; v < a[i].mesh.vertices.size(); ++v) {
+        REQUIRE(a[i].mesh.vertices[v] == b[i].mesh.vertices[v]);
+      }
+      if ((a[i].info.size - c[i].info.size).norm() > 1e-6) any_different = true;
+    }
+    CHECK(any_different);
+  }
+  const afford::Object mug = afford::find_object(ObjectSet::open, "mug_1");
+  CHECK(mug.info.category == "mug");
+  CHECK(afford::find_object(ObjectSet::open, std::to_string(mug.info.id)).info.name == "mug_1");
+  CHECK_THROWS_AS(afford::find_object(ObjectSet::open, "99"), afford::invalid_argument);
+}
+
+TEST_CASE("BVH ray casts agree with brute force", "[bvh]") {
+  afford::RandomStream rng(42);
+  std::vector<TriangleMesh> meshes;
+  for (const ObjectSet set : all_sets) {
+    const auto objects = afford::make_object_set(set);
+    meshes.push_back(objects[0].mesh);
+    meshes.push_back(objects[objects.size() / 2].mesh);
+    meshes.push_back(objects.back().mesh);
+  }
+  int hits = 0, rays = 0;
+  for (const auto& mesh : meshes) {
+    for (const std::size_t leaf : {std::size_t{1}, std::size_t{4}, std::size_t{16}}) {
+      const afford::TriangleBvh bvh(mesh, leaf);
+      CHECK(bvh.triangle_count() == mesh.faces.size());
+      CHECK(bvh.bounds().isApprox(mesh.bounding_box()));
+      CHECK(bvh.depth() < 60);
+      for (int r = 0; r < 300; ++r) {
+        // Rays from a sphere around the object towards a random point near it, plus some
+        // from inside (containers' cavities, the solid's interior).
+        Vector3d o(rng.normal(), rng.normal(), rng.normal());
+        o = o.normalized() * (r % 5 == 0 ? 0.01 : 0.3);
+        const Vector3d target(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06),
+                              rng.uniform(-0.06, 0.06));
+        const Vector3d d = target - o;
+        const auto a = bvh.raycast(o, d);
+        const auto b = afford::raycast_brute_force(mesh, o, d);
+        ++rays;
+        REQUIRE(a.has_value() == b.has_value());
+        if (!a) continue;
+        ++hits;
+        CHECK(a->distance == Approx(b->distance).margin(1e-12));
+        CHECK(a->normal.dot(b->normal) > 1.0 - 1e-9);
+        // The hit point lies on the reported face.
+        const auto& f = mesh.faces[a->face];
+        const Vector3d p = o + a->distance * d.normalized();
+        CHECK(std::abs((p - mesh.vertices[f[0]]).dot(mesh.face_normal(a->face))) < 1e-9);
+      }
+    }
+  }
+  CHECK(hits > rays / 4);
+  CHECK(hits < rays);
+}
+
+TEST_CASE("BVH: axis-aligned rays, t range and misses", "[bvh]") {
+  const TriangleMesh cube = afford::shapes::box({0.1, 0.1, 0.1});
+  const afford::TriangleBvh bvh(cube);
+  // Along an axis (direction components exactly zero) onto a face.
+  auto hit = bvh.raycast({0, 0, 1}, {0, 0, -1});
+  REQUIRE(hit);
+  CHECK(hit->distance == Approx(0.95));
+  CHECK(hit->normal.isApprox(Vector3d::UnitZ()));
+  // Direction need not be unit.
+  hit = bvh.raycast({1, 0.01, 0.02}, {-5, 0, 0});
+  REQUIRE(hit);
+  CHECK(hit->distance == Approx(0.95));
+  CHECK(hit->normal.isApprox(Vector3d::UnitX()));
+  // From inside: the far face.
+  hit = bvh.raycast({0, 0, 0}, {0, 1, 0});
+  REQUIRE(hit);
+  CHECK(hit->distance == Approx(0.05));
+  // t_max before the face, t_min past the first face.
+  CHECK_FALSE(bvh.raycast({0, 0, 1}, {0, 0, -1}, 0.0, 0.9));
+  hit = bvh.raycast({0, 0, 1}, {0, 0, -1}, 0.96);
+  REQUIRE(hit);
+  CHECK(hit->distance == Approx(1.05));
+  CHECK(hit->normal.isApprox(-Vector3d::UnitZ()));
+  // Misses, zero and NaN directions.
+  CHECK_FALSE(bvh.raycast({0, 0, 1}, {0, 0, 1}));
+  CHECK_FALSE(bvh.raycast({0.2, 0, 1}, {0, 0, -1}));
+  CHECK_FALSE(bvh.raycast({0, 0, 1}, {0, 0, 0}));
+  CHECK_FALSE(bvh.raycast({0, 0, 1}, {std::nan(""), 0, -1}));
+  CHECK_FALSE(afford::TriangleBvh().raycast({0, 0, 1}, {0, 0, -1}));
+  CHECK_THROWS_AS(afford::TriangleBvh(TriangleMesh{}), afford::invalid_argument);
+}
+
+namespace {
+// A sensor that does not model DepthSensor (no sensor_count) and one that does.
+struct NotASensor {
+  afford::PointCloud sense(const TriangleMesh&, afford::RandomStream&) const { return {}; }
+};
+struct OnePointSensor {
+  afford::PointCloud sense(const TriangleMesh& m, afford::RandomStream&) const {
+    afford::PointCloud c;
+    c.points.push_back(m.vertices.front());
+    c.sensor_ids.push_back(0);
+    c.sensor_origins.push_back(Vector3d(0, 0, 1));
+    return c;
+  }
+  [[nodiscard]] std::size_t sensor_count() const { return 1; }
+};
+}  // namespace
+
+TEST_CASE("DepthSensor concept", "[depth_sensor]") {
+  STATIC_REQUIRE_FALSE(afford::DepthSensor<NotASensor>);
+  STATIC_REQUIRE_FALSE(afford::DepthSensor<int>);
+  STATIC_REQUIRE(afford::DepthSensor<OnePointSensor>);
+  const TriangleMesh cube = afford::shapes::box({0.1, 0.1, 0.1});
+  CHECK(afford::sense_object(OnePointSensor{}, cube, 1, 2).size() == 1);
+}

@@ -1,0 +1,287 @@
+// SPDX-License-Identifier: MIT
+// Tests of the grasp world: gripper templates, candidates, the GraspSimulator
+// concept and the ODE grasp simulator (examples/ode_sim/grasp_simulator.hpp).
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <vector>
+
+#include "afford/action/candidates.hpp"
+#include "afford/action/grasp.hpp"
+#include "afford/action/gripper.hpp"
+#include "afford/core/pose.hpp"
+#include "afford/simulation/grasp_simulator.hpp"
+#include "ode_sim/grasp_simulator.hpp"
+
+namespace {
+
+using afford::Grasp;
+using afford::GraspOutcome;
+using afford::GripperTemplate;
+using afford::TriangleMesh;
+
+/// Axis-aligned box centred on @p centre, outward faces.
+TriangleMesh make_box(const Eigen::Vector3d& size, const Eigen::Vector3d& centre = Eigen::Vector3d::Zero()) {
+  TriangleMesh m;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d s((i & 1) ? 0.5 : -0.5, (i & 2) ? 0.5 : -0.5, (i & 4) ? 0.5 : -0.5);
+    m.vertices.push_back(centre + s.cwiseProduct(size));
+  }
+  m.faces = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+             {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  return m;
+}
+
+/// Surface of revolution about z of a closed profile (r, z) whose first and
+/// last points lie on the axis; faces oriented outwards.
+TriangleMesh revolve(const std::vector<Eigen::Vector2d>& profile, int segments = 32) {
+  TriangleMesh m;
+  const auto n = static_cast<std::uint32_t>(segments);
+  std::vector<std::vector<std::uint32_t>> ring(profile.size());
+  for (std::size_t k = 0; k < profile.size(); ++k) {
+    const double r = profile[k].x();
+    const double z = profile[k].y();
+    if (r <= 0.0) {
+      ring[k].assign(n, static_cast<std::uint32_t>(m.vertices.size()));
+      m.vertices.emplace_back(0.0, 0.0, z);
+      continue;
+    }
+    for (std::uint32_t s = 0; s < n; ++s) {
+      const double a = 2.0 * afford::pi * s / segments;
+      ring[k].push_back(static_cast<std::uint32_t>(m.vertices.size()));
+      m.vertices.emplace_back(r * std::cos(a), r * std::sin(a), z);
+    }
+  }
+  for (std::size_t k = 0; k + 1 < profile.size(); ++k) {
+    for (std::uint32_t s = 0; s < n; ++s) {
+      const std::uint32_t t = (s + 1) % n;
+      const std::uint32_t a = ring[k][s], b = ring[k][t], c = ring[k + 1][s], d = ring[k + 1][t];
+      if (a != b) m.faces.push_back({a, b, d});
+      if (c != d) m.faces.push_back({a, d, c});
+    }
+  }
+  if (m.volume() < 0.0) {
+    for (auto& f : m.faces) std::swap(f[1], f[2]);
+  }
+  return m;
+}
+
+/// A cup: outer radius R, wall t, height H, floor thickness t (closed solid).
+TriangleMesh make_cup(double R, double t, double H) {
+  return revolve({{0.0, 0.0}, {R, 0.0}, {R, H}, {R - t, H}, {R - t, t}, {0.0, t}});
+}
+
+/// A candidate from a surface point p with outward normal n, closing axis
+/// direction x (projected on the tangent plane).
+Grasp candidate(const Eigen::Vector3d& p, const Eigen::Vector3d& n, const Eigen::Vector3d& x,
+                GripperTemplate t) {
+  const Eigen::Isometry3d frame = afford::make_pose(p, n, x);
+  return afford::make_candidate(frame, t, 0.0);
+}
+
+const Eigen::Vector3d X = Eigen::Vector3d::UnitX();
+const Eigen::Vector3d Y = Eigen::Vector3d::UnitY();
+const Eigen::Vector3d Z = Eigen::Vector3d::UnitZ();
+
+}  // namespace
+
+TEST_CASE("gripper templates: names, defaults, invariants", "[action]") {
+  CHECK(afford::name(GripperTemplate::side_pinch) == "SidePinch");
+  CHECK(afford::name(GripperTemplate::top) == "Top");
+  CHECK(afford::parse_gripper_template("Top") == GripperTemplate::top);
+  CHECK_THROWS_AS(afford::parse_gripper_template("top"), afford::invalid_argument);
+  const auto sp = afford::default_gripper_geometry(GripperTemplate::side_pinch);
+  const auto top = afford::default_gripper_geometry(GripperTemplate::top);
+  CHECK(sp.opening == Approx(0.03));
+  CHECK(top.opening == Approx(0.12));
+  CHECK_NOTHROW(sp.validate());
+  CHECK_NOTHROW(top.validate());
+  auto bad = top;
+  bad.palm_width = 0.05;
+  CHECK_THROWS_AS(bad.validate(), afford::invalid_argument);
+}
+
+TEST_CASE("grasp outcomes: names, E and usability", "[action]") {
+  for (const GraspOutcome o : afford::all_grasp_outcomes) {
+    CHECK(afford::parse_grasp_outcome(afford::name(o)) == o);
+  }
+  CHECK_THROWS_AS(afford::parse_grasp_outcome("held"), afford::invalid_argument);
+  Grasp g;
+  g.gripper = GripperTemplate::top;
+  CHECK(g.kind() == 1);
+  CHECK(g.evaluation() == 0.0);
+  g.outcome = GraspOutcome::success;
+  CHECK(g.evaluation() == 1.0);
+  CHECK(afford::usable_for_training(GraspOutcome::missed));
+  CHECK(afford::usable_for_training(GraspOutcome::collision));
+  CHECK_FALSE(afford::usable_for_training(GraspOutcome::timeout));
+  CHECK_FALSE(afford::usable_for_training(GraspOutcome::simulation_failure));
+  CHECK_FALSE(afford::usable_for_training(GraspOutcome::unevaluated));
+}
+
+TEST_CASE("candidates follow the grasp-frame convention", "[action]") {
+  const Eigen::Isometry3d frame = afford::make_pose(Eigen::Vector3d(0.1, 0.2, 0.3), Z, X);
+  const std::vector<Eigen::Isometry3d> frames{frame, frame};
+  afford::CandidateParams params;
+  const auto c = afford::make_candidates(frames, params);
+  REQUIRE(c.size() == 2 * 2 * 32);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const Grasp& g = c[i];
+    const Eigen::Matrix3d R = g.T_world_gripper.linear();
+    CHECK((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() < 1e-12);
+    CHECK(R.determinant() == Approx(1.0));
+    CHECK((g.approach() + Z).norm() < 1e-12);  // approach from outside: z = −normal
+    CHECK(std::abs(g.closing_axis().dot(Z)) < 1e-12);
+    const double depth = params.depth(g.gripper);
+    CHECK((g.T_world_gripper.translation() - (frame.translation() - depth * Z)).norm() < 1e-12);
+    CHECK(g.source == i / 64);
+    CHECK(g.outcome == GraspOutcome::unevaluated);
+  }
+  // Rotation k turns the closing axis by 2πk/32 about the normal.
+  const Eigen::Vector3d x5 = c[5].closing_axis();
+  CHECK(x5.dot(X) == Approx(std::cos(2.0 * afford::pi * 5 / 32)));
+  CHECK(x5.dot(Y) == Approx(std::sin(2.0 * afford::pi * 5 / 32)));
+  CHECK(c[0].gripper == GripperTemplate::side_pinch);
+  CHECK(c[32].gripper == GripperTemplate::top);
+  Eigen::Isometry3d broken = frame;
+  broken.linear() *= 2.0;
+  const std::vector<Eigen::Isometry3d> bad{frame, broken};
+  CHECK_THROWS_AS(afford::make_candidates(bad, params), afford::invalid_argument);
+}
+
+TEST_CASE("mass properties of a box and a cup", "[ode_sim]") {
+  const auto box = make_box({0.1, 0.2, 0.3}, {1.0, 2.0, 3.0});
+  const auto mp = afford::ode::compute_mass_properties(box, 1000.0, 0.003, true);
+  CHECK(mp.mass == Approx(6.0));
+  CHECK((mp.centroid - Eigen::Vector3d(1, 2, 3)).norm() < 1e-9);
+  CHECK(mp.inertia(0, 0) == Approx(6.0 / 12.0 * (0.04 + 0.09)).epsilon(1e-4));
+  CHECK(mp.inertia(2, 2) == Approx(6.0 / 12.0 * (0.01 + 0.04)).epsilon(1e-4));
+  CHECK(std::abs(mp.inertia(0, 1)) < 1e-9);
+  const auto cup = make_cup(0.04, 0.004, 0.1);
+  REQUIRE(afford::validate(cup).closed());
+  const double expected = afford::pi * (0.04 * 0.04 * 0.1 - 0.036 * 0.036 * 0.096);
+  CHECK(cup.volume() == Approx(expected).epsilon(0.02));  // 32-gon vs circle
+}
+
+TEST_CASE("OdeGraspSimulator: the reference grasps", "[ode_sim]") {
+  afford::ode::OdeGraspSimulator sim;
+  const auto cube = sim.prepare(make_box({0.06, 0.06, 0.06}));
+  const Grasp top = candidate({0, 0, 0.03}, Z, X, GripperTemplate::top);
+
+  SECTION("a centred Top grasp on a 6 cm cube holds") {
+    const auto r = sim.evaluate(cube, top);
+    INFO(r.reason << " slip " << r.slip_distance << " angle " << r.slip_angle);
+    CHECK(r.outcome == GraspOutcome::success);
+    CHECK(r.reason == "held");
+    CHECK(r.finger_contacts[0] > 0);
+    CHECK(r.finger_contacts[1] > 0);
+    CHECK(r.slip_distance <= sim.params().slip_distance_tolerance);
+    CHECK(r.steps > 0);
+  }
+  SECTION("the same grasp offset so the fingers close on air misses") {
+    Grasp off = top;
+    off.T_world_gripper.translation() += Eigen::Vector3d(0.0, 0.12, 0.0);
+    const auto r = sim.evaluate(cube, off);
+    INFO(r.reason);
+    CHECK(r.outcome == GraspOutcome::missed);
+  }
+  SECTION("a grasp starting inside the object is rejected by the pre-check") {
+    const auto big = sim.prepare(make_box({0.4, 0.4, 0.4}));
+    Grasp inside = top;
+    inside.T_world_gripper.translation() = Eigen::Vector3d(0.0, 0.0, 0.05);
+    const auto r = sim.evaluate(big, inside);
+    INFO(r.reason);
+    CHECK(r.outcome == GraspOutcome::collision);
+    CHECK(r.reason == "hand_inside_object");
+    CHECK(r.steps == 0);
+    // A SidePinch pushed into the cube's flat face penetrates it.
+    const auto r2 = sim.evaluate(cube, candidate({0, 0, 0.03}, Z, X, GripperTemplate::side_pinch));
+    CHECK(r2.outcome == GraspOutcome::collision);
+    CHECK(r2.reason == "finger_penetration");
+    CHECK(r2.steps == 0);
+  }
+  SECTION("a Top grasp on a box wider than the opening fails") {
+    const auto wide = sim.prepare(make_box({0.16, 0.05, 0.05}));
+    const auto r = sim.evaluate(wide, candidate({0, 0, 0.025}, Z, X, GripperTemplate::top));
+    INFO(r.reason);
+    CHECK(r.outcome != GraspOutcome::success);
+    CHECK(r.outcome == GraspOutcome::collision);
+  }
+}
+
+TEST_CASE("OdeGraspSimulator: a SidePinch on a cup's rim holds", "[ode_sim]") {
+  afford::ode::OdeGraspSimulator sim;
+  const double R = 0.04, t = 0.004, H = 0.10;
+  const auto cup = sim.prepare(make_cup(R, t, H));
+  // Rim point in the middle of the wall, normal up, closing axis radial.
+  const Grasp g = candidate({R - 0.5 * t, 0.0, H}, Z, X, GripperTemplate::side_pinch);
+  const auto r = sim.evaluate(cup, g);
+  INFO(r.reason << " slip " << r.slip_distance << " angle " << r.slip_angle);
+  CHECK(r.outcome == GraspOutcome::success);
+  // Turned by 90° the closing axis runs along the wall: a finger enters it.
+  const Grasp along = candidate({R - 0.5 * t, 0.0, H}, Z, Y, GripperTemplate::side_pinch);
+  CHECK(sim.evaluate(cup, along).outcome == GraspOutcome::collision);
+}
+
+TEST_CASE("OdeGraspSimulator: deterministic across reruns and thread counts", "[ode_sim]") {
+  afford::ode::OdeGraspSimulator sim;
+  const auto mesh = make_box({0.06, 0.08, 0.05});
+  const auto object = sim.prepare(mesh);
+  std::vector<Eigen::Isometry3d> frames{afford::make_pose({0, 0, 0.025}, Z, X),
+                                        afford::make_pose({0.03, 0.0, 0.0}, X, Y),
+                                        afford::make_pose({0.01, 0.04, 0.01}, Y, X),
+                                        afford::make_pose({0.02, 0.02, -0.025}, -Z, X)};
+  afford::CandidateParams params;
+  params.rotations = 8;
+  const auto grasps = afford::make_candidates(frames, params);
+  const auto a = afford::evaluate_batch(sim, object, std::span<const Grasp>(grasps), 1);
+  const auto b = afford::evaluate_batch(sim, object, std::span<const Grasp>(grasps), 2);
+  const auto c = afford::evaluate_batch(sim, object, std::span<const Grasp>(grasps), 1);
+  REQUIRE(a.size() == grasps.size());
+  int successes = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    INFO("grasp " << i);
+    CHECK(a[i].outcome == b[i].outcome);
+    CHECK(a[i].reason == b[i].reason);
+    CHECK(a[i].steps == b[i].steps);
+    CHECK(a[i].slip_distance == b[i].slip_distance);
+    CHECK(a[i].slip_angle == b[i].slip_angle);
+    CHECK(a[i].outcome == c[i].outcome);
+    CHECK(a[i].slip_distance == c[i].slip_distance);
+    CHECK(afford::usable_for_training(a[i].outcome));
+    successes += a[i].outcome == GraspOutcome::success ? 1 : 0;
+  }
+  CHECK(successes > 0);
+  CHECK(successes < static_cast<int>(a.size()));
+  // The same single grasp after many others gives the same bits.
+  afford::ode::OdeGraspSimulator fresh;
+  const auto once = fresh.evaluate(object, grasps[40]);
+  CHECK(once.slip_distance == a[40].slip_distance);
+  CHECK(once.steps == a[40].steps);
+}
+
+TEST_CASE("OdeGraspSimulator rejects bad input", "[ode_sim]") {
+  afford::ode::SimulatorParams p;
+  p.time_step = 0.0;
+  CHECK_THROWS_AS(afford::ode::OdeGraspSimulator(p), afford::invalid_argument);
+  afford::ode::OdeGraspSimulator sim;
+  TriangleMesh empty;
+  CHECK_THROWS_AS(sim.prepare(empty), afford::invalid_argument);
+  auto nan_mesh = make_box({0.05, 0.05, 0.05});
+  nan_mesh.vertices[3].x() = std::nan("");
+  CHECK_THROWS_AS(sim.prepare(nan_mesh), afford::invalid_argument);
+  const auto cube = sim.prepare(make_box({0.06, 0.06, 0.06}));
+  Grasp g;
+  g.T_world_gripper.translation().x() = std::nan("");
+  CHECK(sim.evaluate(cube, g).outcome == GraspOutcome::simulation_failure);
+}
+
+namespace {
+struct NotASimulator {
+  using object_type = int;
+  int prepare(const TriangleMesh&) const { return 0; }
+  double evaluate(const int&, const Grasp&) { return 0.0; }  // wrong return type
+};
+}  // namespace
+static_assert(!afford::GraspSimulator<NotASimulator>);
+static_assert(afford::GraspSimulator<afford::ode::OdeGraspSimulator>);

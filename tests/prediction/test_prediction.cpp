@@ -1,0 +1,155 @@
+// SPDX-License-Identifier: MIT
+// Tests of the prediction headers: the voting scheme (Alg. 3) against a
+// brute-force database, its determinism across thread counts and its
+// "no prediction" rule.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "afford/core/random.hpp"
+#include "afford/learning/metric.hpp"
+#include "afford/learning/particle.hpp"
+#include "afford/learning/thresholds.hpp"
+#include "afford/perception/relations.hpp"
+#include "afford/prediction/voting.hpp"
+
+namespace {
+
+using P2 = afford::Particle<afford::U2, afford::PoseAction>;
+
+// A brute-force database over a particle list with fixed thresholds.
+struct BruteDb {
+  std::vector<P2> particles;
+  afford::threshold_vector<afford::U2> t;
+  afford::Neighbourhood query(const P2& q) const {
+    afford::Neighbourhood n;
+    double sum = 0.0;
+    for (const auto& p : particles) {
+      if (afford::ParticleMetric<afford::U2>::neighbours(p, q, t)) {
+        ++n.support;
+        sum += p.evaluation;
+      }
+    }
+    n.probability = n.support > 0 ? sum / n.support : std::nan("");
+    return n;
+  }
+};
+
+afford::U2 relation_at(const Eigen::Vector3d& origin, double d1) {
+  afford::U2 r;
+  r.T_world_relation.translation() = origin;
+  r.parameters << 1.0, 0.5, 0.0, d1;
+  return r;
+}
+
+afford::PoseAction action_at(const Eigen::Vector3d& p, int kind, double e) {
+  afford::PoseAction a;
+  a.T_world_action.translation() = p;
+  a.template_id = kind;
+  a.outcome = e;
+  return a;
+}
+
+}  // namespace
+
+TEST_CASE("make_particle expresses the action in the relation frame", "[prediction]") {
+  afford::U2 r = relation_at({1, 2, 3}, 0.05);
+  r.T_world_relation.linear() = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  afford::PoseAction a = action_at({1.1, 2, 3}, 1, 1.0);
+  const auto p = afford::make_particle(r, a);
+  CHECK((r.T_world_relation * p.relative_pose()).translation().isApprox(a.T_world_action.translation()));
+  CHECK(p.rotation.w() >= 0.0);
+  CHECK(p.kind == 1);
+  CHECK(p.evaluation == 1.0);
+  CHECK(p.parameters[3] == 0.05);
+}
+
+TEST_CASE("voting: candidates near good particles score high, others get no vote",
+          "[prediction]") {
+  // Database: particles with the action 2 cm above the relation, kind 0.
+  // Good (E = 1) for d1 = 0.05, bad (E = 0) for d1 = 0.10.
+  BruteDb db;
+  db.t = afford::default_manual_thresholds<afford::U2>();
+  afford::RandomStream rng(3);
+  for (int i = 0; i < 200; ++i) {
+    const double d1 = i % 2 == 0 ? 0.05 : 0.10;
+    afford::U2 r = relation_at({rng.uniform(), 0, 0}, d1);
+    afford::PoseAction a = action_at(r.T_world_relation.translation() + Eigen::Vector3d(0, 0, 0.02),
+                                     0, i % 2 == 0 ? 1.0 : 0.0);
+    db.particles.push_back(afford::make_particle(r, a));
+  }
+  // Novel object: two relations, one good-looking (d1 0.05), one bad-looking (d1 0.10), far apart.
+  const std::vector<afford::U2> relations{relation_at({0, 0, 0}, 0.05), relation_at({5, 0, 0}, 0.10)};
+  const std::vector<afford::PoseAction> candidates{
+      action_at({0, 0, 0.02}, 0, 0),   // above the good relation → P 1
+      action_at({5, 0, 0.02}, 0, 0),   // above the bad relation → P 0
+      action_at({0, 0, 0.02}, 1, 0),   // wrong kind → no neighbours → no prediction
+      action_at({20, 0, 0}, 0, 0),     // no relation within r_loc → no particles
+  };
+  afford::VotingParams params;
+  params.threads = 1;
+  const auto pred = afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params);
+  REQUIRE(pred.size() == 4);
+  REQUIRE(pred[0].probability.has_value());
+  CHECK(*pred[0].probability == Approx(1.0));
+  REQUIRE(pred[1].probability.has_value());
+  CHECK(*pred[1].probability == Approx(0.0));
+  CHECK_FALSE(pred[2].probability.has_value());
+  CHECK(pred[2].particles == 1);
+  CHECK(pred[2].votes == 0);
+  CHECK_FALSE(pred[3].probability.has_value());
+  CHECK(pred[3].particles == 0);
+  CHECK(pred[0].mean_support == Approx(100.0));
+  const auto p = afford::predicted_probabilities(pred);
+  CHECK(p.size() == 4);
+  CHECK_FALSE(p[3].has_value());
+}
+
+TEST_CASE("voting is deterministic for any thread count and bounded", "[prediction]") {
+  BruteDb db;
+  db.t = afford::default_manual_thresholds<afford::U2>() * 3.0;
+  afford::RandomStream rng(11);
+  auto rand_rel = [&] {
+    afford::U2 r = relation_at({rng.uniform(0, 0.1), rng.uniform(0, 0.1), 0}, rng.uniform(0, 0.1));
+    r.parameters[0] = rng.uniform(0, 3.1);
+    return r;
+  };
+  for (int i = 0; i < 300; ++i) {
+    const afford::U2 r = rand_rel();
+    db.particles.push_back(afford::make_particle(
+        r, action_at(r.T_world_relation.translation() +
+                         Eigen::Vector3d(rng.uniform(-0.02, 0.02), 0, 0.01),
+                     static_cast<int>(rng.below(2)), rng.uniform() < 0.5 ? 1.0 : 0.0)));
+  }
+  std::vector<afford::U2> relations;
+  for (int i = 0; i < 60; ++i) relations.push_back(rand_rel());
+  std::vector<afford::PoseAction> candidates;
+  for (int i = 0; i < 50; ++i) {
+    candidates.push_back(action_at({rng.uniform(0, 0.1), rng.uniform(0, 0.1), 0.01},
+                                   static_cast<int>(rng.below(2)), 0));
+  }
+  afford::VotingParams params;
+  params.threads = 1;
+  const auto a = afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params);
+  params.threads = 4;
+  const auto b = afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params);
+  std::size_t with = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    CHECK(a[i].probability == b[i].probability);
+    CHECK(a[i].votes == b[i].votes);
+    CHECK(a[i].particles <= params.particles_per_candidate);
+    if (a[i].probability) {
+      ++with;
+      CHECK(*a[i].probability >= 0.0);
+      CHECK(*a[i].probability <= 1.0);
+    }
+  }
+  CHECK(with > 0);
+  params.seed = 2;
+  const auto c = afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params);
+  bool differs = false;
+  for (std::size_t i = 0; i < a.size(); ++i) differs = differs || a[i].probability != c[i].probability;
+  CHECK(differs);
+  params.particles_per_candidate = 0;
+  CHECK_THROWS_AS((afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params)),
+                  afford::invalid_argument);
+}
