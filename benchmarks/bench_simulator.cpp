@@ -1,4 +1,84 @@
 // SPDX-License-Identifier: MIT
-// Placeholder, being written (H-sim).
+// Grasp simulator throughput: single-grasp evaluation per object class and
+// batch throughput over candidate sets (examples/ode_sim/grasp_simulator.hpp).
+// Run: build/bin/bench_simulator  (figures in docs/simulator.md)
 #include <benchmark/benchmark.h>
+
+#include <vector>
+
+#include "afford/action/candidates.hpp"
+#include "afford/core/pose.hpp"
+#include "afford/geometry/object_sets.hpp"
+#include "afford/geometry/sampling.hpp"
+#include "afford/simulation/grasp_simulator.hpp"
+#include "ode_sim/grasp_simulator.hpp"
+
+namespace {
+
+/// Candidates from @p frames surface samples of @p mesh (seeded).
+std::vector<afford::Grasp> candidates_for(const afford::TriangleMesh& mesh, std::size_t frames) {
+  afford::RandomStream rng(7);
+  const afford::PointCloud samples = afford::sample_surface(mesh, frames, rng);
+  std::vector<Eigen::Isometry3d> poses;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    poses.push_back(afford::make_pose(samples.points[i], samples.normals[i],
+                                      afford::any_orthogonal(samples.normals[i])));
+  }
+  return afford::make_candidates(poses);
+}
+
+/// Evaluates all candidates of the first object of a set, one grasp per iteration.
+void BM_single_grasp(benchmark::State& state) {
+  const auto set = static_cast<afford::ObjectSet>(state.range(0));
+  const auto objects = afford::make_object_set(set, 1);
+  afford::ode::OdeGraspSimulator sim;
+  const auto object = sim.prepare(objects.front().mesh);
+  const auto grasps = candidates_for(objects.front().mesh, 16);
+  std::size_t i = 0;
+  std::size_t successes = 0;
+  for (auto _ : state) {
+    const auto r = sim.evaluate(object, grasps[i % grasps.size()]);
+    successes += r.outcome == afford::GraspOutcome::success ? 1U : 0U;
+    ++i;
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(i));
+  state.SetLabel(std::string(afford::format_object_set(set)) + " " + objects.front().info.name);
+  state.counters["success_rate"] = static_cast<double>(successes) / static_cast<double>(i);
+}
+BENCHMARK(BM_single_grasp)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
+
+/// evaluate_batch over the candidates of 4 objects of a set, with T threads.
+void BM_batch(benchmark::State& state) {
+  const auto set = static_cast<afford::ObjectSet>(state.range(0));
+  const auto threads = static_cast<unsigned>(state.range(1));
+  const auto objects = afford::make_object_set(set, 1);
+  afford::ode::OdeGraspSimulator sim;
+  std::vector<afford::ode::OdeObject> prepared;
+  std::vector<std::vector<afford::Grasp>> grasps;
+  for (std::size_t k = 0; k < 4 && k < objects.size(); ++k) {
+    prepared.push_back(sim.prepare(objects[k].mesh));
+    grasps.push_back(candidates_for(objects[k].mesh, 8));
+  }
+  std::size_t n = 0;
+  for (auto _ : state) {
+    for (std::size_t k = 0; k < prepared.size(); ++k) {
+      const auto r = afford::evaluate_batch(sim, prepared[k],
+                                            std::span<const afford::Grasp>(grasps[k]), threads);
+      n += r.size();
+      benchmark::DoNotOptimize(r.data());
+    }
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(n));
+  state.SetLabel(std::string(afford::format_object_set(set)));
+}
+BENCHMARK(BM_batch)
+    ->Args({0, 1})
+    ->Args({0, 2})
+    ->Args({1, 2})
+    ->Args({2, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+}  // namespace
+
 BENCHMARK_MAIN();

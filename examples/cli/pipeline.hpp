@@ -42,9 +42,15 @@
 #include "afford/evaluation/curves.hpp"
 #include "afford/geometry/object_sets.hpp"
 #include "afford/geometry/triangle_mesh.hpp"
+#include "afford/learning/metric.hpp"
+#include "afford/learning/neighbourhood.hpp"
+#include "afford/learning/particle.hpp"
+#include "afford/learning/thresholds.hpp"
 #include "afford/perception/pair_sampling.hpp"
 #include "afford/perception/relations.hpp"
 #include "afford/perception/surflings.hpp"
+#include "afford/prediction/direct.hpp"
+#include "afford/prediction/voting.hpp"
 #include "afford/simulation/grasp_simulator.hpp"
 #include "ode_sim/depth_camera.hpp"
 #include "ode_sim/grasp_simulator.hpp"
@@ -458,6 +464,296 @@ decltype(auto) with_relation(std::string_view name, Fn&& fn) {
   if (name == "U2_beta") return fn.template operator()<U2Boundary>();
   throw invalid_argument("unknown relation '" + std::string(name) +
                          "' (expected U1, U1_bhat, U1_beta, U2, U2_bhat or U2_beta)");
+}
+
+// -------------------------------------------------------------- learning --
+
+/// Parameters of learning (two-stage analysis) and of prediction.
+struct LearnConfig {
+  std::size_t particles_per_object = 10000;  ///< N of Alg. 1 per training object
+  double locality_radius = 0.12;             ///< r_loc (m): the action within r_loc of the relation
+  bool scott = false;                        ///< threshold policy: Scott (eq. 15–16) or Manual (eq. 14)
+  double multiplier = 2.0;                   ///< M_m or M_s (see docs/results.md)
+  double support_level = 0.0;                ///< stage-1 support filter quantile in [0, 1]
+  bool database_probability = false;         ///< voting: P_k = mean stored P instead of mean E
+  std::size_t voting_particles = 16;         ///< particles combined per candidate (Alg. 3)
+  DirectParams direct{};                     ///< direct proposition
+
+  /// A short text key of everything that changes a learned database.
+  [[nodiscard]] std::string key() const {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "n%zu_r%.4f_%s%.4f_s%.3f", particles_per_object,
+                  locality_radius, scott ? "scott" : "manual", multiplier, support_level);
+    return buf;
+  }
+};
+
+/// A learned ActionPerceptionDB: the stage-2 particles with their support
+/// and probability (eq. 10) and the thresholds of both stages.
+template <FeatureRelation R>
+struct LearnedModel {
+  using particle_type = Particle<R, Grasp>;
+  std::vector<particle_type> particles;       ///< ρ_DB, relative actions (eq. 6)
+  std::vector<Neighbourhood> stats;           ///< {s, P} per particle, same order
+  threshold_vector<R> stage1_thresholds = threshold_vector<R>::Ones();  ///< mean over objects
+  threshold_vector<R> thresholds = threshold_vector<R>::Ones();         ///< stage 2 (queries)
+  std::size_t stage1_particles = 0;           ///< particles before the support filter
+  std::size_t training_objects = 0;
+};
+
+/// Alg. 1 for one object: @p count particles, each a random grasp and a random
+/// relation among those whose origin lies within r_loc of the grasp
+/// (locality, DESIGN.md §5). Grasps with no local relation are never drawn.
+template <FeatureRelation R>
+std::vector<Particle<R, Grasp>> combine_object(std::span<const R> relations,
+                                               std::span<const Grasp> grasps, std::size_t count,
+                                               double r_loc, RandomStream& rng,
+                                               std::int32_t object) {
+  std::vector<std::vector<std::uint32_t>> local(grasps.size());
+  std::vector<std::uint32_t> drawable;
+  for (std::size_t g = 0; g < grasps.size(); ++g) {
+    local[g] = afford::detail::local_relations<R>(relations, grasps[g].T_world_gripper.translation(),
+                                                  r_loc);
+    if (!local[g].empty()) drawable.push_back(static_cast<std::uint32_t>(g));
+  }
+  std::vector<Particle<R, Grasp>> out;
+  if (drawable.empty()) return out;
+  out.reserve(count);
+  for (std::size_t k = 0; k < count; ++k) {
+    const std::uint32_t g = drawable[static_cast<std::size_t>(rng.below(drawable.size()))];
+    const std::uint32_t r = local[g][static_cast<std::size_t>(rng.below(local[g].size()))];
+    Particle<R, Grasp> p = make_particle(relations[r], grasps[g]);
+    p.relation_index = r;
+    p.action_index = g;
+    p.object = object;
+    out.push_back(p);
+  }
+  return out;
+}
+
+/// The particles of one training object at σ (relations of type R × its
+/// simulated grasps), from the stream (seed, object, σ, R, "combine").
+template <FeatureRelation R>
+std::vector<Particle<R, Grasp>> object_particles(PipelineObject& object, std::size_t sigma,
+                                                 const PipelineConfig& config,
+                                                 const LearnConfig& learn) {
+  const std::vector<R> rel = relations_of<R>(object, sigma, config);
+  ScopedStage stage(config.times, "particles");
+  detail::Hasher h;
+  h.str(relation_traits<R>::name);
+  RandomStream rng(config.seed, {0x636f6dULL /* com */, object.key(), sigma, h.value()});
+  return combine_object<R>(std::span<const R>(rel), std::span<const Grasp>(object.grasps),
+                           learn.particles_per_object, learn.locality_radius, rng,
+                           static_cast<std::int32_t>(object.id));
+}
+
+/// The threshold vector of the configured policy for @p particles.
+template <FeatureRelation R>
+threshold_vector<R> policy_thresholds(std::span<const Particle<R, Grasp>> particles,
+                                      const LearnConfig& learn) {
+  if (learn.scott) {
+    Scott policy;
+    policy.multiplier = learn.multiplier;
+    return policy.template thresholds<R, Grasp>(particles);
+  }
+  Manual policy;
+  policy.multiplier = learn.multiplier;
+  return policy.template thresholds<R, Grasp>(particles);
+}
+
+/// Stage 1 of §4.2.2 on the training objects: per object, its particles
+/// and their neighbourhoods within the object (Alg. 2), in parallel over
+/// objects. Kept so that a support sweep filters and reruns stage 2 only.
+template <FeatureRelation R>
+struct StageOne {
+  std::vector<std::vector<Particle<R, Grasp>>> particles;  ///< per training object
+  std::vector<std::vector<std::uint32_t>> supports;        ///< s per particle, same order
+  threshold_vector<R> thresholds = threshold_vector<R>::Zero();  ///< mean over objects
+  std::size_t total = 0;                                   ///< particles over all objects
+};
+
+template <FeatureRelation R>
+StageOne<R> learn_stage_one(const std::vector<PipelineObject*>& training, std::size_t sigma,
+                            const PipelineConfig& config, const LearnConfig& learn) {
+  StageOne<R> one;
+  one.particles.resize(training.size());
+  one.supports.resize(training.size());
+  std::vector<threshold_vector<R>> t1(training.size(), threshold_vector<R>::Zero());
+  parallel_for(
+      training.size(),
+      [&](std::size_t i) {
+        one.particles[i] = object_particles<R>(*training[i], sigma, config, learn);
+        const auto span = std::span<const Particle<R, Grasp>>(one.particles[i]);
+        if (span.size() < 2) {
+          one.supports[i].assign(span.size(), 1);
+          return;
+        }
+        ScopedStage stage(config.times, "learn");
+        t1[i] = policy_thresholds<R>(span, learn);
+        AnalysisOptions opt;
+        opt.threads = 1;
+        const auto nb = analyse<R, Grasp>(span, t1[i], opt);
+        one.supports[i].reserve(nb.size());
+        for (const auto& n : nb) one.supports[i].push_back(n.support);
+      },
+      config.threads, 1);
+  std::size_t with_t = 0;
+  for (std::size_t i = 0; i < training.size(); ++i) {
+    one.total += one.particles[i].size();
+    if (t1[i].sum() > 0.0) {
+      one.thresholds += t1[i];
+      ++with_t;
+    }
+  }
+  if (with_t > 0) one.thresholds /= static_cast<double>(with_t);
+  return one;
+}
+
+/// The support filter and stage 2 of §4.2.2: per object, keep the particles
+/// whose stage-1 support is at or above the @p support_level quantile of
+/// that object's supports; analyse the pooled survivors (Alg. 2) → the DB.
+/// @throws afford::invalid_argument for a level outside [0, 1] or when
+///         fewer than 2 particles survive.
+template <FeatureRelation R>
+LearnedModel<R> learn_stage_two(const StageOne<R>& one, double support_level,
+                                const PipelineConfig& config, const LearnConfig& learn) {
+  if (!(support_level >= 0.0 && support_level <= 1.0)) {
+    throw invalid_argument("support level must be in [0, 1], got " +
+                           std::to_string(support_level));
+  }
+  LearnedModel<R> model;
+  model.training_objects = one.particles.size();
+  model.stage1_particles = one.total;
+  model.stage1_thresholds = one.thresholds;
+  for (std::size_t i = 0; i < one.particles.size(); ++i) {
+    if (one.particles[i].empty()) continue;
+    std::vector<std::uint32_t> sorted = one.supports[i];
+    std::sort(sorted.begin(), sorted.end());
+    const double pos = support_level * static_cast<double>(sorted.size() - 1);
+    const std::uint32_t min_s = sorted[static_cast<std::size_t>(std::floor(pos))];
+    for (std::size_t k = 0; k < one.particles[i].size(); ++k) {
+      if (one.supports[i][k] >= min_s) model.particles.push_back(one.particles[i][k]);
+    }
+  }
+  if (model.particles.size() < 2) {
+    throw invalid_argument("learning " + std::string(relation_traits<R>::name) +
+                           ": fewer than 2 particles survived (no relations near the grasps?)");
+  }
+  ScopedStage stage(config.times, "learn");
+  const auto span = std::span<const Particle<R, Grasp>>(model.particles);
+  model.thresholds = policy_thresholds<R>(span, learn);
+  AnalysisOptions opt;
+  opt.threads = config.threads;
+  model.stats = analyse<R, Grasp>(span, model.thresholds, opt);
+  return model;
+}
+
+/// The whole two-stage analysis of §4.2.2 (stage 1, support filter at
+/// learn.support_level, stage 2). Independent of the thread count.
+template <FeatureRelation R>
+LearnedModel<R> learn_model(const std::vector<PipelineObject*>& training, std::size_t sigma,
+                            const PipelineConfig& config, const LearnConfig& learn) {
+  return learn_stage_two<R>(learn_stage_one<R>(training, sigma, config, learn),
+                            learn.support_level, config, learn);
+}
+
+/// The database as voting sees it: a counting index over the model's
+/// particles with the stage-2 thresholds; channel 0 = E of the neighbours
+/// (Alg. 3, line 6), channel 1 = their stored P (the option).
+template <FeatureRelation R>
+class IndexDatabase {
+ public:
+  IndexDatabase(const LearnedModel<R>& model, bool database_probability)
+      : channel_(database_probability ? 1 : 0) {
+    std::vector<double> p;
+    p.reserve(model.stats.size());
+    for (const auto& n : model.stats) p.push_back(n.probability);
+    index_ = NeighbourhoodIndex<R, Grasp, 2>(std::span<const Particle<R, Grasp>>(model.particles),
+                                             model.thresholds, IndexOptions{},
+                                             std::span<const double>(p));
+  }
+  [[nodiscard]] Neighbourhood query(const Particle<R, Grasp>& q) const {
+    return index_.count(q, channel_);
+  }
+  [[nodiscard]] std::vector<Neighbourhood> query_batch(std::span<const Particle<R, Grasp>> q,
+                                                       unsigned threads) const {
+    return index_.count_batch(q, threads, channel_);
+  }
+
+ private:
+  std::size_t channel_ = 0;
+  NeighbourhoodIndex<R, Grasp, 2> index_;
+};
+
+/// Alg. 3 on one (prepared) test object: its predictions next to its
+/// simulated outcomes, ready for the curves.
+template <FeatureRelation R>
+ObjectPredictions predict_object(const IndexDatabase<R>& db, PipelineObject& object,
+                                 std::size_t sigma, const PipelineConfig& config,
+                                 const LearnConfig& learn, unsigned threads,
+                                 std::vector<CandidatePrediction>* details = nullptr) {
+  const std::vector<R> rel = relations_of<R>(object, sigma, config);
+  ScopedStage stage(config.times, "vote");
+  VotingParams vp;
+  vp.particles_per_candidate = learn.voting_particles;
+  vp.locality_radius = learn.locality_radius;
+  vp.seed = config.seed;
+  vp.object_id = object.key();
+  vp.threads = threads;
+  auto pred = vote<R, Grasp>(db, std::span<const R>(rel), std::span<const Grasp>(object.grasps), vp);
+  ObjectPredictions o;
+  o.name = object.name;
+  o.predicted = predicted_probabilities(pred);
+  o.evaluated.reserve(object.grasps.size());
+  for (const auto& g : object.grasps) o.evaluated.push_back(g.evaluation());
+  if (details != nullptr) *details = std::move(pred);
+  return o;
+}
+
+/// Result of the direct proposition on one object.
+struct DirectOutcome {
+  std::size_t proposals = 0;  ///< grasps proposed (and simulated)
+  double success = 0.0;       ///< mean E of those with a verdict (0 when none)
+  std::size_t evaluated = 0;  ///< proposals with a verdict
+};
+
+/// §4.3.1 on one object: propose grasps from the model, simulate them (cached).
+template <FeatureRelation R>
+DirectOutcome direct_object(const LearnedModel<R>& model, PipelineObject& object,
+                            std::size_t sigma, const PipelineConfig& config,
+                            const LearnConfig& learn, unsigned threads) {
+  const std::vector<R> rel = relations_of<R>(object, sigma, config);
+  std::vector<ProposedAction> proposals;
+  {
+    ScopedStage stage(config.times, "direct");
+    DirectParams dp = learn.direct;
+    dp.seed = config.seed;
+    dp.object_id = object.key();
+    dp.threads = threads;
+    proposals = propose_actions<R, Grasp>(std::span<const Particle<R, Grasp>>(model.particles),
+                                          std::span<const Neighbourhood>(model.stats),
+                                          model.thresholds, std::span<const R>(rel), dp);
+  }
+  std::vector<Grasp> grasps;
+  grasps.reserve(proposals.size());
+  for (const auto& p : proposals) {
+    Grasp g;
+    g.T_world_gripper = p.T_world_action;
+    g.gripper = static_cast<GripperTemplate>(p.kind);
+    g.source = p.relation_index;
+    grasps.push_back(g);
+  }
+  simulate_grasps(object.mesh, grasps, config, threads);
+  DirectOutcome d;
+  d.proposals = grasps.size();
+  double s = 0.0;
+  for (const auto& g : grasps) {
+    if (!usable_for_training(g.outcome)) continue;
+    ++d.evaluated;
+    s += g.evaluation();
+  }
+  d.success = d.evaluated > 0 ? s / static_cast<double>(d.evaluated) : 0.0;
+  return d;
 }
 
 }  // namespace afford::cli

@@ -44,9 +44,12 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
+#include <mutex>
 #include <numbers>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -151,6 +154,64 @@ struct SimulatorParams {
     if (erp > 1.0) throw invalid_argument("SimulatorParams: field 'erp' must be <= 1");
   }
 };
+
+/// Version of the simulator's verdicts: bumped whenever a code change can
+/// change an outcome, so caches keyed by it (with describe()) stay valid.
+inline constexpr std::string_view simulator_version = "ode-grasp-sim-2";
+
+/// Every parameter as "key=value" lines (17 significant digits), in a fixed
+/// order, prefixed by simulator_version: the text to hash for cache keys
+/// and to record next to written grasps.
+inline std::string describe(const SimulatorParams& p) {
+  std::string out;
+  const auto put = [&out](const char* key, double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    out.append(key).append("=").append(buf).append("\n");
+  };
+  out.append("simulator=").append(simulator_version).append("\n");
+  for (const GripperTemplate t : all_gripper_templates) {
+    const GripperGeometry& g = p.grippers[t];
+    const std::string prefix = std::string(name(t)) + ".";
+    put((prefix + "opening").c_str(), g.opening);
+    put((prefix + "finger_length").c_str(), g.finger_length);
+    put((prefix + "finger_width").c_str(), g.finger_width);
+    put((prefix + "finger_thickness").c_str(), g.finger_thickness);
+    put((prefix + "palm_width").c_str(), g.palm_width);
+    put((prefix + "palm_depth").c_str(), g.palm_depth);
+    put((prefix + "palm_thickness").c_str(), g.palm_thickness);
+    put((prefix + "finger_mass").c_str(), g.finger_mass);
+    put((prefix + "max_finger_force").c_str(), g.max_finger_force);
+  }
+  put("density", p.density);
+  put("shell_thickness", p.shell_thickness);
+  put("friction", p.friction);
+  put("closing_speed", p.closing_speed);
+  put("gravity_reference", p.gravity_reference);
+  put("pull_factor", p.pull_factor);
+  put("pull_duration", p.pull_duration);
+  put("time_step", p.time_step);
+  put("solver", p.solver == Solver::step ? 0.0 : 1.0);
+  put("solver_iterations", p.solver_iterations);
+  put("erp", p.erp);
+  put("cfm", p.cfm);
+  put("contact_erp", p.contact_erp);
+  put("contact_cfm", p.contact_cfm);
+  put("max_correcting_velocity", p.max_correcting_velocity);
+  put("surface_layer", p.surface_layer);
+  put("max_contacts", p.max_contacts);
+  put("close_time_limit", p.close_time_limit);
+  put("stall_speed", p.stall_speed);
+  put("stall_steps", p.stall_steps);
+  put("slip_distance_tolerance", p.slip_distance_tolerance);
+  put("slip_angle_tolerance", p.slip_angle_tolerance);
+  put("lost_contact_steps", p.lost_contact_steps);
+  put("precheck_tolerance", p.precheck_tolerance);
+  put("max_speed", p.max_speed);
+  put("mirror_force_factor", p.mirror_force_factor);
+  put("mirror_gain", p.mirror_gain);
+  return out;
+}
 
 /// Mass properties of a solid (or shell) object.
 struct MassProperties {
@@ -311,11 +372,17 @@ class OdeGraspSimulator {
   /// @throws afford::invalid_argument for an empty or non-finite mesh, or one
   ///         with more than 2^31 faces.
   [[nodiscard]] OdeObject prepare(const TriangleMesh& mesh) const {
+    return prepare(mesh, params_.density);
+  }
+  /// prepare() with an object-specific @p density (kg/m³), e.g. a category's.
+  [[nodiscard]] OdeObject prepare(const TriangleMesh& mesh, double density) const {
+    if (!(density > 0.0) || !std::isfinite(density)) {
+      throw invalid_argument("OdeGraspSimulator::prepare: density must be positive and finite");
+    }
     const MeshReport report = validate(mesh, "simulated object");
     auto data = std::make_shared<detail::ObjectData>();
     data->closed = report.closed();
-    data->mass = compute_mass_properties(mesh, params_.density, params_.shell_thickness,
-                                         data->closed);
+    data->mass = compute_mass_properties(mesh, density, params_.shell_thickness, data->closed);
     data->centred = mesh;
     for (auto& v : data->centred.vertices) v -= data->mass.centroid;
     data->box = data->centred.bounding_box();
@@ -394,6 +461,10 @@ class OdeGraspSimulator {
     threading_ = nullptr;
   }
   void release_object() {
+    const std::lock_guard<std::mutex> lock(collision_mutex());
+    release_object_locked();
+  }
+  void release_object_locked() {
     if (object_geom_ != nullptr) dGeomDestroy(object_geom_);
     if (trimesh_data_ != nullptr) dGeomTriMeshDataDestroy(trimesh_data_);
     object_geom_ = nullptr;
@@ -403,7 +474,8 @@ class OdeGraspSimulator {
   /// Builds (once per object and simulator) the ODE trimesh of @p object.
   void use_object(const OdeObject& object) {
     if (cached_ == object.shared()) return;
-    release_object();
+    const std::lock_guard<std::mutex> lock(collision_mutex());
+    release_object_locked();
     const auto& d = object.data();
     trimesh_data_ = dGeomTriMeshDataCreate();
     dGeomTriMeshDataBuildDouble(trimesh_data_, d.vertices.data(), 3 * sizeof(double),
@@ -495,9 +567,12 @@ class OdeGraspSimulator {
     const double correction = std::clamp(params_.mirror_gain * lag / params_.time_step,
                                          -2.0 * params_.closing_speed, 2.0 * params_.closing_speed);
     dJointSetSliderParam(slider_[0], dParamVel, feed + correction);
-    for (std::size_t i = 0; i < 2; ++i) s.finger_contacts[i] = collide(finger_geom_[i], true);
+    {
+      const std::lock_guard<std::mutex> lock(collision_mutex());
+      for (std::size_t i = 0; i < 2; ++i) s.finger_contacts[i] = collide(finger_geom_[i], true);
+      collide(palm_geom_, true);
+    }
     last_contacts_ = s.finger_contacts;
-    collide(palm_geom_, true);
     if (pull_force.squaredNorm() > 0.0) {
       dBodyAddForce(object_body_, pull_force.x(), pull_force.y(), pull_force.z());
     }
@@ -511,16 +586,6 @@ class OdeGraspSimulator {
       dWorldStep(world_, params_.time_step);
     }
     ++steps_;
-#ifdef AFFORD_ODE_SIM_DEBUG
-    {
-      const dReal* q = dBodyGetPosition(object_body_);
-      std::fprintf(stderr, "step %u c=%d,%d s=%.5f,%.5f v=%.4f,%.4f obj=%.5f,%.5f,%.5f f=%.2f,%.2f,%.2f\n",
-                   steps_, s.finger_contacts[0], s.finger_contacts[1],
-                   dJointGetSliderPosition(slider_[0]), dJointGetSliderPosition(slider_[1]),
-                   dJointGetSliderPositionRate(slider_[0]), dJointGetSliderPositionRate(slider_[1]),
-                   q[0], q[1], q[2], pull_force.x(), pull_force.y(), pull_force.z());
-    }
-#endif
     const dReal* v = dBodyGetLinearVel(object_body_);
     const dReal* w = dBodyGetAngularVel(object_body_);
     const dReal* p = dBodyGetPosition(object_body_);
@@ -571,12 +636,16 @@ class OdeGraspSimulator {
 
     // 1. Pre-check.
     double depth = 0.0;
-    for (std::size_t i = 0; i < 2; ++i) collide(finger_geom_[i], false, &depth);
+    double palm_depth = 0.0;
+    {
+      const std::lock_guard<std::mutex> lock(collision_mutex());
+      for (std::size_t i = 0; i < 2; ++i) collide(finger_geom_[i], false, &depth);
+      if (!(depth > params_.precheck_tolerance)) collide(palm_geom_, false, &palm_depth);
+    }
     if (depth > params_.precheck_tolerance) {
       return make_result(GraspOutcome::collision, "finger_penetration");
     }
-    collide(palm_geom_, false, &depth);
-    if (depth > params_.precheck_tolerance) {
+    if (palm_depth > params_.precheck_tolerance) {
       return make_result(GraspOutcome::collision, "palm_penetration");
     }
     if (obj.closed) {
@@ -600,7 +669,8 @@ class OdeGraspSimulator {
     dBodySetPosition(object_body_, object_position.x(), object_position.y(), object_position.z());
     set_rotation(object_body_, object_rotation);
     dGeomSetBody(object_geom_, object_body_);
-    const double travel = 0.5 * g.opening - 0.0005;
+    // Full closure: the fingers stop 0.2 mm short of each other.
+    const double travel = 0.5 * g.opening - 0.0001;
     for (std::size_t i = 0; i < 2; ++i) {
       finger_body_[i] = dBodyCreate(world_);
       dMass fm;
@@ -613,8 +683,9 @@ class OdeGraspSimulator {
       dJointAttach(slider_[i], finger_body_[i], nullptr);
       const double inward = i == 0 ? 1.0 : -1.0;  // finger 0 sits at −x and closes along +x
       dJointSetSliderAxis(slider_[i], inward, 0, 0);
-      dJointSetSliderParam(slider_[i], dParamLoStop, -0.001);
-      dJointSetSliderParam(slider_[i], dParamHiStop, travel);
+      // No joint stops: ODE's stop + motor combination kicks a finger
+      // ("jumping", see dParamFudgeFactor) when it bears on a thin wall near
+      // full closure. Full closure is detected from the position instead.
       dJointSetSliderParam(slider_[i], dParamVel, params_.closing_speed);
       // Finger 1 is force limited (the grip force); finger 0 follows it as
       // its mirror image through a stiff drive, so the pair moves like a
@@ -636,7 +707,7 @@ class OdeGraspSimulator {
       s = step(Eigen::Vector3d::Zero());
       if (s.failed) return failure();
       for (std::size_t i = 0; i < 2; ++i) {
-        if (s.finger_contacts[i] == 0 && dJointGetSliderPosition(slider_[i]) >= travel - 0.0005) {
+        if (s.finger_contacts[i] == 0 && dJointGetSliderPosition(slider_[i]) >= travel - 0.0003) {
           GraspResult r = make_result(GraspOutcome::missed,
                                       i == 0 ? "no_contact_finger0" : "no_contact_finger1");
           return finish(r, s);
@@ -765,6 +836,7 @@ class OdeGraspSimulator {
     centre.translation() = -obj.mass.centroid;
     trace.T_world_object = T * geom_pose(object_geom_) * centre;
     trace.contacts.clear();
+    const std::lock_guard<std::mutex> lock(collision_mutex());
     for (dGeomID hand : {finger_geom_[0], finger_geom_[1], palm_geom_}) {
       const int n = dCollide(hand, object_geom_, params_.max_contacts, &contacts_[0].geom,
                              static_cast<int>(sizeof(dContact)));

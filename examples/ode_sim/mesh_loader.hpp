@@ -21,6 +21,8 @@
 ///     inside assimp becomes an io_error ("importer crashed", "timed out")
 ///     in the parent. Set isolate = false to import in-process (faster, no
 ///     fork; use only on trusted files);
+///     A binary PLY whose data begins with a whitespace byte is refused:
+///     assimp 5.2 misreads it (shifted by one byte) without an error;
 ///  3. after import: points and lines are dropped, identical vertices are
 ///     joined across sub-meshes, faces with a repeated vertex are dropped,
 ///     and validate() is run.
@@ -215,6 +217,19 @@ inline void check_ply(const std::filesystem::path& path, std::uintmax_t size,
     }
   }
   close_element();
+  // assimp 5.2 skips whitespace after end_header even in binary files, so a body
+  // whose first byte is 0x09–0x0D or 0x20 is read shifted by one byte: garbage,
+  // sometimes plausible garbage. Refuse it rather than return a wrong mesh.
+  if (!ascii) {
+    std::size_t body = h.find('\n', end);
+    if (body != std::string::npos && body + 1 < h.size()) {
+      const char first = h[body + 1];
+      if (first == ' ' || (first >= '\t' && first <= '\r')) {
+        fail(path, "binary PLY whose data starts with a whitespace byte, which assimp 5.2 "
+                   "misreads; convert it to ASCII PLY, OBJ or STL");
+      }
+    }
+  }
   if (!has_vertex || vertices == 0) fail(path, "PLY file declares no vertices");
   if (faces == 0) fail(path, "PLY file declares no faces (a point cloud is not a mesh)");
   if (vertices > opt.max_vertices || faces > opt.max_faces) {

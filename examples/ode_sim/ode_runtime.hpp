@@ -22,6 +22,20 @@ namespace detail {
 inline void silent_message_handler(int /*errnum*/, const char* /*msg*/, va_list /*ap*/) {}
 }  // namespace detail
 
+/// The process-wide lock around ODE collision detection.
+///
+/// Debian's ODE 0.16 is built without the "OU" option (dGetConfiguration()
+/// lists no ODE_OU): its trimesh collider then keeps its working caches in
+/// process-wide variables, so dCollide on trimeshes from two threads at once
+/// races (observed as results that change with the thread count). Every
+/// trimesh collision call and every creation or destruction of trimesh
+/// data or geoms in examples/ode_sim holds this mutex. Stepping
+/// (dWorldStep) runs unlocked: each world has its own threading context.
+inline std::mutex& collision_mutex() {
+  static std::mutex m;
+  return m;
+}
+
 /// Initialises ODE for the process (once, thread-safe) and allocates ODE's
 /// per-thread data for the calling thread (once per thread), including the
 /// collision data the trimesh collider needs. ODE is never closed: its data

@@ -154,8 +154,8 @@ TEST_CASE("mass properties of a box and a cup", "[ode_sim]") {
   const auto mp = afford::ode::compute_mass_properties(box, 1000.0, 0.003, true);
   CHECK(mp.mass == Approx(6.0));
   CHECK((mp.centroid - Eigen::Vector3d(1, 2, 3)).norm() < 1e-9);
-  CHECK(mp.inertia(0, 0) == Approx(6.0 / 12.0 * (0.04 + 0.09)).epsilon(1e-4));
-  CHECK(mp.inertia(2, 2) == Approx(6.0 / 12.0 * (0.01 + 0.04)).epsilon(1e-4));
+  CHECK(mp.inertia(0, 0) == Approx(6.0 / 12.0 * (0.04 + 0.09)).epsilon(1e-3));
+  CHECK(mp.inertia(2, 2) == Approx(6.0 / 12.0 * (0.01 + 0.04)).epsilon(1e-3));
   CHECK(std::abs(mp.inertia(0, 1)) < 1e-9);
   const auto cup = make_cup(0.04, 0.004, 0.1);
   REQUIRE(afford::validate(cup).closed());

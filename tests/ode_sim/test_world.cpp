@@ -134,8 +134,14 @@ TEST_CASE("load_mesh reads the formats it supports", "[mesh_loader]") {
     }
     afford::PlyScene scene;
     scene.add_mesh(cube, {});
-    afford::write_ply(dir / "cube_binary.ply", scene, afford::PlyFormat::binary);
     afford::write_ply(dir / "cube_ascii.ply", scene, afford::PlyFormat::ascii);
+    // The first float of this cube, -0.02f, begins with byte 0x0A, which assimp 5.2 skips
+    // as whitespace: such a binary PLY is refused, not misread.
+    afford::write_ply(dir / "cube_whitespace.ply", scene, afford::PlyFormat::binary);
+    require_error(dir / "cube_whitespace.ply", "whitespace byte");
+    afford::PlyScene scene2;  // -0.025f begins with 0xCD: fine
+    scene2.add_mesh(afford::shapes::box({0.05, 0.05, 0.05}, 1.0), {});
+    afford::write_ply(dir / "cube_binary.ply", scene2, afford::PlyFormat::binary);
     std::string off = "OFF\n8 12 0\n";
     for (const auto& v : cube.vertices) {
       off += std::to_string(v.x()) + " " + std::to_string(v.y()) + " " + std::to_string(v.z()) + "\n";
@@ -151,7 +157,8 @@ TEST_CASE("load_mesh reads the formats it supports", "[mesh_loader]") {
       CHECK(m.vertices.size() == 8);  // STL's unindexed corners are joined
       CHECK(m.faces.size() == 12);
       CHECK(afford::validate(m).closed());
-      CHECK(std::abs(m.volume()) == Approx(cube.volume()).epsilon(1e-4));
+      const double expected = std::string(name) == "cube_binary.ply" ? std::pow(0.05, 3) : cube.volume();
+      CHECK(std::abs(m.volume()) == Approx(expected).epsilon(1e-4));
     }
   }
   fs::remove_all(dir);
@@ -200,7 +207,11 @@ TEST_CASE("load_mesh rejects bad files with an io_error naming the file", "[mesh
     std::string stl(80, 'x');
     const std::uint32_t n = 0xFFFFFFFFU;
     stl.append(reinterpret_cast<const char*>(&n), 4);
-    require_error(write_text(dir / "count.stl", stl + std::string(100, '\0')), "can hold");
+    require_error(write_text(dir / "count.stl", stl + std::string(100, '\0')), "triangles");
+    const std::uint32_t few = 1000;
+    std::string stl2(80, 'x');
+    stl2.append(reinterpret_cast<const char*>(&few), 4);
+    require_error(write_text(dir / "short.stl", stl2 + std::string(100, '\0')), "can hold");
   }
   {
     // Binary garbage under every extension.
@@ -344,8 +355,12 @@ TEST_CASE("a sensed cube lies on the cube's surface", "[depth_camera]") {
       ++per_sensor.at(cloud.sensor_ids[i]);
       if (cloud.sensor_ids[i] == 3) {
         CHECK(cloud.points[i].z() == Approx(-h).margin(6 * sigma + 1e-9));  // the bottom face
-      } else {
-        CHECK(cloud.points[i].z() > -h + 1e-4 - 6 * sigma);  // side cameras never see the bottom
+      } else if (sigma == 0.0) {
+        // Side cameras never see the bottom face (its inside, beyond the edges).
+        const Vector3d& q = cloud.points[i];
+        const bool on_bottom = std::abs(q.z() + h) < 1e-9 && std::abs(q.x()) < h - 1e-4 &&
+                               std::abs(q.y()) < h - 1e-4;
+        CHECK_FALSE(on_bottom);
       }
     }
     for (const auto n : per_sensor) CHECK(n > 300);
@@ -379,13 +394,20 @@ TEST_CASE("sensing is deterministic and the noise follows the stream", "[depth_c
   CHECK(a.sensor_ids == b.sensor_ids);
   CHECK(a.points != c.points);
   // The side cameras look into the mug: some points lie on the inner wall.
-  const Eigen::AlignedBox3d box = mug.mesh.bounding_box();
-  int inside = 0;
+  // A point on the inner wall sees the opposite inner wall across the cavity
+  // (several cm) when looking towards the axis; a point on the outer wall
+  // enters the 5 mm wall at once.
+  const afford::TriangleBvh bvh(mug.mesh);
   const Vector3d pole = mug.mesh.vertices[0];  // the bottom pole: on the body's axis
+  int inner_wall = 0;
   for (const auto& q : a.points) {
-    if ((q - pole).head<2>().norm() < 0.03 && q.z() > box.min().z() + 0.01) ++inside;
+    Vector3d to_axis = pole - q;
+    to_axis.z() = 0.0;
+    if (to_axis.norm() < 0.01 || to_axis.norm() > 0.045) continue;  // the bottom, the handle
+    const auto hit = bvh.raycast(q + 1e-4 * to_axis.normalized(), to_axis);
+    if (hit && hit->distance > 0.04) ++inner_wall;
   }
-  CHECK(inside > 50);
+  CHECK(inner_wall > 50);
 }
 
 TEST_CASE("depth images and sensed PLY files", "[depth_camera]") {

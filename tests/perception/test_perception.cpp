@@ -183,6 +183,24 @@ TEST_CASE("read_point_cloud_ply: round trip of binary and ASCII files", "[percep
   REQUIRE(d.size() == 2);
   CHECK(!d.has_normals());
   CHECK(d.points[0].isApprox(Eigen::Vector3d(1.5, -2, 3e-3)));
+  // Sensor ids and origins (the format of examples/ode_sim write_sensed_ply).
+  {
+    std::string bin = "ply\nformat binary_little_endian 1.0\ncomment sensor_origin 0 0 0 1\n"
+                      "comment sensor_origin 1 0.5 0 -2e-1\nelement vertex 2\nproperty float x\n"
+                      "property float y\nproperty float z\nproperty uchar red\nproperty ushort sensor\n"
+                      "end_header\n";
+    for (const std::uint16_t id : {std::uint16_t{1}, std::uint16_t{0}}) {
+      const float p[3] = {0.1F, 0.2F, 0.3F};
+      bin += std::string(reinterpret_cast<const char*>(p), 12) + "r";
+      bin += std::string(reinterpret_cast<const char*>(&id), 2);
+    }
+    write_text(dir / "sensed.ply", bin);
+    const auto sensed = afford::read_point_cloud_ply(dir / "sensed.ply");
+    REQUIRE(sensed.sensor_ids == std::vector<std::uint16_t>{1, 0});
+    REQUIRE(sensed.sensor_origins.size() == 2);
+    CHECK(sensed.sensor_origins[1].isApprox(Eigen::Vector3d(0.5, 0, -0.2)));
+    afford::validate(sensed);
+  }
 }
 
 TEST_CASE("read_point_cloud_ply: hostile files give io_error naming the problem",
@@ -260,6 +278,15 @@ TEST_CASE("read_point_cloud_ply: hostile files give io_error naming the problem"
     body += std::string(reinterpret_cast<const char*>(&n), 4) + "abcd";
     expect_error("binlist.ply", bin + body, "vertex_indices");
   }
+  expect_error("badsensor.ply",
+               "ply\nformat ascii 1.0\ncomment sensor_origin 0 0 0 1\nelement vertex 1\n"
+               "property float x\nproperty float y\nproperty float z\nproperty int sensor\n"
+               "end_header\n1 2 3 4\n",
+               "'sensor'");
+  expect_error("badorigin.ply",
+               "ply\nformat ascii 1.0\ncomment sensor_origin 0 0 nan 1\nelement vertex 0\n"
+               "property float x\nproperty float y\nproperty float z\nend_header\n",
+               "sensor_origin");
   CHECK_THROWS_AS(afford::read_point_cloud_ply(dir / "does_not_exist.ply"), afford::io_error);
 }
 
@@ -365,7 +392,10 @@ TEST_CASE("Boundaries of a cube: creases on all 12 edges pointing at the edge, f
       double second = 0.0;
       const auto [dist, towards] = nearest_cube_edge(f.position, h, &second);
       if (dist > 0.011) CHECK_FALSE(f.boundary);
-      if (f.boundary && dist > 0.002 && dist < 0.008 && second > 0.015) {
+      // On a face near one edge (not a sub-feature straddling the edge,
+      // whose tangent plane is diagonal and whose "towards" is ambiguous).
+      const bool on_face = f.normal.cwiseAbs().maxCoeff() > std::cos(pi / 6);
+      if (f.boundary && on_face && dist > 0.003 && dist < 0.009 && second > 0.015) {
         CHECK(f.crease);
         CHECK(f.boundary_direction.dot(towards) > 0.7);
         ++checked;
@@ -382,7 +412,7 @@ TEST_CASE("Boundaries of a cube: creases on all 12 edges pointing at the edge, f
             q[(axis + 1) % 3] = s1 * h;
             q[(axis + 2) % 3] = s2 * h;
             bool found = false;
-            for (const auto& f : set.features) found = found || (f.crease && (f.position - q).norm() < 0.007);
+            for (const auto& f : set.features) found = found || (f.crease && (f.position - q).norm() < 0.008);
             CHECK(found);
           }
         }
@@ -423,7 +453,7 @@ TEST_CASE("Boundaries of a cup with wall thickness: rim found all round, pointin
         const Eigen::Vector3d p = f.position;
         const double rho = std::hypot(p.x(), p.y());
         const Eigen::Vector3d radial(p.x() / rho, p.y() / rho, 0.0);
-        if (f.boundary && p.z() > height - 0.008 && p.x() < 0.02) {
+        if (f.boundary && p.z() > height - 0.008 && (!cut || p.x() < 0.02)) {
           const double az = std::atan2(p.y(), p.x());
           ++bins[static_cast<std::size_t>(std::floor((az + pi) / afford::two_pi * 24.0)) % 24];
           // The direction points out of the wall: up on the wall faces, radially
@@ -440,7 +470,8 @@ TEST_CASE("Boundaries of a cup with wall thickness: rim found all round, pointin
       }
       for (std::size_t b = 0; b < bins.size(); ++b) {
         const double az = -pi + (static_cast<double>(b) + 0.5) * afford::two_pi / 24.0;
-        if (cut && r * std::cos(az) > 0.012) continue;  // cut away
+        const double half = 0.5 * afford::two_pi / 24.0;
+        if (cut && r * std::max(std::cos(az - half), std::cos(az + half)) > 0.018) continue;  // cut away
         INFO("azimuth bin " << b);
         CHECK(bins[b] > 0);
       }

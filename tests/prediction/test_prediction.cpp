@@ -10,6 +10,7 @@
 #include "afford/learning/particle.hpp"
 #include "afford/learning/thresholds.hpp"
 #include "afford/perception/relations.hpp"
+#include "afford/prediction/direct.hpp"
 #include "afford/prediction/voting.hpp"
 
 namespace {
@@ -33,6 +34,19 @@ struct BruteDb {
     return n;
   }
 };
+
+// The same database answering in batches (vote() must then use query_batch).
+struct BatchDb : BruteDb {
+  mutable std::size_t batch_calls = 0;
+  std::vector<afford::Neighbourhood> query_batch(std::span<const P2> q, unsigned /*threads*/) const {
+    ++batch_calls;
+    std::vector<afford::Neighbourhood> out;
+    for (const auto& p : q) out.push_back(query(p));
+    return out;
+  }
+};
+static_assert(afford::BatchVotingDatabase<BatchDb, afford::U2, afford::PoseAction>);
+static_assert(!afford::BatchVotingDatabase<BruteDb, afford::U2, afford::PoseAction>);
 
 afford::U2 relation_at(const Eigen::Vector3d& origin, double d1) {
   afford::U2 r;
@@ -144,6 +158,12 @@ TEST_CASE("voting is deterministic for any thread count and bounded", "[predicti
     }
   }
   CHECK(with > 0);
+  BatchDb batch;
+  batch.particles = db.particles;
+  batch.t = db.t;
+  const auto d = afford::vote<afford::U2, afford::PoseAction>(batch, relations, candidates, params);
+  CHECK(batch.batch_calls == 1);
+  for (std::size_t i = 0; i < a.size(); ++i) CHECK(a[i].probability == d[i].probability);
   params.seed = 2;
   const auto c = afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params);
   bool differs = false;
@@ -152,4 +172,45 @@ TEST_CASE("voting is deterministic for any thread count and bounded", "[predicti
   params.particles_per_candidate = 0;
   CHECK_THROWS_AS((afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params)),
                   afford::invalid_argument);
+}
+
+TEST_CASE("direct proposition carries high-P actions into the novel relation's frame",
+          "[prediction]") {
+  // Database: three particles; only #1 has high P and enough support.
+  std::vector<P2> db(3);
+  std::vector<afford::Neighbourhood> stats(3);
+  for (std::size_t i = 0; i < 3; ++i) {
+    db[i] = afford::make_particle(relation_at({0, 0, 0}, 0.05),
+                                  action_at({0, 0, 0.02 * static_cast<double>(i + 1)}, 1, 1.0));
+    stats[i].support = 10;
+  }
+  stats[0].probability = 0.2;
+  stats[1].probability = 0.9;
+  stats[2].probability = 0.95;
+  stats[2].support = 1;  // below the median support
+  const auto t = afford::default_manual_thresholds<afford::U2>();
+  // Novel relations: one similar (d1 0.05) at (1, 0, 0) rotated, one dissimilar (d1 0.2).
+  afford::U2 similar = relation_at({1, 0, 0}, 0.05);
+  similar.T_world_relation.linear() =
+      Eigen::AngleAxisd(0.5 * 3.14159265358979, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const std::vector<afford::U2> relations{similar, relation_at({2, 0, 0}, 0.2)};
+  afford::DirectParams params;
+  params.threads = 1;
+  const auto out = afford::propose_actions<afford::U2, afford::PoseAction>(db, stats, t, relations,
+                                                                           params);
+  REQUIRE(out.size() == 1);
+  CHECK(out[0].database_index == 1);
+  CHECK(out[0].relation_index == 0);
+  CHECK(out[0].kind == 1);
+  CHECK(out[0].probability == Approx(0.9));
+  // The action sat 4 cm along the relation's z; the novel frame's z is world −y.
+  CHECK(out[0].T_world_action.translation().isApprox(Eigen::Vector3d(1, -0.04, 0), 1e-9));
+  params.min_probability = 0.99;
+  CHECK(afford::propose_actions<afford::U2, afford::PoseAction>(db, stats, t, relations, params)
+            .empty());
+  params.min_probability = 2.0;
+  CHECK_THROWS_AS((afford::propose_actions<afford::U2, afford::PoseAction>(db, stats, t, relations,
+                                                                           params)),
+                  afford::invalid_argument);
+  CHECK(afford::support_quantile(stats, 0.5) == 10);
 }

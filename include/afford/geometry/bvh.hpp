@@ -38,7 +38,9 @@ struct RayHit {
 
 namespace detail {
 /// Möller–Trumbore, double-sided. Returns t > t_min and < t_max of the hit, or
-/// t_max when the ray misses.
+/// t_max when the ray misses. The barycentric tests have a tolerance of 1e-9,
+/// so a ray through a shared edge hits one of its two triangles despite
+/// rounding (a depth camera aligned with a box's diagonals has many such rays).
 inline double intersect_triangle(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                                  const Eigen::Vector3d& v0, const Eigen::Vector3d& e1,
                                  const Eigen::Vector3d& e2, double t_min, double t_max) {
@@ -48,10 +50,11 @@ inline double intersect_triangle(const Eigen::Vector3d& o, const Eigen::Vector3d
   const double inv = 1.0 / det;
   const Eigen::Vector3d s = o - v0;
   const double u = s.dot(p) * inv;
-  if (u < 0.0 || u > 1.0) return t_max;
+  constexpr double eps = 1e-9;
+  if (u < -eps || u > 1.0 + eps) return t_max;
   const Eigen::Vector3d q = s.cross(e1);
   const double v = d.dot(q) * inv;
-  if (v < 0.0 || u + v > 1.0) return t_max;
+  if (v < -eps || u + v > 1.0 + eps) return t_max;
   const double t = e2.dot(q) * inv;
   return (t > t_min && t < t_max) ? t : t_max;
 }

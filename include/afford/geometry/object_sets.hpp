@@ -165,10 +165,13 @@ inline void add_spout(TriangleMesh& mesh, double z_start, double z_rim, double a
 
 /// A closed solid of revolution (bottle, can) from its outer profile points
 /// (r > 0) from bottom to top; the axis points are added.
-inline TriangleMesh solid(shapes::Profile outer, int segments = 40) {
-  outer.insert(outer.begin(), Eigen::Vector2d(0, outer.front().y()));
-  outer.emplace_back(0, outer.back().y());
-  return shapes::revolve(outer, segments, 0.012);
+inline TriangleMesh solid(const shapes::Profile& outer, int segments = 40) {
+  if (outer.empty()) throw invalid_argument("solid: empty profile");
+  const double z0 = outer.front().y(), z1 = outer.back().y();
+  shapes::Profile p{Eigen::Vector2d(0.0, z0)};
+  for (const auto& q : outer) p.emplace_back(q.x(), q.y());
+  p.emplace_back(0.0, z1);
+  return shapes::revolve(p, segments, 0.012);
 }
 
 /// A bottle: body radius r, height h; shoulder, neck and cap.

@@ -12,6 +12,7 @@
 /// against the bytes that are actually there before anything is reserved.
 #pragma once
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <array>
 #include <charconv>
@@ -185,7 +186,10 @@ class LineCursor {
 /// (optional, all three or none), of any PLY scalar type; any other
 /// properties and elements (faces, edges, colours) are parsed and skipped.
 /// Normals are returned as read (not re-normalised; a zero normal is kept).
-/// The cloud carries no sensor ids.
+/// An optional integer vertex property `sensor` (or `sensor_id`) gives the
+/// sensor ids, and header comments `comment sensor_origin <id> <x> <y> <z>`
+/// the sensor origins (the format of examples/ode_sim's write_sensed_ply),
+/// so normals can later be oriented towards the sensor.
 /// @param path the file
 /// @return the cloud (points, and normals when present)
 /// @throws afford::io_error naming file, line / vertex and field for any
@@ -229,11 +233,26 @@ inline PointCloud read_point_cloud_ply(const std::filesystem::path& path) {
   }
   bool binary = false;
   bool have_format = false;
+  std::vector<Eigen::Vector3d> sensor_origins;
   std::vector<ply::Element> elements;
   bool ended = false;
   while (next_header_line(line)) {
     ply::tokens(line, tok);
     if (tok.empty()) continue;
+    if (tok[0] == "comment" && tok.size() >= 2 && tok[1] == "sensor_origin") {
+      // "comment sensor_origin <id> <x> <y> <z>" (examples/ode_sim write_sensed_ply)
+      std::uint64_t id = 0;
+      Eigen::Vector3d o;
+      if (tok.size() != 6 || !ply::parse_u64(tok[2], id) || id > 65535 ||
+          !ply::parse_double(tok[3], o.x()) || !ply::parse_double(tok[4], o.y()) ||
+          !ply::parse_double(tok[5], o.z()) || !o.allFinite()) {
+        throw io_error(where(file, line_no, "sensor_origin") +
+                       ": expected 'comment sensor_origin <id 0..65535> <x> <y> <z>' (finite)");
+      }
+      if (sensor_origins.size() <= id) sensor_origins.resize(static_cast<std::size_t>(id) + 1, Eigen::Vector3d::Constant(std::nan("")));
+      sensor_origins[static_cast<std::size_t>(id)] = o;
+      continue;
+    }
     if (tok[0] == "comment" || tok[0] == "obj_info") continue;
     if (tok[0] == "end_header") {
       ended = true;
@@ -300,12 +319,13 @@ inline PointCloud read_point_cloud_ply(const std::filesystem::path& path) {
   }
   if (vertex_element == elements.size()) throw io_error(file + ": no 'vertex' element");
   const ply::Element& ve = elements[vertex_element];
-  constexpr std::array<std::string_view, 6> wanted{"x", "y", "z", "nx", "ny", "nz"};
-  std::array<std::size_t, 6> slot{};
+  constexpr std::array<std::string_view, 7> wanted{"x", "y", "z", "nx", "ny", "nz", "sensor"};
+  std::array<std::size_t, 7> slot{};
   slot.fill(std::numeric_limits<std::size_t>::max());
   for (std::size_t p = 0; p < ve.properties.size(); ++p) {
     for (std::size_t w = 0; w < wanted.size(); ++w) {
-      if (ve.properties[p].name == wanted[w]) {
+      if (ve.properties[p].name == wanted[w] ||
+          (w == 6 && ve.properties[p].name == "sensor_id")) {
         if (ve.properties[p].is_list) {
           throw io_error(where(file, ve.header_line, std::string(wanted[w])) +
                          ": is a list, expected a scalar");
@@ -325,13 +345,20 @@ inline PointCloud read_point_cloud_ply(const std::filesystem::path& path) {
     }
   }
   const std::size_t normal_slots = static_cast<std::size_t>(
-      std::count_if(slot.begin() + 3, slot.end(),
+      std::count_if(slot.begin() + 3, slot.begin() + 6,
                     [](std::size_t s) { return s != std::numeric_limits<std::size_t>::max(); }));
   if (normal_slots != 0 && normal_slots != 3) {
     throw io_error(where(file, ve.header_line, "nx") +
                    ": vertex has some but not all of nx, ny, nz");
   }
   const bool with_normals = normal_slots == 3;
+  const bool with_sensor = slot[6] != std::numeric_limits<std::size_t>::max();
+  for (std::size_t k = 0; k < sensor_origins.size(); ++k) {
+    if (!sensor_origins[k].allFinite()) {
+      throw io_error(file + ": header has sensor_origin comments for some ids but not for id " +
+                     std::to_string(k));
+    }
+  }
 
   // Sanity: every element needs at least a minimum number of bytes per record.
   const std::size_t body_bytes = all.size() - pos;
@@ -356,7 +383,9 @@ inline PointCloud read_point_cloud_ply(const std::filesystem::path& path) {
   PointCloud cloud;
   cloud.points.reserve(static_cast<std::size_t>(ve.count));
   if (with_normals) cloud.normals.reserve(static_cast<std::size_t>(ve.count));
-  std::array<double, 6> values{};
+  std::array<double, 7> values{};
+  if (with_sensor) cloud.sensor_ids.reserve(static_cast<std::size_t>(ve.count));
+  cloud.sensor_origins = sensor_origins;
 
   auto check_finite = [&](std::uint64_t v, std::size_t at_line) {
     for (std::size_t w = 0; w < (with_normals ? 6U : 3U); ++w) {
@@ -368,6 +397,18 @@ inline PointCloud read_point_cloud_ply(const std::filesystem::path& path) {
     }
     cloud.points.emplace_back(values[0], values[1], values[2]);
     if (with_normals) cloud.normals.emplace_back(values[3], values[4], values[5]);
+    if (with_sensor) {
+      const double id = values[6];
+      if (!(id >= 0.0 && id <= 65535.0 && id == std::floor(id)) ||
+          (!sensor_origins.empty() && id >= static_cast<double>(sensor_origins.size()))) {
+        const std::string loc = binary ? file + ": vertex " + std::to_string(v)
+                                       : where(file, at_line) + ": vertex " + std::to_string(v);
+        throw io_error(loc + ": field 'sensor': " + std::to_string(id) +
+                       " is not a sensor id with an origin (0.." +
+                       std::to_string(sensor_origins.empty() ? 65535 : sensor_origins.size() - 1) + ")");
+      }
+      cloud.sensor_ids.push_back(static_cast<std::uint16_t>(id));
+    }
   };
 
   if (binary) {

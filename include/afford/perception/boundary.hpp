@@ -84,9 +84,10 @@ inline AngularGap largest_angular_gap(std::vector<double>& theta) {
 namespace detail {
 /// Direction of a crease from the unit tangential offsets e_j of the
 /// turning neighbours: their mean when they lie to one side (|mean| ≥ ½);
-/// otherwise (the sub-feature sits on a ridge, folds on both sides, like the
-/// top of a thin rim) their principal axis, signed by the mean, so it points
-/// across the ridge rather than along it. Falls back to the gap bisector.
+/// otherwise (the sub-feature sits on a ridge with folds on both sides, like
+/// the top of a thin rim) the principal axis of the turning neighbours'
+/// tangential normal components (@p scatter) — across the ridge, where the
+/// surface bends — signed by the mean offset. Falls back to the gap bisector.
 inline Eigen::Vector3d crease_direction(const Eigen::Vector3d& sum, const Eigen::Matrix3d& scatter,
                                         std::size_t count, const Eigen::Vector3d& u,
                                         const Eigen::Vector3d& w, const AngularGap& gap) {
@@ -175,6 +176,10 @@ inline void detect_boundaries(SubFeatureSet& set, const BoundaryParams& params =
             if (tn > 1e-12 * (1.0 + radius)) {
               const Eigen::Vector3d e = t / tn;
               crease_sum += e;
+            }
+            const Eigen::Vector3d gt = g.normal - g.normal.dot(n) * n;
+            if (gt.norm() > 1e-12) {
+              const Eigen::Vector3d e = gt.normalized();
               crease_scatter.noalias() += e * e.transpose();
             }
           }
@@ -194,7 +199,10 @@ inline void detect_boundaries(SubFeatureSet& set, const BoundaryParams& params =
         }
         if (params.detect_creases && turning >= params.crease_min_neighbours) {
           f.crease = true;
-          if (!f.open_boundary) f.boundary_direction = crease_direction(crease_sum, crease_scatter, turning, u, w, gap);
+          if (!f.open_boundary) {
+            f.boundary_direction =
+                detail::crease_direction(crease_sum, crease_scatter, turning, u, w, gap);
+          }
         }
         f.boundary = f.open_boundary || f.crease;
       },

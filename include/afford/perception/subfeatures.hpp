@@ -192,7 +192,8 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
   const std::size_t groups = starts.size() - 1;
   // Reference direction of a point for side splitting: its input normal, or
   // the direction to the sensor that saw it.
-  const bool can_split = params.split_voxel_sides && (cloud.has_normals() || sensors_known);
+  const bool has_side_reference = cloud.has_normals() || sensors_known;
+  const bool can_split = params.split_voxel_sides && has_side_reference;
   auto side_of = [&](std::uint32_t p) -> Eigen::Vector3d {
     if (cloud.has_normals()) return cloud.normals[p];
     const std::uint16_t s = cloud.sensor_ids[p];
@@ -210,6 +211,9 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
     std::vector<std::uint32_t> votes;
   };
   std::vector<Cluster> clusters;
+  // Unit side reference per sub-feature (zero when unknown), used to keep the
+  // far face of a thin wall out of the normal's neighbourhood.
+  std::vector<Eigen::Vector3d> sides;
   for (std::size_t g = 0; g < groups; ++g) {
     clusters.clear();
     for (std::size_t i = starts[g]; i < starts[g + 1]; ++i) {
@@ -227,6 +231,7 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
       } else if (clusters.empty()) {
         clusters.emplace_back();
       }
+      if (!can_split && has_side_reference) clusters[c].side += side_of(p);
       Cluster& cl = clusters[c];
       cl.sum += cloud.points[p];
       ++cl.count;
@@ -251,6 +256,8 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
       }
       positions.push_back(f.position);
       set.features.push_back(f);
+      const double side_norm = cl.side.norm();
+      sides.push_back(side_norm > 0.0 ? Eigen::Vector3d(cl.side / side_norm) : Eigen::Vector3d::Zero());
       if (orient == NormalOrientation::input_normals) input_normal_sum.push_back(cl.normal_sum);
     }
   }
@@ -273,9 +280,25 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
       [&](std::size_t i) {
         thread_local std::vector<Neighbour> nb;
         SubFeature& f = set.features[i];
-        if (radius > 0.0) set.tree.radius(f.position, radius, nb);
+        const Eigen::Vector3d& side = sides[i];
+        // Neighbours facing the other way (the far face of a thin wall) are
+        // not part of this surface.
+        auto same_side = [&]() {
+          if (!(side.squaredNorm() > 0.0)) return;
+          nb.erase(std::remove_if(nb.begin(), nb.end(),
+                                  [&](const Neighbour& b) {
+                                    return sides[b.index].dot(side) < -0.5;
+                                  }),
+                   nb.end());
+        };
+        if (radius > 0.0) {
+          set.tree.radius(f.position, radius, nb);
+          same_side();
+        }
         if (radius <= 0.0 || nb.size() < params.min_normal_neighbours) {
-          set.tree.knn(f.position, params.normal_neighbours, nb);
+          set.tree.knn(f.position, 2 * params.normal_neighbours, nb);
+          same_side();
+          if (nb.size() > params.normal_neighbours) nb.resize(params.normal_neighbours);
         }
         f.neighbour_count = static_cast<std::uint32_t>(nb.size());
         const detail::Pca pc =

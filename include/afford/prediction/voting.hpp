@@ -137,16 +137,27 @@ std::vector<Particle<R, A>> voting_particles(std::span<const R> relations, const
   return out;
 }
 
+/// A database that also answers many queries at once (faster: nearby
+/// queries travel through its index together). vote() uses it when present.
+template <class DB, class R, class A>
+concept BatchVotingDatabase = VotingDatabase<DB, R, A> &&
+    requires(const DB& db, std::span<const Particle<R, A>> q, unsigned threads) {
+  { db.query_batch(q, threads) } -> std::convertible_to<std::vector<Neighbourhood>>;
+};
+
 /// Alg. 3: predicts the success probability of every candidate of a novel
 /// object from its relations and a learned database.
 ///
 /// For each particle ρ_C,k of candidate l, the database query gives
 /// {s_k, P_k}; particles with s_k = 0 do not vote; the candidate's
 /// prediction is the mean P_k over the voting particles (line 12).
+/// Whether P_k is the mean E of the neighbours (Alg. 3, line 6) or the mean
+/// of their stored P is the database's choice (see the CLI's IndexDatabase).
 /// Deterministic: the result depends on (db, relations, candidates, params)
 /// only, not on the thread count. Thread-safety: db.query must be callable
 /// concurrently (const).
-/// @tparam DB a VotingDatabase for (R, A)
+/// @tparam DB a VotingDatabase for (R, A); a BatchVotingDatabase is asked
+///         all queries in one call
 /// @return one CandidatePrediction per candidate, in candidate order
 /// @throws afford::invalid_argument on bad params or a database answer
 ///         outside [0, 1].
@@ -156,33 +167,61 @@ std::vector<CandidatePrediction> vote(const DB& db, std::span<const R> relations
                                       std::span<const A> candidates,
                                       const VotingParams& params = {}) {
   params.validate();
-  std::vector<CandidatePrediction> out(candidates.size());
+  // Line 3: the particles of every candidate (each candidate's draw is independent).
+  std::vector<std::vector<Particle<R, A>>> per_candidate(candidates.size());
   parallel_for(
       candidates.size(),
       [&](std::size_t l) {
-        const auto particles =
+        per_candidate[l] =
             voting_particles<R, A>(relations, candidates[l], static_cast<std::uint32_t>(l), params);
-        CandidatePrediction& c = out[l];
-        c.particles = static_cast<std::uint32_t>(particles.size());
-        double sum_p = 0.0;
-        double sum_s = 0.0;
-        for (const auto& p : particles) {
-          const Neighbourhood n = db.query(p);
-          if (n.support == 0) continue;
-          if (!(n.probability >= 0.0 && n.probability <= 1.0)) {
-            throw invalid_argument("vote: database answered P = " + std::to_string(n.probability) +
-                                   " for a query with support " + std::to_string(n.support));
-          }
-          sum_p += n.probability;
-          sum_s += static_cast<double>(n.support);
-          ++c.votes;
-        }
-        if (c.votes > 0) {
-          c.probability = sum_p / static_cast<double>(c.votes);
-          c.mean_support = sum_s / static_cast<double>(c.votes);
-        }
       },
-      params.threads, 4);
+      params.threads, 16);
+  std::vector<Particle<R, A>> all;
+  std::vector<std::size_t> first(candidates.size() + 1, 0);
+  for (std::size_t l = 0; l < candidates.size(); ++l) {
+    first[l + 1] = first[l] + per_candidate[l].size();
+  }
+  all.reserve(first.back());
+  for (auto& v : per_candidate) {
+    all.insert(all.end(), v.begin(), v.end());
+    std::vector<Particle<R, A>>().swap(v);
+  }
+  // Lines 4–8: the neighbourhood of every particle in the database.
+  std::vector<Neighbourhood> answers;
+  if constexpr (BatchVotingDatabase<DB, R, A>) {
+    answers = db.query_batch(std::span<const Particle<R, A>>(all), params.threads);
+  } else {
+    answers.resize(all.size());
+    parallel_for(
+        all.size(), [&](std::size_t k) { answers[k] = db.query(all[k]); }, params.threads, 64);
+  }
+  if (answers.size() != all.size()) {
+    throw invalid_argument("vote: the database answered " + std::to_string(answers.size()) +
+                           " of " + std::to_string(all.size()) + " queries");
+  }
+  // Lines 10–14: back-project to the origin candidates.
+  std::vector<CandidatePrediction> out(candidates.size());
+  for (std::size_t l = 0; l < candidates.size(); ++l) {
+    CandidatePrediction& c = out[l];
+    c.particles = static_cast<std::uint32_t>(first[l + 1] - first[l]);
+    double sum_p = 0.0;
+    double sum_s = 0.0;
+    for (std::size_t k = first[l]; k < first[l + 1]; ++k) {
+      const Neighbourhood& n = answers[k];
+      if (n.support == 0) continue;
+      if (!(n.probability >= 0.0 && n.probability <= 1.0)) {
+        throw invalid_argument("vote: database answered P = " + std::to_string(n.probability) +
+                               " for a query with support " + std::to_string(n.support));
+      }
+      sum_p += n.probability;
+      sum_s += static_cast<double>(n.support);
+      ++c.votes;
+    }
+    if (c.votes > 0) {
+      c.probability = sum_p / static_cast<double>(c.votes);
+      c.mean_support = sum_s / static_cast<double>(c.votes);
+    }
+  }
   return out;
 }
 

@@ -79,6 +79,8 @@ class AggregateTree {
     std::array<double, L> hi{};
     std::array<double, 4> qmean{1.0, 0.0, 0.0, 0.0};  ///< unit, w x y z
     double qradius = 0.0;                             ///< max angle point→qmean (bound)
+    double half_cos = 1.0;                            ///< cos(qradius / 2)
+    double half_sin = 0.0;                            ///< sin(qradius / 2)
     std::array<double, V> sum{};
     std::uint32_t begin = 0;
     std::uint32_t end = 0;
@@ -167,6 +169,14 @@ class AggregateTree {
     return pi * std::sqrt(2.1 * e + 1e-14) + 1e-6;
   }
 
+  /// Per-block rotation bounds: half-angles α = (t + r_B + margin)/2 (prune)
+  /// and γ = (t − r_B − margin)/2 (accept) with their cosines and sines.
+  struct RotationBounds {
+    bool active = false;
+    double alpha = 0.0, alpha_cos = 1.0, alpha_sin = 0.0;
+    double gamma = 0.0, gamma_cos = 1.0, gamma_sin = 0.0;
+  };
+
   /// A block of queries: points in SoA plus their bounds.
   struct Block {
     std::size_t count = 0;
@@ -195,13 +205,14 @@ class AggregateTree {
                    Accumulator& acc, std::vector<std::uint32_t>& stack) const {
     acc.reset(blk.count);
     if (blk.count == 0) return;
+    const RotationBounds rb = rotation_bounds(blk, t, margin);
     stack.clear();
     push_roots(blk.kind, t.match_kind, stack);
     while (!stack.empty()) {
       const std::uint32_t ni = stack.back();
       stack.pop_back();
       const Node& nd = nodes[ni];
-      const int cls = classify(blk, nd, t, margin);
+      const int cls = classify(blk, nd, t, rb);
       if (cls < 0) continue;
       if (cls > 0) {
         const auto c = nd.end - nd.begin;
@@ -226,12 +237,13 @@ class AggregateTree {
   void for_each_within(const Block& blk, const SearchThresholds<L>& t, double margin,
                        Fn&& fn) const {
     std::vector<std::uint32_t> stack;
+    const RotationBounds rb = rotation_bounds(blk, t, margin);
     push_roots(blk.kind, t.match_kind, stack);
     while (!stack.empty()) {
       const std::uint32_t ni = stack.back();
       stack.pop_back();
       const Node& nd = nodes[ni];
-      const int cls = classify(blk, nd, t, margin);
+      const int cls = classify(blk, nd, t, rb);
       if (cls < 0) continue;
       if (cls > 0) {
         for (std::uint32_t i = nd.begin; i < nd.end; ++i) fn(i);
@@ -246,6 +258,21 @@ class AggregateTree {
         stack.push_back(nd.left);
       }
     }
+  }
+
+  [[nodiscard]] static RotationBounds rotation_bounds(const Block& blk,
+                                                     const SearchThresholds<L>& t,
+                                                     double margin) {
+    RotationBounds rb;
+    rb.active = t.rotation <= pi;
+    if (!rb.active) return rb;
+    rb.alpha = 0.5 * (t.rotation + blk.qradius + margin);
+    rb.alpha_cos = std::cos(rb.alpha);
+    rb.alpha_sin = std::sin(rb.alpha);
+    rb.gamma = 0.5 * (t.rotation - blk.qradius - margin);
+    rb.gamma_cos = std::cos(rb.gamma);
+    rb.gamma_sin = std::sin(rb.gamma);
+    return rb;
   }
 
   /// Block made of tree positions [begin, end) with the bounds of node @p nd
@@ -370,6 +397,8 @@ class AggregateTree {
     }
     nd.qmean = m;
     nd.qradius = ball_angle(min_dot) + 1e-7;
+    nd.half_cos = std::cos(0.5 * nd.qradius);
+    nd.half_sin = std::sin(0.5 * nd.qradius);
   }
 
   void build_node(std::uint32_t ni, std::size_t b, std::size_t e,
@@ -382,61 +411,25 @@ class AggregateTree {
     }
     compute_bounds(nodes[ni], b, e, ref);
     if (e - b <= leaf_) return;
-    // Split dim: the largest spread relative to its threshold.
+    // Split: the (dimension, cut) that separates the most pairs by at least
+    // the threshold (see choose_split); the rotation is bounded, not split.
     const Node nd = nodes[ni];  // a copy: nodes grows below
-    std::size_t best = L;       // L = rotation
-    double best_spread = 2.0 * nd.qradius * inv_rot_scale_;
-    for (std::size_t d = 0; d < L; ++d) {
-      const double s = (nd.hi[d] - nd.lo[d]) * inv_scale_[d];
-      if (s > best_spread) {
-        best_spread = s;
-        best = d;
-      }
-    }
-    if (!(best_spread > 0.0)) return;  // all points alike: keep a leaf
-    const std::size_t mid = b + (e - b) / 2;
+    std::size_t dim = L;
+    double cut = 0.0;
+    choose_split(nd, b, e, dim, cut);
+    if (dim == L) return;  // nothing separable: keep a leaf
     std::vector<std::uint32_t> perm(e - b);
     std::iota(perm.begin(), perm.end(), static_cast<std::uint32_t>(b));
-    if (best < L) {
-      const std::vector<double>& key = lin[best];
+    const std::vector<double>& key = lin[dim];
+    const auto split_at = std::stable_partition(perm.begin(), perm.end(),
+                                                [&](std::uint32_t x) { return key[x] < cut; });
+    std::size_t mid = b + static_cast<std::size_t>(split_at - perm.begin());
+    if (mid == b || mid == e) {  // degenerate cut: fall back to the median
+      mid = b + (e - b) / 2;
+      std::iota(perm.begin(), perm.end(), static_cast<std::uint32_t>(b));
       std::nth_element(perm.begin(), perm.begin() + static_cast<std::ptrdiff_t>(mid - b),
                        perm.end(), [&](std::uint32_t x, std::uint32_t y) {
                          return key[x] < key[y] || (key[x] == key[y] && x < y);
-                       });
-    } else {
-      // Rotation split: two far-apart pivots, points go to the nearer one.
-      const std::array<double, 4> m = nd.qmean;
-      auto absdot = [&](std::size_t i, const std::array<double, 4>& p) {
-        const auto q = unit_quat(i);
-        return std::fabs(q[0] * p[0] + q[1] * p[1] + q[2] * p[2] + q[3] * p[3]);
-      };
-      std::size_t p1 = b;
-      double worst = 2.0;
-      for (std::size_t i = b; i < e; ++i) {
-        const double a = absdot(i, m);
-        if (a < worst) {
-          worst = a;
-          p1 = i;
-        }
-      }
-      const auto q1 = unit_quat(p1);
-      std::size_t p2 = b;
-      worst = 2.0;
-      for (std::size_t i = b; i < e; ++i) {
-        const double a = absdot(i, q1);
-        if (a < worst) {
-          worst = a;
-          p2 = i;
-        }
-      }
-      const auto q2 = unit_quat(p2);
-      std::vector<double> key(e - b);
-      for (std::size_t i = b; i < e; ++i) key[i - b] = absdot(i, q2) - absdot(i, q1);
-      std::nth_element(perm.begin(), perm.begin() + static_cast<std::ptrdiff_t>(mid - b),
-                       perm.end(), [&](std::uint32_t x, std::uint32_t y) {
-                         const double kx = key[x - b];
-                         const double ky = key[y - b];
-                         return kx < ky || (kx == ky && x < y);
                        });
     }
     permute_range(perm, b);
@@ -448,6 +441,53 @@ class AggregateTree {
     nodes[ni].right = right;
     build_node(left, b, mid, nd.qmean);
     build_node(right, mid, e, nd.qmean);
+  }
+
+  /// Picks the split of points [b, e): over every linear dimension and the
+  /// edges of a 64-bin histogram, maximise the pairs it separates by at least
+  /// the threshold, n_left·n_right − c_left·c_right, where c are the points
+  /// within one threshold of the cut on either side (those pairs the cut
+  /// cannot prune). Gaps between modes are found this way, where a median
+  /// split would cut through a mode. Each side keeps at least 1/8 of the points.
+  void choose_split(const Node& nd, std::size_t b, std::size_t e, std::size_t& dim,
+                    double& cut) const {
+    constexpr std::size_t bins = 64;
+    const std::size_t n = e - b;
+    const std::size_t min_side = std::max<std::size_t>(1, n / 8);
+    double best = -1.0;
+    std::array<std::size_t, bins + 1> prefix{};
+    for (std::size_t d = 0; d < L; ++d) {
+      if (inv_scale_[d] == 0.0) continue;
+      const double lo = nd.lo[d];
+      const double hi = nd.hi[d];
+      if (!(hi > lo)) continue;
+      const double w = (hi - lo) / static_cast<double>(bins);
+      std::array<std::size_t, bins> hist{};
+      const double* x = lin[d].data();
+      for (std::size_t i = b; i < e; ++i) {
+        auto k = static_cast<std::size_t>((x[i] - lo) / w);
+        hist[std::min(k, bins - 1)] += 1;
+      }
+      prefix[0] = 0;
+      for (std::size_t k = 0; k < bins; ++k) prefix[k + 1] = prefix[k] + hist[k];
+      const double tb_real = 1.0 / (inv_scale_[d] * w);  // threshold in bins
+      const std::size_t tb =
+          tb_real >= static_cast<double>(bins) ? bins : std::max<std::size_t>(1, static_cast<std::size_t>(tb_real + 0.5));
+      for (std::size_t k = 1; k < bins; ++k) {
+        const std::size_t nl = prefix[k];
+        const std::size_t nr = n - nl;
+        if (nl < min_side || nr < min_side) continue;
+        const std::size_t cl = nl - prefix[k > tb ? k - tb : 0];
+        const std::size_t cr = prefix[std::min(bins, k + tb)] - nl;
+        const double score = static_cast<double>(nl) * static_cast<double>(nr) -
+                             static_cast<double>(cl) * static_cast<double>(cr);
+        if (score > best) {
+          best = score;
+          dim = d;
+          cut = lo + static_cast<double>(k) * w;
+        }
+      }
+    }
   }
 
   /// Reorders positions [b, b + perm.size()) so that new position b + j holds old perm[j].
@@ -475,7 +515,7 @@ class AggregateTree {
   /// 0: undecided. Bounds are conservative in floating point: rounding of
   /// x − y is monotone, so box bounds use the exact reference operations.
   [[nodiscard]] int classify(const Block& blk, const Node& nd, const SearchThresholds<L>& t,
-                             double margin) const {
+                             const RotationBounds& rb) const {
     bool all_in = true;
     for (std::size_t d = 0; d < L; ++d) {
       const double td = t.linear[d];
@@ -492,13 +532,21 @@ class AggregateTree {
       if (!(lower < td)) return -1;
       if (!(upper < td)) all_in = false;
     }
-    if (t.rotation <= pi) {
-      const double dot = blk.qmean[0] * nd.qmean[0] + blk.qmean[1] * nd.qmean[1] +
-                         blk.qmean[2] * nd.qmean[2] + blk.qmean[3] * nd.qmean[3];
-      const double centre = ball_angle(std::fabs(dot));
-      const double reach = blk.qradius + nd.qradius + margin;
-      if (!(centre - reach < t.rotation)) return -1;
-      if (!(centre + reach < t.rotation)) all_in = false;
+    if (rb.active) {
+      // θc = 2·acos|⟨m_B, m_N⟩|. Prune iff θc/2 ≥ α + r_N/2, all-in iff
+      // θc/2 < γ − r_N/2 (α, γ: see RotationBounds); compared as cosines by
+      // the angle-sum formula, so no acos per node pair.
+      const double dot = std::fabs(blk.qmean[0] * nd.qmean[0] + blk.qmean[1] * nd.qmean[1] +
+                                   blk.qmean[2] * nd.qmean[2] + blk.qmean[3] * nd.qmean[3]);
+      const double beta = 0.5 * nd.qradius;
+      if (rb.alpha + beta < 0.5 * pi) {
+        const double c = rb.alpha_cos * nd.half_cos - rb.alpha_sin * nd.half_sin;
+        if (dot < c - 1e-12) return -1;
+      }
+      if (!(rb.gamma > beta) ||
+          !(dot > rb.gamma_cos * nd.half_cos + rb.gamma_sin * nd.half_sin + 1e-12)) {
+        all_in = false;
+      }
     }
     return all_in ? 1 : 0;
   }
@@ -517,11 +565,10 @@ class AggregateTree {
     return rotation_within(dot, t.rotation);
   }
 
-  /// All (query, point) pairs of a block and a leaf. The loop is branch-free
-  /// (the compiler vectorises it): linear components exactly as the
-  /// reference (fmin(d, 2π − d) < t ⇔ d < t or 2π − d < t), the rotation by
-  /// the cosine bounds; pairs within 1e-9 of the rotation threshold are
-  /// counted apart and decided by the exact expression.
+  /// All (query, point) pairs of a block and a leaf: linear components
+  /// exactly as the reference (fmin(d, 2π − d) < t ⇔ d < t or 2π − d < t),
+  /// the rotation by the cosine bounds; pairs within 1e-9 of the rotation
+  /// threshold are decided afterwards by the exact expression.
   void leaf_pairs(const Block& blk, const Node& nd, const SearchThresholds<L>& t,
                   Accumulator& acc) const {
     const std::size_t b = nd.begin;
@@ -544,28 +591,30 @@ class AggregateTree {
       const double qy = blk.quat[2][q];
       const double qz = blk.quat[3][q];
       std::uint32_t cnt = 0;
-      std::uint32_t amb = 0;
+      bool amb = false;
       std::array<double, V> s{};
       for (std::size_t i = 0; i < n; ++i) {
-        unsigned ok = 1U;
+        bool ok = true;
         for_each_dim([&](auto dc) {
           constexpr std::size_t d = decltype(dc)::value;
           const double dd = std::fabs(pl[d][i] - ql[d]);
           if constexpr (wrapped(d)) {
-            ok &= static_cast<unsigned>(dd < t.linear[d]) |
-                  static_cast<unsigned>(two_pi - dd < t.linear[d]);
+            ok = ok && (dd < t.linear[d] || two_pi - dd < t.linear[d]);
           } else {
-            ok &= static_cast<unsigned>(dd < t.linear[d]);
+            ok = ok && dd < t.linear[d];
           }
         });
+        if (!ok) continue;
         const double dot = pw[i] * qw + px[i] * qx + py[i] * qy + pz[i] * qz;
         const double a = std::fabs(dot);
-        const unsigned in = ok & static_cast<unsigned>(a > cos_in);
-        amb += ok & static_cast<unsigned>(a >= cos_out) & static_cast<unsigned>(!(a > cos_in));
-        cnt += in;
-        for (std::size_t v = 0; v < V; ++v) s[v] += in ? pv[v][i] : 0.0;
+        if (a > cos_in) {
+          ++cnt;
+          for (std::size_t v = 0; v < V; ++v) s[v] += pv[v][i];
+        } else if (a >= cos_out) {
+          amb = true;
+        }
       }
-      if (amb != 0) {  // the rare pairs at the rotation threshold: decide exactly
+      if (amb) {  // the rare pairs at the rotation threshold: decide exactly
         for (std::size_t i = 0; i < n; ++i) {
           const double dot = pw[i] * qw + px[i] * qx + py[i] * qy + pz[i] * qz;
           const double a = std::fabs(dot);

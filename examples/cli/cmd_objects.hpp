@@ -1,0 +1,115 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// `afford objects`: writes a procedural object set (paper §5.1) as one OBJ
+/// per object plus manifest.csv (name,set,id,fold,category,size_x,size_y,size_z),
+/// optionally a PNG picture of every object and an overview sheet.
+#pragma once
+
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "afford/core/atomic_file.hpp"
+#include "afford/core/error.hpp"
+#include "afford/geometry/io.hpp"
+#include "afford/geometry/object_sets.hpp"
+#include "args.hpp"
+#include "ode_sim/preview.hpp"
+
+namespace afford::cli {
+
+namespace detail_objects {
+
+inline constexpr const char* help_text =
+    R"(usage: afford objects --set box|round|open --out DIR [--seed S] [--png]
+
+Writes one of the three procedural object sets of the paper (§5.1): box-like
+(cubes, cartons, flat, tall and rounded boxes), round (cans, cylinders,
+spheres, ellipsoids, bottles, frustums) or open (cups, mugs, bowls, pitchers,
+pots, open boxes; walls 3-6 mm). Meshes are closed, outward-oriented, in
+metres, centred on their volume centroid, containers open towards +z.
+Writes DIR/<name>.obj per object and DIR/manifest.csv with the columns
+  name,set,id,fold,category,size_x,size_y,size_z
+(fold 0/1 for 2-fold cross-validation; sizes = bounding box, metres).
+All files are written atomically; DIR is created if needed.
+
+flags:
+  --set NAME   box, round or open (required)
+  --out DIR    output directory (required)
+  --seed S     dimension jitter seed (default 1)
+  --png        also write DIR/<name>.png (a shaded view) and DIR/overview.png
+  --help       this text
+
+example:
+  afford objects --set open --out objects/open --png
+)";
+
+}  // namespace detail_objects
+
+/// Entry point of `afford objects` (see the help text).
+inline int cmd_objects(const std::vector<std::string>& words) {
+  Args args("objects", {"--set", "--out", "--seed", "--threads"}, {"--png"});
+  args.parse(words);
+  if (args.help()) {
+    std::cout << detail_objects::help_text;
+    return 0;
+  }
+  const std::string set_name = args.required("--set");
+  const std::filesystem::path out = args.required("--out");
+  const auto seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
+  (void)args.get_int("--threads", 0, 0, 1024);  // accepted for uniformity; generation is fast
+  ObjectSet set{};
+  try {
+    set = parse_object_set(set_name);
+  } catch (const invalid_argument& e) {
+    throw usage_error(std::string("objects: --set: ") + e.what());
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  if (ec) throw io_error(out.string() + ": cannot create directory: " + ec.message());
+  const std::vector<Object> objects = make_object_set(set, seed);
+  std::vector<ode::preview::Image> thumbs;
+  for (const Object& o : objects) {
+    write_obj(out / (o.info.name + ".obj"), o.mesh);
+    if (args.has("--png")) {
+      ode::preview::write_png(out / (o.info.name + ".png"), ode::preview::render_mesh(o.mesh));
+      thumbs.push_back(ode::preview::render_mesh(o.mesh, 0.6, 0.45, 160));
+    }
+  }
+  if (!thumbs.empty()) {
+    // Rows of five thumbnails.
+    std::vector<ode::preview::Image> rows;
+    for (std::size_t i = 0; i < thumbs.size(); i += 5) {
+      std::vector<ode::preview::Image> row(thumbs.begin() + static_cast<std::ptrdiff_t>(i),
+                                           thumbs.begin() + static_cast<std::ptrdiff_t>(std::min(i + 5, thumbs.size())));
+      rows.push_back(ode::preview::tile(row));
+    }
+    ode::preview::Image sheet(5 * 160, static_cast<int>(rows.size()) * 160);
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      for (int y = 0; y < rows[r].height; ++y) {
+        for (int x = 0; x < rows[r].width; ++x) {
+          sheet.at(x, static_cast<int>(r) * 160 + y) =
+              rows[r].pixels[static_cast<std::size_t>(y) * static_cast<std::size_t>(rows[r].width) +
+                             static_cast<std::size_t>(x)];
+        }
+      }
+    }
+    ode::preview::write_png(out / "overview.png", sheet);
+  }
+  write_file_atomically(out / "manifest.csv", [&](std::ostream& csv) {
+    csv.precision(6);
+    csv << "name,set,id,fold,category,size_x,size_y,size_z\n";
+    for (const Object& o : objects) {
+      csv << o.info.name << ',' << format_object_set(o.info.set) << ',' << o.info.id << ','
+          << o.info.fold << ',' << o.info.category << ',' << o.info.size.x() << ','
+          << o.info.size.y() << ',' << o.info.size.z() << '\n';
+    }
+  });
+  std::cout << "objects=" << objects.size() << " set=" << format_object_set(set)
+            << " out=" << out.string() << "\n";
+  return 0;
+}
+
+}  // namespace afford::cli
