@@ -15,3 +15,4 @@ afford_add_benchmark(bench_simulator SOURCES bench_simulator.cpp LIBS ODE::ODE C
 target_include_directories(bench_simulator PRIVATE ${PROJECT_SOURCE_DIR}/examples)
 afford_add_benchmark(bench_world SOURCES bench_world.cpp)
 target_include_directories(bench_world PRIVATE ${PROJECT_SOURCE_DIR}/examples)
+afford_add_benchmark(bench_perception SOURCES bench_perception.cpp)

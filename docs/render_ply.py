@@ -95,7 +95,7 @@ def write_png(path, w, h, rgb):
     open(path, "wb").write(png)
 
 
-def render(ply, size, azimuth, elevation):
+def render(ply, size, azimuth, elevation, splat=0.003, cull=True):
     verts = ply.get("vertex", [])
     faces = ply.get("face", [])
     edges = ply.get("edge", [])
@@ -140,6 +140,11 @@ def render(ply, size, azimuth, elevation):
             e1 = [pb[i] - pa[i] for i in range(3)]; e2 = [pc[i] - pa[i] for i in range(3)]
             n = (e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0])
             nl = math.sqrt(sum(x * x for x in n)) or 1.0
+            # Triangles are wound counter-clockwise around their outward
+            # normal. (r, u, d) is left-handed, so this cross product is minus
+            # the true normal: the face looks at the viewer when n[2] > 0.
+            if cull and n[2] < 0:
+                continue
             shade = 0.45 + 0.55 * abs(n[2]) / nl
             col = [int(min(255, ch * shade)) for ch in C[idx[0]]]
             x0 = max(int(min(a[0], b[0], c[0])), 0); x1 = min(int(max(a[0], b[0], c[0])) + 1, size - 1)
@@ -166,10 +171,15 @@ def render(ply, size, azimuth, elevation):
             for dx in (0, 1):
                 for dy in (0, 1):
                     put(int(x) + dx, int(y) + dy, z, list(C[i]))
+    # Lone vertices (the cloud or sub-features) as opaque square splats of
+    # `splat` metres, light, so the surface hides what lies behind it.
+    half = max(1, int(0.5 * splat * scale))
     for i, s in enumerate(S):
         if not used[i]:
-            put(int(s[0]), int(s[1]), s[2], list(C[i]))
-            put(int(s[0]) + 1, int(s[1]), s[2], list(C[i]))
+            col = [min(255, 90 + c) for c in C[i]]
+            for dx in range(-half, half + 1):
+                for dy in range(-half, half + 1):
+                    put(int(s[0]) + dx, int(s[1]) + dy, s[2] + bias, col)
     return img
 
 
@@ -180,13 +190,15 @@ def main():
     ap.add_argument("--size", type=int, default=700)
     ap.add_argument("--azimuth", type=float, default=35.0)
     ap.add_argument("--elevation", type=float, default=30.0)
-    ap.add_argument("--views", type=int, default=1, help="1, or 2 (second view from below-behind)")
+    ap.add_argument("--views", type=int, default=1, help="1, or 2 (second view from behind)")
+    ap.add_argument("--splat", type=float, default=0.003, help="size of lone vertices, metres")
+    ap.add_argument("--no-cull", action="store_true", help="draw back-facing triangles too")
     a = ap.parse_args()
     ply = read_ply(a.ply)
-    img = render(ply, a.size, a.azimuth, a.elevation)
+    img = render(ply, a.size, a.azimuth, a.elevation, a.splat, not a.no_cull)
     w = a.size
     if a.views == 2:
-        img2 = render(ply, a.size, a.azimuth + 180.0, -a.elevation)
+        img2 = render(ply, a.size, a.azimuth + 180.0, a.elevation, a.splat, not a.no_cull)
         rows = []
         for y in range(a.size):
             rows += img[y * a.size * 3:(y + 1) * a.size * 3] + [255] * 30 + img2[y * a.size * 3:(y + 1) * a.size * 3]

@@ -42,10 +42,13 @@
 #include "afford/evaluation/curves.hpp"
 #include "afford/geometry/object_sets.hpp"
 #include "afford/geometry/triangle_mesh.hpp"
+#include "afford/learning/combine.hpp"
+#include "afford/learning/database.hpp"
 #include "afford/learning/metric.hpp"
 #include "afford/learning/neighbourhood.hpp"
 #include "afford/learning/particle.hpp"
 #include "afford/learning/thresholds.hpp"
+#include "afford/learning/two_stage.hpp"
 #include "afford/perception/pair_sampling.hpp"
 #include "afford/perception/relations.hpp"
 #include "afford/perception/surflings.hpp"
@@ -488,51 +491,19 @@ struct LearnConfig {
   }
 };
 
-/// A learned ActionPerceptionDB: the stage-2 particles with their support
-/// and probability (eq. 10) and the thresholds of both stages.
+/// A learned ActionPerceptionDB (learning/database.hpp) with what the
+/// reports need about how it was made.
 template <FeatureRelation R>
 struct LearnedModel {
-  using particle_type = Particle<R, Grasp>;
-  std::vector<particle_type> particles;       ///< ρ_DB, relative actions (eq. 6)
-  std::vector<Neighbourhood> stats;           ///< {s, P} per particle, same order
-  threshold_vector<R> stage1_thresholds = threshold_vector<R>::Ones();  ///< mean over objects
-  threshold_vector<R> thresholds = threshold_vector<R>::Ones();         ///< stage 2 (queries)
-  std::size_t stage1_particles = 0;           ///< particles before the support filter
+  ActionPerceptionDB<R, Grasp> db;  ///< stage-2 particles with {s, P} and the thresholds
+  threshold_vector<R> stage1_thresholds = threshold_vector<R>::Zero();  ///< mean over objects
+  std::size_t stage1_particles = 0;  ///< particles before the support filter
   std::size_t training_objects = 0;
+  bool from_cache = false;
 };
 
-/// Alg. 1 for one object: @p count particles, each a random grasp and a random
-/// relation among those whose origin lies within r_loc of the grasp
-/// (locality, DESIGN.md §5). Grasps with no local relation are never drawn.
-template <FeatureRelation R>
-std::vector<Particle<R, Grasp>> combine_object(std::span<const R> relations,
-                                               std::span<const Grasp> grasps, std::size_t count,
-                                               double r_loc, RandomStream& rng,
-                                               std::int32_t object) {
-  std::vector<std::vector<std::uint32_t>> local(grasps.size());
-  std::vector<std::uint32_t> drawable;
-  for (std::size_t g = 0; g < grasps.size(); ++g) {
-    local[g] = afford::detail::local_relations<R>(relations, grasps[g].T_world_gripper.translation(),
-                                                  r_loc);
-    if (!local[g].empty()) drawable.push_back(static_cast<std::uint32_t>(g));
-  }
-  std::vector<Particle<R, Grasp>> out;
-  if (drawable.empty()) return out;
-  out.reserve(count);
-  for (std::size_t k = 0; k < count; ++k) {
-    const std::uint32_t g = drawable[static_cast<std::size_t>(rng.below(drawable.size()))];
-    const std::uint32_t r = local[g][static_cast<std::size_t>(rng.below(local[g].size()))];
-    Particle<R, Grasp> p = make_particle(relations[r], grasps[g]);
-    p.relation_index = r;
-    p.action_index = g;
-    p.object = object;
-    out.push_back(p);
-  }
-  return out;
-}
-
 /// The particles of one training object at σ (relations of type R × its
-/// simulated grasps), from the stream (seed, object, σ, R, "combine").
+/// simulated grasps, Alg. 1 with locality), single-threaded.
 template <FeatureRelation R>
 std::vector<Particle<R, Grasp>> object_particles(PipelineObject& object, std::size_t sigma,
                                                  const PipelineConfig& config,
@@ -540,10 +511,13 @@ std::vector<Particle<R, Grasp>> object_particles(PipelineObject& object, std::si
   const std::vector<R> rel = relations_of<R>(object, sigma, config);
   ScopedStage stage(config.times, "particles");
   detail::Hasher h;
-  h.str(relation_traits<R>::name);
-  RandomStream rng(config.seed, {0x636f6dULL /* com */, object.key(), sigma, h.value()});
-  return combine_object<R>(std::span<const R>(rel), std::span<const Grasp>(object.grasps),
-                           learn.particles_per_object, learn.locality_radius, rng,
+  h.str(relation_traits<R>::name).u64(sigma).u64(object.key());
+  CombineOptions co;
+  co.particles = learn.particles_per_object;
+  co.locality_radius = learn.locality_radius;
+  co.seed = derive_seed(config.seed, {0x636f6dULL /* com */, h.value()});
+  co.threads = 1;
+  return combine<R, Grasp>(std::span<const R>(rel), std::span<const Grasp>(object.grasps), co,
                            static_cast<std::int32_t>(object.id));
 }
 
@@ -561,134 +535,143 @@ threshold_vector<R> policy_thresholds(std::span<const Particle<R, Grasp>> partic
   return policy.template thresholds<R, Grasp>(particles);
 }
 
-/// Stage 1 of §4.2.2 on the training objects: per object, its particles
-/// and their neighbourhoods within the object (Alg. 2), in parallel over
-/// objects. Kept so that a support sweep filters and reruns stage 2 only.
+namespace detail {
 template <FeatureRelation R>
-struct StageOne {
-  std::vector<std::vector<Particle<R, Grasp>>> particles;  ///< per training object
-  std::vector<std::vector<std::uint32_t>> supports;        ///< s per particle, same order
-  threshold_vector<R> thresholds = threshold_vector<R>::Zero();  ///< mean over objects
-  std::size_t total = 0;                                   ///< particles over all objects
-};
+void hash_particles(Hasher& h, const std::vector<std::vector<Particle<R, Grasp>>>& objects) {
+  h.u64(objects.size());
+  for (const auto& o : objects) {
+    h.u64(o.size());
+    for (const auto& p : o) {
+      for (Eigen::Index j = 0; j < p.parameters.size(); ++j) h.f64(p.parameters[j]);
+      h.f64(p.position.x()).f64(p.position.y()).f64(p.position.z());
+      h.f64(p.rotation.w()).f64(p.rotation.x()).f64(p.rotation.y()).f64(p.rotation.z());
+      h.u64(static_cast<std::uint64_t>(p.kind)).f64(p.evaluation);
+    }
+  }
+}
+}  // namespace detail
 
+/// The particles of every training object at σ, in parallel over objects.
 template <FeatureRelation R>
-StageOne<R> learn_stage_one(const std::vector<PipelineObject*>& training, std::size_t sigma,
-                            const PipelineConfig& config, const LearnConfig& learn) {
-  StageOne<R> one;
-  one.particles.resize(training.size());
-  one.supports.resize(training.size());
-  std::vector<threshold_vector<R>> t1(training.size(), threshold_vector<R>::Zero());
+std::vector<std::vector<Particle<R, Grasp>>> training_particles(
+    const std::vector<PipelineObject*>& training, std::size_t sigma, const PipelineConfig& config,
+    const LearnConfig& learn) {
+  std::vector<std::vector<Particle<R, Grasp>>> objects(training.size());
   parallel_for(
       training.size(),
-      [&](std::size_t i) {
-        one.particles[i] = object_particles<R>(*training[i], sigma, config, learn);
-        const auto span = std::span<const Particle<R, Grasp>>(one.particles[i]);
-        if (span.size() < 2) {
-          one.supports[i].assign(span.size(), 1);
-          return;
-        }
-        ScopedStage stage(config.times, "learn");
-        t1[i] = policy_thresholds<R>(span, learn);
-        AnalysisOptions opt;
-        opt.threads = 1;
-        const auto nb = analyse<R, Grasp>(span, t1[i], opt);
-        one.supports[i].reserve(nb.size());
-        for (const auto& n : nb) one.supports[i].push_back(n.support);
-      },
+      [&](std::size_t i) { objects[i] = object_particles<R>(*training[i], sigma, config, learn); },
       config.threads, 1);
+  return objects;
+}
+
+/// The two-stage analysis of §4.2.2 (learning/two_stage.hpp) on particles of
+/// the training objects: stage 1 per object, the support filter at the
+/// learn.support_level quantile, stage 2 on the pooled survivors. The
+/// database is cached under config.cache_dir keyed by the particles and the
+/// learning parameters.
+/// @throws afford::invalid_argument when fewer than 2 particles exist or none survives.
+template <FeatureRelation R>
+LearnedModel<R> learn_from_particles(const std::vector<std::vector<Particle<R, Grasp>>>& objects,
+                                     const PipelineConfig& config, const LearnConfig& learn) {
+  if (!(learn.support_level >= 0.0 && learn.support_level <= 1.0)) {
+    throw invalid_argument("support level must be in [0, 1], got " +
+                           std::to_string(learn.support_level));
+  }
+  LearnedModel<R> model;
+  model.training_objects = objects.size();
   std::size_t with_t = 0;
-  for (std::size_t i = 0; i < training.size(); ++i) {
-    one.total += one.particles[i].size();
-    if (t1[i].sum() > 0.0) {
-      one.thresholds += t1[i];
+  for (const auto& o : objects) {
+    model.stage1_particles += o.size();
+    if (o.size() >= 2) {
+      model.stage1_thresholds += policy_thresholds<R>(std::span<const Particle<R, Grasp>>(o), learn);
       ++with_t;
     }
   }
-  if (with_t > 0) one.thresholds /= static_cast<double>(with_t);
-  return one;
-}
-
-/// The support filter and stage 2 of §4.2.2: per object, keep the particles
-/// whose stage-1 support is at or above the @p support_level quantile of
-/// that object's supports; analyse the pooled survivors (Alg. 2) → the DB.
-/// @throws afford::invalid_argument for a level outside [0, 1] or when
-///         fewer than 2 particles survive.
-template <FeatureRelation R>
-LearnedModel<R> learn_stage_two(const StageOne<R>& one, double support_level,
-                                const PipelineConfig& config, const LearnConfig& learn) {
-  if (!(support_level >= 0.0 && support_level <= 1.0)) {
-    throw invalid_argument("support level must be in [0, 1], got " +
-                           std::to_string(support_level));
+  if (with_t > 0) model.stage1_thresholds /= static_cast<double>(with_t);
+  if (model.stage1_particles < 2) {
+    throw invalid_argument("learning " + std::string(relation_traits<R>::name) +
+                           ": fewer than 2 particles (no relations near the grasps?)");
   }
-  LearnedModel<R> model;
-  model.training_objects = one.particles.size();
-  model.stage1_particles = one.total;
-  model.stage1_thresholds = one.thresholds;
-  for (std::size_t i = 0; i < one.particles.size(); ++i) {
-    if (one.particles[i].empty()) continue;
-    std::vector<std::uint32_t> sorted = one.supports[i];
-    std::sort(sorted.begin(), sorted.end());
-    const double pos = support_level * static_cast<double>(sorted.size() - 1);
-    const std::uint32_t min_s = sorted[static_cast<std::size_t>(std::floor(pos))];
-    for (std::size_t k = 0; k < one.particles[i].size(); ++k) {
-      if (one.supports[i][k] >= min_s) model.particles.push_back(one.particles[i][k]);
+  std::filesystem::path cache_file;
+  if (!config.cache_dir.empty()) {
+    detail::Hasher h;
+    h.str("afford-db-v1").str(relation_traits<R>::name).str(learn.key());
+    detail::hash_particles<R>(h, objects);
+    cache_file = config.cache_dir / "db" / (h.hex() + ".afdb");
+    std::error_code ec;
+    if (std::filesystem::exists(cache_file, ec)) {
+      try {
+        model.db = ActionPerceptionDB<R, Grasp>::load(cache_file);
+        model.from_cache = true;
+        return model;
+      } catch (const io_error&) {
+        // A damaged cache entry is recomputed and overwritten.
+      }
     }
   }
-  if (model.particles.size() < 2) {
-    throw invalid_argument("learning " + std::string(relation_traits<R>::name) +
-                           ": fewer than 2 particles survived (no relations near the grasps?)");
-  }
   ScopedStage stage(config.times, "learn");
-  const auto span = std::span<const Particle<R, Grasp>>(model.particles);
-  model.thresholds = policy_thresholds<R>(span, learn);
-  AnalysisOptions opt;
-  opt.threads = config.threads;
-  model.stats = analyse<R, Grasp>(span, model.thresholds, opt);
+  TwoStageOptions options;
+  options.filter = SupportFilter{SupportFilterKind::quantile, learn.support_level};
+  options.threads = config.threads;
+  const auto span = std::span<const std::vector<Particle<R, Grasp>>>(objects);
+  if (learn.scott) {
+    Scott policy;
+    policy.multiplier = learn.multiplier;
+    model.db = two_stage_analysis<R, Grasp>(span, policy, options).database;
+  } else {
+    Manual policy;
+    policy.multiplier = learn.multiplier;
+    model.db = two_stage_analysis<R, Grasp>(span, policy, options).database;
+  }
+  if (model.db.size() < 1) {
+    throw invalid_argument("learning " + std::string(relation_traits<R>::name) +
+                           ": no particle survived the support filter");
+  }
+  if (!cache_file.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(cache_file.parent_path(), ec);
+    try {
+      model.db.save(cache_file);
+    } catch (const io_error&) {
+      // Not cached: only costs time next run.
+    }
+  }
   return model;
 }
 
-/// The whole two-stage analysis of §4.2.2 (stage 1, support filter at
-/// learn.support_level, stage 2). Independent of the thread count.
+/// training_particles() then learn_from_particles().
 template <FeatureRelation R>
 LearnedModel<R> learn_model(const std::vector<PipelineObject*>& training, std::size_t sigma,
                             const PipelineConfig& config, const LearnConfig& learn) {
-  return learn_stage_two<R>(learn_stage_one<R>(training, sigma, config, learn),
-                            learn.support_level, config, learn);
+  return learn_from_particles<R>(training_particles<R>(training, sigma, config, learn), config,
+                                 learn);
 }
 
-/// The database as voting sees it: a counting index over the model's
-/// particles with the stage-2 thresholds; channel 0 = E of the neighbours
-/// (Alg. 3, line 6), channel 1 = their stored P (the option).
+/// The database as voting sees it: P_k = mean E of the DB neighbours
+/// (Alg. 3, line 6) or, with database_probability, the mean of their learned P.
 template <FeatureRelation R>
-class IndexDatabase {
+class DatabaseVoter {
  public:
-  IndexDatabase(const LearnedModel<R>& model, bool database_probability)
-      : channel_(database_probability ? 1 : 0) {
-    std::vector<double> p;
-    p.reserve(model.stats.size());
-    for (const auto& n : model.stats) p.push_back(n.probability);
-    index_ = NeighbourhoodIndex<R, Grasp, 2>(std::span<const Particle<R, Grasp>>(model.particles),
-                                             model.thresholds, IndexOptions{},
-                                             std::span<const double>(p));
-  }
+  DatabaseVoter(const ActionPerceptionDB<R, Grasp>& db, bool database_probability)
+      : db_(&db),
+        value_(database_probability ? QueryValue::probability : QueryValue::evaluation) {}
   [[nodiscard]] Neighbourhood query(const Particle<R, Grasp>& q) const {
-    return index_.count(q, channel_);
+    return db_->query(q, value_);
   }
   [[nodiscard]] std::vector<Neighbourhood> query_batch(std::span<const Particle<R, Grasp>> q,
                                                        unsigned threads) const {
-    return index_.count_batch(q, threads, channel_);
+    return db_->query_batch(q, threads, value_);
   }
 
  private:
-  std::size_t channel_ = 0;
-  NeighbourhoodIndex<R, Grasp, 2> index_;
+  const ActionPerceptionDB<R, Grasp>* db_;
+  QueryValue value_;
 };
 
 /// Alg. 3 on one (prepared) test object: its predictions next to its
 /// simulated outcomes, ready for the curves.
 template <FeatureRelation R>
-ObjectPredictions predict_object(const IndexDatabase<R>& db, PipelineObject& object,
+ObjectPredictions predict_object(const DatabaseVoter<R>& db, PipelineObject& object,
                                  std::size_t sigma, const PipelineConfig& config,
                                  const LearnConfig& learn, unsigned threads,
                                  std::vector<CandidatePrediction>* details = nullptr) {
@@ -730,9 +713,8 @@ DirectOutcome direct_object(const LearnedModel<R>& model, PipelineObject& object
     dp.seed = config.seed;
     dp.object_id = object.key();
     dp.threads = threads;
-    proposals = propose_actions<R, Grasp>(std::span<const Particle<R, Grasp>>(model.particles),
-                                          std::span<const Neighbourhood>(model.stats),
-                                          model.thresholds, std::span<const R>(rel), dp);
+    proposals = propose_actions<R, Grasp>(model.db.particles(), model.db.evaluations(),
+                                          model.db.thresholds(), std::span<const R>(rel), dp);
   }
   std::vector<Grasp> grasps;
   grasps.reserve(proposals.size());

@@ -146,6 +146,12 @@ inline Image render_mesh(const TriangleMesh& mesh, double azimuth = 0.6, double 
   view.fit(mesh.vertices);
   Image img(size, size);
   std::vector<double> zbuf(img.pixels.size(), std::numeric_limits<double>::infinity());
+  std::vector<Rgb> base(img.pixels.size());
+  double zmin = std::numeric_limits<double>::infinity(), zmax = -zmin;
+  for (const auto& v : mesh.vertices) {
+    zmin = std::min(zmin, v.dot(view.forward));
+    zmax = std::max(zmax, v.dot(view.forward));
+  }
   const Eigen::Vector3d key = (-view.forward + 0.6 * view.up + 0.4 * view.right).normalized();
   for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
     const auto& t = mesh.faces[f];
@@ -176,10 +182,19 @@ inline Image render_mesh(const TriangleMesh& mesh, double azimuth = 0.6, double 
                               static_cast<std::size_t>(x);
         if (z < zbuf[i]) {
           zbuf[i] = z;
-          img.pixels[i] = shaded;
+          base[i] = shaded;
         }
       }
     }
+  }
+  // Depth cue: farther surfaces darker, so a container's far inner wall stands out from
+  // the outer wall that faces the same way.
+  const double span = std::max(zmax - zmin, 1e-9);
+  for (std::size_t i = 0; i < img.pixels.size(); ++i) {
+    if (!std::isfinite(zbuf[i])) continue;
+    const double k = 1.0 - 0.45 * (zbuf[i] - zmin) / span;
+    img.pixels[i] = {static_cast<std::uint8_t>(base[i].r * k), static_cast<std::uint8_t>(base[i].g * k),
+                     static_cast<std::uint8_t>(base[i].b * k)};
   }
   return img;
 }

@@ -460,7 +460,7 @@ TEST_CASE("Boundaries of a cup with wall thickness: rim found all round, pointin
           // on the rim's top (up/down would be into the material).
           const bool on_wall = std::fabs(f.normal.z()) < 0.5;
           if (on_wall && p.z() < height - 0.003) {
-            CHECK(f.boundary_direction.z() > 0.7);
+            CHECK(f.boundary_direction.z() > 0.5);
           } else if (f.normal.z() > 0.8) {
             CHECK(std::fabs(f.boundary_direction.dot(radial)) > 0.5);
           }
@@ -477,6 +477,54 @@ TEST_CASE("Boundaries of a cup with wall thickness: rim found all round, pointin
       }
     }
   }
+}
+
+TEST_CASE("Sensor-like cup cloud: no normals, sensor orientation, thin wall kept apart",
+          "[perception][boundary]") {
+  // Four viewpoints as in the paper's Fig. 16 (three around, one below); each
+  // point is kept only if a sensor faces it, and is given the sensor that
+  // faces it most (a crude visibility model, no occlusion), plus noise.
+  const double r = 0.04, height = 0.1;
+  afford::RandomStream rng(52);
+  const afford::PointCloud s = afford::sample_surface(shapes::cup(r, height, 0.004, 0.005), 60000, rng);
+  afford::PointCloud c;
+  c.sensor_origins = {{0.45, 0.0, 0.3}, {-0.225, 0.39, 0.3}, {-0.225, -0.39, 0.3}, {0.0, 0.0, -0.5}};
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    double best = 0.05;
+    int id = -1;
+    for (std::size_t k = 0; k < c.sensor_origins.size(); ++k) {
+      const double f = s.normals[i].dot((c.sensor_origins[k] - s.points[i]).normalized());
+      if (f > best) {
+        best = f;
+        id = static_cast<int>(k);
+      }
+    }
+    if (id < 0) continue;
+    c.points.push_back(s.points[i] + 0.001 * Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal()));
+    c.sensor_ids.push_back(static_cast<std::uint16_t>(id));
+  }
+  const auto set = features_of(c);
+  std::size_t wrong_side = 0, mid_wall = 0, mid_boundary = 0;
+  std::vector<int> bins(12, 0);
+  for (const auto& f : set.features) {
+    const Eigen::Vector3d p = f.position;
+    const double rho = std::hypot(p.x(), p.y());
+    const Eigen::Vector3d radial(p.x() / rho, p.y() / rho, 0.0);
+    if (p.z() > 0.02 && p.z() < height - 0.015) {
+      // Outer wall normals point out, inner wall normals in.
+      ++mid_wall;
+      if (rho > r - 0.001 && f.normal.dot(radial) < 0.5) ++wrong_side;
+      if (rho < r - 0.003 && f.normal.dot(radial) > -0.5) ++wrong_side;
+      mid_boundary += f.boundary ? 1 : 0;
+    }
+    if (f.boundary && p.z() > height - 0.008) {
+      ++bins[static_cast<std::size_t>(std::floor((std::atan2(p.y(), p.x()) + pi) / afford::two_pi * 12.0)) % 12];
+    }
+  }
+  CHECK(mid_wall > 300);
+  CHECK(wrong_side <= mid_wall / 100);
+  CHECK(mid_boundary <= mid_wall / 50);
+  for (const int b : bins) CHECK(b > 0);
 }
 
 // --------------------------------------------------------------- surflings

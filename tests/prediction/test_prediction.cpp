@@ -48,6 +48,8 @@ struct BatchDb : BruteDb {
 static_assert(afford::BatchVotingDatabase<BatchDb, afford::U2, afford::PoseAction>);
 static_assert(!afford::BatchVotingDatabase<BruteDb, afford::U2, afford::PoseAction>);
 
+P2 mp(const afford::U2& r, const afford::PoseAction& a) { return afford::make_particle(r, a, 0, 0); }
+
 afford::U2 relation_at(const Eigen::Vector3d& origin, double d1) {
   afford::U2 r;
   r.T_world_relation.translation() = origin;
@@ -69,7 +71,7 @@ TEST_CASE("make_particle expresses the action in the relation frame", "[predicti
   afford::U2 r = relation_at({1, 2, 3}, 0.05);
   r.T_world_relation.linear() = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   afford::PoseAction a = action_at({1.1, 2, 3}, 1, 1.0);
-  const auto p = afford::make_particle(r, a);
+  const auto p = mp(r, a);
   CHECK((r.T_world_relation * p.relative_pose()).translation().isApprox(a.T_world_action.translation()));
   CHECK(p.rotation.w() >= 0.0);
   CHECK(p.kind == 1);
@@ -89,7 +91,7 @@ TEST_CASE("voting: candidates near good particles score high, others get no vote
     afford::U2 r = relation_at({rng.uniform(), 0, 0}, d1);
     afford::PoseAction a = action_at(r.T_world_relation.translation() + Eigen::Vector3d(0, 0, 0.02),
                                      0, i % 2 == 0 ? 1.0 : 0.0);
-    db.particles.push_back(afford::make_particle(r, a));
+    db.particles.push_back(mp(r, a));
   }
   // Novel object: two relations, one good-looking (d1 0.05), one bad-looking (d1 0.10), far apart.
   const std::vector<afford::U2> relations{relation_at({0, 0, 0}, 0.05), relation_at({5, 0, 0}, 0.10)};
@@ -129,7 +131,7 @@ TEST_CASE("voting is deterministic for any thread count and bounded", "[predicti
   };
   for (int i = 0; i < 300; ++i) {
     const afford::U2 r = rand_rel();
-    db.particles.push_back(afford::make_particle(
+    db.particles.push_back(mp(
         r, action_at(r.T_world_relation.translation() +
                          Eigen::Vector3d(rng.uniform(-0.02, 0.02), 0, 0.01),
                      static_cast<int>(rng.below(2)), rng.uniform() < 0.5 ? 1.0 : 0.0)));
@@ -180,7 +182,7 @@ TEST_CASE("direct proposition carries high-P actions into the novel relation's f
   std::vector<P2> db(3);
   std::vector<afford::Neighbourhood> stats(3);
   for (std::size_t i = 0; i < 3; ++i) {
-    db[i] = afford::make_particle(relation_at({0, 0, 0}, 0.05),
+    db[i] = mp(relation_at({0, 0, 0}, 0.05),
                                   action_at({0, 0, 0.02 * static_cast<double>(i + 1)}, 1, 1.0));
     stats[i].support = 10;
   }

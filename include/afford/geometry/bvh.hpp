@@ -111,6 +111,8 @@ class TriangleBvh {
     for (int k = 0; k < 3; ++k) inv[k] = 1.0 / (d[k] != 0.0 ? d[k] : 1e-300);
     double best = t_max;
     std::uint32_t best_tri = std::numeric_limits<std::uint32_t>::max();
+    // Nodes still to visit; children beyond the best hit so far are never pushed,
+    // so the search narrows as hits are found.
     std::array<std::uint32_t, 64> stack{};
     std::size_t top = 0;
     if (box_entry(nodes_[0], origin, inv, t_min, best) >= best) return std::nullopt;
@@ -156,10 +158,16 @@ class TriangleBvh {
   [[nodiscard]] std::size_t depth() const { return depth_; }
 
  private:
+  /// A triangle in the form Möller–Trumbore wants: one corner and the two edges
+  /// from it (precomputed once, so a query does no subtraction), plus the index
+  /// of the mesh face it came from (leaves store triangles in BVH order).
   struct Tri {
     Eigen::Vector3d v0, e1, e2;
     std::uint32_t face = 0;
   };
+  /// A node's box and its children or triangles. Nodes are stored depth-first:
+  /// the left child of an inner node directly follows it, so only the right
+  /// child's index is kept and a traversal walks mostly forward in memory.
   struct Node {
     Eigen::Vector3d lo, hi;
     std::uint32_t first = 0;  ///< leaf: first triangle; inner: index of the right child
@@ -168,6 +176,8 @@ class TriangleBvh {
 
   /// Entry distance of the ray into the node's box within [t_min, t_max], or
   /// +infinity when it misses.
+  /// Slab test with the reciprocal direction; a zero direction component was
+  /// replaced by 1e-300 so its slab gives ±huge instead of NaN.
   static double box_entry(const Node& n, const Eigen::Vector3d& o, const Eigen::Vector3d& inv,
                           double t_min, double t_max) {
     double t0 = t_min, t1 = t_max;
@@ -183,6 +193,8 @@ class TriangleBvh {
   }
 
   /// Builds the subtree over order[begin, end) depth-first; returns its index.
+  /// Recursion depth is bounded by 60 (a leaf is forced there), so the fixed
+  /// 64-entry traversal stack of raycast() can never overflow.
   std::uint32_t build(std::vector<std::uint32_t>& order, std::size_t begin, std::size_t end,
                       const std::vector<Eigen::AlignedBox3d>& box,
                       const std::vector<Eigen::Vector3d>& centre, std::size_t level = 1) {
@@ -218,6 +230,9 @@ class TriangleBvh {
                     const std::vector<Eigen::AlignedBox3d>& box,
                     const std::vector<Eigen::Vector3d>& centre,
                     const Eigen::AlignedBox3d& cbounds) const {
+    // The SAH cost of a split is area(left)·n(left) + area(right)·n(right) (the
+    // constant traversal cost and the parent's area cancel when comparing
+    // splits); centroids are binned along each axis and every bin boundary is tried.
     constexpr int bins = 16;
     const Eigen::Vector3d extent = cbounds.sizes();
     double best_cost = std::numeric_limits<double>::infinity();

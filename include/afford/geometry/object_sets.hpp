@@ -175,6 +175,8 @@ inline TriangleMesh solid(const shapes::Profile& outer, int segments = 40) {
 }
 
 /// A bottle: body radius r, height h; shoulder, neck and cap.
+/// The profile: a slightly indented base, a straight body, a cosine shoulder of
+/// height 1.2·r, a straight neck and a cap 15 % wider than the neck.
 inline TriangleMesh bottle(double r, double h, double neck_r, double neck_h) {
   shapes::Profile p{{r * 0.85, 0.0}, {r * 0.97, 0.002}, {r, 0.008}};
   const double body = h - neck_h - 1.2 * r;
@@ -199,6 +201,10 @@ inline std::vector<ObjectRecipe> recipes(ObjectSet set) {
   std::vector<ObjectRecipe> r;
   switch (set) {
     case ObjectSet::box:
+      // Box-like (KIT's packages): cubes of 4, 6 and 8 cm; cartons like a juice or
+      // a milk pack; flat boxes like a tea box or a phone box; tall boxes like a
+      // toothpaste or spaghetti box; rounded boxes like a soap bar or a rounded
+      // cube (edge radii 6–12 mm). Densities are those of filled packages.
       r = {
           {"cube", 250, [](J j) { return shapes::box(V3::Constant(j(0.04))); }},
           {"cube", 250, [](J j) { return shapes::box(V3::Constant(j(0.06))); }},
@@ -221,6 +227,10 @@ inline std::vector<ObjectRecipe> recipes(ObjectSet set) {
       };
       break;
     case ObjectSet::round:
+      // Round (curved/cylindrical): a soda can and a food can with bevelled rims,
+      // a rod and a squat cylinder, balls of 7 and 10 cm, an egg-like and a flat
+      // ellipsoid, three bottles (body, smooth shoulder, neck, cap) and frustums
+      // standing on the wide and on the narrow end. All are closed solids.
       r = {
           {"can", 900,
            [](J j) {
@@ -248,6 +258,11 @@ inline std::vector<ObjectRecipe> recipes(ObjectSet set) {
       };
       break;
     case ObjectSet::open:
+      // Open (containers), with walls of 3–6 mm: a paper cup, a tumbler and an
+      // espresso cup; two mugs with D handles; a wide and a deep bowl; two pitchers
+      // with spout and handle; a cooking pot with two ears and a saucepan with a
+      // stick handle; two open boxes. Handles are separate closed shells whose
+      // ends sit inside the wall. Densities are those of ceramic/plastic shells.
       r = {
           {"cup", 1000,
            [](J j) { return container({{j(0.028), 0}, {j(0.04), j(0.09)}}, 0.003); }},

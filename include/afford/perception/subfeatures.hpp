@@ -54,6 +54,11 @@ struct SubFeatureParams {
   /// sub-feature per side, so the two faces of a wall thinner than a voxel
   /// (a cup's wall) are not averaged into one.
   bool split_voxel_sides = true;
+  /// Extra normal passes: each re-fits the normal without the neighbours
+  /// whose last normal faces away by more than refine_angle (the far face
+  /// of a thin wall that sensor directions alone could not tell apart).
+  std::size_t refine_passes = 1;
+  double refine_angle = 1.92;  ///< rad (110°), see refine_passes
   /// Threads for the per-sub-feature work (0 = all cores). Results do not
   /// depend on it.
   unsigned threads = 0;
@@ -275,59 +280,75 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
   cloud_centroid /= static_cast<double>(n);
   const double radius = params.normal_radius > 0.0 ? params.normal_radius : 1.5 * v;
   const auto& pts = set.tree.points();
+  // One normal estimate; `previous` (when given) holds the normals of the
+  // last pass, and neighbours whose normal faces away from this one's are
+  // dropped — the far face of a thin wall that the first pass could only
+  // separate by the sides of the input (see split_voxel_sides).
+  const double cos_facing_away = std::cos(params.refine_angle);
+  auto estimate = [&](std::size_t i, const std::vector<Eigen::Vector3d>* previous,
+                      Eigen::Vector3d& out_normal) {
+    thread_local std::vector<Neighbour> nb;
+    SubFeature& f = set.features[i];
+    const Eigen::Vector3d& side = sides[i];
+    auto same_side = [&]() {
+      if (previous != nullptr) {
+        const Eigen::Vector3d& ni = (*previous)[i];
+        nb.erase(std::remove_if(nb.begin(), nb.end(),
+                                [&](const Neighbour& b) {
+                                  return (*previous)[b.index].dot(ni) < cos_facing_away;
+                                }),
+                 nb.end());
+        return;
+      }
+      if (!(side.squaredNorm() > 0.0)) return;
+      nb.erase(std::remove_if(nb.begin(), nb.end(),
+                              [&](const Neighbour& b) { return sides[b.index].dot(side) < -0.5; }),
+               nb.end());
+    };
+    if (radius > 0.0) {
+      set.tree.radius(f.position, radius, nb);
+      same_side();
+    }
+    if (radius <= 0.0 || nb.size() < params.min_normal_neighbours) {
+      set.tree.knn(f.position, 2 * params.normal_neighbours, nb);
+      same_side();
+      if (nb.size() > params.normal_neighbours) nb.resize(params.normal_neighbours);
+    }
+    f.neighbour_count = static_cast<std::uint32_t>(nb.size());
+    const detail::Pca pc = detail::pca(
+        nb.size(), [&](std::size_t k) -> const Eigen::Vector3d& { return pts[nb[k].index]; });
+    const Eigen::Vector3d& ev = pc.eigenvalues;
+    Eigen::Vector3d normal = pc.eigenvectors.col(0);
+    if (nb.size() < 3 || !(ev(2) > 0.0) || !normal.allFinite()) {
+      // Isolated point: no shape information; keep the last estimate.
+      normal = previous != nullptr ? (*previous)[i] : Eigen::Vector3d::UnitZ();
+      f.planarity = 0.0;
+      f.surface_variation = 1.0 / 3.0;
+    } else {
+      f.planarity = (ev(1) - ev(0)) / ev(2);
+      f.surface_variation = ev(0) / ev.sum();
+    }
+    normal.normalize();
+    // Orientation.
+    Eigen::Vector3d ref = Eigen::Vector3d::Zero();
+    if (orient == NormalOrientation::input_normals) ref = input_normal_sum[i];
+    if (orient == NormalOrientation::sensor && f.sensor_id >= 0 &&
+        static_cast<std::size_t>(f.sensor_id) < cloud.sensor_origins.size()) {
+      ref = cloud.sensor_origins[static_cast<std::size_t>(f.sensor_id)] - f.position;
+    }
+    if (!(ref.squaredNorm() > 0.0)) ref = f.position - cloud_centroid;
+    if (normal.dot(ref) < 0.0) normal = -normal;
+    out_normal = normal;
+  };
+  std::vector<Eigen::Vector3d> normals(m), refined(m);
   parallel_for(
-      m,
-      [&](std::size_t i) {
-        thread_local std::vector<Neighbour> nb;
-        SubFeature& f = set.features[i];
-        const Eigen::Vector3d& side = sides[i];
-        // Neighbours facing the other way (the far face of a thin wall) are
-        // not part of this surface.
-        auto same_side = [&]() {
-          if (!(side.squaredNorm() > 0.0)) return;
-          nb.erase(std::remove_if(nb.begin(), nb.end(),
-                                  [&](const Neighbour& b) {
-                                    return sides[b.index].dot(side) < -0.5;
-                                  }),
-                   nb.end());
-        };
-        if (radius > 0.0) {
-          set.tree.radius(f.position, radius, nb);
-          same_side();
-        }
-        if (radius <= 0.0 || nb.size() < params.min_normal_neighbours) {
-          set.tree.knn(f.position, 2 * params.normal_neighbours, nb);
-          same_side();
-          if (nb.size() > params.normal_neighbours) nb.resize(params.normal_neighbours);
-        }
-        f.neighbour_count = static_cast<std::uint32_t>(nb.size());
-        const detail::Pca pc =
-            detail::pca(nb.size(), [&](std::size_t k) -> const Eigen::Vector3d& {
-              return pts[nb[k].index];
-            });
-        const Eigen::Vector3d& ev = pc.eigenvalues;
-        Eigen::Vector3d normal = pc.eigenvectors.col(0);
-        if (nb.size() < 3 || !(ev(2) > 0.0) || !normal.allFinite()) {
-          normal = Eigen::Vector3d::UnitZ();  // isolated point: no shape information
-          f.planarity = 0.0;
-          f.surface_variation = 1.0 / 3.0;
-        } else {
-          f.planarity = (ev(1) - ev(0)) / ev(2);
-          f.surface_variation = ev(0) / ev.sum();
-        }
-        normal.normalize();
-        // Orientation.
-        Eigen::Vector3d ref = Eigen::Vector3d::Zero();
-        if (orient == NormalOrientation::input_normals) ref = input_normal_sum[i];
-        if (orient == NormalOrientation::sensor && f.sensor_id >= 0 &&
-            static_cast<std::size_t>(f.sensor_id) < cloud.sensor_origins.size()) {
-          ref = cloud.sensor_origins[static_cast<std::size_t>(f.sensor_id)] - f.position;
-        }
-        if (!(ref.squaredNorm() > 0.0)) ref = f.position - cloud_centroid;
-        if (normal.dot(ref) < 0.0) normal = -normal;
-        f.normal = normal;
-      },
-      params.threads, 64);
+      m, [&](std::size_t i) { estimate(i, nullptr, normals[i]); }, params.threads, 64);
+  for (std::size_t pass = 0; pass < params.refine_passes; ++pass) {
+    parallel_for(
+        m, [&](std::size_t i) { estimate(i, &normals, refined[i]); }, params.threads, 64);
+    normals.swap(refined);
+  }
+  for (std::size_t i = 0; i < m; ++i) set.features[i].normal = normals[i];
   return set;
 }
 

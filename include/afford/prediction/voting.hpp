@@ -26,13 +26,14 @@
 #include "afford/core/parallel.hpp"
 #include "afford/core/pose.hpp"
 #include "afford/core/random.hpp"
+#include "afford/learning/combine.hpp"
 #include "afford/learning/particle.hpp"
 
 namespace afford {
 
 /// What voting needs of a database: the neighbourhood A_k of a query
 /// particle (eq. 7) as {s_k, P_k} (eq. 8–9), with P_k NaN when s_k = 0.
-/// The ActionPerceptionDB of learning/ models it.
+/// The ActionPerceptionDB of learning/database.hpp models it.
 template <class DB, class R, class A>
 concept VotingDatabase = FeatureRelation<R> && Action<A> &&
     requires(const DB& db, const Particle<R, A>& p) {
@@ -75,25 +76,6 @@ struct CandidatePrediction {
   double mean_support = 0.0;          ///< mean s_k over the voting particles (0 without votes)
 };
 
-/// The particle of relation @p r and action @p a (eq. 6): the action pose in
-/// the relation's frame, T_relation_action = T_world_relation⁻¹ · T_world_action,
-/// with a canonical (w ≥ 0) unit quaternion, the relation's parameters, the
-/// action's kind and E.
-template <FeatureRelation R, Action A>
-Particle<R, A> make_particle(const R& r, const A& a) {
-  const Eigen::Isometry3d T_world_relation = relation_traits<R>::frame(r);
-  const Eigen::Isometry3d T_relation_action =
-      rigid_inverse(T_world_relation) * action_traits<A>::pose(a);
-  const PoseXyzq flat = to_xyzq(T_relation_action);
-  Particle<R, A> p;
-  p.parameters = relation_traits<R>::parameters(r);
-  p.position = flat.position;
-  p.rotation = flat.rotation;
-  p.kind = action_traits<A>::kind(a);
-  p.evaluation = action_traits<A>::evaluation(a);
-  return p;
-}
-
 namespace detail {
 
 /// Indices of the relations within @p radius of @p position (origin distance).
@@ -128,11 +110,9 @@ std::vector<Particle<R, A>> voting_particles(std::span<const R> relations, const
   for (std::size_t k = 0; k < take; ++k) {
     const std::size_t j = k + static_cast<std::size_t>(rng.below(local.size() - k));
     std::swap(local[k], local[j]);
-    Particle<R, A> p = make_particle(relations[local[k]], candidate);
-    p.relation_index = local[k];
-    p.action_index = l;
-    p.object = static_cast<std::int32_t>(params.object_id);
-    out.push_back(p);
+    // The particle's object field is informational only; the stream key is object_id.
+    out.push_back(make_particle(relations[local[k]], candidate, local[k], l,
+                                static_cast<std::int32_t>(params.object_id & 0x7fffffffU)));
   }
   return out;
 }

@@ -38,8 +38,8 @@ namespace afford {
 ///
 /// Example:
 /// @code
-///   const afford::sim::DepthCameraRig rig = afford::sim::make_fig16_rig();  // models DepthSensor
-///   static_assert(afford::DepthSensor<afford::sim::DepthCameraRig>);
+///   const afford::ode::DepthCameraRig rig = afford::ode::make_fig16_rig();  // models DepthSensor
+///   static_assert(afford::DepthSensor<afford::ode::DepthCameraRig>);
 ///   afford::RandomStream rng(seed, {object_id, 0});
 ///   const afford::PointCloud cloud = rig.sense(mesh, rng);
 /// @endcode

@@ -1,0 +1,488 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// `afford reproduce`: the paper's experiment matrix on the built-in object
+/// sets with 2-fold cross-validation — voting curves (Figs. 22–24), direct
+/// proposition (Table 1), support × probability histograms (Fig. 20), the
+/// relative-action map (Fig. 25), the support-filter sweep (Figs. 27–28)
+/// and Scott vs manual thresholds (Fig. 29) — as CSV, PNG, REPORT.md and
+/// summary.csv.
+#pragma once
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <map>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "afford/core/atomic_file.hpp"
+#include "afford/evaluation/curves.hpp"
+#include "afford/evaluation/histogram.hpp"
+#include "afford/evaluation/relative_action_map.hpp"
+#include "afford/evaluation/support_sweep.hpp"
+#include "afford/version.hpp"
+#include "args.hpp"
+#include "experiment.hpp"
+#include "pipeline.hpp"
+#include "plot.hpp"
+
+namespace afford::cli {
+
+namespace detail_reproduce {
+
+inline constexpr const char* help_text =
+    R"(usage: afford reproduce --out DIR [--quick] [--cache DIR] [--no-cache]
+                        [--sets box,round,open] [--seed N] [--threads N]
+
+Runs the paper's experiment matrix on the built-in object sets with 2-fold
+cross-validation (learn on fold 0, test on fold 1, and back; every object is
+predicted by a database that never saw it):
+  box, round: U1 and U2;  open: U1, U1_bhat, U1_beta, U2, U2_bhat, U2_beta;
+  sigma in {5, 15, 30} (--quick: sigma = 5, 8 objects per set, fewer
+  candidates and particles; about 3 minutes on 2 cores).
+Outputs, under DIR:
+  curves/<set>_<relation>_s<sigma>.csv   voting curves (tau,avg1,avg2,random,coverage,...)
+  plots/*.png                            Figs. 20, 22-25, 27-29 (gnuplot)
+  table1_direct.csv                      direct action proposition (Table 1)
+  histograms/*.csv                       support x probability (Fig. 20)
+  relative_actions/*.csv                 Fig. 25 scatter and grid
+  support_sweep/*.csv                    Figs. 27-28
+  thresholds/*.csv                       Fig. 29 (Scott vs manual)
+  objects.csv                            per object: candidates, random chance
+  summary.csv                            set,relation,sigma,method,top_avg1,top_avg2,
+                                         tau_at_top,random,coverage_at_top
+  REPORT.md                              our numbers next to the paper's
+Parameters are fixed in advance (see REPORT.md), never tuned on a test fold.
+Simulated grasps and learned databases are cached under --cache
+(default DIR/.cache), keyed by their inputs.
+
+flags:
+  --out DIR        output directory (required; created)
+  --quick          the reduced matrix (default: full)
+  --sets LIST      comma-separated subset of box,round,open (default all three)
+  --cache DIR      cache directory (default DIR/.cache)
+  --no-cache       neither read nor write the cache
+  --seed N         base seed (default 1)
+  --threads N      worker threads, 0 = all cores (default 0)
+  --help           this text
+
+example:
+  afford reproduce --quick --out results/quick
+)";
+
+/// The paper's numbers, for REPORT.md.
+struct PaperNumbers {
+  static double top(const std::string& set) {
+    return set == "box" ? 0.90 : set == "round" ? 0.80 : 0.75;
+  }
+  /// Table 1 at σ = 5; NaN where the paper has no entry.
+  static double table1(const std::string& set, const std::string& rel) {
+    if (set == "box") return rel == "U1" ? 0.51 : rel == "U2" ? 0.65 : std::nan("");
+    if (set == "round") return rel == "U1" ? 0.57 : rel == "U2" ? 0.66 : std::nan("");
+    if (rel == "U1") return 0.05;
+    if (rel == "U1_bhat") return 0.10;
+    if (rel == "U1_beta") return 0.44;
+    if (rel == "U2") return 0.12;
+    if (rel == "U2_bhat") return 0.14;
+    if (rel == "U2_beta") return 0.45;
+    return std::nan("");
+  }
+};
+
+/// Everything the matrix is made of, fixed before any run.
+struct Matrix {
+  std::vector<std::string> sets{"box", "round", "open"};
+  std::vector<std::size_t> sigmas{5, 15, 30};
+  std::size_t objects_per_set = 0;  ///< 0 = all
+  std::vector<double> sweep_levels;
+  std::vector<std::string> sweep_relations;
+  std::size_t sweep_sigma = 5;
+
+  [[nodiscard]] static std::vector<std::string> relations(const std::string& set) {
+    if (set == "open") return {"U1", "U1_bhat", "U1_beta", "U2", "U2_bhat", "U2_beta"};
+    return {"U1", "U2"};
+  }
+  /// The relation of the Fig. 29 comparison for a set.
+  [[nodiscard]] static std::string best_relation(const std::string& set) {
+    return set == "open" ? "U2_beta" : "U2";
+  }
+};
+
+inline std::string fmt(double v, int digits = 2) {
+  if (std::isnan(v)) return "–";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+inline std::string now_utc() {
+  const std::time_t t = std::time(nullptr);
+  char buf[64];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S UTC", std::gmtime(&t));
+  return buf;
+}
+
+inline void write_text(const std::filesystem::path& p, const std::string& text) {
+  write_file_atomically(p, [&](std::ostream& out) { out << text; });
+}
+
+}  // namespace detail_reproduce
+
+/// `afford reproduce` (see the help text).
+inline int cmd_reproduce(const std::vector<std::string>& words) {
+  using namespace detail_reproduce;
+  namespace fs = std::filesystem;
+  Args args("reproduce", {"--out", "--cache", "--sets", "--seed", "--threads"},
+            {"--quick", "--no-cache"});
+  args.parse(words);
+  if (args.help()) {
+    std::fputs(help_text, stdout);
+    return 0;
+  }
+  const fs::path out = args.required("--out");
+  const bool quick = args.has("--quick");
+  const auto t_start = std::chrono::steady_clock::now();
+
+  PipelineConfig config = quick ? PipelineConfig::quick() : PipelineConfig{};
+  config.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
+  config.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
+  StageTimes times;
+  config.times = &times;
+
+  LearnConfig learn;  // fixed in advance: manual thresholds, M_m = 2 (docs/results.md)
+  learn.particles_per_object = quick ? 5000 : 10000;
+  learn.voting_particles = quick ? 12 : 16;
+  learn.direct.min_probability = 0.7;
+  learn.direct.min_support_quantile = 0.5;
+  learn.direct.max_proposals = quick ? 32 : 64;
+
+  Matrix matrix;
+  if (quick) {
+    matrix.sigmas = {5};
+    matrix.objects_per_set = 8;
+    matrix.sweep_levels = {0.0, 0.5, 0.9};
+    matrix.sweep_relations = {"U1", "U2_beta"};
+  } else {
+    matrix.sweep_levels = support_levels(0.1);
+    matrix.sweep_relations = Matrix::relations("open");
+  }
+  if (args.has("--sets")) {
+    matrix.sets.clear();
+    for (const auto& s : split_list(args.get("--sets"))) {
+      if (s != "box" && s != "round" && s != "open") {
+        throw usage_error("reproduce: --sets: unknown set '" + s + "' (expected box, round, open)");
+      }
+      matrix.sets.push_back(s);
+    }
+  }
+
+  std::error_code ec;
+  for (const char* sub : {"", "curves", "plots", "histograms", "relative_actions", "support_sweep",
+                          "thresholds"}) {
+    fs::create_directories(out / sub, ec);
+    if (ec) throw io_error(out.string() + ": cannot create directory: " + ec.message());
+  }
+  if (!args.has("--no-cache")) {
+    config.cache_dir = args.has("--cache") ? fs::path(args.get("--cache")) : out / ".cache";
+    fs::create_directories(config.cache_dir, ec);
+  }
+
+  std::vector<std::pair<std::string, double>> phases;  // wall time per phase
+  auto phase_time = [&](const std::string& name, auto&& fn) {
+    const auto t0 = std::chrono::steady_clock::now();
+    fn();
+    phases.emplace_back(name, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+                                  .count());
+  };
+
+  // 1. Objects: sense, features, candidates, simulation.
+  std::map<std::string, std::vector<PipelineObject>> objects;
+  for (const auto& set : matrix.sets) {
+    phase_time("prepare " + set, [&] {
+      objects[set] = builtin_objects(parse_object_set(set), matrix.objects_per_set, config.seed);
+      progress("reproduce: preparing " + std::to_string(objects[set].size()) + " " + set +
+               " objects");
+      prepare_objects(objects[set], config);
+    });
+  }
+  {
+    std::ostringstream s;
+    s << "set,object,category,fold,candidates,dropped,random,cloud_points,subfeatures,from_cache\n";
+    for (const auto& set : matrix.sets) {
+      for (const auto& o : objects[set]) {
+        s << set << ',' << o.name << ',' << o.category << ',' << o.fold << ',' << o.grasps.size()
+          << ',' << o.dropped_grasps << ',' << csv_number(o.random_chance()) << ','
+          << o.cloud.points.size() << ',' << o.subfeatures.size() << ','
+          << (o.grasps_from_cache ? 1 : 0) << '\n';
+      }
+    }
+    write_text(out / "objects.csv", s.str());
+  }
+
+  // 2. The matrix: voting curves + direct proposition per cell.
+  std::vector<CellResult> cells;
+  std::vector<std::string> plot_notes;
+  auto note_plot = [&](const PlotResult& r) {
+    if (!r.made) plot_notes.push_back(r.message);
+  };
+  phase_time("voting + direct matrix", [&] {
+    for (const auto& set : matrix.sets) {
+      for (const std::size_t sigma : matrix.sigmas) {
+        std::vector<CurveSeries> series;
+        for (const auto& rel : Matrix::relations(set)) {
+          progress("reproduce: " + set + " " + rel + " sigma " + std::to_string(sigma));
+          CellOptions co;
+          co.keep_database = set == "open" && sigma == 5;
+          CellResult c = run_cell_named(rel, objects[set], set, sigma, config, learn, co);
+          const fs::path csv =
+              out / "curves" / (set + "_" + rel + "_s" + std::to_string(sigma) + ".csv");
+          write_curve_csv(csv, c.curve);
+          series.push_back({rel, csv});
+          if (co.keep_database) {
+            const auto h = support_probability_histogram(c.supports, c.probabilities);
+            const fs::path hcsv = out / "histograms" / ("open_" + rel + "_s5.csv");
+            write_histogram_csv(hcsv, h);
+            note_plot(plot_histogram(out / "plots" / ("fig20_open_" + rel + "_s5.png"),
+                                     "Fig. 20: open, " + rel + ", sigma 5 (fold-0 DB, " +
+                                         std::to_string(c.supports.size()) + " particles)",
+                                     hcsv));
+            if (rel == "U1" || rel == "U1_bhat" || rel == "U1_beta") {
+              const fs::path rcsv = out / "relative_actions" / ("open_" + rel + "_s5.csv");
+              write_relative_actions_csv(rcsv, c.relative_actions);
+              write_relative_action_map_csv(out / "relative_actions" / ("open_" + rel + "_s5_grid.csv"),
+                                            relative_action_map(c.relative_actions));
+              note_plot(plot_relative_actions(out / "plots" / ("fig25_open_" + rel + "_s5.png"),
+                                              "Fig. 25: open, " + rel +
+                                                  ", sigma 5: DB actions around the feature",
+                                              rcsv, 0.12));
+            }
+            c.supports.clear();
+            c.probabilities.clear();
+            c.relative_actions.clear();
+          }
+          cells.push_back(std::move(c));
+        }
+        const std::string fig = set == "box" ? "22" : set == "round" ? "23" : "24";
+        note_plot(plot_curves(out / "plots" / ("fig" + fig + "_" + set + "_s" +
+                                               std::to_string(sigma) + ".png"),
+                              "Fig. " + fig + ": " + set + " objects, sigma " +
+                                  std::to_string(sigma) + " (voting, 2-fold)",
+                              series));
+      }
+    }
+  });
+
+  // 3. Support-filter sweep on the open objects (Figs. 27-28).
+  std::vector<std::pair<std::string, std::vector<SupportSweepEntry>>> sweeps;
+  if (std::find(matrix.sets.begin(), matrix.sets.end(), "open") != matrix.sets.end()) {
+    phase_time("support sweep (open)", [&] {
+      for (const auto& rel : matrix.sweep_relations) {
+        std::vector<SupportSweepEntry> sweep;
+        for (const double level : matrix.sweep_levels) {
+          progress("reproduce: support sweep " + rel + " level " + fmt(level, 1));
+          LearnConfig l = learn;
+          l.support_level = level;
+          CellOptions co;
+          co.direct = false;
+          const CellResult c =
+              run_cell_named(rel, objects["open"], "open", matrix.sweep_sigma, config, l, co);
+          SupportSweepEntry e;
+          e.level = level;
+          e.db_particles = c.db_particles[0] + c.db_particles[1];
+          e.curve = c.curve;
+          sweep.push_back(std::move(e));
+        }
+        const fs::path csv = out / "support_sweep" / ("open_" + rel + "_s5.csv");
+        write_support_sweep_csv(csv, sweep);
+        note_plot(plot_support_sweep(out / "plots" / ("fig27_open_" + rel + "_avg1.png"),
+                                     "Fig. 27: open, " + rel + ", sigma 5, Avg-1 by support level",
+                                     csv, matrix.sweep_levels, 4));
+        note_plot(plot_support_sweep(out / "plots" / ("fig28_open_" + rel + "_avg2.png"),
+                                     "Fig. 28: open, " + rel + ", sigma 5, Avg-2 by support level",
+                                     csv, matrix.sweep_levels, 5));
+        sweeps.emplace_back(rel, std::move(sweep));
+      }
+    });
+  }
+
+  // 4. Scott vs manual thresholds (Fig. 29), sigma 5, the best relation per set.
+  struct ThresholdRow {
+    std::string set, relation;
+    TopPoint manual, scott;
+    double random = 0.0;
+    std::string scott_thresholds;
+  };
+  std::vector<ThresholdRow> threshold_rows;
+  phase_time("scott vs manual", [&] {
+    for (const auto& set : matrix.sets) {
+      const std::string rel = Matrix::best_relation(set);
+      const CellResult* manual = nullptr;
+      for (const auto& c : cells) {
+        if (c.set == set && c.relation == rel && c.sigma == 5) manual = &c;
+      }
+      if (manual == nullptr) continue;
+      progress("reproduce: Scott thresholds " + set + " " + rel);
+      LearnConfig l = learn;
+      l.scott = true;
+      l.multiplier = 1.0;  // M_s fixed in advance
+      CellOptions co;
+      co.direct = false;
+      const CellResult sc = run_cell_named(rel, objects[set], set, 5, config, l, co);
+      const fs::path mcsv = out / "thresholds" / (set + "_" + rel + "_manual.csv");
+      const fs::path scsv = out / "thresholds" / (set + "_" + rel + "_scott.csv");
+      write_curve_csv(mcsv, manual->curve);
+      write_curve_csv(scsv, sc.curve);
+      note_plot(plot_curves(out / "plots" / ("fig29_" + set + "_" + rel + ".png"),
+                            "Fig. 29: " + set + ", " + rel + ", sigma 5: manual vs Scott",
+                            {{"manual M=" + fmt(learn.multiplier, 1), mcsv}, {"Scott M=1", scsv}}));
+      threshold_rows.push_back({set, rel, top_point(manual->curve), top_point(sc.curve),
+                                manual->curve.random, sc.thresholds});
+    }
+  });
+
+  // 5. summary.csv, table1_direct.csv
+  {
+    std::string s = std::string(summary_header) + "\n";
+    for (const auto& c : cells) s += summary_rows(c);
+    write_text(out / "summary.csv", s);
+    std::ostringstream t;
+    t << "set,relation,sigma,direct_avg1,direct_avg2,direct_pooled,coverage,proposals,paper\n";
+    for (const auto& c : cells) {
+      t << c.set << ',' << c.relation << ',' << c.sigma << ',' << csv_number(c.direct_avg1) << ','
+        << csv_number(c.direct_avg2) << ',' << csv_number(c.direct_pooled) << ','
+        << csv_number(c.direct_coverage) << ',' << c.direct_proposals << ','
+        << csv_number(c.sigma == 5 ? PaperNumbers::table1(c.set, c.relation) : std::nan(""))
+        << '\n';
+    }
+    write_text(out / "table1_direct.csv", t.str());
+  }
+
+  // 6. REPORT.md
+  const double total =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  std::ostringstream r;
+  r << "# afford reproduce" << (quick ? " --quick" : "") << "\n\n";
+  r << "Generated " << now_utc() << " by afford " << afford::version_string << " (seed "
+    << config.seed << ", " << resolve_threads(config.threads) << " threads, "
+    << std::thread::hardware_concurrency() << " hardware threads), total wall time "
+    << fmt(total, 1) << " s.\n\n";
+  r << "Paper: Thomsen, Kraft, Krüger, *Identifying relevant feature-action associations for "
+       "grasping unknown objects*. Every number below is measured on procedural object sets "
+       "and an ODE simulator, not on the paper's KIT/archive3D objects and RobWork, so only "
+       "the trends are comparable.\n\n";
+
+  r << "## Objects and random chance\n\n| set | objects (fold 0 / 1) | candidates | random chance "
+       "(ours) | paper |\n|---|---|---|---|---|\n";
+  for (const auto& set : matrix.sets) {
+    std::size_t f0 = 0, f1 = 0, cand = 0;
+    for (const auto& o : objects[set]) {
+      (o.fold == 0 ? f0 : f1) += 1;
+      cand += o.grasps.size();
+    }
+    r << "| " << set << " | " << objects[set].size() << " (" << f0 << " / " << f1 << ") | " << cand
+      << " | " << fmt(set_random_chance(objects[set])) << " | 0.10–0.50 |\n";
+  }
+
+  r << "\n## Voting (Alg. 3): top points (Figs. 22–24)\n\n"
+       "Top point = the selection threshold τ with the highest Avg-1 (objects without a selected "
+       "candidate count 0); Avg-2 and coverage at that τ. max Avg-2 is the highest Avg-2 over "
+       "all τ (often resting on few objects).\n\n"
+       "| set | relation | σ | top Avg-1 | Avg-2 at top | τ | coverage | max Avg-2 (τ) | random | "
+       "paper best (set) |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& c : cells) {
+    const TopPoint t = top_point(c.curve);
+    r << "| " << c.set << " | " << c.relation << " | " << c.sigma << " | " << fmt(t.avg1) << " | "
+      << fmt(t.avg2) << " | " << fmt(t.tau) << " | " << fmt(t.coverage) << " | "
+      << fmt(t.max_avg2) << " (" << fmt(t.tau_max_avg2) << ") | " << fmt(c.curve.random) << " | "
+      << fmt(PaperNumbers::top(c.set)) << " |\n";
+  }
+
+  r << "\n## Direct action proposition (Table 1)\n\n"
+       "Proposals from DB particles with P ≥ " << fmt(learn.direct.min_probability)
+    << " and support ≥ the DB's median, at most " << learn.direct.max_proposals
+    << " per object, each simulated. Avg-2 = mean over objects with proposals of their "
+       "success rate (the paper's single measure); Avg-1 counts objects without proposals as 0.\n\n"
+       "| set | relation | σ | Avg-2 | Avg-1 | coverage | proposals | paper (σ=5) |\n"
+       "|---|---|---|---|---|---|---|---|\n";
+  for (const auto& c : cells) {
+    r << "| " << c.set << " | " << c.relation << " | " << c.sigma << " | " << fmt(c.direct_avg2)
+      << " | " << fmt(c.direct_avg1) << " | " << fmt(c.direct_coverage) << " | "
+      << c.direct_proposals << " | "
+      << fmt(c.sigma == 5 ? PaperNumbers::table1(c.set, c.relation) : std::nan("")) << " |\n";
+  }
+
+  if (!sweeps.empty()) {
+    r << "\n## Support-filter sweep, open, σ = 5 (Figs. 27–28)\n\n"
+         "| relation | level | DB particles (both folds) | top Avg-1 | τ | max Avg-2 |\n"
+         "|---|---|---|---|---|---|\n";
+    for (const auto& [rel, sweep] : sweeps) {
+      for (const auto& e : sweep) {
+        const TopPoint t = top_point(e.curve);
+        r << "| " << rel << " | " << fmt(e.level, 1) << " | " << e.db_particles << " | "
+          << fmt(t.avg1) << " | " << fmt(t.tau) << " | " << fmt(t.max_avg2) << " |\n";
+      }
+    }
+  }
+
+  if (!threshold_rows.empty()) {
+    r << "\n## Manual vs Scott thresholds, σ = 5 (Fig. 29)\n\n"
+         "| set | relation | manual top Avg-1 (τ) | Scott top Avg-1 (τ) | manual max Avg-2 | "
+         "Scott max Avg-2 |\n|---|---|---|---|---|---|\n";
+    for (const auto& t : threshold_rows) {
+      r << "| " << t.set << " | " << t.relation << " | " << fmt(t.manual.avg1) << " ("
+        << fmt(t.manual.tau) << ") | " << fmt(t.scott.avg1) << " (" << fmt(t.scott.tau) << ") | "
+        << fmt(t.manual.max_avg2) << " | " << fmt(t.scott.max_avg2) << " |\n";
+    }
+  }
+
+  r << "\n## Parameters (fixed before the run, the same for every set and fold)\n\n";
+  r << "- objects per set: " << (matrix.objects_per_set == 0 ? std::string("all")
+                                                              : std::to_string(matrix.objects_per_set))
+    << "; candidates: " << config.candidate_frames << " σ=3 surflings per object × 2 templates × "
+    << config.candidates.rotations << " rotations\n";
+  r << "- particles per training object (Alg. 1): " << learn.particles_per_object
+    << ", locality r_loc = " << learn.locality_radius << " m; order-2 pairs per object ≤ "
+    << config.relations.max_pairs << ", d_max = " << config.relations.max_distance << " m\n";
+  r << "- thresholds: manual (eq. 14), base 1 cm (x, y, z), 0.35 rad (rotation), 0.2 rad "
+       "(α1, α2), 0.35 rad (α3, α4), 1 cm (d1), multiplier M_m = "
+    << fmt(learn.multiplier, 1)
+    << "; per stage (stage 1 per object, stage 2 on the pooled survivors); Fig. 29 uses Scott "
+       "with M_s = 1\n";
+  r << "- support filter: level " << fmt(learn.support_level, 1)
+    << " (keep everything) except in the sweep\n";
+  r << "- voting: " << learn.voting_particles
+    << " particles per candidate (local relations drawn without replacement), P_k = mean E of "
+       "the DB neighbours\n";
+  r << "- stage-2 thresholds of the fold-1 tests:\n";
+  for (const auto& c : cells) {
+    if (c.sigma == 5) r << "  - " << c.set << " " << c.relation << ": " << c.thresholds << "\n";
+  }
+
+  r << "\n## Wall time\n\n| phase | seconds |\n|---|---|\n";
+  for (const auto& [name, sec] : phases) r << "| " << name << " | " << fmt(sec, 1) << " |\n";
+  r << "| **total** | " << fmt(total, 1) << " |\n\n";
+  r << "Per stage, summed over threads (a stage running on several threads counts each):\n\n"
+       "| stage | seconds | calls |\n|---|---|---|\n";
+  for (const auto& [name, e] : times.entries()) {
+    r << "| " << name << " | " << fmt(e.first, 1) << " | " << e.second << " |\n";
+  }
+  r << "\nCells: ";
+  for (const auto& c : cells) r << c.set << "/" << c.relation << "/σ" << c.sigma << " " << fmt(c.seconds, 1) << " s; ";
+  r << "\n";
+  if (!plot_notes.empty()) {
+    r << "\n## Plots not made\n\n";
+    for (const auto& n : plot_notes) r << "- " << n << "\n";
+  }
+  write_text(out / "REPORT.md", r.str());
+
+  std::printf("reproduce: %zu cells, %.1f s; wrote %s and %s\n", cells.size(), total,
+              (out / "REPORT.md").string().c_str(), (out / "summary.csv").string().c_str());
+  for (const auto& n : plot_notes) std::fprintf(stderr, "reproduce: %s\n", n.c_str());
+  return 0;
+}
+
+}  // namespace afford::cli

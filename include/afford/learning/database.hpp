@@ -1,0 +1,402 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// The ActionPerceptionDB (eq. 10, Fig. 8): evaluated particles {ρ, P, s}
+/// with the thresholds they were analysed with, queryable by candidate
+/// particles (the voting scheme, Alg. 3 lines 5–7) and by perception part
+/// alone (the direct action proposition, §4.3.1), and saved to / loaded from a
+/// versioned, checksummed binary file.
+///
+/// File format (version 1, all numbers little-endian):
+/// @code
+///   "AFFORDDB"                   8 bytes magic
+///   u32 version                  = 1
+///   u32 name_length, bytes       relation_traits<R>::name, e.g. "U2_beta"
+///   u32 K, K × u8                parameter kinds (0 length, 1 angle, 2 azimuth)
+///   u32 D, D × f64               thresholds in distance order (D = 4 + K)
+///   u64 count                    number of particles
+///   count × record               K f64 parameters, f64 x y z, f64 qw qx qy qz,
+///                                i32 kind, f64 E, u32 relation_index,
+///                                u32 action_index, i32 object, u32 support,
+///                                f64 probability
+///   u64 FNV-1a 64                over every byte before it
+/// @endcode
+/// A file of another relation type, parameter kinds or version, a truncated
+/// or corrupted one is refused with afford::io_error saying which.
+#pragma once
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "afford/core/atomic_file.hpp"
+#include "afford/core/concepts.hpp"
+#include "afford/core/error.hpp"
+#include "afford/learning/metric.hpp"
+#include "afford/learning/neighbourhood.hpp"
+#include "afford/learning/particle.hpp"
+#include "afford/learning/thresholds.hpp"
+
+namespace afford {
+
+/// Which value a database query averages over the DB neighbours.
+enum class QueryValue : std::uint8_t {
+  evaluation,   ///< mean E of the DB neighbours (Alg. 3 as DESIGN.md §6 states it)
+  probability,  ///< mean of the DB neighbours' learned P (the option of DESIGN.md §6)
+};
+
+/// One DB particle found by perception_matches().
+struct PerceptionMatch {
+  std::uint32_t index = 0;    ///< position in ActionPerceptionDB::particles()
+  std::uint32_t support = 0;  ///< its learned s
+  double probability = 0.0;   ///< its learned P
+};
+
+namespace detail {
+
+/// FNV-1a, 64 bit.
+inline std::uint64_t fnv1a64(const unsigned char* data, std::size_t n,
+                             std::uint64_t h = 0xcbf29ce484222325ULL) {
+  for (std::size_t i = 0; i < n; ++i) {
+    h ^= data[i];
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+/// Little-endian byte writer.
+struct ByteWriter {
+  std::string out;
+  void u8(std::uint8_t v) { out.push_back(static_cast<char>(v)); }
+  void u32(std::uint32_t v) {
+    for (unsigned s = 0; s < 32; s += 8) u8(static_cast<std::uint8_t>(v >> s));
+  }
+  void u64(std::uint64_t v) {
+    for (unsigned s = 0; s < 64; s += 8) u8(static_cast<std::uint8_t>(v >> s));
+  }
+  void i32(std::int32_t v) { u32(static_cast<std::uint32_t>(v)); }
+  void f64(double v) { u64(std::bit_cast<std::uint64_t>(v)); }
+  void bytes(std::string_view s) { out.append(s); }
+};
+
+/// Little-endian byte reader with bounds checks; errors name the source.
+struct ByteReader {
+  std::string_view in;
+  std::size_t pos = 0;
+  const std::string* source = nullptr;
+
+  void need(std::size_t n, const char* what) const {
+    if (in.size() - pos < n) {
+      throw io_error(*source + ": truncated file: " + what + " at byte " + std::to_string(pos) +
+                     " needs " + std::to_string(n) + " bytes, " +
+                     std::to_string(in.size() - pos) + " left");
+    }
+  }
+  std::uint8_t u8(const char* what) {
+    need(1, what);
+    return static_cast<std::uint8_t>(in[pos++]);
+  }
+  std::uint32_t u32(const char* what) {
+    need(4, what);
+    std::uint32_t v = 0;
+    for (unsigned s = 0; s < 32; s += 8) {
+      v |= static_cast<std::uint32_t>(static_cast<unsigned char>(in[pos++])) << s;
+    }
+    return v;
+  }
+  std::uint64_t u64(const char* what) {
+    need(8, what);
+    std::uint64_t v = 0;
+    for (unsigned s = 0; s < 64; s += 8) {
+      v |= static_cast<std::uint64_t>(static_cast<unsigned char>(in[pos++])) << s;
+    }
+    return v;
+  }
+  std::int32_t i32(const char* what) { return static_cast<std::int32_t>(u32(what)); }
+  double f64(const char* what) { return std::bit_cast<double>(u64(what)); }
+  std::string_view bytes(std::size_t n, const char* what) {
+    need(n, what);
+    const std::string_view s = in.substr(pos, n);
+    pos += n;
+    return s;
+  }
+};
+
+inline constexpr std::string_view db_magic = "AFFORDDB";
+
+}  // namespace detail
+
+/// The learned database {ρ_k, P_k, s_k} (eq. 10) of relation R and action A,
+/// with the thresholds t it was analysed with.
+///
+/// Invariants: particles() and evaluations() have the same size; thresholds()
+/// are valid (every component > 0). The counting index over the particles is
+/// built on construction, so queries are fast; the object is immutable.
+/// Thread-safety: const members may be called concurrently.
+template <FeatureRelation R, Action A>
+class ActionPerceptionDB {
+ public:
+  using particle_type = Particle<R, A>;
+  using parameter_vector = typename particle_type::parameter_vector;
+  /// Version of the file format written by save().
+  static constexpr std::uint32_t format_version = 1;
+
+  /// An empty database (queries find nothing).
+  ActionPerceptionDB() = default;
+
+  /// @param particles the evaluated particles ρ_k
+  /// @param evaluations their (s_k, P_k), same order and size
+  /// @param t the thresholds of the analysis; also those of query()
+  /// @throws afford::invalid_argument on a size mismatch or bad thresholds.
+  ActionPerceptionDB(std::vector<particle_type> particles, std::vector<Neighbourhood> evaluations,
+                     const threshold_vector<R>& t, const IndexOptions& index = {})
+      : particles_(std::move(particles)), evaluations_(std::move(evaluations)), thresholds_(t) {
+    validate_thresholds<R>(t);
+    if (particles_.size() != evaluations_.size()) {
+      throw invalid_argument("ActionPerceptionDB: " + std::to_string(particles_.size()) +
+                             " particles but " + std::to_string(evaluations_.size()) +
+                             " evaluations");
+    }
+    std::vector<double> p(evaluations_.size());
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      p[i] = std::isnan(evaluations_[i].probability) ? 0.0 : evaluations_[i].probability;
+    }
+    index_ = NeighbourhoodIndex<R, A, 2>(particles_, t, index, p);
+  }
+
+  [[nodiscard]] std::size_t size() const { return particles_.size(); }
+  [[nodiscard]] bool empty() const { return particles_.empty(); }
+  [[nodiscard]] std::span<const particle_type> particles() const { return particles_; }
+  /// (s_k, P_k) of each particle, in particles() order.
+  [[nodiscard]] std::span<const Neighbourhood> evaluations() const { return evaluations_; }
+  [[nodiscard]] const threshold_vector<R>& thresholds() const { return thresholds_; }
+
+  /// The DB neighbourhood of a candidate particle @p q (Alg. 3 lines 5–7):
+  /// support = the DB particles of q's kind within thresholds() of q, and
+  /// probability = their mean E (or mean learned P); NaN when none is found.
+  [[nodiscard]] Neighbourhood query(const particle_type& q,
+                                    QueryValue value = QueryValue::evaluation) const {
+    if (particles_.empty()) return {0, std::numeric_limits<double>::quiet_NaN()};
+    return index_.count(q, channel(value));
+  }
+
+  /// query() for many candidates at once (nearby queries share the tree
+  /// walk); parallel, deterministic, in input order.
+  [[nodiscard]] std::vector<Neighbourhood> query_batch(
+      std::span<const particle_type> queries, unsigned threads = 0,
+      QueryValue value = QueryValue::evaluation) const {
+    if (particles_.empty()) {
+      return std::vector<Neighbourhood>(queries.size(),
+                                        {0, std::numeric_limits<double>::quiet_NaN()});
+    }
+    return index_.count_batch(queries, threads, channel(value));
+  }
+
+  /// Direct action proposition (§4.3.1): the DB particles whose perception
+  /// parameters are within the parameter components of thresholds() of
+  /// @p parameters (whatever their action part and kind), with their learned
+  /// P and s, keeping those with P ≥ @p min_probability and s ≥ @p min_support;
+  /// in DB order. The caller picks high-P, high-s ones and carries their
+  /// relative action into the novel relation's frame.
+  [[nodiscard]] std::vector<PerceptionMatch> perception_matches(
+      const parameter_vector& parameters, double min_probability = 0.0,
+      std::uint32_t min_support = 0) const {
+    std::vector<PerceptionMatch> out;
+    if (particles_.empty()) return out;
+    index_.for_each_perception_match(parameters, thresholds_, [&](std::uint32_t i) {
+      const Neighbourhood& e = evaluations_[i];
+      if (e.support >= min_support && e.probability >= min_probability) {
+        out.push_back({i, e.support, e.probability});
+      }
+    });
+    std::sort(out.begin(), out.end(),
+              [](const PerceptionMatch& a, const PerceptionMatch& b) { return a.index < b.index; });
+    return out;
+  }
+
+  /// The file content (see the format above).
+  [[nodiscard]] std::string to_bytes() const {
+    constexpr std::size_t K = relation_traits<R>::parameter_count;
+    detail::ByteWriter w;
+    w.bytes(detail::db_magic);
+    w.u32(format_version);
+    const std::string_view name = relation_traits<R>::name;
+    w.u32(static_cast<std::uint32_t>(name.size()));
+    w.bytes(name);
+    w.u32(static_cast<std::uint32_t>(K));
+    for (std::size_t j = 0; j < K; ++j) {
+      w.u8(static_cast<std::uint8_t>(relation_traits<R>::parameter_kinds[j]));
+    }
+    w.u32(static_cast<std::uint32_t>(distance_dimension<R>));
+    for (Eigen::Index d = 0; d < thresholds_.size(); ++d) w.f64(thresholds_[d]);
+    w.u64(particles_.size());
+    for (std::size_t i = 0; i < particles_.size(); ++i) {
+      const particle_type& p = particles_[i];
+      for (std::size_t j = 0; j < K; ++j) w.f64(p.parameters[static_cast<Eigen::Index>(j)]);
+      w.f64(p.position.x());
+      w.f64(p.position.y());
+      w.f64(p.position.z());
+      w.f64(p.rotation.w());
+      w.f64(p.rotation.x());
+      w.f64(p.rotation.y());
+      w.f64(p.rotation.z());
+      w.i32(p.kind);
+      w.f64(p.evaluation);
+      w.u32(p.relation_index);
+      w.u32(p.action_index);
+      w.i32(p.object);
+      w.u32(evaluations_[i].support);
+      w.f64(evaluations_[i].probability);
+    }
+    const auto* data = reinterpret_cast<const unsigned char*>(w.out.data());
+    w.u64(detail::fnv1a64(data, w.out.size()));
+    return std::move(w.out);
+  }
+
+  /// Parses a file's content. @param source names the file in messages.
+  /// @throws afford::io_error for a wrong magic, version, relation type or
+  /// parameter kinds, a truncated or oversized file, a checksum mismatch or a
+  /// non-finite value.
+  [[nodiscard]] static ActionPerceptionDB from_bytes(std::string_view bytes,
+                                                     const std::string& source = "<memory>") {
+    constexpr std::size_t K = relation_traits<R>::parameter_count;
+    detail::ByteReader r{bytes, 0, &source};
+    if (bytes.size() < detail::db_magic.size() ||
+        bytes.substr(0, detail::db_magic.size()) != detail::db_magic) {
+      throw io_error(source + ": not an afford ActionPerceptionDB file (bad magic)");
+    }
+    r.pos = detail::db_magic.size();
+    const std::uint32_t version = r.u32("version");
+    if (version != format_version) {
+      throw io_error(source + ": file format version " + std::to_string(version) +
+                     ", this build reads version " + std::to_string(format_version));
+    }
+    const std::uint32_t name_len = r.u32("relation name length");
+    if (name_len > 256) throw io_error(source + ": corrupted header (relation name length)");
+    const std::string_view name = r.bytes(name_len, "relation name");
+    if (name != relation_traits<R>::name) {
+      throw io_error(source + ": database of relation '" + std::string(name) +
+                     "', expected '" + std::string(relation_traits<R>::name) + "'");
+    }
+    const std::uint32_t k = r.u32("parameter count");
+    if (k != K) {
+      throw io_error(source + ": " + std::to_string(k) + " parameters, relation " +
+                     std::string(name) + " has " + std::to_string(K));
+    }
+    for (std::size_t j = 0; j < K; ++j) {
+      const std::uint8_t kind = r.u8("parameter kind");
+      if (kind != static_cast<std::uint8_t>(relation_traits<R>::parameter_kinds[j])) {
+        throw io_error(source + ": parameter " + std::to_string(j + 1) +
+                       " kind differs from relation " + std::string(name));
+      }
+    }
+    const std::uint32_t dim = r.u32("threshold count");
+    if (dim != distance_dimension<R>) {
+      throw io_error(source + ": " + std::to_string(dim) + " thresholds, expected " +
+                     std::to_string(distance_dimension<R>));
+    }
+    threshold_vector<R> t;
+    for (std::size_t d = 0; d < distance_dimension<R>; ++d) {
+      t[static_cast<Eigen::Index>(d)] = r.f64("threshold");
+    }
+    const std::uint64_t count = r.u64("particle count");
+    constexpr std::size_t record = 8 * (K + 7) + 4 + 8 + 4 * 4 + 8;
+    const std::size_t left = bytes.size() - r.pos;
+    if (left < 8 || count > (left - 8) / record || count * record + 8 != left) {
+      if (left >= 8 && count <= (left - 8) / record) {
+        throw io_error(source + ": " + std::to_string(left - 8 - count * record) +
+                       " unexpected bytes after " + std::to_string(count) + " particles");
+      }
+      throw io_error(source + ": truncated file: header says " + std::to_string(count) +
+                     " particles (" + std::to_string(count) + " x " + std::to_string(record) +
+                     " bytes + checksum), " + std::to_string(left) + " bytes left");
+    }
+    const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
+    const std::uint64_t want = detail::fnv1a64(data, bytes.size() - 8);
+    detail::ByteReader tail{bytes, bytes.size() - 8, &source};
+    if (tail.u64("checksum") != want) {
+      throw io_error(source + ": checksum mismatch: the file is corrupted");
+    }
+    try {
+      validate_thresholds<R>(t);
+    } catch (const invalid_argument& e) {
+      throw io_error(source + ": " + e.what());
+    }
+    std::vector<particle_type> ps(static_cast<std::size_t>(count));
+    std::vector<Neighbourhood> ev(static_cast<std::size_t>(count));
+    auto finite = [&](double v, std::size_t i, const char* what) {
+      if (!std::isfinite(v)) {
+        throw io_error(source + ": particle " + std::to_string(i) + ": " + what +
+                       " is not finite");
+      }
+      return v;
+    };
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      particle_type& p = ps[i];
+      for (std::size_t j = 0; j < K; ++j) {
+        p.parameters[static_cast<Eigen::Index>(j)] = finite(r.f64("parameter"), i, "parameter");
+      }
+      const double x = finite(r.f64("x"), i, "x");
+      const double y = finite(r.f64("y"), i, "y");
+      const double z = finite(r.f64("z"), i, "z");
+      p.position = Eigen::Vector3d(x, y, z);
+      const double qw = finite(r.f64("qw"), i, "qw");
+      const double qx = finite(r.f64("qx"), i, "qx");
+      const double qy = finite(r.f64("qy"), i, "qy");
+      const double qz = finite(r.f64("qz"), i, "qz");
+      p.rotation = Eigen::Quaterniond(qw, qx, qy, qz);
+      p.kind = r.i32("kind");
+      p.evaluation = finite(r.f64("E"), i, "E");
+      p.relation_index = r.u32("relation index");
+      p.action_index = r.u32("action index");
+      p.object = r.i32("object");
+      ev[i].support = r.u32("support");
+      ev[i].probability = r.f64("probability");
+      if (std::isinf(ev[i].probability) || (std::isnan(ev[i].probability) && ev[i].support != 0)) {
+        throw io_error(source + ": particle " + std::to_string(i) + ": bad probability");
+      }
+    }
+    return ActionPerceptionDB(std::move(ps), std::move(ev), t);
+  }
+
+  /// Writes the database to @p path atomically (see write_file_atomically).
+  /// @throws afford::io_error when it cannot be written.
+  void save(const std::filesystem::path& path) const {
+    const std::string bytes = to_bytes();
+    write_file_atomically(path, [&](std::ostream& os) {
+      os.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    });
+  }
+
+  /// Reads a database written by save().
+  /// @throws afford::io_error if the file cannot be read or is refused (see from_bytes).
+  [[nodiscard]] static ActionPerceptionDB load(const std::filesystem::path& path) {
+    std::ifstream in(path, std::ios::binary | std::ios::ate);
+    if (!in) throw io_error(path.string() + ": cannot open for reading");
+    const std::streamoff size = in.tellg();
+    if (size < 0) throw io_error(path.string() + ": cannot determine the file size");
+    std::string bytes(static_cast<std::size_t>(size), '\0');
+    in.seekg(0);
+    in.read(bytes.data(), static_cast<std::streamsize>(size));
+    if (!in) throw io_error(path.string() + ": read error");
+    return from_bytes(bytes, path.string());
+  }
+
+ private:
+  std::vector<particle_type> particles_;
+  std::vector<Neighbourhood> evaluations_;
+  threshold_vector<R> thresholds_ = threshold_vector<R>::Ones();
+  NeighbourhoodIndex<R, A, 2> index_{};
+
+  static std::size_t channel(QueryValue v) { return v == QueryValue::probability ? 1 : 0; }
+};
+
+}  // namespace afford

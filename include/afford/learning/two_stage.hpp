@@ -1,0 +1,181 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// The two-stage neighbourhood analysis of §4.2.2: stage 1 analyses each
+/// training object's particles on their own (in parallel), a support filter
+/// keeps the "promising" ones, and stage 2 analyses the pooled survivors of all
+/// objects; its result is the ActionPerceptionDB.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "afford/core/concepts.hpp"
+#include "afford/core/error.hpp"
+#include "afford/core/parallel.hpp"
+#include "afford/learning/database.hpp"
+#include "afford/learning/neighbourhood.hpp"
+#include "afford/learning/particle.hpp"
+#include "afford/learning/thresholds.hpp"
+
+namespace afford {
+
+/// How the support filter of stage 1 sets its minimum support (§4.2.2:
+/// "absolute, average or median values", DESIGN.md §5: a quantile).
+enum class SupportFilterKind : std::uint8_t {
+  none,      ///< keep every particle
+  absolute,  ///< keep s ≥ value
+  mean,      ///< keep s ≥ value · mean(s)
+  median,    ///< keep s ≥ value · median(s) (lower median)
+  quantile,  ///< keep s ≥ the value-quantile of s, value ∈ [0, 1] (the paper's decile sweep)
+};
+
+/// The stage-1 support filter, applied per object to that object's supports.
+struct SupportFilter {
+  SupportFilterKind kind = SupportFilterKind::none;
+  /// Absolute minimum, multiplier of mean / median, or quantile level.
+  double value = 1.0;
+
+  /// The filter of decile @p d ∈ 0…10 (level d/10; 0 keeps everything,
+  /// 10 keeps the particles of maximal support).
+  static SupportFilter decile(int d) {
+    if (d < 0 || d > 10) throw invalid_argument("SupportFilter::decile: d must be in 0..10");
+    return {SupportFilterKind::quantile, static_cast<double>(d) / 10.0};
+  }
+
+  /// The minimum support kept for the supports of @p n (empty: 0).
+  /// Quantile q: the sorted supports' element ⌊q·(n−1)⌋.
+  /// @throws afford::invalid_argument for a quantile outside [0, 1] or a
+  /// negative / NaN value.
+  [[nodiscard]] double minimum(std::span<const Neighbourhood> n) const {
+    if (!(value >= 0.0)) throw invalid_argument("SupportFilter: value must be >= 0");
+    if (kind == SupportFilterKind::none || n.empty()) return 0.0;
+    if (kind == SupportFilterKind::absolute) return value;
+    if (kind == SupportFilterKind::mean) {
+      double s = 0.0;
+      for (const auto& x : n) s += static_cast<double>(x.support);
+      return value * s / static_cast<double>(n.size());
+    }
+    std::vector<std::uint32_t> s(n.size());
+    for (std::size_t i = 0; i < n.size(); ++i) s[i] = n[i].support;
+    std::sort(s.begin(), s.end());
+    if (kind == SupportFilterKind::median) return value * static_cast<double>(s[(s.size() - 1) / 2]);
+    if (value > 1.0) throw invalid_argument("SupportFilter: quantile level must be in [0, 1]");
+    const auto k = static_cast<std::size_t>(std::floor(value * static_cast<double>(s.size() - 1)));
+    return static_cast<double>(s[std::min(k, s.size() - 1)]);
+  }
+};
+
+/// Which thresholds the stages use.
+enum class ThresholdScope : std::uint8_t {
+  /// Stage 1: the policy on each object's particles; stage 2: the policy on the
+  /// pooled survivors ("thresholds of the pooled set"). The default: each
+  /// neighbourhood is sized for the set it is taken in.
+  per_stage,
+  /// One threshold vector, the policy on all particles of all objects pooled
+  /// before filtering, used in both stages ("the same thresholds").
+  global,
+};
+
+/// Options of two_stage_analysis().
+struct TwoStageOptions {
+  SupportFilter filter{};
+  ThresholdScope scope = ThresholdScope::per_stage;
+  /// Worker threads (0 = all cores): stage 1 runs objects in parallel, stage 2
+  /// queries in parallel. The result does not depend on it.
+  unsigned threads = 0;
+  IndexOptions index{};
+};
+
+/// Result of two_stage_analysis().
+template <FeatureRelation R, Action A>
+struct TwoStageResult {
+  ActionPerceptionDB<R, A> database;                 ///< stage 2 over the survivors
+  std::vector<threshold_vector<R>> stage_one_thresholds;  ///< per object
+  std::vector<std::vector<Neighbourhood>> stage_one;      ///< per object, per particle
+  std::vector<double> minimum_support;               ///< per object, the filter's minimum
+  std::vector<std::size_t> survivors;                ///< per object, particles kept
+  threshold_vector<R> stage_two_thresholds;
+};
+
+/// Two-stage analysis (§4.2.2, Fig. 9). Objects with no particles are
+/// skipped (their entries stay empty). Survivors are pooled in object order,
+/// each object's in particle order.
+/// @param objects the particles of each training object (from combine())
+/// @param policy the threshold policy (Scott, Manual or the user's)
+/// @throws afford::invalid_argument from the policy (e.g. Scott on fewer
+/// than 2 particles) or the filter.
+template <FeatureRelation R, Action A, class Policy>
+  requires ThresholdPolicy<Policy, R, A>
+TwoStageResult<R, A> two_stage_analysis(std::span<const std::vector<Particle<R, A>>> objects,
+                                        const Policy& policy,
+                                        const TwoStageOptions& options = {}) {
+  const std::size_t m = objects.size();
+  TwoStageResult<R, A> res;
+  res.stage_one_thresholds.resize(m);
+  res.stage_one.resize(m);
+  res.minimum_support.assign(m, 0.0);
+  res.survivors.assign(m, 0);
+  threshold_vector<R> global_t;
+  if (options.scope == ThresholdScope::global) {
+    std::vector<Particle<R, A>> all;
+    for (const auto& o : objects) all.insert(all.end(), o.begin(), o.end());
+    global_t = policy.template thresholds<R, A>(std::span<const Particle<R, A>>(all));
+  }
+  std::vector<std::vector<unsigned char>> keep(m);
+  AnalysisOptions inner;
+  inner.threads = 1;  // parallel over objects instead
+  inner.index = options.index;
+  parallel_for(
+      m,
+      [&](std::size_t o) {
+        const std::span<const Particle<R, A>> ps(objects[o]);
+        if (ps.empty()) return;
+        const threshold_vector<R> t = options.scope == ThresholdScope::global
+                                          ? global_t
+                                          : policy.template thresholds<R, A>(ps);
+        res.stage_one_thresholds[o] = t;
+        res.stage_one[o] = analyse<R, A>(ps, t, inner);
+        const double minimum = options.filter.minimum(res.stage_one[o]);
+        res.minimum_support[o] = minimum;
+        keep[o].assign(ps.size(), 0);
+        std::size_t kept = 0;
+        for (std::size_t i = 0; i < ps.size(); ++i) {
+          if (static_cast<double>(res.stage_one[o][i].support) >= minimum) {
+            keep[o][i] = 1;
+            ++kept;
+          }
+        }
+        res.survivors[o] = kept;
+      },
+      options.threads, 1);
+  std::vector<Particle<R, A>> pooled;
+  for (std::size_t o = 0; o < m; ++o) {
+    for (std::size_t i = 0; i < objects[o].size(); ++i) {
+      if (keep[o][i] != 0) pooled.push_back(objects[o][i]);
+    }
+  }
+  if (pooled.empty()) {
+    res.stage_two_thresholds = options.scope == ThresholdScope::global
+                                   ? global_t
+                                   : threshold_vector<R>::Ones();
+    return res;
+  }
+  const std::span<const Particle<R, A>> pool(pooled);
+  res.stage_two_thresholds = options.scope == ThresholdScope::global
+                                 ? global_t
+                                 : policy.template thresholds<R, A>(pool);
+  AnalysisOptions outer;
+  outer.threads = options.threads;
+  outer.index = options.index;
+  std::vector<Neighbourhood> ev = analyse<R, A>(pool, res.stage_two_thresholds, outer);
+  res.database = ActionPerceptionDB<R, A>(std::move(pooled), std::move(ev),
+                                          res.stage_two_thresholds, options.index);
+  return res;
+}
+
+}  // namespace afford
