@@ -16,3 +16,4 @@ target_include_directories(bench_simulator PRIVATE ${PROJECT_SOURCE_DIR}/example
 afford_add_benchmark(bench_world SOURCES bench_world.cpp)
 target_include_directories(bench_world PRIVATE ${PROJECT_SOURCE_DIR}/examples)
 afford_add_benchmark(bench_perception SOURCES bench_perception.cpp)
+afford_add_benchmark(bench_neighbourhood SOURCES bench_neighbourhood.cpp)

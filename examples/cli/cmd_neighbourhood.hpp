@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -49,7 +50,8 @@ flags:
   --help               this text
 
 Prints the thresholds used on stdout (thresholds=t1,...) and analysis_seconds=<s>
-(index build + queries, CSV I/O and threshold computation excluded) on stderr.
+(wall time of index build + queries; CSV I/O and threshold computation excluded)
+and analysis_cpu_seconds=<s> (CPU time of all threads) on stderr.
 
 example:
   afford neighbourhood --particles p.csv --threshold scott:1.6 --out s.csv --threads 2
@@ -117,10 +119,13 @@ int run(const Args& args) {
   std::cout << "relation=" << relation_traits<R>::name << " particles=" << particles.size()
             << "\nthresholds=" << list << "\n";
   const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t c0 = std::clock();
   const std::vector<Neighbourhood> res = analyse<R, PoseAction>(particles, t, opt);
+  const double cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
   const double secs =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::fprintf(stderr, "analysis_seconds=%.6f\n", secs);
+  // Wall time as the peers report it, plus CPU time (all threads) for shared machines.
+  std::fprintf(stderr, "analysis_seconds=%.6f\nanalysis_cpu_seconds=%.6f\n", secs, cpu);
   write_neighbourhoods_csv(out, res);
   return 0;
 }

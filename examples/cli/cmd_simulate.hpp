@@ -72,7 +72,7 @@ flags:
   --seed S                    seed of the surface samples (default 1)
   --threads T                 simulation threads, 0 = all cores (default 0)
   --top-depth D               Top: fingertip centre D metres beyond the surface point
-                              (default 0.03)
+                              (default 0.045)
   --side-pinch-depth D        SidePinch: the same (default 0.012)
   --no-cache                  neither read nor write the cache
   --cache-dir DIR             cache directory (default $XDG_CACHE_HOME/afford or

@@ -738,4 +738,105 @@ DirectOutcome direct_object(const LearnedModel<R>& model, PipelineObject& object
   return d;
 }
 
+// ------------------------------------------------------------- DB files --
+
+/// The relation name recorded in a database file (its header: "AFFORDDB",
+/// u32 version, u32 name length, name; learning/database.hpp).
+/// @throws afford::io_error when the file cannot be read or is no database.
+inline std::string database_relation(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw io_error(path.string() + ": cannot open database");
+  char head[16];
+  in.read(head, 16);
+  if (!in || std::string_view(head, 8) != "AFFORDDB") {
+    throw io_error(path.string() + ": not an afford database (bad magic)");
+  }
+  auto u32 = [&](int at) {
+    std::uint32_t v = 0;
+    for (int b = 3; b >= 0; --b) v = (v << 8U) | static_cast<unsigned char>(head[at + b]);
+    return v;
+  };
+  const std::uint32_t n = u32(12);
+  if (n == 0 || n > 64) throw io_error(path.string() + ": bad relation name length in header");
+  std::string name(n, '\0');
+  in.read(name.data(), n);
+  if (!in) throw io_error(path.string() + ": truncated database header");
+  return name;
+}
+
+/// What a database was learned with, kept beside it in DB.meta (key=value
+/// lines), so predict and evaluate rebuild relations at the same σ.
+struct DatabaseMeta {
+  std::string relation;
+  std::size_t sigma = 5;
+  double locality_radius = 0.12;
+  std::string note;  ///< free text (sets, objects, thresholds)
+};
+
+inline std::filesystem::path meta_path(const std::filesystem::path& db) {
+  return std::filesystem::path(db.string() + ".meta");
+}
+
+inline void write_database_meta(const std::filesystem::path& db, const DatabaseMeta& m) {
+  write_file_atomically(meta_path(db), [&](std::ostream& out) {
+    out << "relation=" << m.relation << "\nsigma=" << m.sigma
+        << "\nlocality_radius=" << m.locality_radius << "\nnote=" << m.note << "\n";
+  });
+}
+
+/// Reads DB.meta; std::nullopt when there is none.
+/// @throws afford::io_error naming the line of a malformed entry.
+inline std::optional<DatabaseMeta> read_database_meta(const std::filesystem::path& db) {
+  std::ifstream in(meta_path(db));
+  if (!in) return std::nullopt;
+  DatabaseMeta m;
+  std::string line;
+  std::size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty()) continue;
+    const auto eq = line.find('=');
+    if (eq == std::string::npos) {
+      throw io_error(where(meta_path(db).string(), n) + ": expected key=value");
+    }
+    const std::string key = line.substr(0, eq);
+    const std::string value = line.substr(eq + 1);
+    try {
+      if (key == "relation") m.relation = value;
+      if (key == "sigma") m.sigma = static_cast<std::size_t>(std::stoul(value));
+      if (key == "locality_radius") m.locality_radius = std::stod(value);
+      if (key == "note") m.note = value;
+    } catch (const std::exception&) {
+      throw io_error(where(meta_path(db).string(), n, key) + ": bad value '" + value + "'");
+    }
+  }
+  if (m.sigma == 0 || m.sigma > 1000) {
+    throw io_error(meta_path(db).string() + ": field 'sigma' must be in [1, 1000]");
+  }
+  return m;
+}
+
+/// A user mesh as a pipeline object: loaded (OBJ/STL/PLY, × scale) and
+/// centred on its volume centroid (the sensors look at the origin).
+/// @param shift receives the translation applied (mesh_original = mesh + (−shift)).
+inline PipelineObject user_object(const TriangleMesh& mesh, const std::string& name,
+                                  const std::string& set, int id, Eigen::Vector3d* shift) {
+  PipelineObject p;
+  p.name = name;
+  p.set = set;
+  p.category = name;
+  p.id = id;
+  p.fold = id % 2;
+  p.mesh = mesh;
+  const MeshReport report = validate(p.mesh, name);
+  Eigen::Vector3d c = report.closed() ? p.mesh.volume_centroid() : Eigen::Vector3d::Zero();
+  if (!report.closed() || !c.allFinite()) {
+    const auto box = p.mesh.bounding_box();
+    c = box.center();
+  }
+  for (auto& v : p.mesh.vertices) v -= c;
+  if (shift != nullptr) *shift = -c;
+  return p;
+}
+
 }  // namespace afford::cli

@@ -533,6 +533,14 @@ class OdeGraspSimulator {
 
   /// Creates contact joints between @p g and the object; returns their count.
   int collide(dGeomID g, bool make_joints, double* max_depth = nullptr) {
+    // Cheap AABB rejection first: the palm is usually far from the object.
+    dReal a[6];
+    dReal b[6];
+    dGeomGetAABB(g, a);
+    dGeomGetAABB(object_geom_, b);
+    if (a[0] > b[1] || b[0] > a[1] || a[2] > b[3] || b[2] > a[3] || a[4] > b[5] || b[4] > a[5]) {
+      return 0;
+    }
     const int n = dCollide(g, object_geom_, params_.max_contacts, &contacts_[0].geom,
                            static_cast<int>(sizeof(dContact)));
     for (int k = 0; k < n; ++k) {

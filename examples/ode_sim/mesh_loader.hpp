@@ -426,7 +426,8 @@ inline Imported import_isolated(const std::filesystem::path& path, const MeshLoa
                    "); the file is malformed or too large for the memory limit");
   }
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    fail(path, "importer failed (exit status " + std::to_string(WEXITSTATUS(status)) + ")");
+    fail(path, "importer failed (exit status " + std::to_string(WEXITSTATUS(status)) +
+                   "; out of memory under a sanitizer, or the result could not be sent)");
   }
   Imported out;
   std::size_t pos = 0;

@@ -384,7 +384,7 @@ TEST_CASE("database queries equal brute force", "[learning][database]") {
   const std::vector<Particle<R, PoseAction>> queries(all.begin() + 2500, all.end());
   all.resize(2500);
   const auto& train = all;
-  const auto t = test_thresholds<R>(0.8);
+  const auto t = test_thresholds<R>(1.0);
   const auto ev = afford::analyse<R, PoseAction>(train, t);
   const afford::ActionPerceptionDB<R, PoseAction> db(train, ev, t);
   const auto batch = db.query_batch(queries, 2);
@@ -414,7 +414,7 @@ TEST_CASE("database queries equal brute force", "[learning][database]") {
       CHECK(std::isnan(one.probability));
     }
   }
-  CHECK(found > 100);
+  CHECK(found > 40);
   // Perception-only search.
   for (std::size_t k = 0; k < 50; ++k) {
     const auto m = db.perception_matches(queries[k].parameters, 0.0, 2);

@@ -93,7 +93,7 @@ TEST_CASE("gripper templates: names, defaults, invariants", "[action]") {
   const auto sp = afford::default_gripper_geometry(GripperTemplate::side_pinch);
   const auto top = afford::default_gripper_geometry(GripperTemplate::top);
   CHECK(sp.opening == Approx(0.03));
-  CHECK(top.opening == Approx(0.12));
+  CHECK(top.opening == Approx(0.14));
   CHECK_NOTHROW(sp.validate());
   CHECK_NOTHROW(top.validate());
   auto bad = top;

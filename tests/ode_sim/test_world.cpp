@@ -303,6 +303,25 @@ TEST_CASE("the isolated importer turns a hang into a timeout", "[mesh_loader]") 
   fs::remove_all(dir);
 }
 
+TEST_CASE("the isolated importer turns running out of memory into an io_error", "[mesh_loader]") {
+  // No address space beyond the parent's current size: the child's allocations
+  // fail (bad_alloc, or the sanitizer's allocator gives up), the parent reports it.
+  const fs::path dir = scratch("memory");
+  afford::write_obj(dir / "mug.obj", afford::find_object(afford::ObjectSet::open, "mug_0").mesh);
+  afford::ode::MeshLoadOptions opt;
+  opt.memory_limit_bytes = 0;
+  std::string message;
+  try {
+    (void)load_mesh(dir / "mug.obj", opt);
+  } catch (const afford::io_error& e) {
+    message = e.what();
+  }
+  CHECK_THAT(message, Catch::Contains((dir / "mug.obj").string()));
+  CHECK(load_mesh(dir / "mug.obj").faces.size() ==
+        afford::find_object(afford::ObjectSet::open, "mug_0").mesh.faces.size());
+  fs::remove_all(dir);
+}
+
 // ---- depth sensors ------------------------------------------------------------
 
 TEST_CASE("the Fig. 16 rig: four sensors around and below", "[depth_camera]") {

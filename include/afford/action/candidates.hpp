@@ -33,14 +33,16 @@ namespace afford {
 ///    12 mm below the rim top, one finger inside the wall and one outside;
 ///    on the flat face of a solid both fingers would penetrate, so the
 ///    pre-check rejects it (collision), as a real pinch there would fail.
-///  - Top (default 30 mm): encompassing; the fingertips reach 3 cm past the
-///    surface point so the object's body lies between the opened fingers.
+///  - Top (default 45 mm): encompassing; the fingertips reach 4.5 cm past
+///    the surface point so the object's body lies between the opened
+///    fingers (tuned with the 14 cm opening for a random chance of 0.10–0.50
+///    on every object set, docs/simulator.md).
 /// Every depth must be smaller than the template's finger_length, or the
 /// palm would start inside the surface.
 struct CandidateParams {
   std::size_t rotations = 32;     ///< steps of 2π/rotations about the normal (paper: 32)
   double side_pinch_depth = 0.012;  ///< m, see above
-  double top_depth = 0.030;         ///< m, see above
+  double top_depth = 0.045;         ///< m, see above
   /// The depth of template @p t.
   [[nodiscard]] double depth(GripperTemplate t) const {
     return t == GripperTemplate::side_pinch ? side_pinch_depth : top_depth;

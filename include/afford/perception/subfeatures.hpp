@@ -122,16 +122,22 @@ inline double median_nn_distance(const KdTree3& tree) {
 /// Extracts sub-features from a point cloud (DESIGN.md §3).
 ///
 /// Steps: (1) voxel downsampling — points are grouped by the voxel
-/// floor(p / voxel_size) and each group's centroid becomes a sub-feature
-/// (voxels in lexicographic key order, points within a voxel in input order,
-/// so the result does not depend on hash order); (2) the normal is the
-/// smallest principal axis of the sub-feature positions within normal_radius
-/// (k-nearest fallback); (3) the sign follows params.orientation. The
-/// boundary fields stay false/zero: call detect_boundaries() next.
+/// floor(p / voxel_size); a voxel whose points face opposite sides (their
+/// input normals, or their directions to their sensors, > ~120° apart) is
+/// split per side (split_voxel_sides), and each group's centroid becomes a
+/// sub-feature (voxels in lexicographic key order, points within a voxel in
+/// input order, so the result does not depend on hash order); (2) the normal
+/// is the smallest principal axis of the same-side sub-feature positions
+/// within normal_radius (k-nearest fallback), re-fitted refine_passes times
+/// without neighbours whose normals face away (thin walls); (3) the sign
+/// follows params.orientation. The boundary fields stay false/zero: call
+/// detect_boundaries() next.
 ///
 /// Deterministic, and independent of params.threads.
+/// Cost: O(n log n) for n points plus one radius search per sub-feature and pass.
 /// @param cloud the input cloud (validated: finite points, consistent sizes)
 /// @param params see SubFeatureParams
+/// @return the sub-features with their KD-tree and spacing
 /// @throws afford::invalid_argument for an invalid cloud or parameters, or an
 ///         orientation rule the cloud cannot serve (sensor without origins,
 ///         input_normals without normals).

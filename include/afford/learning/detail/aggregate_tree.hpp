@@ -594,17 +594,21 @@ class AggregateTree {
       bool amb = false;
       std::array<double, V> s{};
       for (std::size_t i = 0; i < n; ++i) {
-        bool ok = true;
+        // All linear components without short-circuit: they pass ~40 % each,
+        // so per-component branches would mispredict; their conjunction
+        // rarely holds, so the one branch below predicts well.
+        unsigned ok = 1U;
         for_each_dim([&](auto dc) {
           constexpr std::size_t d = decltype(dc)::value;
           const double dd = std::fabs(pl[d][i] - ql[d]);
           if constexpr (wrapped(d)) {
-            ok = ok && (dd < t.linear[d] || two_pi - dd < t.linear[d]);
+            ok &= static_cast<unsigned>(dd < t.linear[d]) |
+                  static_cast<unsigned>(two_pi - dd < t.linear[d]);
           } else {
-            ok = ok && dd < t.linear[d];
+            ok &= static_cast<unsigned>(dd < t.linear[d]);
           }
         });
-        if (!ok) continue;
+        if (ok == 0U) continue;
         const double dot = pw[i] * qw + px[i] * qx + py[i] * qy + pz[i] * qz;
         const double a = std::fabs(dot);
         if (a > cos_in) {

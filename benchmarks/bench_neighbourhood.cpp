@@ -1,0 +1,112 @@
+// SPDX-License-Identifier: MIT
+// Neighbourhood analysis (Alg. 2): the counting index at 100k, 400k and 2M
+// U2β particles with Scott thresholds sized for a median support of 5–50,
+// the library's brute force at small n, and database batch queries.
+// Synthetic data come from afford::detail::synthetic_particles (no Python).
+//   bench_neighbourhood --benchmark_filter=Analyse
+// Figures with the machine: docs/learning.md.
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <map>
+#include <vector>
+
+#include "afford/learning/database.hpp"
+#include "afford/learning/detail/synthetic.hpp"
+#include "afford/learning/neighbourhood.hpp"
+#include "afford/learning/thresholds.hpp"
+#include "afford/perception/relations.hpp"
+
+namespace {
+
+using afford::PoseAction;
+
+template <class R>
+const std::vector<afford::Particle<R, PoseAction>>& data(std::size_t n) {
+  static std::map<std::size_t, std::vector<afford::Particle<R, PoseAction>>> cache;
+  auto it = cache.find(n);
+  if (it == cache.end()) {
+    it = cache.emplace(n, afford::detail::synthetic_particles<R, PoseAction>(n, 7)).first;
+  }
+  return it->second;
+}
+
+double median_support(const std::vector<afford::Neighbourhood>& r) {
+  std::vector<std::uint32_t> s(r.size());
+  for (std::size_t i = 0; i < r.size(); ++i) s[i] = r[i].support;
+  std::nth_element(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(s.size() / 2), s.end());
+  return s.empty() ? 0.0 : static_cast<double>(s[s.size() / 2]);
+}
+
+// Args: n, M_s × 100, threads.
+template <class R>
+void BM_Analyse(benchmark::State& state) {
+  const auto& ps = data<R>(static_cast<std::size_t>(state.range(0)));
+  const auto t = afford::Scott{static_cast<double>(state.range(1)) / 100.0}.thresholds<R, PoseAction>(ps);
+  afford::AnalysisOptions opt;
+  opt.threads = static_cast<unsigned>(state.range(2));
+  std::vector<afford::Neighbourhood> r;
+  for (auto _ : state) {
+    r = afford::analyse<R, PoseAction>(ps, t, opt);
+    benchmark::DoNotOptimize(r.data());
+  }
+  state.counters["median_support"] = median_support(r);
+  state.counters["particles_per_s"] =
+      benchmark::Counter(static_cast<double>(ps.size()), benchmark::Counter::kIsIterationInvariantRate);
+}
+
+template <class R>
+void BM_BruteForce(benchmark::State& state) {
+  const auto& ps = data<R>(static_cast<std::size_t>(state.range(0)));
+  const auto t = afford::Scott{1.8}.thresholds<R, PoseAction>(ps);
+  std::vector<afford::Neighbourhood> r;
+  for (auto _ : state) {
+    r = afford::analyse_brute_force<R, PoseAction>(ps, t, 1);
+    benchmark::DoNotOptimize(r.data());
+  }
+  state.counters["median_support"] = median_support(r);
+}
+
+template <class R>
+void BM_AnalyseSmall(benchmark::State& state) {
+  const auto& ps = data<R>(static_cast<std::size_t>(state.range(0)));
+  const auto t = afford::Scott{1.8}.thresholds<R, PoseAction>(ps);
+  afford::AnalysisOptions opt;
+  opt.threads = 1;
+  for (auto _ : state) {
+    auto r = afford::analyse<R, PoseAction>(ps, t, opt);
+    benchmark::DoNotOptimize(r.data());
+  }
+}
+
+// Database batch queries: 100k queries against a 100k database.
+void BM_DatabaseQueryBatch(benchmark::State& state) {
+  using R = afford::U2Boundary;
+  const auto& ps = data<R>(200000);
+  const std::vector<afford::Particle<R, PoseAction>> train(ps.begin(), ps.begin() + 100000);
+  const std::vector<afford::Particle<R, PoseAction>> queries(ps.begin() + 100000, ps.end());
+  const auto t = afford::Scott{1.6}.thresholds<R, PoseAction>(train);
+  const auto ev = afford::analyse<R, PoseAction>(train, t);
+  const afford::ActionPerceptionDB<R, PoseAction> db(train, ev, t);
+  for (auto _ : state) {
+    auto r = db.query_batch(queries, 1);
+    benchmark::DoNotOptimize(r.data());
+  }
+}
+
+}  // namespace
+
+BENCHMARK_TEMPLATE(BM_BruteForce, afford::U2Boundary)->Arg(2000)->Arg(5000)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_AnalyseSmall, afford::U2Boundary)->Arg(2000)->Arg(5000)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_AnalyseSmall, afford::U1)->Arg(5000)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_Analyse, afford::U2Boundary)
+    ->Args({100000, 160, 1})
+    ->Args({100000, 160, 2})
+    ->Args({400000, 145, 1})
+    ->Args({400000, 145, 2})
+    ->Args({2000000, 130, 2})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
+BENCHMARK(BM_DatabaseQueryBatch)->Iterations(1)->Unit(benchmark::kSecond);
+
+BENCHMARK_MAIN();

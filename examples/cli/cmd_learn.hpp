@@ -1,0 +1,185 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// `afford learn`: learns an ActionPerceptionDB from every object of a
+/// built-in set (or all three): sense → features → candidates → simulated
+/// grasps (cached) → particles (Alg. 1) → two-stage analysis (§4.2.2) → DB.
+#pragma once
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "afford/learning/particle_csv.hpp"
+#include "args.hpp"
+#include "pipeline.hpp"
+
+namespace afford::cli {
+
+namespace detail_learn {
+
+inline constexpr const char* help_text =
+    R"(usage: afford learn --set box|round|open|all [--objects K] --relation R --sigma S --db DB
+                    [--dump-particles P.csv] [--threshold manual:M|scott:M]
+                    [--support-level Q] [--particles N] [--candidate-frames F]
+                    [--cache DIR] [--no-cache] [--seed N] [--threads N]
+
+Learns from every object of the built-in set(s) (no fold is held out; use
+`afford reproduce` or `afford evaluate` for held-out numbers): the four depth
+sensors, sub-features, surflings at sigma, relations of type R; candidate
+grasps on sigma=3 surflings simulated with the ODE simulator (cached);
+particles (Alg. 1, locality 0.12 m); two-stage neighbourhood analysis
+(stage 1 per object, support filter, stage 2 pooled). Saves the database to
+DB (versioned, checksummed) and its learning parameters to DB.meta.
+
+flags:
+  --set NAME             box, round, open or all (required)
+  --objects K            only the first K objects of each set, balanced over
+                         the folds (default all)
+  --relation R           U1, U1_bhat, U1_beta, U2, U2_bhat or U2_beta (required)
+  --sigma S              surfling granularity of the relations (required; paper: 5, 15, 30)
+  --db DB                the database file to write (required)
+  --dump-particles P.csv also write the particles before the analysis:
+                         object,gripper,x,y,z,qw,qx,qy,qz,[a1,a2,a3,[a4,]d1,]E
+  --threshold POLICY     manual:M (eq. 14, default manual:2) or scott:M (eq. 15-16)
+  --support-level Q      stage-1 support filter quantile in [0, 1] (default 0 = keep all)
+  --particles N          particles per object (default 10000)
+  --candidate-frames F   sigma=3 surflings per object that carry candidates (default 24;
+                         each gives 2 templates x 32 rotations)
+  --cache DIR            cache of simulated grasps (default .cache/afford)
+  --no-cache             neither read nor write the cache
+  --seed N               base seed (default 1)
+  --threads N            worker threads, 0 = all cores (default 0)
+  --help                 this text
+
+example:
+  afford learn --set open --relation U2_beta --sigma 5 --db open_u2b.afdb
+)";
+
+/// Parses manual:M / scott:M into @p learn. @throws usage_error.
+inline void parse_threshold(const std::string& spec, LearnConfig& learn,
+                            const std::string& command) {
+  const auto parts = split_list(spec, ':');
+  if (parts.size() != 2 || (parts[0] != "manual" && parts[0] != "scott")) {
+    throw usage_error(command + ": --threshold expects manual:M or scott:M, got '" + spec + "'");
+  }
+  learn.scott = parts[0] == "scott";
+  std::size_t used = 0;
+  double m = 0.0;
+  try {
+    m = std::stod(parts[1], &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != parts[1].size() || !(m > 0.0) || !(m < 1e6)) {
+    throw usage_error(command + ": --threshold multiplier must be a positive number, got '" +
+                      parts[1] + "'");
+  }
+  learn.multiplier = m;
+}
+
+}  // namespace detail_learn
+
+/// `afford learn` (see the help text).
+inline int cmd_learn(const std::vector<std::string>& words) {
+  using namespace detail_learn;
+  Args args("learn",
+            {"--set", "--objects", "--relation", "--sigma", "--db", "--dump-particles",
+             "--threshold", "--support-level", "--particles", "--candidate-frames", "--cache",
+             "--seed", "--threads"},
+            {"--no-cache"});
+  args.parse(words);
+  if (args.help()) {
+    std::fputs(help_text, stdout);
+    return 0;
+  }
+  const std::string set_name = args.required("--set");
+  const std::string relation = args.required("--relation");
+  const auto sigma = static_cast<std::size_t>(args.get_int("--sigma", 5, 1, 1000));
+  if (!args.has("--sigma")) throw usage_error("learn: --sigma is required");
+  const std::filesystem::path db_path = args.required("--db");
+  std::vector<ObjectSet> sets;
+  if (set_name == "all") {
+    sets = {ObjectSet::box, ObjectSet::round, ObjectSet::open};
+  } else if (set_name == "box" || set_name == "round" || set_name == "open") {
+    sets = {parse_object_set(set_name)};
+  } else {
+    throw usage_error("learn: --set must be box, round, open or all, got '" + set_name + "'");
+  }
+  bool known = false;
+  for (const auto n : relation_names) known = known || n == relation;
+  if (!known) {
+    throw usage_error("learn: --relation must be one of U1, U1_bhat, U1_beta, U2, U2_bhat, "
+                      "U2_beta, got '" + relation + "'");
+  }
+
+  PipelineConfig config;
+  config.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
+  config.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
+  config.candidate_frames =
+      static_cast<std::size_t>(args.get_int("--candidate-frames", 24, 1, 100000));
+  if (!args.has("--no-cache")) {
+    config.cache_dir = args.get("--cache", ".cache/afford");
+    std::error_code ec;
+    std::filesystem::create_directories(config.cache_dir, ec);
+  }
+  LearnConfig learn;
+  if (args.has("--threshold")) parse_threshold(args.get("--threshold"), learn, "learn");
+  learn.support_level = args.get_double("--support-level", 0.0, 0.0, 1.0);
+  learn.particles_per_object =
+      static_cast<std::size_t>(args.get_int("--particles", 10000, 1, 100000000));
+  const auto max_objects = static_cast<std::size_t>(args.get_int("--objects", 0, 1, 100000));
+
+  std::vector<PipelineObject> objects;
+  for (const ObjectSet s : sets) {
+    auto o = builtin_objects(s, max_objects, config.seed);
+    objects.insert(objects.end(), std::make_move_iterator(o.begin()),
+                   std::make_move_iterator(o.end()));
+  }
+  progress("learn: preparing " + std::to_string(objects.size()) + " objects");
+  prepare_objects(objects, config);
+  std::vector<PipelineObject*> training;
+  for (auto& o : objects) training.push_back(&o);
+
+  return with_relation(relation, [&]<class R>() {
+    auto particles = training_particles<R>(training, sigma, config, learn);
+    if (args.has("--dump-particles")) {
+      std::vector<Particle<R, Grasp>> flat;
+      for (const auto& v : particles) flat.insert(flat.end(), v.begin(), v.end());
+      write_particles_csv<R, Grasp>(args.get("--dump-particles"),
+                                    std::span<const Particle<R, Grasp>>(flat));
+    }
+    const LearnedModel<R> model = learn_from_particles<R>(particles, config, learn);
+    model.db.save(db_path);
+    DatabaseMeta meta;
+    meta.relation = relation;
+    meta.sigma = sigma;
+    meta.locality_radius = learn.locality_radius;
+    meta.note = "set=" + set_name + " objects=" + std::to_string(objects.size()) +
+                " threshold=" + (learn.scott ? "scott:" : "manual:") + csv_number(learn.multiplier) +
+                " support_level=" + csv_number(learn.support_level);
+    write_database_meta(db_path, meta);
+    std::size_t candidates = 0;
+    double random = 0.0;
+    for (const auto& o : objects) {
+      candidates += o.grasps.size();
+      random += o.random_chance();
+    }
+    std::printf("db=%s relation=%s sigma=%zu objects=%zu candidates=%zu random=%.3f "
+                "particles=%zu db_particles=%zu thresholds=%s\n",
+                db_path.string().c_str(), relation.c_str(), sigma, objects.size(), candidates,
+                objects.empty() ? 0.0 : random / static_cast<double>(objects.size()),
+                model.stage1_particles, model.db.size(),
+                [&] {
+                  std::string t;
+                  for (Eigen::Index d = 0; d < model.db.thresholds().size(); ++d) {
+                    t += (d ? "," : "") + csv_number(model.db.thresholds()[d]);
+                  }
+                  return t;
+                }()
+                    .c_str());
+    return 0;
+  });
+}
+
+}  // namespace afford::cli

@@ -1,0 +1,137 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// `afford predict`: the voting scheme (Alg. 3) on one mesh with a learned
+/// database; writes the object and its candidate grasps coloured from red
+/// (P = 0) to green (P = 1), as in the paper's Fig. 26.
+#pragma once
+
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "afford/core/atomic_file.hpp"
+#include "afford/geometry/io.hpp"
+#include "afford/learning/database.hpp"
+#include "args.hpp"
+#include "ode_sim/mesh_loader.hpp"
+#include "pipeline.hpp"
+
+namespace afford::cli {
+
+namespace detail_predict {
+
+inline constexpr const char* help_text =
+    R"(usage: afford predict --db DB --mesh FILE --out PRED.ply [--scale S] [--sigma S]
+                      [--csv PRED.csv] [--candidate-frames F] [--seed N] [--threads N]
+
+Senses the mesh with the four simulated depth sensors, builds its candidate
+grasps (sigma=3 surflings x 2 templates x 32 rotations) and its relations of
+the database's type (at the sigma recorded in DB.meta, or --sigma), and
+predicts every candidate by voting (Alg. 3): the mean over its particles of
+the mean E of their database neighbours. Writes PRED.ply: the mesh (grey)
+and each candidate as a 2 cm segment along its approach ending at the grasp
+centre, red (P = 0) to green (P = 1), dark grey when no particle voted.
+Coordinates are the mesh's own.
+
+flags:
+  --db DB                a database written by `afford learn` (required)
+  --mesh FILE            OBJ, STL or PLY, metres after --scale (required)
+  --out PRED.ply         output PLY (required)
+  --scale S              multiplies the mesh coordinates (default 1; mm -> m: 0.001)
+  --sigma S              relation granularity (default: DB.meta, else 5)
+  --csv PRED.csv         also write candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes
+  --candidate-frames F   sigma=3 surflings that carry candidates (default 24)
+  --seed N               base seed (default 1)
+  --threads N            worker threads, 0 = all cores (default 0)
+  --help                 this text
+
+example:
+  afford predict --db open_u2b.afdb --mesh pitcher.obj --out pitcher_pred.ply
+)";
+
+}  // namespace detail_predict
+
+/// `afford predict` (see the help text).
+inline int cmd_predict(const std::vector<std::string>& words) {
+  using namespace detail_predict;
+  Args args("predict",
+            {"--db", "--mesh", "--out", "--scale", "--sigma", "--csv", "--candidate-frames",
+             "--seed", "--threads"},
+            {});
+  args.parse(words);
+  if (args.help()) {
+    std::fputs(help_text, stdout);
+    return 0;
+  }
+  const std::filesystem::path db_path = args.required("--db");
+  const std::filesystem::path mesh_path = args.required("--mesh");
+  const std::filesystem::path out = args.required("--out");
+  const double scale = args.get_double("--scale", 1.0, 1e-9, 1e9);
+  PipelineConfig config;
+  config.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
+  config.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
+  config.candidate_frames =
+      static_cast<std::size_t>(args.get_int("--candidate-frames", 24, 1, 100000));
+  const std::string relation = database_relation(db_path);
+  const auto meta = read_database_meta(db_path);
+  const auto sigma = static_cast<std::size_t>(
+      args.get_int("--sigma", meta ? static_cast<std::int64_t>(meta->sigma) : 5, 1, 1000));
+  LearnConfig learn;
+  if (meta) learn.locality_radius = meta->locality_radius;
+
+  const TriangleMesh mesh = ode::load_mesh(mesh_path, scale);
+  Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+  PipelineObject object = user_object(mesh, mesh_path.stem().string(), "user", 0, &shift);
+  sense_and_extract(object, config);
+  object.grasps = candidate_grasps(object, config);
+
+  return with_relation(relation, [&]<class R>() {
+    const auto db = ActionPerceptionDB<R, Grasp>::load(db_path);
+    const DatabaseVoter<R> voter(db, learn.database_probability);
+    std::vector<CandidatePrediction> details;
+    predict_object<R>(voter, object, sigma, config, learn, config.threads, &details);
+    // Back to the mesh's own coordinates.
+    Eigen::Isometry3d back = Eigen::Isometry3d::Identity();
+    back.translation() = -shift;
+    PlyScene scene;
+    TriangleMesh original = object.mesh;
+    for (auto& v : original.vertices) v = back * v;
+    scene.add_mesh(original, {170, 170, 170});
+    std::size_t predicted = 0;
+    double sum = 0.0;
+    std::ostringstream csv;
+    csv << "candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes\n";
+    for (std::size_t i = 0; i < object.grasps.size(); ++i) {
+      const Eigen::Isometry3d T = back * object.grasps[i].T_world_gripper;
+      const Eigen::Vector3d p = T.translation();
+      const Eigen::Vector3d z = T.linear().col(2);
+      const auto& d = details[i];
+      const Rgb c = d.probability ? red_to_green(*d.probability) : Rgb{60, 60, 60};
+      scene.add_segment(p - 0.02 * z, p, c);
+      if (d.probability) {
+        ++predicted;
+        sum += *d.probability;
+      }
+      const PoseXyzq f = to_xyzq(T);
+      csv << i << ',' << name(object.grasps[i].gripper) << ',' << csv_number(p.x()) << ','
+          << csv_number(p.y()) << ',' << csv_number(p.z()) << ',' << csv_number(f.rotation.w())
+          << ',' << csv_number(f.rotation.x()) << ',' << csv_number(f.rotation.y()) << ','
+          << csv_number(f.rotation.z()) << ','
+          << (d.probability ? csv_number(*d.probability) : std::string("nan")) << ','
+          << d.votes << '\n';
+    }
+    write_ply(out, scene);
+    if (args.has("--csv")) {
+      write_file_atomically(args.get("--csv"), [&](std::ostream& o) { o << csv.str(); });
+    }
+    std::printf("predict: %s relation=%s sigma=%zu candidates=%zu predicted=%zu mean_P=%s -> %s\n",
+                mesh_path.string().c_str(), relation.c_str(), sigma, object.grasps.size(),
+                predicted, predicted ? csv_number(sum / static_cast<double>(predicted)).c_str() : "nan",
+                out.string().c_str());
+    return 0;
+  });
+}
+
+}  // namespace afford::cli

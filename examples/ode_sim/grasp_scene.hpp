@@ -1,0 +1,99 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// A simulated grasp as a picture: the object where it ended, palm and
+/// fingers (green for success, red otherwise), the contact points (yellow)
+/// and the grasp frame, as a PlyScene (for MeshLab & co.) and as a PNG from a
+/// tiny per-face-coloured orthographic rasteriser.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "afford/action/grasp.hpp"
+#include "afford/geometry/io.hpp"
+#include "afford/geometry/triangle_mesh.hpp"
+#include "grasp_simulator.hpp"
+#include "preview.hpp"
+
+namespace afford::ode {
+
+/// The scene of one simulated grasp.
+/// @param mesh the object's mesh in the frame the grasp refers to
+/// @param grasp the grasp (its frame is drawn at the start pose)
+/// @param trace the simulator's final state (OdeGraspSimulator::evaluate with a trace)
+/// @param outcome colours the hand: green for success, red otherwise
+inline PlyScene grasp_scene(const TriangleMesh& mesh, const Grasp& grasp, const GraspTrace& trace,
+                            GraspOutcome outcome) {
+  PlyScene scene;
+  TriangleMesh moved = mesh;
+  moved.transform(trace.T_world_object);
+  scene.add_mesh(moved, {190, 190, 200});
+  const Rgb hand = outcome == GraspOutcome::success ? Rgb{40, 170, 60} : Rgb{200, 50, 40};
+  scene.add_box(trace.T_world_palm, trace.palm_half_extents, hand);
+  for (const auto& T : trace.T_world_finger) scene.add_box(T, trace.finger_half_extents, hand);
+  for (const auto& c : trace.contacts) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = c;
+    scene.add_box(T, Eigen::Vector3d::Constant(0.0015), {250, 220, 0});
+  }
+  scene.add_frame(grasp.T_world_gripper, 0.03);
+  return scene;
+}
+
+/// Renders the triangles of @p scene (flat shading, per-vertex colour of each
+/// face's first vertex; edges are not drawn) orthographically from azimuth /
+/// elevation (rad), fitted to the scene.
+inline preview::Image render_scene(const PlyScene& scene, double azimuth = 0.6,
+                                   double elevation = 0.45, int size = 480) {
+  preview::View view(azimuth, elevation, size);
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(scene.vertices.size());
+  for (const auto& v : scene.vertices) points.push_back(v.cast<double>());
+  view.fit(points);
+  preview::Image img(size, size);
+  std::vector<double> zbuf(img.pixels.size(), std::numeric_limits<double>::infinity());
+  const Eigen::Vector3d key = (-view.forward + 0.6 * view.up + 0.4 * view.right).normalized();
+  for (const auto& t : scene.faces) {
+    const Eigen::Vector3d A = points[t[0]], B = points[t[1]], C = points[t[2]];
+    const Eigen::Vector3d nn = (B - A).cross(C - A);
+    if (!(nn.norm() > 0.0)) continue;
+    const Eigen::Vector3d n = nn.normalized();
+    const double shade =
+        0.3 + 0.45 * std::abs(n.dot(view.forward)) + 0.25 * std::max(0.0, n.dot(key));
+    const Rgb c0 = scene.colours[t[0]];
+    const auto sh = [shade](std::uint8_t v) {
+      return static_cast<std::uint8_t>(std::min(255.0, static_cast<double>(v) * shade));
+    };
+    const Rgb colour{sh(c0.r), sh(c0.g), sh(c0.b)};
+    const Eigen::Vector3d a = view.project(A), b = view.project(B), c = view.project(C);
+    const double area = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
+    if (std::abs(area) < 1e-12) continue;
+    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
+    const int x1 = std::min(size - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
+    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
+    const int y1 = std::min(size - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
+    for (int y = y0; y <= y1; ++y) {
+      for (int x = x0; x <= x1; ++x) {
+        const double px = x + 0.5, py = y + 0.5;
+        const double w0 = ((b.x() - px) * (c.y() - py) - (b.y() - py) * (c.x() - px)) / area;
+        const double w1 = ((c.x() - px) * (a.y() - py) - (c.y() - py) * (a.x() - px)) / area;
+        const double w2 = 1.0 - w0 - w1;
+        if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+        const double z = w0 * a.z() + w1 * b.z() + w2 * c.z();
+        const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(size) +
+                              static_cast<std::size_t>(x);
+        if (z < zbuf[i]) {
+          zbuf[i] = z;
+          img.pixels[i] = colour;
+        }
+      }
+    }
+  }
+  return img;
+}
+
+}  // namespace afford::ode
