@@ -23,7 +23,7 @@ namespace afford::cli {
 namespace detail_objects {
 
 inline constexpr const char* help_text =
-    R"(usage: afford objects --set box|round|open --out DIR [--seed S] [--png]
+    R"(usage: afford objects --set box|round|open --out DIR [--seed S] [--png] [--ply]
 
 Writes one of the three procedural object sets of the paper (§5.1): box-like
 (cubes, cartons, flat, tall and rounded boxes), round (cans, cylinders,
@@ -40,6 +40,7 @@ flags:
   --out DIR    output directory (required)
   --seed S     dimension jitter seed (default 1)
   --png        also write DIR/<name>.png (a shaded view) and DIR/overview.png
+  --ply        also write DIR/<name>.ply (ASCII PLY, for viewers that prefer it)
   --help       this text
 
 example:
@@ -50,7 +51,7 @@ example:
 
 /// Entry point of `afford objects` (see the help text).
 inline int cmd_objects(const std::vector<std::string>& words) {
-  Args args("objects", {"--set", "--out", "--seed", "--threads"}, {"--png"});
+  Args args("objects", {"--set", "--out", "--seed", "--threads"}, {"--png", "--ply"});
   args.parse(words);
   if (args.help()) {
     std::cout << detail_objects::help_text;
@@ -73,6 +74,12 @@ inline int cmd_objects(const std::vector<std::string>& words) {
   std::vector<ode::preview::Image> thumbs;
   for (const Object& o : objects) {
     write_obj(out / (o.info.name + ".obj"), o.mesh);
+    if (args.has("--ply")) {
+      // ASCII: assimp 5.2 misreads some binary PLY files (see mesh_loader.hpp).
+      PlyScene scene;
+      scene.add_mesh(o.mesh, {200, 170, 120});
+      write_ply(out / (o.info.name + ".ply"), scene, PlyFormat::ascii);
+    }
     if (args.has("--png")) {
       ode::preview::write_png(out / (o.info.name + ".png"), ode::preview::render_mesh(o.mesh));
       thumbs.push_back(ode::preview::render_mesh(o.mesh, 0.6, 0.45, 160));

@@ -28,17 +28,19 @@
 /// NaN or a speed above max_speed at any step gives `simulation_failure`.
 ///
 /// Determinism: each evaluate() builds fresh bodies and joints in the
-/// simulator's own world; the trimesh collider's temporal coherence is off
-/// and ODE's constraint reordering uses a seed reset per step, so a result
-/// depends on (object, grasp, params) only.
+/// simulator's own world, the trimesh collider's temporal coherence is off,
+/// the default stepper (dWorldStep) uses no random numbers, and trimesh
+/// collisions are serialised process-wide (collision_mutex(): Debian's ODE
+/// keeps collider caches in globals), so a result depends on (object,
+/// grasp, params) only, for any number of simulators in parallel.
 /// Thread-safety: one instance per thread (evaluate_batch copies it); a
 /// prepared OdeObject is immutable and may be shared by all of them.
+/// See docs/simulator.md for the physics choices and measured figures.
 #pragma once
 
 #include <ode/ode.h>
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
@@ -56,6 +58,7 @@
 #include "afford/action/grasp.hpp"
 #include "afford/action/gripper.hpp"
 #include "afford/core/error.hpp"
+#include "afford/core/pose.hpp"
 #include "afford/geometry/triangle_mesh.hpp"
 #include "afford/simulation/grasp_simulator.hpp"
 #include "ode_runtime.hpp"
@@ -617,9 +620,15 @@ class OdeGraspSimulator {
     steps_ = 0;
     last_contacts_ = {0, 0};
     const GripperGeometry& g = params_.grippers[grasp.gripper];
-    const Eigen::Isometry3d T_gripper_world = rigid_inverse_(grasp.T_world_gripper);
+    const Eigen::Isometry3d T_gripper_world = rigid_inverse(grasp.T_world_gripper);
     if (!grasp.T_world_gripper.matrix().allFinite()) {
       return make_result(GraspOutcome::simulation_failure, "non_finite_pose");
+    }
+    const Eigen::Matrix3d& R = grasp.T_world_gripper.linear();
+    if (!((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-6) ||
+        !(R.determinant() > 0.0)) {
+      throw invalid_argument("OdeGraspSimulator::evaluate: the grasp pose's rotation is not a "
+                             "proper orthonormal matrix");
     }
     // Hand geometry in the gripper frame.
     const Eigen::Vector3d palm_centre(0.0, 0.0, -g.finger_length - 0.5 * g.palm_thickness);
@@ -811,13 +820,6 @@ class OdeGraspSimulator {
     r.steps = steps_;
     r.simulated_time = static_cast<double>(steps_) * params_.time_step;
     return r;
-  }
-
-  static Eigen::Isometry3d rigid_inverse_(const Eigen::Isometry3d& T) {
-    Eigen::Isometry3d inv = Eigen::Isometry3d::Identity();
-    inv.linear() = T.linear().transpose();
-    inv.translation() = -(inv.linear() * T.translation());
-    return inv;
   }
 
   static Eigen::Isometry3d geom_pose(dGeomID g) {

@@ -355,8 +355,10 @@ inline Imported import_isolated(const std::filesystem::path& path, const MeshLoa
   }
   if (pid == 0) {  // child: limits, import, send, _exit
     ::close(fds[0]);
-    const int devnull = ::open("/dev/null", O_WRONLY);
+    // No terminal I/O from the child: a file that names /dev/stdin cannot block on it.
+    const int devnull = ::open("/dev/null", O_RDWR);
     if (devnull >= 0) {
+      ::dup2(devnull, 0);
       ::dup2(devnull, 1);
       ::dup2(devnull, 2);
     }

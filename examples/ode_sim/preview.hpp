@@ -225,7 +225,8 @@ inline Image render_cloud(const PointCloud& cloud, double azimuth = 0.6, double 
   return img;
 }
 
-/// A depth image in grey (near = dark), no return = light blue.
+/// A depth image in grey (near = dark, over the image's depth range or 5 cm,
+/// whichever is larger), no return = light blue.
 inline Image render_depth(const DepthImage& depth) {
   Image img(depth.width, depth.height, {200, 220, 255});
   float lo = std::numeric_limits<float>::infinity(), hi = 0.0F;
@@ -235,7 +236,7 @@ inline Image render_depth(const DepthImage& depth) {
       hi = std::max(hi, d);
     }
   }
-  const float span = std::max(hi - lo, 1e-6F);
+  const float span = std::max(hi - lo, 0.05F);  // at least 5 cm, so noise on a flat face stays grey
   for (std::size_t i = 0; i < depth.depth.size(); ++i) {
     if (depth.depth[i] > 0.0F) {
       const auto g = static_cast<std::uint8_t>(30.0F + 200.0F * (depth.depth[i] - lo) / span);

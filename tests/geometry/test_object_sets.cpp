@@ -172,6 +172,38 @@ TEST_CASE("open objects are hollow: a vertical ray through the opening hits the 
   }
 }
 
+TEST_CASE("handles do not poke into the cavity", "[object_sets]") {
+  // From the axis inside the cavity, horizontal rays in every direction hit the
+  // inner wall at the same distance (the wall is a surface of revolution); a
+  // handle whose end came through the wall would give a shorter hit.
+  for (const auto& o : afford::make_object_set(ObjectSet::open)) {
+    if (o.info.category == "open_box") continue;
+    INFO(o.info.name);
+    const afford::TriangleBvh bvh(o.mesh);
+    Vector3d pole = Vector3d::Zero();
+    double lowest = 1e9;
+    for (const auto& v : o.mesh.vertices) {
+      if (v.z() < lowest) {
+        lowest = v.z();
+        pole = v;
+      }
+    }
+    const double height = o.mesh.bounding_box().sizes().z();
+    for (const double f : {0.2, 0.35, 0.5, 0.65}) {
+      const Vector3d c(pole.x(), pole.y(), lowest + f * height);
+      double lo = 1e9, hi = 0.0;
+      for (int k = 0; k < 64; ++k) {
+        const double a = 2 * 3.14159265358979 * (k + 0.5) / 64;
+        const auto hit = bvh.raycast(c, Vector3d(std::cos(a), std::sin(a), 0.0));
+        REQUIRE(hit);
+        lo = std::min(lo, hit->distance);
+        hi = std::max(hi, hit->distance);
+      }
+      CHECK(hi - lo < 0.0008);
+    }
+  }
+}
+
 TEST_CASE("object sets are deterministic and seeded", "[object_sets]") {
   for (const ObjectSet set : all_sets) {
     const auto a = afford::make_object_set(set, 3);

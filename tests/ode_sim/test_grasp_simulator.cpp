@@ -274,6 +274,10 @@ TEST_CASE("OdeGraspSimulator rejects bad input", "[ode_sim]") {
   Grasp g;
   g.T_world_gripper.translation().x() = std::nan("");
   CHECK(sim.evaluate(cube, g).outcome == GraspOutcome::simulation_failure);
+  Grasp skew;
+  skew.T_world_gripper.linear() *= 1.5;
+  CHECK_THROWS_AS(sim.evaluate(cube, skew), afford::invalid_argument);
+  CHECK_THROWS_AS(sim.prepare(make_box({0.05, 0.05, 0.05}), -1.0), afford::invalid_argument);
 }
 
 namespace {

@@ -41,6 +41,10 @@ struct IndexOptions {
   std::size_t leaf_size = 8;
   /// Most queries travelling together through the tree.
   std::size_t block_size = 8;
+  /// Self-analysis by the symmetric dual-tree walk (each pair tested once)
+  /// when every E is an integer (exact int64 sums, so any order gives the same
+  /// result); otherwise, or when false, each query block walks the tree.
+  bool symmetric = true;
 };
 
 /// Options of analyse().
@@ -109,6 +113,15 @@ class NeighbourhoodIndex {
   [[nodiscard]] std::vector<Neighbourhood> self_counts(unsigned threads = 0,
                                                        std::size_t channel = 0) const {
     std::vector<Neighbourhood> out(tree_.size());
+    if (V == 1 && channel == 0 && options_.symmetric && tree_.integral_values()) {
+      std::vector<std::uint32_t> count;
+      std::vector<std::int64_t> sum;
+      tree_.self_counts_symmetric(search_, threads, count, sum);
+      for (std::size_t j = 0; j < count.size(); ++j) {
+        out[tree_.order[j]] = make_result(count[j], static_cast<double>(sum[j]));
+      }
+      return out;
+    }
     const std::vector<std::uint32_t> blocks = tree_.blocks(options_.block_size);
     const double margin = tree_.rotation_margin(0.0);
     run_blocks(blocks.size(), threads, [&](std::size_t bi, auto& acc, auto& stack) {

@@ -10,7 +10,6 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <vector>
 
 #include "afford/core/angles.hpp"
@@ -170,7 +169,7 @@ inline void detect_boundaries(SubFeatureSet& set, const BoundaryParams& params =
           const Eigen::Vector3d t = d - d.dot(n) * n;
           const double tn = t.norm();
           if (tn > 1e-12 * (1.0 + radius)) theta.push_back(std::atan2(t.dot(w), t.dot(u)));
-          deviation.push_back(std::acos(std::clamp(c, -1.0, 1.0)));
+          deviation.push_back(c);  // cosines: acos only for the one we keep
           if (c < cos_crease && b.distance_sq <= crease_r2) {
             ++turning;
             if (tn > 1e-12 * (1.0 + radius)) {
@@ -191,8 +190,8 @@ inline void detect_boundaries(SubFeatureSet& set, const BoundaryParams& params =
         const std::size_t k = std::min(std::max<std::size_t>(params.crease_min_neighbours, 1),
                                        deviation.size());
         std::nth_element(deviation.begin(), deviation.begin() + static_cast<std::ptrdiff_t>(k - 1),
-                         deviation.end(), std::greater<>());
-        f.crease_angle = deviation[k - 1];
+                         deviation.end());
+        f.crease_angle = std::acos(std::clamp(deviation[k - 1], -1.0, 1.0));
         if (params.detect_open && gap.size > params.gap_threshold) {
           f.open_boundary = true;
           f.boundary_direction = std::cos(gap.bisector) * u + std::sin(gap.bisector) * w;

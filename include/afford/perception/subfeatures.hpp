@@ -15,6 +15,7 @@
 #include <limits>
 #include <numeric>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "afford/core/error.hpp"
@@ -170,6 +171,9 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
   SubFeatureSet set;
   const std::size_t n = cloud.size();
   if (n == 0) return set;
+  if (n >= std::numeric_limits<std::uint32_t>::max()) {
+    throw invalid_argument("extract_subfeatures: too many points (" + std::to_string(n) + ")");
+  }
 
   // ---- (1) voxel grouping -----------------------------------------------
   std::vector<std::uint32_t> order(n);
@@ -189,9 +193,30 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
         keys[i][static_cast<std::size_t>(k)] = static_cast<std::int64_t>(q);
       }
     }
-    std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
-      return keys[a] < keys[b] || (keys[a] == keys[b] && a < b);
-    });
+    // Lexicographic (key, index) order. When the keys span < 2^21 voxels per
+    // axis (any object-sized cloud) they pack into one integer, which sorts
+    // several times faster and gives the same order.
+    std::array<std::int64_t, 3> lo = keys[0], hi = keys[0];
+    for (const auto& k : keys) {
+      for (std::size_t a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], k[a]);
+        hi[a] = std::max(hi[a], k[a]);
+      }
+    }
+    constexpr std::int64_t span = std::int64_t{1} << 21;
+    if (hi[0] - lo[0] < span && hi[1] - lo[1] < span && hi[2] - lo[2] < span) {
+      std::vector<std::pair<std::uint64_t, std::uint32_t>> packed(n);
+      for (std::uint32_t i = 0; i < n; ++i) {
+        const auto u = [&](std::size_t a) { return static_cast<std::uint64_t>(keys[i][a] - lo[a]); };
+        packed[i] = {(u(0) << 42U) | (u(1) << 21U) | u(2), i};
+      }
+      std::sort(packed.begin(), packed.end());
+      for (std::size_t i = 0; i < n; ++i) order[i] = packed[i].second;
+    } else {
+      std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+        return keys[a] < keys[b] || (keys[a] == keys[b] && a < b);
+      });
+    }
   }
   // Group boundaries in `order`.
   std::vector<std::size_t> starts;

@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -290,6 +291,67 @@ class AggregateTree {
     return b;
   }
 
+  /// True when channel 0 holds integers of magnitude < 2^31 (E ∈ {0, 1} for
+  /// grasps): their sums are exact in int64 whatever the order, which lets
+  /// self_counts_symmetric() add pairs in any order and stay deterministic.
+  [[nodiscard]] bool integral_values() const {
+    for (const double v : value[0]) {
+      if (!(std::fabs(v) < 2147483648.0) || v != std::floor(v)) return false;
+    }
+    return true;
+  }
+
+  /// The self-analysis by a symmetric dual-tree walk: every unordered pair of
+  /// nodes is classified once and every undecided pair of points tested once,
+  /// the result added to both sides. Requires integral_values(). Parallel over
+  /// node-pair tasks; counts and int64 sums are order-independent, so the
+  /// result does not depend on the thread count.
+  /// @param count_out, sum_out per tree position (resized here)
+  void self_counts_symmetric(const SearchThresholds<L>& t, unsigned threads,
+                             std::vector<std::uint32_t>& count_out,
+                             std::vector<std::int64_t>& sum_out) const {
+    const std::size_t n = size();
+    const std::size_t nn = nodes.size();
+    count_out.assign(n, 0);
+    sum_out.assign(n, 0);
+    std::vector<std::uint64_t> node_count(nn, 0);
+    std::vector<std::int64_t> node_sum(nn, 0);
+    std::vector<std::int64_t> ivalue(n);
+    for (std::size_t i = 0; i < n; ++i) ivalue[i] = static_cast<std::int64_t>(value[0][i]);
+    std::vector<std::int64_t> node_isum(nn);
+    for (std::size_t k = 0; k < nn; ++k) node_isum[k] = static_cast<std::int64_t>(nodes[k].sum[0]);
+    // Per-node rotation bounds (the node as a block).
+    const double margin = rotation_margin(0.0);
+    std::vector<RotationBounds> rbs(nn);
+    for (std::size_t k = 0; k < nn; ++k) rbs[k] = rotation_bounds(block_of(nodes[k]), t, margin);
+    const bool atomic = resolve_threads(threads) > 1;
+    SymmetricWalk w{*this, t, rbs, ivalue, node_isum, count_out, sum_out, node_count, node_sum, atomic};
+    // Tasks: expand the walk breadth-first until there are enough of them.
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> tasks;
+    for (const auto& r : roots) tasks.emplace_back(r.second, r.second);
+    const std::size_t want = 64 * static_cast<std::size_t>(resolve_threads(threads));
+    for (int round = 0; round < 24 && tasks.size() < want; ++round) {
+      std::vector<std::pair<std::uint32_t, std::uint32_t>> next;
+      bool grew = false;
+      for (const auto& [a, b] : tasks) {
+        if (!w.expand(a, b, next)) next.emplace_back(a, b);
+        else grew = true;
+      }
+      tasks.swap(next);
+      if (!grew) break;
+    }
+    parallel_for(tasks.size(), [&](std::size_t k) { w.walk(tasks[k].first, tasks[k].second); },
+                 threads, 1);
+    // Push node-level acceptances down to the points.
+    for (std::size_t k = 0; k < nn; ++k) {
+      if (node_count[k] == 0 && node_sum[k] == 0) continue;
+      for (std::uint32_t i = nodes[k].begin; i < nodes[k].end; ++i) {
+        count_out[i] += static_cast<std::uint32_t>(node_count[k]);
+        sum_out[i] += node_sum[k];
+      }
+    }
+  }
+
   /// Indices of the nodes that form the query blocks: the highest nodes with
   /// at most @p block_size points (leaves at the latest), in tree order.
   [[nodiscard]] std::vector<std::uint32_t> blocks(std::size_t block_size) const {
@@ -311,6 +373,199 @@ class AggregateTree {
   }
 
  private:
+  /// State of self_counts_symmetric()'s walk.
+  struct SymmetricWalk {
+    const AggregateTree& tree;
+    const SearchThresholds<L>& t;
+    const std::vector<RotationBounds>& rbs;
+    const std::vector<std::int64_t>& ivalue;
+    const std::vector<std::int64_t>& node_isum;
+    std::vector<std::uint32_t>& count;
+    std::vector<std::int64_t>& sum;
+    std::vector<std::uint64_t>& node_count;
+    std::vector<std::int64_t>& node_sum;
+    bool atomic;
+
+    template <class T, class U>
+    void add(T& slot, U v) const {
+      if (v == 0) return;
+      if (atomic) {
+        std::atomic_ref<T>(slot).fetch_add(static_cast<T>(v), std::memory_order_relaxed);
+      } else {
+        slot += static_cast<T>(v);
+      }
+    }
+
+    /// One step of the walk from (a, b) into @p out; false when (a, b) is a
+    /// leaf case (or decided) and must be walked as is.
+    bool expand(std::uint32_t a, std::uint32_t b,
+                std::vector<std::pair<std::uint32_t, std::uint32_t>>& out) const {
+      const Node& na = tree.nodes[a];
+      const Node& nb = tree.nodes[b];
+      if (a == b) {
+        if (na.left == 0) return false;
+        out.emplace_back(na.left, na.left);
+        out.emplace_back(na.left, na.right);
+        out.emplace_back(na.right, na.right);
+        return true;
+      }
+      if (tree.classify(na, nb, t, rbs[a]) != 0) return false;
+      if (na.left == 0 && nb.left == 0) return false;
+      if (na.left != 0 && (nb.left == 0 || na.end - na.begin >= nb.end - nb.begin)) {
+        out.emplace_back(na.left, b);
+        out.emplace_back(na.right, b);
+      } else {
+        out.emplace_back(a, nb.left);
+        out.emplace_back(a, nb.right);
+      }
+      return true;
+    }
+
+    void walk(std::uint32_t a, std::uint32_t b) const {
+      const Node& na = tree.nodes[a];
+      const Node& nb = tree.nodes[b];
+      if (a == b) {
+        if (na.left == 0) {
+          self_leaf(na);
+          return;
+        }
+        walk(na.left, na.left);
+        walk(na.left, na.right);
+        walk(na.right, na.right);
+        return;
+      }
+      const int cls = tree.classify(na, nb, t, rbs[a]);
+      if (cls < 0) return;
+      if (cls > 0) {
+        add(node_count[a], static_cast<std::uint64_t>(nb.end - nb.begin));
+        add(node_sum[a], node_isum[b]);
+        add(node_count[b], static_cast<std::uint64_t>(na.end - na.begin));
+        add(node_sum[b], node_isum[a]);
+        return;
+      }
+      if (na.left == 0 && nb.left == 0) {
+        cross_leaf(na, nb);
+        return;
+      }
+      if (na.left != 0 && (nb.left == 0 || na.end - na.begin >= nb.end - nb.begin)) {
+        walk(na.left, b);
+        walk(na.right, b);
+      } else {
+        walk(a, nb.left);
+        walk(a, nb.right);
+      }
+    }
+
+    /// The exact predicate between tree positions j and i (symmetric), with
+    /// i's values hoisted into @p ql and @p qq.
+    [[nodiscard]] inline bool pair(const std::array<double, L>& ql,
+                                   const std::array<double, 4>& qq, std::size_t j) const {
+      // Two groups of components, each without short-circuit (a component
+      // passes ~40 % of the time, so per-component branches mispredict; the
+      // group's conjunction rarely holds, so its branch predicts well).
+      unsigned ok = 1U;
+      auto test = [&](auto dc) {
+        constexpr std::size_t d = decltype(dc)::value;
+        const double dd = std::fabs(tree.lin[d][j] - ql[d]);
+        if constexpr (wrapped(d)) {
+          ok &= static_cast<unsigned>(dd < t.linear[d]) |
+                static_cast<unsigned>(two_pi - dd < t.linear[d]);
+        } else {
+          ok &= static_cast<unsigned>(dd < t.linear[d]);
+        }
+      };
+      constexpr std::size_t first = L < 4 ? L : 4;
+      for_range<0, first>(test);
+      if (ok == 0U) return false;
+      for_range<first, L>(test);
+      if (ok == 0U) return false;
+      const double dot = tree.quat[0][j] * qq[0] + tree.quat[1][j] * qq[1] +
+                         tree.quat[2][j] * qq[2] + tree.quat[3][j] * qq[3];
+      const double a = std::fabs(dot);
+      if (a > t.cos_in) return true;
+      if (a < t.cos_out) return false;
+      return rotation_within(dot, t.rotation);
+    }
+    void load(std::size_t i, std::array<double, L>& ql, std::array<double, 4>& qq) const {
+      for (std::size_t d = 0; d < L; ++d) ql[d] = tree.lin[d][i];
+      for (std::size_t c = 0; c < 4; ++c) qq[c] = tree.quat[c][i];
+    }
+
+    void self_leaf(const Node& nd) const {
+      const std::size_t b = nd.begin;
+      const std::size_t e = nd.end;
+      std::array<std::uint32_t, 64> lc{};
+      std::array<std::int64_t, 64> ls{};
+      std::vector<std::uint32_t> vc;
+      std::vector<std::int64_t> vs;
+      std::uint32_t* c = lc.data();
+      std::int64_t* s = ls.data();
+      if (e - b > lc.size()) {
+        vc.assign(e - b, 0);
+        vs.assign(e - b, 0);
+        c = vc.data();
+        s = vs.data();
+      }
+      std::array<double, L> ql{};
+      std::array<double, 4> qq{};
+      for (std::size_t i = b; i < e; ++i) {
+        load(i, ql, qq);
+        if (pair(ql, qq, i)) {
+          ++c[i - b];
+          s[i - b] += ivalue[i];
+        }
+        for (std::size_t j = i + 1; j < e; ++j) {
+          if (!pair(ql, qq, j)) continue;
+          ++c[i - b];
+          s[i - b] += ivalue[j];
+          ++c[j - b];
+          s[j - b] += ivalue[i];
+        }
+      }
+      for (std::size_t i = b; i < e; ++i) {
+        add(count[i], c[i - b]);
+        add(sum[i], s[i - b]);
+      }
+    }
+
+    void cross_leaf(const Node& na, const Node& nb) const {
+      const std::size_t eb = nb.end;
+      const std::size_t bb = nb.begin;
+      std::array<std::uint32_t, 64> lc{};
+      std::array<std::int64_t, 64> ls{};
+      std::vector<std::uint32_t> vc;
+      std::vector<std::int64_t> vs;
+      std::uint32_t* c = lc.data();
+      std::int64_t* s = ls.data();
+      if (eb - bb > lc.size()) {
+        vc.assign(eb - bb, 0);
+        vs.assign(eb - bb, 0);
+        c = vc.data();
+        s = vs.data();
+      }
+      std::array<double, L> ql{};
+      std::array<double, 4> qq{};
+      for (std::size_t i = na.begin; i < na.end; ++i) {
+        load(i, ql, qq);
+        std::uint32_t ci = 0;
+        std::int64_t si = 0;
+        for (std::size_t j = bb; j < eb; ++j) {
+          if (!pair(ql, qq, j)) continue;
+          ++ci;
+          si += ivalue[j];
+          ++c[j - bb];
+          s[j - bb] += ivalue[i];
+        }
+        add(count[i], ci);
+        add(sum[i], si);
+      }
+      for (std::size_t j = bb; j < eb; ++j) {
+        add(count[j], c[j - bb]);
+        add(sum[j], s[j - bb]);
+      }
+    }
+  };
+
   std::size_t leaf_ = 16;
   std::array<double, L> inv_scale_{};
   double inv_rot_scale_ = 0.0;
@@ -514,8 +769,9 @@ class AggregateTree {
   /// −1: no pair of (block, node) can be neighbours; +1: every pair is;
   /// 0: undecided. Bounds are conservative in floating point: rounding of
   /// x − y is monotone, so box bounds use the exact reference operations.
-  [[nodiscard]] int classify(const Block& blk, const Node& nd, const SearchThresholds<L>& t,
-                             const RotationBounds& rb) const {
+  template <class B>
+  [[nodiscard]] static int classify(const B& blk, const Node& nd, const SearchThresholds<L>& t,
+                                    const RotationBounds& rb) {
     bool all_in = true;
     for (std::size_t d = 0; d < L; ++d) {
       const double td = t.linear[d];
@@ -640,6 +896,15 @@ class AggregateTree {
   template <class F>
   static void for_each_dim(F&& f) {
     for_each_dim_impl(f, std::make_index_sequence<L>{});
+  }
+  template <std::size_t B, class F, std::size_t... D>
+  static void for_range_impl(F&& f, std::index_sequence<D...> /*unused*/) {
+    (f(std::integral_constant<std::size_t, B + D>{}), ...);
+  }
+  /// Calls f(integral_constant<d>) for d in [B, E).
+  template <std::size_t B, std::size_t E, class F>
+  static void for_range(F&& f) {
+    for_range_impl<B>(f, std::make_index_sequence<E - B>{});
   }
 };
 

@@ -1,0 +1,111 @@
+// SPDX-License-Identifier: MIT
+// End-to-end: a tiny configuration of the whole pipeline — sense, features,
+// candidates, ODE simulation, particles, two-stage learning, DB save/load,
+// voting, curves — with checks of real properties of the result.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+
+#include "afford/evaluation/curves.hpp"
+#include "pipeline.hpp"
+
+namespace {
+
+struct Tiny {
+  afford::cli::PipelineConfig config;
+  afford::cli::LearnConfig learn;
+  std::vector<afford::cli::PipelineObject> objects;
+
+  Tiny() {
+    config.candidate_frames = 4;       // 4 frames × 2 templates × 32 rotations per object
+    config.relations.max_pairs = 500;
+    config.threads = 2;
+    learn.particles_per_object = 3000;
+    learn.voting_particles = 8;
+    objects = afford::cli::builtin_objects(afford::ObjectSet::box, 4, 1);
+    afford::cli::prepare_objects(objects, config);
+  }
+};
+
+Tiny& tiny() {
+  static Tiny t;  // prepared once for every test case of this file
+  return t;
+}
+
+}  // namespace
+
+TEST_CASE("e2e: objects are sensed and their candidates simulated", "[e2e]") {
+  Tiny& t = tiny();
+  REQUIRE(t.objects.size() == 4);
+  int folds[2] = {0, 0};
+  for (const auto& o : t.objects) {
+    ++folds[o.fold];
+    CHECK(o.cloud.points.size() > 100);
+    CHECK(o.subfeatures.size() > 20);
+    CHECK(o.grasps.size() + o.dropped_grasps == 4 * 2 * 32);
+    CHECK(o.grasps.size() > 200);
+    for (const auto& g : o.grasps) CHECK(afford::usable_for_training(g.outcome));
+  }
+  CHECK(folds[0] == 2);
+  CHECK(folds[1] == 2);
+  double r = 0.0;
+  for (const auto& o : t.objects) r += o.random_chance();
+  r /= 4.0;
+  CHECK(r > 0.02);  // some grasps succeed ...
+  CHECK(r < 0.9);   // ... and some fail: something to learn
+}
+
+TEST_CASE("e2e: learn, save/load, vote, curves", "[e2e]") {
+  Tiny& t = tiny();
+  std::vector<afford::cli::PipelineObject*> train;
+  for (auto& o : t.objects) train.push_back(&o);
+  const auto model = afford::cli::learn_model<afford::U1>(train, 5, t.config, t.learn);
+  REQUIRE(model.db.size() > 1000);
+  CHECK(model.stage1_particles == model.db.size());  // support level 0 keeps everything
+
+  // Save and load: the same database answers the same.
+  const auto dir = std::filesystem::temp_directory_path() / "afford_e2e_test";
+  std::filesystem::create_directories(dir);
+  const auto path = dir / "box_u1.afdb";
+  model.db.save(path);
+  CHECK(afford::cli::database_relation(path) == "U1");
+  const auto loaded = afford::ActionPerceptionDB<afford::U1, afford::Grasp>::load(path);
+  REQUIRE(loaded.size() == model.db.size());
+  CHECK_THROWS_AS((afford::ActionPerceptionDB<afford::U2, afford::Grasp>::load(path)),
+                  afford::io_error);
+
+  // Vote on the training objects themselves with the loaded DB.
+  const afford::cli::DatabaseVoter<afford::U1> voter(loaded, false);
+  std::vector<afford::ObjectPredictions> preds;
+  for (auto& o : t.objects) {
+    preds.push_back(afford::cli::predict_object<afford::U1>(voter, o, 5, t.config, t.learn, 2));
+  }
+  std::size_t with = 0;
+  for (const auto& o : preds) {
+    for (const auto& p : o.predicted) {
+      if (!p) continue;
+      ++with;
+      CHECK(*p >= 0.0);
+      CHECK(*p <= 1.0);
+    }
+  }
+  CHECK(with > 100);
+  const afford::SelectionCurve curve = afford::selection_curve(preds);
+  double last_cov = 2.0;
+  for (const auto& p : curve.points) {
+    if (p.objects_selected > 0) CHECK(p.avg2 >= p.avg1 - 1e-12);
+    CHECK(p.coverage <= last_cov);
+    last_cov = p.coverage;
+  }
+  // The learned DB beats random on its own training objects.
+  const afford::TopPoint top = afford::top_point(curve);
+  CHECK(top.avg1 > curve.random + 0.05);
+
+  // Determinism: the same again with one thread gives the same predictions.
+  auto config1 = t.config;
+  config1.threads = 1;
+  const auto again =
+      afford::cli::predict_object<afford::U1>(voter, t.objects[0], 5, config1, t.learn, 1);
+  CHECK(again.predicted == preds[0].predicted);
+  std::filesystem::remove_all(dir);
+}
