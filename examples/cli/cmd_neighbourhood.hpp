@@ -44,7 +44,7 @@ flags:
                                  d1 0.01 m; override with --base)
   --base T             manual base thresholds (distance order), with manual:M
   --threads N          worker threads, 0 = all cores (default 0)
-  --leaf N             index leaf size (default 8; results do not depend on it)
+  --leaf N             index leaf size (default 16; results do not depend on it)
   --block N            query block size (default 8; results do not depend on it)
   --seed S             accepted for uniformity; the analysis is not random (default 1)
   --help               this text
@@ -108,7 +108,7 @@ int run(const Args& args) {
   }
   AnalysisOptions opt;
   opt.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
-  opt.index.leaf_size = static_cast<std::size_t>(args.get_int("--leaf", 8, 1, 1 << 20));
+  opt.index.leaf_size = static_cast<std::size_t>(args.get_int("--leaf", 16, 1, 1 << 20));
   opt.index.block_size = static_cast<std::size_t>(args.get_int("--block", 8, 1, 1 << 20));
   std::string list;
   char buf[64];

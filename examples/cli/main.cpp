@@ -185,7 +185,10 @@ int main(int argc, char** argv) {
   try {
     return found->handler(rest);
   } catch (const afford::cli::usage_error& e) {
-    std::fprintf(stderr, "afford %s: %s\n", cmd.c_str(), e.what());
+    // Args already prefixes its messages with the command; print it once.
+    std::string message = e.what();
+    if (message.rfind(cmd + ": ", 0) == 0) message = message.substr(cmd.size() + 2);
+    std::fprintf(stderr, "afford %s: %s\n", cmd.c_str(), message.c_str());
     return 2;
   } catch (const afford::invalid_argument& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

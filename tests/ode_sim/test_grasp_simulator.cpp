@@ -253,6 +253,23 @@ TEST_CASE("OdeGraspSimulator: deterministic across reruns and thread counts", "[
   }
   CHECK(successes > 0);
   CHECK(successes < static_cast<int>(a.size()));
+  // A finer mesh (a cup, 32 segments), where the trimesh collider's caches matter.
+  const auto cup = sim.prepare(make_cup(0.04, 0.004, 0.1));
+  const std::vector<Eigen::Isometry3d> cup_frames{
+      afford::make_pose({0.038, 0.0, 0.1}, Z, X), afford::make_pose({0.0, 0.04, 0.05}, Y, X),
+      afford::make_pose({0.0, 0.0, 0.0}, -Z, X)};
+  const auto cup_grasps = afford::make_candidates(cup_frames, params);
+  const auto ca = afford::evaluate_batch(sim, cup, std::span<const Grasp>(cup_grasps), 1);
+  const auto cb = afford::evaluate_batch(sim, cup, std::span<const Grasp>(cup_grasps), 2);
+  int cup_successes = 0;
+  for (std::size_t i = 0; i < ca.size(); ++i) {
+    INFO("cup grasp " << i);
+    CHECK(ca[i].outcome == cb[i].outcome);
+    CHECK(ca[i].steps == cb[i].steps);
+    CHECK(ca[i].slip_distance == cb[i].slip_distance);
+    cup_successes += ca[i].outcome == GraspOutcome::success ? 1 : 0;
+  }
+  CHECK(cup_successes > 0);
   // The same single grasp after many others gives the same bits.
   afford::ode::OdeGraspSimulator fresh;
   const auto once = fresh.evaluate(object, grasps[40]);

@@ -177,22 +177,21 @@ class TriangleBvh {
   /// Entry distance of the ray into the node's box within [t_min, t_max], or
   /// +infinity when it misses.
   /// Slab test with the reciprocal direction; a zero direction component was
-  /// replaced by 1e-300 so its slab gives ±huge instead of NaN.
+  /// replaced by 1e-300 so its slab gives ±huge instead of NaN. Branch-free
+  /// (min/max per axis, one comparison at the end): the early-exit version
+  /// spent most of its time in mispredicted branches.
   static double box_entry(const Node& n, const Eigen::Vector3d& o, const Eigen::Vector3d& inv,
                           double t_min, double t_max) {
-    double t0 = t_min, t1 = t_max;
-    for (int k = 0; k < 3; ++k) {
-      double a = (n.lo[k] - o[k]) * inv[k];
-      double b = (n.hi[k] - o[k]) * inv[k];
-      if (a > b) std::swap(a, b);
-      t0 = a > t0 ? a : t0;
-      t1 = b < t1 ? b : t1;
-      if (t0 > t1) return std::numeric_limits<double>::infinity();
-    }
-    return t0;
+    const double ax = (n.lo.x() - o.x()) * inv.x(), bx = (n.hi.x() - o.x()) * inv.x();
+    const double ay = (n.lo.y() - o.y()) * inv.y(), by = (n.hi.y() - o.y()) * inv.y();
+    const double az = (n.lo.z() - o.z()) * inv.z(), bz = (n.hi.z() - o.z()) * inv.z();
+    const double t0 = std::max(std::max(std::min(ax, bx), std::min(ay, by)),
+                               std::max(std::min(az, bz), t_min));
+    const double t1 = std::min(std::min(std::max(ax, bx), std::max(ay, by)),
+                               std::min(std::max(az, bz), t_max));
+    return t0 <= t1 ? t0 : std::numeric_limits<double>::infinity();
   }
 
-  /// Builds the subtree over order[begin, end) depth-first; returns its index.
   /// Recursion depth is bounded by 60 (a leaf is forced there), so the fixed
   /// 64-entry traversal stack of raycast() can never overflow.
   std::uint32_t build(std::vector<std::uint32_t>& order, std::size_t begin, std::size_t end,

@@ -148,16 +148,19 @@ class KdTree3 {
   }
 
   /// Every point within distance @p radius of @p query (inclusive:
-  /// |p − q| ≤ radius), sorted by distance then index, written to @p out.
+  /// |p − q| ≤ radius), sorted by distance then index (or, with
+  /// @p sorted = false, in the tree's traversal order — still deterministic,
+  /// and cheaper when the caller only accumulates), written to @p out.
   /// @return the number found (0 for a negative or NaN radius)
-  std::size_t radius(const Eigen::Vector3d& query, double radius, std::vector<Neighbour>& out) const {
+  std::size_t radius(const Eigen::Vector3d& query, double radius, std::vector<Neighbour>& out,
+                     bool sorted = true) const {
     out.clear();
     if (empty() || !(radius >= 0.0)) return 0;
     detail::InclusiveRadiusSet result(radius * radius, out);
     detail::KdSearchParams params;
     params.sorted = false;
     index_->findNeighbors(result, query.data(), params);
-    detail::sort_neighbours(out);
+    if (sorted) detail::sort_neighbours(out);
     return out.size();
   }
   /// As radius(query, r, out), returning a new vector.

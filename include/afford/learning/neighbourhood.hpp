@@ -38,7 +38,7 @@ namespace afford {
 /// U2β benchmark (docs/learning.md); results never depend on them.
 struct IndexOptions {
   /// Most points in a tree leaf.
-  std::size_t leaf_size = 8;
+  std::size_t leaf_size = 16;
   /// Most queries travelling together through the tree.
   std::size_t block_size = 8;
   /// Self-analysis by the symmetric dual-tree walk (each pair tested once)

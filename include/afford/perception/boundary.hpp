@@ -151,7 +151,7 @@ inline void detect_boundaries(SubFeatureSet& set, const BoundaryParams& params =
         f.largest_gap = 0.0;
         f.crease_angle = 0.0;
         if (!(radius > 0.0)) return;
-        set.tree.radius(f.position, radius, nb);
+        set.tree.radius(f.position, radius, nb, /*sorted=*/false);
         const Eigen::Vector3d& n = f.normal;
         const Eigen::Vector3d u = any_orthogonal(n);
         const Eigen::Vector3d w = n.cross(u);

@@ -337,7 +337,7 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
                nb.end());
     };
     if (radius > 0.0) {
-      set.tree.radius(f.position, radius, nb);
+      set.tree.radius(f.position, radius, nb, /*sorted=*/false);
       same_side();
     }
     if (radius <= 0.0 || nb.size() < params.min_normal_neighbours) {

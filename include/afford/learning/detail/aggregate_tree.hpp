@@ -29,6 +29,7 @@
 
 namespace afford::detail {
 
+
 /// Thresholds prepared for one search: linear components, the rotation
 /// threshold and the cosines that decide most rotation tests without acos.
 template <std::size_t L>
@@ -460,9 +461,10 @@ class AggregateTree {
     /// i's values hoisted into @p ql and @p qq.
     [[nodiscard]] inline bool pair(const std::array<double, L>& ql,
                                    const std::array<double, 4>& qq, std::size_t j) const {
-      // Two groups of components, each without short-circuit (a component
-      // passes ~40 % of the time, so per-component branches mispredict; the
-      // group's conjunction rarely holds, so its branch predicts well).
+      // All linear components without short-circuit (each passes ~40 % of
+      // the time, so per-component branches would mispredict; the conjunction
+      // rarely holds, so its one branch predicts well; measured faster than
+      // testing a first group of components apart).
       unsigned ok = 1U;
       auto test = [&](auto dc) {
         constexpr std::size_t d = decltype(dc)::value;
@@ -474,17 +476,9 @@ class AggregateTree {
           ok &= static_cast<unsigned>(dd < t.linear[d]);
         }
       };
-      constexpr std::size_t first = L < 4 ? L : 4;
-      for_range<0, first>(test);
+      for_each_dim(test);
       if (ok == 0U) return false;
-      for_range<first, L>(test);
-      if (ok == 0U) return false;
-      const double dot = tree.quat[0][j] * qq[0] + tree.quat[1][j] * qq[1] +
-                         tree.quat[2][j] * qq[2] + tree.quat[3][j] * qq[3];
-      const double a = std::fabs(dot);
-      if (a > t.cos_in) return true;
-      if (a < t.cos_out) return false;
-      return rotation_within(dot, t.rotation);
+      return rotation_ok(qq, j);
     }
     void load(std::size_t i, std::array<double, L>& ql, std::array<double, 4>& qq) const {
       for (std::size_t d = 0; d < L; ++d) ql[d] = tree.lin[d][i];
@@ -528,6 +522,17 @@ class AggregateTree {
       }
     }
 
+    /// Rotation part of the predicate between tree position j and @p qq.
+    [[nodiscard]] inline bool rotation_ok(const std::array<double, 4>& qq, std::size_t j) const {
+      const double dot = tree.quat[0][j] * qq[0] + tree.quat[1][j] * qq[1] +
+                         tree.quat[2][j] * qq[2] + tree.quat[3][j] * qq[3];
+      const double a = std::fabs(dot);
+      if (a > t.cos_in) return true;
+      if (a < t.cos_out) return false;
+      return rotation_within(dot, t.rotation);
+    }
+
+
     void cross_leaf(const Node& na, const Node& nb) const {
       const std::size_t eb = nb.end;
       const std::size_t bb = nb.begin;
@@ -549,12 +554,14 @@ class AggregateTree {
         load(i, ql, qq);
         std::uint32_t ci = 0;
         std::int64_t si = 0;
-        for (std::size_t j = bb; j < eb; ++j) {
-          if (!pair(ql, qq, j)) continue;
+        auto hit = [&](std::size_t j) {
           ++ci;
           si += ivalue[j];
           ++c[j - bb];
           s[j - bb] += ivalue[i];
+        };
+        for (std::size_t j = bb; j < eb; ++j) {
+          if (pair(ql, qq, j)) hit(j);
         }
         add(count[i], ci);
         add(sum[i], si);
@@ -896,15 +903,6 @@ class AggregateTree {
   template <class F>
   static void for_each_dim(F&& f) {
     for_each_dim_impl(f, std::make_index_sequence<L>{});
-  }
-  template <std::size_t B, class F, std::size_t... D>
-  static void for_range_impl(F&& f, std::index_sequence<D...> /*unused*/) {
-    (f(std::integral_constant<std::size_t, B + D>{}), ...);
-  }
-  /// Calls f(integral_constant<d>) for d in [B, E).
-  template <std::size_t B, std::size_t E, class F>
-  static void for_range(F&& f) {
-    for_range_impl<B>(f, std::make_index_sequence<E - B>{});
   }
 };
 
