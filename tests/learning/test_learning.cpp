@@ -188,6 +188,7 @@ TEMPLATE_TEST_CASE("analysis equals brute force, any threads and index sizes",
         opt.threads = threads;
         opt.index.leaf_size = leaf;
         opt.index.block_size = leaf == 1 ? 1 : 16;
+        opt.index.symmetric = leaf != 33;  // both walks: symmetric and per block
         require_same<R>(afford::analyse<R, PoseAction>(span, t, opt), brute);
       }
     }
@@ -230,6 +231,20 @@ TEST_CASE("analysis exact at ties, wrap, sign flips and huge thresholds", "[lear
     afford::AnalysisOptions opt;
     opt.threads = 2;
     require_same<R>(afford::analyse<R, PoseAction>(span, th, opt), brute);
+  }
+  // Non-integral E takes the per-block walk: same supports, P within rounding,
+  // identical for any thread count.
+  for (auto& p : ps) p.evaluation = p.evaluation > 0.5 ? 0.7 : 0.1;
+  const auto brute = afford::analyse_brute_force<R, PoseAction>(span, ts[1], 1);
+  afford::AnalysisOptions o1;
+  o1.threads = 1;
+  const auto r1 = afford::analyse<R, PoseAction>(span, ts[1], o1);
+  o1.threads = 3;
+  const auto r3 = afford::analyse<R, PoseAction>(span, ts[1], o1);
+  require_same<R>(r1, r3);
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    CHECK(r1[i].support == brute[i].support);
+    CHECK(r1[i].probability == Approx(brute[i].probability).margin(1e-12));
   }
 }
 

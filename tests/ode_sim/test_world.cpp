@@ -450,6 +450,11 @@ TEST_CASE("depth images and sensed PLY files", "[depth_camera]") {
   const afford::PointCloud back = afford::read_point_cloud_ply(dir / "cloud.ply");
   REQUIRE(back.size() == cloud.size());
   CHECK((back.points[10] - cloud.points[10]).norm() < 1e-6);
+  CHECK(back.sensor_ids == cloud.sensor_ids);
+  REQUIRE(back.sensor_origins.size() == 4);
+  for (std::size_t k = 0; k < 4; ++k) {
+    CHECK((back.sensor_origins[k] - cloud.sensor_origins[k]).norm() < 1e-6);
+  }
   fs::remove_all(dir);
 }
 

@@ -39,7 +39,10 @@ struct RelativeAction {
 struct RelativeActionMap {
   double half_extent = 0.0;  ///< the grid spans [−half_extent, half_extent]² metres
   std::size_t bins = 0;      ///< cells per axis
+  /// Mean P of the actions whose position falls in the cell (NaN when none);
+  /// the z coordinate (height above the feature) is projected away.
   std::vector<double> mean_probability;
+  /// Number of actions per cell.
   std::vector<std::size_t> counts;
 
   /// Centre of cell index @p i along either axis.
@@ -58,6 +61,9 @@ struct RelativeActionMapOptions {
 
 /// Grids the action positions of @p actions over the relation's tangent plane
 /// and averages their P per cell. Actions outside the square are skipped.
+/// For order-1 relations this is Fig. 25 as a heat map: with Υ1β the x axis
+/// is the boundary direction, so boundary grasps line up along it.
+/// Deterministic; O(actions + bins²).
 /// @throws afford::invalid_argument on bins == 0 or a non-positive extent.
 inline RelativeActionMap relative_action_map(const std::vector<RelativeAction>& actions,
                                              const RelativeActionMapOptions& options = {}) {

@@ -72,7 +72,8 @@ inline std::uint64_t fnv1a64(const unsigned char* data, std::size_t n,
   return h;
 }
 
-/// Little-endian byte writer.
+/// Little-endian byte writer: the file is the same on every platform, and a
+/// double is stored as its IEEE-754 bit pattern (exact round trip).
 struct ByteWriter {
   std::string out;
   void u8(std::uint8_t v) { out.push_back(static_cast<char>(v)); }
@@ -87,7 +88,9 @@ struct ByteWriter {
   void bytes(std::string_view s) { out.append(s); }
 };
 
-/// Little-endian byte reader with bounds checks; errors name the source.
+/// Little-endian byte reader. Every read is bounds-checked first, so a
+/// truncated or lying file ends in an io_error naming the source, the field
+/// and the byte offset, never in a read past the end (fuzzed, see tests/fuzz).
 struct ByteReader {
   std::string_view in;
   std::size_t pos = 0;
@@ -307,6 +310,8 @@ class ActionPerceptionDB {
     for (std::size_t d = 0; d < distance_dimension<R>; ++d) {
       t[static_cast<Eigen::Index>(d)] = r.f64("threshold");
     }
+    // The count must match the bytes that follow exactly, checked before any
+    // allocation, so a corrupted count cannot request gigabytes.
     const std::uint64_t count = r.u64("particle count");
     constexpr std::size_t record = 8 * (K + 7) + 4 + 8 + 4 * 4 + 8;
     const std::size_t left = bytes.size() - r.pos;
@@ -319,6 +324,7 @@ class ActionPerceptionDB {
                      " particles (" + std::to_string(count) + " x " + std::to_string(record) +
                      " bytes + checksum), " + std::to_string(left) + " bytes left");
     }
+    // Checksum over everything before it; checked before records are parsed.
     const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
     const std::uint64_t want = detail::fnv1a64(data, bytes.size() - 8);
     detail::ByteReader tail{bytes, bytes.size() - 8, &source};
@@ -391,11 +397,13 @@ class ActionPerceptionDB {
   }
 
  private:
-  std::vector<particle_type> particles_;
-  std::vector<Neighbourhood> evaluations_;
+  std::vector<particle_type> particles_;   ///< ρ_k, in the analysed order
+  std::vector<Neighbourhood> evaluations_;  ///< (s_k, P_k), same order
   threshold_vector<R> thresholds_ = threshold_vector<R>::Ones();
+  /// Counting index over particles_: channel 0 = E, channel 1 = learned P.
   NeighbourhoodIndex<R, A, 2> index_{};
 
+  /// Index channel of a QueryValue.
   static std::size_t channel(QueryValue v) { return v == QueryValue::probability ? 1 : 0; }
 };
 

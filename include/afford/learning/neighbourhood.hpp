@@ -206,11 +206,12 @@ class NeighbourhoodIndex {
  private:
   static constexpr std::size_t R_count = relation_traits<R>::parameter_count;
 
-  threshold_vector<R> thresholds_ = threshold_vector<R>::Ones();
+  threshold_vector<R> thresholds_ = threshold_vector<R>::Ones();  ///< t, distance order
   IndexOptions options_{};
-  detail::SearchThresholds<L> search_{};
-  tree_type tree_{};
+  detail::SearchThresholds<L> search_{};  ///< t in the tree's order (x, y, z, params | rot)
+  tree_type tree_{};                      ///< the particles in tree order
 
+  /// Rearranges t (distance order) into the tree's linear order plus rotation.
   static detail::SearchThresholds<L> make_search(const threshold_vector<R>& t, bool match_kind) {
     detail::SearchThresholds<L> s;
     for (std::size_t d = 0; d < 3; ++d) s.linear[d] = t[static_cast<Eigen::Index>(d)];
@@ -222,6 +223,7 @@ class NeighbourhoodIndex {
     return s;
   }
 
+  /// A particle's tree coordinates: x, y, z, parameters; raw quaternion; kind.
   static void fill(const particle_type& p, std::array<double, L>& l, std::array<double, 4>& q,
                    int& kind) {
     l[0] = p.position.x();
@@ -232,6 +234,7 @@ class NeighbourhoodIndex {
     kind = p.kind;
   }
 
+  /// | |q| − 1 |, which widens the rotation bounds (see rotation_margin()).
   static double norm_error(const std::array<double, 4>& q) {
     return std::fabs(std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]) - 1.0);
   }
@@ -252,6 +255,7 @@ class NeighbourhoodIndex {
     return blk;
   }
 
+  /// (s, P) from a count and a sum; P is NaN for s = 0.
   static Neighbourhood make_result(std::uint32_t count, double sum) {
     Neighbourhood r;
     r.support = count;
@@ -260,6 +264,8 @@ class NeighbourhoodIndex {
     return r;
   }
 
+  /// Runs fn(block, accumulator, stack) over all blocks, in parallel chunks;
+  /// a block's result depends on the block alone (deterministic).
   template <class Fn>
   void run_blocks(std::size_t nblocks, unsigned threads, Fn&& fn) const {
     const unsigned t = resolve_threads(threads);

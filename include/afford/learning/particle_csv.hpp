@@ -123,6 +123,8 @@ template <FeatureRelation R, Action A = PoseAction>
 std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path) {
   constexpr std::size_t K = relation_traits<R>::parameter_count;
   const std::string file = path.string();
+  // The header must name exactly R's parameters, in R's order: a U2 file read
+  // as U2_beta (or the other way round) is refused rather than misread.
   const std::vector<std::string> names = particle_csv_parameter_names(path);
   bool match = names.size() == K;
   for (std::size_t j = 0; match && j < K; ++j) match = names[j] == relation_traits<R>::parameter_names[j];
@@ -134,6 +136,7 @@ std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path
     throw io_error(where(file, 1) + ": parameter columns are '" + got + "', relation " +
                    std::string(relation_traits<R>::name) + " wants '" + want + "'");
   }
+  // object, gripper, x, y, z, qw, qx, qy, qz, K parameters, E.
   constexpr std::size_t ncol = 10 + K;
   std::ifstream in(path, std::ios::binary);
   if (!in) throw io_error(file + ": cannot open for reading");
@@ -148,6 +151,8 @@ std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path
     if (c + 1 == ncol) return "E";
     return relation_traits<R>::parameter_names[c - 9];
   };
+  // Streamed line by line: memory is the particles only, not the file text
+  // (a 2M-particle file is ~340 MB of text).
   while (std::getline(in, line)) {
     ++lineno;
     std::string_view sv(line);
@@ -158,12 +163,15 @@ std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path
       throw io_error(where(file, lineno) + ": " + std::to_string(f.size()) + " columns, header has " +
                      std::to_string(ncol));
     }
+    // Columns are numbered from 1 in messages, as a spreadsheet shows them.
     Particle<R, A> p;
     p.object = detail::parse_csv_int(f[0], file, lineno, 1, col_name(0));
     p.kind = detail::parse_csv_int(f[1], file, lineno, 2, col_name(1));
     double v[7];
     for (std::size_t c = 0; c < 7; ++c) v[c] = detail::parse_csv_double(f[2 + c], file, lineno, 3 + c, col_name(2 + c));
     p.position = Eigen::Vector3d(v[0], v[1], v[2]);
+    // Kept as written, not normalised: the predicate uses the raw values, as
+    // every peer does, so all tools decide ties alike.
     p.rotation = Eigen::Quaterniond(v[3], v[4], v[5], v[6]);
     for (std::size_t j = 0; j < K; ++j) {
       p.parameters[static_cast<Eigen::Index>(j)] =
@@ -191,6 +199,7 @@ void write_particles_csv(const std::filesystem::path& path,
     std::string head = "object,gripper,x,y,z,qw,qx,qy,qz";
     for (std::size_t j = 0; j < K; ++j) head += "," + std::string(relation_traits<R>::parameter_names[j]);
     os << head << ",E\n";
+    // %.17g round-trips every double exactly.
     char buf[64];
     auto num = [&](double x) {
       const int n = std::snprintf(buf, sizeof buf, ",%.17g", x);
@@ -231,6 +240,8 @@ inline void write_neighbourhoods_csv(const std::filesystem::path& path,
 
 /// Reads a `support,probability` file (for tests and comparisons).
 /// @throws afford::io_error naming file and line on any defect.
+/// @param path a file written by write_neighbourhoods_csv() or a peer
+/// @return one row per data line, in order (`nan` → NaN probability)
 inline std::vector<Neighbourhood> read_neighbourhoods_csv(const std::filesystem::path& path) {
   const std::string file = path.string();
   std::ifstream in(path, std::ios::binary);

@@ -126,6 +126,8 @@ TwoStageResult<R, A> two_stage_analysis(std::span<const std::vector<Particle<R, 
     for (const auto& o : objects) all.insert(all.end(), o.begin(), o.end());
     global_t = policy.template thresholds<R, A>(std::span<const Particle<R, A>>(all));
   }
+  // Stage 1 (in parallel over objects, each analysis on one thread): every
+  // object writes only its own slots, so the result is thread-independent.
   std::vector<std::vector<unsigned char>> keep(m);
   AnalysisOptions inner;
   inner.threads = 1;  // parallel over objects instead
@@ -153,6 +155,7 @@ TwoStageResult<R, A> two_stage_analysis(std::span<const std::vector<Particle<R, 
         res.survivors[o] = kept;
       },
       options.threads, 1);
+  // Stage 2: the pooled survivors, object by object, in particle order.
   std::vector<Particle<R, A>> pooled;
   for (std::size_t o = 0; o < m; ++o) {
     for (std::size_t i = 0; i < objects[o].size(); ++i) {
