@@ -11,7 +11,7 @@ check_one() {
   local log
   log=$(printf '#include "%s/%s"\n' "$AFFORD_HDR_ROOT" "$1" |
     "$AFFORD_HDR_CXX" -std=c++20 -fsyntax-only -Wall -Wextra -Wpedantic -Werror -Wno-restrict \
-      -I"$AFFORD_HDR_ROOT/include" -I"$AFFORD_HDR_ROOT/examples" -I/usr/include/eigen3 \
+      -I"$AFFORD_HDR_ROOT/include" -I"$AFFORD_HDR_ROOT/examples" -isystem /usr/include/eigen3 \
       -x c++ - 2>&1) || { printf 'NOT SELF-CONTAINED: %s\n%s\n' "$1" "$log"; return 1; }
 }
 export -f check_one
