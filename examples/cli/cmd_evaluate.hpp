@@ -53,6 +53,8 @@ flags:
   --candidate-frames F   sigma=3 surflings per object that carry candidates (default 24)
   --cache DIR            cache of simulated grasps (default DIR2/.cache)
   --no-cache             neither read nor write the cache
+  --db-probability       voting: P_k = mean learned P of the DB neighbours
+                         (default: their mean E, Alg. 3)
   --seed N               base seed (default 1)
   --threads N            worker threads, 0 = all cores (default 0)
   --help                 this text
@@ -77,7 +79,7 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   Args args("evaluate",
             {"--db", "--meshes", "--out", "--scale", "--sigma", "--candidate-frames", "--cache",
              "--seed", "--threads"},
-            {"--no-cache"});
+            {"--no-cache", "--db-probability"});
   args.parse(words);
   if (args.help()) {
     std::fputs(help_text, stdout);
@@ -98,6 +100,7 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
       args.get_int("--sigma", meta ? static_cast<std::int64_t>(meta->sigma) : 5, 1, 1000));
   LearnConfig learn;
   if (meta) learn.locality_radius = meta->locality_radius;
+  learn.database_probability = args.has("--db-probability");
 
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw io_error(dir.string() + ": not a directory");

@@ -43,6 +43,8 @@ flags:
   --sigma S              relation granularity (default: DB.meta, else 5)
   --csv PRED.csv         also write candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes
   --candidate-frames F   sigma=3 surflings that carry candidates (default 24)
+  --db-probability       voting: P_k = mean learned P of the DB neighbours
+                         (default: their mean E, Alg. 3)
   --seed N               base seed (default 1)
   --threads N            worker threads, 0 = all cores (default 0)
   --help                 this text
@@ -59,7 +61,7 @@ inline int cmd_predict(const std::vector<std::string>& words) {
   Args args("predict",
             {"--db", "--mesh", "--out", "--scale", "--sigma", "--csv", "--candidate-frames",
              "--seed", "--threads"},
-            {});
+            {"--db-probability"});
   args.parse(words);
   if (args.help()) {
     std::fputs(help_text, stdout);
@@ -80,6 +82,7 @@ inline int cmd_predict(const std::vector<std::string>& words) {
       args.get_int("--sigma", meta ? static_cast<std::int64_t>(meta->sigma) : 5, 1, 1000));
   LearnConfig learn;
   if (meta) learn.locality_radius = meta->locality_radius;
+  learn.database_probability = args.has("--db-probability");
 
   const TriangleMesh mesh = ode::load_mesh(mesh_path, scale);
   Eigen::Vector3d shift = Eigen::Vector3d::Zero();

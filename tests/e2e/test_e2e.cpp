@@ -109,3 +109,28 @@ TEST_CASE("e2e: learn, save/load, vote, curves", "[e2e]") {
   CHECK(again.predicted == preds[0].predicted);
   std::filesystem::remove_all(dir);
 }
+
+TEST_CASE("e2e: the grasp cache returns the simulated outcomes and ignores damage", "[e2e]") {
+  Tiny& t = tiny();
+  auto config = t.config;
+  const auto dir = std::filesystem::temp_directory_path() / "afford_e2e_cache";
+  std::filesystem::remove_all(dir);
+  config.cache_dir = dir;
+  auto& object = t.objects[1];
+  std::vector<afford::Grasp> grasps(object.grasps.begin(), object.grasps.begin() + 40);
+  for (auto& g : grasps) g.outcome = afford::GraspOutcome::unevaluated;
+  CHECK_FALSE(afford::cli::simulate_grasps(object.mesh, grasps, config, 1));  // computed
+  auto again = grasps;
+  for (auto& g : again) g.outcome = afford::GraspOutcome::unevaluated;
+  CHECK(afford::cli::simulate_grasps(object.mesh, again, config, 1));  // from the cache
+  for (std::size_t i = 0; i < grasps.size(); ++i) {
+    CHECK(again[i].outcome == grasps[i].outcome);
+    CHECK(grasps[i].outcome == object.grasps[i].outcome);  // same as the uncached run
+  }
+  // Damage every cache file: the next call recomputes instead of trusting it.
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
+    if (e.is_regular_file()) std::filesystem::resize_file(e.path(), 10);
+  }
+  CHECK_FALSE(afford::cli::simulate_grasps(object.mesh, again, config, 1));
+  std::filesystem::remove_all(dir);
+}
