@@ -22,6 +22,7 @@
 #include <system_error>
 #include <vector>
 
+#include "afford/core/hash.hpp"
 #include "afford/action/candidates.hpp"
 #include "afford/action/grasp.hpp"
 #include "afford/core/atomic_file.hpp"
@@ -83,30 +84,8 @@ example:
   afford simulate --set open --objects 4 --out open_grasps.csv
 )";
 
-/// FNV-1a 64-bit, chainable, over bytes (the cache key).
-class Fnv {
- public:
-  Fnv& bytes(const void* data, std::size_t n) {
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (std::size_t i = 0; i < n; ++i) {
-      h_ ^= p[i];
-      h_ *= 0x100000001b3ULL;
-    }
-    return *this;
-  }
-  Fnv& f64(double v) { return bytes(&v, sizeof v); }
-  Fnv& u64(std::uint64_t v) { return bytes(&v, sizeof v); }
-  Fnv& str(std::string_view s) { return u64(s.size()).bytes(s.data(), s.size()); }
-  [[nodiscard]] std::uint64_t value() const { return h_; }
-  [[nodiscard]] std::string hex() const {
-    char buf[17];
-    std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h_));
-    return buf;
-  }
-
- private:
-  std::uint64_t h_ = 0xcbf29ce484222325ULL;
-};
+/// The cache key hash (core/hash.hpp).
+using Fnv = afford::Fnv1a;
 
 /// One object to simulate.
 struct Item {

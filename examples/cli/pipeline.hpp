@@ -33,6 +33,7 @@
 #include <utility>
 #include <vector>
 
+#include "afford/core/hash.hpp"
 #include "afford/action/candidates.hpp"
 #include "afford/action/grasp.hpp"
 #include "afford/core/atomic_file.hpp"
@@ -140,33 +141,8 @@ struct PipelineConfig {
 
 namespace detail {
 
-/// FNV-1a 64-bit over bytes, chainable.
-class Hasher {
- public:
-  Hasher& bytes(const void* data, std::size_t n) {
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (std::size_t i = 0; i < n; ++i) {
-      h_ ^= p[i];
-      h_ *= 0x100000001b3ULL;
-    }
-    return *this;
-  }
-  Hasher& f64(double v) { return bytes(&v, sizeof v); }
-  Hasher& u64(std::uint64_t v) { return bytes(&v, sizeof v); }
-  Hasher& str(std::string_view s) {
-    u64(s.size());
-    return bytes(s.data(), s.size());
-  }
-  [[nodiscard]] std::uint64_t value() const { return h_; }
-  [[nodiscard]] std::string hex() const {
-    char buf[17];
-    std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h_));
-    return buf;
-  }
-
- private:
-  std::uint64_t h_ = 0xcbf29ce484222325ULL;
-};
+/// The cache key hash (core/hash.hpp).
+using Hasher = afford::Fnv1a;
 
 inline void hash_mesh(Hasher& h, const TriangleMesh& mesh) {
   h.u64(mesh.vertices.size());

@@ -10,6 +10,7 @@
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/concepts.hpp"
 #include "afford/core/error.hpp"
+#include "afford/core/hash.hpp"
 #include "afford/core/parallel.hpp"
 #include "afford/core/pose.hpp"
 #include "afford/core/random.hpp"

@@ -16,6 +16,7 @@
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/concepts.hpp"
 #include "afford/core/error.hpp"
+#include "afford/core/hash.hpp"
 #include "afford/core/parallel.hpp"
 #include "afford/core/pose.hpp"
 #include "afford/core/random.hpp"
@@ -302,4 +303,17 @@ TEST_CASE("concepts accept well-formed types and reject broken ones", "[core][co
   STATIC_REQUIRE(afford::Action<GoodAction>);
   STATIC_REQUIRE_FALSE(afford::Action<NoKindAction>);
   STATIC_REQUIRE(afford::relation_traits<GoodRelation>::parameter_count == 1);
+}
+
+TEST_CASE("FNV-1a matches the published test vectors", "[core][hash]") {
+  const auto h = [](std::string_view s) {
+    return afford::fnv1a64(reinterpret_cast<const unsigned char*>(s.data()), s.size());
+  };
+  CHECK(h("") == 0xcbf29ce484222325ULL);
+  CHECK(h("a") == 0xaf63dc4c8601ec8cULL);
+  CHECK(h("foobar") == 0x85944171f73967e8ULL);
+  CHECK(afford::Fnv1a().bytes("foobar", 6).value() == h("foobar"));
+  CHECK(afford::Fnv1a().bytes("foobar", 6).hex() == "85944171f73967e8");
+  // Length-prefixed strings keep ("ab","c") and ("a","bc") apart.
+  CHECK(afford::Fnv1a().str("ab").str("c").value() != afford::Fnv1a().str("a").str("bc").value());
 }

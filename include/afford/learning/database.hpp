@@ -37,6 +37,7 @@
 #include <string_view>
 #include <vector>
 
+#include "afford/core/hash.hpp"
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/concepts.hpp"
 #include "afford/core/error.hpp"
@@ -62,15 +63,7 @@ struct PerceptionMatch {
 
 namespace detail {
 
-/// FNV-1a, 64 bit.
-inline std::uint64_t fnv1a64(const unsigned char* data, std::size_t n,
-                             std::uint64_t h = 0xcbf29ce484222325ULL) {
-  for (std::size_t i = 0; i < n; ++i) {
-    h ^= data[i];
-    h *= 0x100000001b3ULL;
-  }
-  return h;
-}
+using afford::fnv1a64;  // core/hash.hpp
 
 /// Little-endian byte writer: the file is the same on every platform, and a
 /// double is stored as its IEEE-754 bit pattern (exact round trip).
