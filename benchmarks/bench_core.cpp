@@ -14,7 +14,8 @@ namespace {
 void bm_rotation_distance(benchmark::State& state) {
   afford::RandomStream rng(1);
   std::vector<Eigen::Quaterniond> q(1024);
-  for (auto& x : q) x = Eigen::Quaterniond(rng.normal(), rng.normal(), rng.normal(), rng.normal()).normalized();
+  for (auto& x : q)
+    x = Eigen::Quaterniond(rng.normal(), rng.normal(), rng.normal(), rng.normal()).normalized();
   std::size_t i = 0;
   for (auto _ : state) {
     benchmark::DoNotOptimize(afford::rotation_distance(q[i & 1023U], q[(i + 7) & 1023U]));

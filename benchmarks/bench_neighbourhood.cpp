@@ -42,7 +42,8 @@ double median_support(const std::vector<afford::Neighbourhood>& r) {
 template <class R>
 void BM_Analyse(benchmark::State& state) {
   const auto& ps = data<R>(static_cast<std::size_t>(state.range(0)));
-  const auto t = afford::Scott{static_cast<double>(state.range(1)) / 100.0}.thresholds<R, PoseAction>(ps);
+  const auto t =
+      afford::Scott{static_cast<double>(state.range(1)) / 100.0}.thresholds<R, PoseAction>(ps);
   afford::AnalysisOptions opt;
   opt.threads = static_cast<unsigned>(state.range(2));
   std::vector<afford::Neighbourhood> r;
@@ -51,8 +52,8 @@ void BM_Analyse(benchmark::State& state) {
     benchmark::DoNotOptimize(r.data());
   }
   state.counters["median_support"] = median_support(r);
-  state.counters["particles_per_s"] =
-      benchmark::Counter(static_cast<double>(ps.size()), benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["particles_per_s"] = benchmark::Counter(
+      static_cast<double>(ps.size()), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 template <class R>
@@ -96,8 +97,14 @@ void BM_DatabaseQueryBatch(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK_TEMPLATE(BM_BruteForce, afford::U2Boundary)->Arg(2000)->Arg(5000)->Unit(benchmark::kMillisecond);
-BENCHMARK_TEMPLATE(BM_AnalyseSmall, afford::U2Boundary)->Arg(2000)->Arg(5000)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_BruteForce, afford::U2Boundary)
+    ->Arg(2000)
+    ->Arg(5000)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_AnalyseSmall, afford::U2Boundary)
+    ->Arg(2000)
+    ->Arg(5000)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_AnalyseSmall, afford::U1)->Arg(5000)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_Analyse, afford::U2Boundary)
     ->Args({100000, 160, 1})

@@ -69,7 +69,8 @@ afford::PerceptionParams params(std::size_t sigma, unsigned threads) {
 
 // Whole pipeline: cloud → sub-features → boundaries → surflings. Args: σ, threads.
 void BM_ExtractFeatures(benchmark::State& state) {
-  const auto p = params(static_cast<std::size_t>(state.range(0)), static_cast<unsigned>(state.range(1)));
+  const auto p =
+      params(static_cast<std::size_t>(state.range(0)), static_cast<unsigned>(state.range(1)));
   std::size_t surflings = 0;
   for (auto _ : state) {
     const afford::Features f = afford::extract_features(cloud_50k(), p);
@@ -88,7 +89,8 @@ BENCHMARK(BM_ExtractFeatures)
 void BM_SubFeatures(benchmark::State& state) {
   afford::SubFeatureParams p;
   p.threads = 1;
-  for (auto _ : state) benchmark::DoNotOptimize(afford::extract_subfeatures(cloud_50k(), p).features.data());
+  for (auto _ : state)
+    benchmark::DoNotOptimize(afford::extract_subfeatures(cloud_50k(), p).features.data());
 }
 BENCHMARK(BM_SubFeatures)->Unit(benchmark::kMillisecond);
 

@@ -38,7 +38,8 @@ void bm_raycast(benchmark::State& state) {
   std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> rays(4096);
   const Eigen::AlignedBox3d box = obj.mesh.bounding_box();
   for (auto& r : rays) {
-    const Eigen::Vector3d o = Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal()).normalized() * 0.5;
+    const Eigen::Vector3d o =
+        Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal()).normalized() * 0.5;
     r = {o, box.sample() - o};
   }
   std::size_t i = 0, hits = 0;

@@ -42,7 +42,8 @@ struct Push {
   [[nodiscard]] double evaluation() const { return moved ? 1.0 : 0.0; }
 };
 
-static_assert(afford::FeatureRelation<CurvatureRelation>, "CurvatureRelation must model FeatureRelation");
+static_assert(afford::FeatureRelation<CurvatureRelation>,
+              "CurvatureRelation must model FeatureRelation");
 static_assert(afford::Action<Push>, "Push must model Action");
 static_assert(afford::ThresholdPolicy<afford::Scott, CurvatureRelation, Push>);
 
@@ -53,17 +54,21 @@ int main() {
   std::vector<CurvatureRelation> relations(300);
   for (auto& r : relations) {
     const bool flat = rng.uniform() < 0.5;
-    const Eigen::Vector3d n = flat ? Eigen::Vector3d::UnitZ()
-                                   : Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal()).normalized();
-    const Eigen::Vector3d c = flat ? Eigen::Vector3d(rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), 0.0)
-                                   : Eigen::Vector3d(0.0, 0.0, 0.1) + 0.05 * n;
+    const Eigen::Vector3d n =
+        flat ? Eigen::Vector3d::UnitZ()
+             : Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal()).normalized();
+    const Eigen::Vector3d c =
+        flat ? Eigen::Vector3d(rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), 0.0)
+             : Eigen::Vector3d(0.0, 0.0, 0.1) + 0.05 * n;
     r.T_world_relation = afford::make_pose(c, n, Eigen::Vector3d::UnitX());
     r.parameters[0] = flat ? rng.normal(0.0, 0.5) : rng.normal(20.0, 0.5);
   }
   std::vector<Push> pushes(400);
   for (auto& p : pushes) {
-    const Eigen::Vector3d at(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), rng.uniform(0.0, 0.15));
-    const Eigen::Vector3d dir = Eigen::Vector3d(rng.normal(0, 0.3), rng.normal(0, 0.3), -1.0).normalized();
+    const Eigen::Vector3d at(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06),
+                             rng.uniform(0.0, 0.15));
+    const Eigen::Vector3d dir =
+        Eigen::Vector3d(rng.normal(0, 0.3), rng.normal(0, 0.3), -1.0).normalized();
     p.T_world_tool = afford::make_pose(at, dir, Eigen::Vector3d::UnitX());
     p.tool = static_cast<int>(rng.below(2));
     p.moved = at.z() < 0.03 && dir.z() < -0.9 && rng.uniform() < 0.8;
@@ -85,7 +90,8 @@ int main() {
   for (std::size_t i = 1; i < particles.size(); ++i) {
     const auto& a = analysis.neighbourhoods[i];
     const auto& b = analysis.neighbourhoods[best];
-    if (a.probability > b.probability || (a.probability == b.probability && a.support > b.support)) best = i;
+    if (a.probability > b.probability || (a.probability == b.probability && a.support > b.support))
+      best = i;
   }
   std::printf("\nbest particle: kappa %.2f, P %.3f, s %u\n", particles[best].parameters[0],
               analysis.neighbourhoods[best].probability, analysis.neighbourhoods[best].support);

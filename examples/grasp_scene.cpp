@@ -5,6 +5,8 @@
 // palm + fingers, contact points, grasp frame) and a PNG rendering of it.
 //
 //   grasp_scene [OUT_DIR]      (default: the current directory)
+#include "ode_sim/grasp_scene.hpp"
+
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -15,7 +17,6 @@
 #include "afford/geometry/object_sets.hpp"
 #include "afford/geometry/sampling.hpp"
 #include "afford/simulation/grasp_simulator.hpp"
-#include "ode_sim/grasp_scene.hpp"
 #include "ode_sim/grasp_simulator.hpp"
 
 static_assert(afford::GraspSimulator<afford::ode::OdeGraspSimulator>);
@@ -49,12 +50,14 @@ int show(const afford::Object& object, const std::filesystem::path& dir, std::si
     if ((success && have_success[t]) || (failure && have_failure) || (!success && !failure)) {
       continue;
     }
-    const std::string stem = object.info.name + (success ? "_" + std::string(afford::name(g.gripper)) + "_success" : "_failure");
+    const std::string stem =
+        object.info.name +
+        (success ? "_" + std::string(afford::name(g.gripper)) + "_success" : "_failure");
     const auto scene = afford::ode::grasp_scene(object.mesh, g, trace, r.outcome);
     afford::write_ply(dir / (stem + ".ply"), scene);
     afford::ode::preview::write_png(dir / (stem + ".png"), afford::ode::render_scene(scene));
-    std::printf("%s: %s %s (%s), slip %.4f m / %.3f rad, %u steps, contacts %d/%d\n",
-                stem.c_str(), std::string(afford::name(g.gripper)).c_str(),
+    std::printf("%s: %s %s (%s), slip %.4f m / %.3f rad, %u steps, contacts %d/%d\n", stem.c_str(),
+                std::string(afford::name(g.gripper)).c_str(),
                 std::string(afford::name(r.outcome)).c_str(), r.reason.c_str(), r.slip_distance,
                 r.slip_angle, r.steps, r.finger_contacts[0], r.finger_contacts[1]);
     if (success) have_success[t] = true;

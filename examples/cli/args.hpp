@@ -79,7 +79,8 @@ class Args {
   }
   /// Integer value with range check.
   [[nodiscard]] std::int64_t get_int(const std::string& flag, std::int64_t fallback,
-                                     std::int64_t lo = INT64_MIN, std::int64_t hi = INT64_MAX) const {
+                                     std::int64_t lo = INT64_MIN,
+                                     std::int64_t hi = INT64_MAX) const {
     if (!has(flag)) return fallback;
     const std::string s = get(flag);
     std::int64_t v = 0;
@@ -94,8 +95,8 @@ class Args {
     return v;
   }
   /// Floating-point value (finite) with range check.
-  [[nodiscard]] double get_double(const std::string& flag, double fallback,
-                                  double lo = -1e300, double hi = 1e300) const {
+  [[nodiscard]] double get_double(const std::string& flag, double fallback, double lo = -1e300,
+                                  double hi = 1e300) const {
     if (!has(flag)) return fallback;
     const std::string s = get(flag);
     std::size_t used = 0;

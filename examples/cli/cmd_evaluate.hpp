@@ -127,7 +127,8 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   std::vector<PipelineObject> objects;
   for (std::size_t i = 0; i < files.size(); ++i) {
     const TriangleMesh mesh = ode::load_mesh(files[i], scale);
-    objects.push_back(user_object(mesh, files[i].stem().string(), set, static_cast<int>(i), nullptr));
+    objects.push_back(
+        user_object(mesh, files[i].stem().string(), set, static_cast<int>(i), nullptr));
   }
   progress("evaluate: preparing " + std::to_string(objects.size()) + " meshes");
   prepare_objects(objects, config);
@@ -142,10 +143,9 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
     const SelectionCurve curve = selection_curve(preds);
     const TopPoint top = top_point(curve);
     write_curve_csv(out / "curve.csv", curve);
-    const PlotResult plot = plot_curves(out / "curve.png",
-                                        set + ": " + relation + ", sigma " + std::to_string(sigma) +
-                                            " (voting)",
-                                        {{relation, out / "curve.csv"}});
+    const PlotResult plot = plot_curves(
+        out / "curve.png", set + ": " + relation + ", sigma " + std::to_string(sigma) + " (voting)",
+        {{relation, out / "curve.csv"}});
     std::ostringstream objs;
     objs << "object,candidates,predicted,random,success_at_top\n";
     for (std::size_t i = 0; i < preds.size(); ++i) {
@@ -185,10 +185,11 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
       << "Per object: objects.csv; curve: curve.csv"
       << (plot.made ? ", curve.png" : " (no PNG: " + plot.message + ")") << ".\n";
     write_file_atomically(out / "REPORT.md", [&](std::ostream& o) { o << r.str(); });
-    std::printf("evaluate: %zu meshes, random=%s top_avg1=%s top_avg2=%s tau=%s coverage=%s -> %s\n",
-                objects.size(), csv_number(curve.random).c_str(), csv_number(top.avg1).c_str(),
-                csv_number(top.avg2).c_str(), csv_number(top.tau).c_str(),
-                csv_number(top.coverage).c_str(), out.string().c_str());
+    std::printf(
+        "evaluate: %zu meshes, random=%s top_avg1=%s top_avg2=%s tau=%s coverage=%s -> %s\n",
+        objects.size(), csv_number(curve.random).c_str(), csv_number(top.avg1).c_str(),
+        csv_number(top.avg2).c_str(), csv_number(top.tau).c_str(), csv_number(top.coverage).c_str(),
+        out.string().c_str());
     if (!plot.made) std::fprintf(stderr, "evaluate: %s\n", plot.message.c_str());
     return 0;
   });

@@ -70,7 +70,8 @@ inline int cmd_features(const std::vector<std::string>& words) {
   PerceptionParams params;
   params.surflings.granularity = static_cast<std::size_t>(args.get_int("--sigma", 5, 1, 1000));
   params.subfeatures.voxel_size = args.get_double("--voxel", 0.005, 0.0, 10.0);
-  params.boundary.gap_threshold = args.get_double("--gap", params.boundary.gap_threshold, 1e-6, 6.2832);
+  params.boundary.gap_threshold =
+      args.get_double("--gap", params.boundary.gap_threshold, 1e-6, 6.2832);
   params.boundary.crease_angle =
       args.get_double("--crease", params.boundary.crease_angle, 1e-6, 2.5);
   const auto threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));

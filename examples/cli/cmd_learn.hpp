@@ -83,11 +83,11 @@ inline void parse_threshold(const std::string& spec, LearnConfig& learn,
 /// `afford learn` (see the help text).
 inline int cmd_learn(const std::vector<std::string>& words) {
   using namespace detail_learn;
-  Args args("learn",
-            {"--set", "--objects", "--relation", "--sigma", "--db", "--dump-particles",
-             "--threshold", "--support-level", "--particles", "--candidate-frames", "--cache",
-             "--seed", "--threads"},
-            {"--no-cache"});
+  Args args(
+      "learn",
+      {"--set", "--objects", "--relation", "--sigma", "--db", "--dump-particles", "--threshold",
+       "--support-level", "--particles", "--candidate-frames", "--cache", "--seed", "--threads"},
+      {"--no-cache"});
   args.parse(words);
   if (args.help()) {
     std::fputs(help_text, stdout);
@@ -109,8 +109,10 @@ inline int cmd_learn(const std::vector<std::string>& words) {
   bool known = false;
   for (const auto n : relation_names) known = known || n == relation;
   if (!known) {
-    throw usage_error("learn: --relation must be one of U1, U1_bhat, U1_beta, U2, U2_bhat, "
-                      "U2_beta, got '" + relation + "'");
+    throw usage_error(
+        "learn: --relation must be one of U1, U1_bhat, U1_beta, U2, U2_bhat, "
+        "U2_beta, got '" +
+        relation + "'");
   }
 
   PipelineConfig config;
@@ -156,8 +158,8 @@ inline int cmd_learn(const std::vector<std::string>& words) {
     meta.sigma = sigma;
     meta.locality_radius = learn.locality_radius;
     meta.note = "set=" + set_name + " objects=" + std::to_string(objects.size()) +
-                " threshold=" + (learn.scott ? "scott:" : "manual:") + csv_number(learn.multiplier) +
-                " support_level=" + csv_number(learn.support_level);
+                " threshold=" + (learn.scott ? "scott:" : "manual:") +
+                csv_number(learn.multiplier) + " support_level=" + csv_number(learn.support_level);
     write_database_meta(db_path, meta);
     std::size_t candidates = 0;
     double random = 0.0;
@@ -165,19 +167,20 @@ inline int cmd_learn(const std::vector<std::string>& words) {
       candidates += o.grasps.size();
       random += o.random_chance();
     }
-    std::printf("db=%s relation=%s sigma=%zu objects=%zu candidates=%zu random=%.3f "
-                "particles=%zu db_particles=%zu thresholds=%s\n",
-                db_path.string().c_str(), relation.c_str(), sigma, objects.size(), candidates,
-                objects.empty() ? 0.0 : random / static_cast<double>(objects.size()),
-                model.stage1_particles, model.db.size(),
-                [&] {
-                  std::string t;
-                  for (Eigen::Index d = 0; d < model.db.thresholds().size(); ++d) {
-                    t += (d ? "," : "") + csv_number(model.db.thresholds()[d]);
-                  }
-                  return t;
-                }()
-                    .c_str());
+    std::printf(
+        "db=%s relation=%s sigma=%zu objects=%zu candidates=%zu random=%.3f "
+        "particles=%zu db_particles=%zu thresholds=%s\n",
+        db_path.string().c_str(), relation.c_str(), sigma, objects.size(), candidates,
+        objects.empty() ? 0.0 : random / static_cast<double>(objects.size()),
+        model.stage1_particles, model.db.size(),
+        [&] {
+          std::string t;
+          for (Eigen::Index d = 0; d < model.db.thresholds().size(); ++d) {
+            t += (d ? "," : "") + csv_number(model.db.thresholds()[d]);
+          }
+          return t;
+        }()
+            .c_str());
     return 0;
   });
 }

@@ -9,8 +9,8 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <ctime>
 #include <cstdio>
+#include <ctime>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -122,8 +122,7 @@ int run(const Args& args) {
   const std::clock_t c0 = std::clock();
   const std::vector<Neighbourhood> res = analyse<R, PoseAction>(particles, t, opt);
   const double cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
-  const double secs =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   // Wall time as the peers report it, plus CPU time (all threads) for shared machines.
   std::fprintf(stderr, "analysis_seconds=%.6f\nanalysis_cpu_seconds=%.6f\n", secs, cpu);
   write_neighbourhoods_csv(out, res);
@@ -135,8 +134,8 @@ int run(const Args& args) {
 /// Entry point of `afford neighbourhood` (see the help text).
 inline int cmd_neighbourhood(const std::vector<std::string>& words) {
   Args args("neighbourhood",
-            {"--particles", "--out", "--thresholds", "--threshold", "--base", "--threads",
-             "--leaf", "--block", "--seed"},
+            {"--particles", "--out", "--thresholds", "--threshold", "--base", "--threads", "--leaf",
+             "--block", "--seed"},
             {});
   args.parse(words);
   if (args.help()) {

@@ -89,8 +89,9 @@ inline int cmd_objects(const std::vector<std::string>& words) {
     // Rows of five thumbnails.
     std::vector<ode::preview::Image> rows;
     for (std::size_t i = 0; i < thumbs.size(); i += 5) {
-      std::vector<ode::preview::Image> row(thumbs.begin() + static_cast<std::ptrdiff_t>(i),
-                                           thumbs.begin() + static_cast<std::ptrdiff_t>(std::min(i + 5, thumbs.size())));
+      std::vector<ode::preview::Image> row(
+          thumbs.begin() + static_cast<std::ptrdiff_t>(i),
+          thumbs.begin() + static_cast<std::ptrdiff_t>(std::min(i + 5, thumbs.size())));
       rows.push_back(ode::preview::tile(row));
     }
     ode::preview::Image sheet(5 * 160, static_cast<int>(rows.size()) * 160);

@@ -122,8 +122,8 @@ inline int cmd_predict(const std::vector<std::string>& words) {
           << csv_number(p.y()) << ',' << csv_number(p.z()) << ',' << csv_number(f.rotation.w())
           << ',' << csv_number(f.rotation.x()) << ',' << csv_number(f.rotation.y()) << ','
           << csv_number(f.rotation.z()) << ','
-          << (d.probability ? csv_number(*d.probability) : std::string("nan")) << ','
-          << d.votes << '\n';
+          << (d.probability ? csv_number(*d.probability) : std::string("nan")) << ',' << d.votes
+          << '\n';
     }
     write_ply(out, scene);
     if (args.has("--csv")) {
@@ -131,7 +131,8 @@ inline int cmd_predict(const std::vector<std::string>& words) {
     }
     std::printf("predict: %s relation=%s sigma=%zu candidates=%zu predicted=%zu mean_P=%s -> %s\n",
                 mesh_path.string().c_str(), relation.c_str(), sigma, object.grasps.size(),
-                predicted, predicted ? csv_number(sum / static_cast<double>(predicted)).c_str() : "nan",
+                predicted,
+                predicted ? csv_number(sum / static_cast<double>(predicted)).c_str() : "nan",
                 out.string().c_str());
     return 0;
   });

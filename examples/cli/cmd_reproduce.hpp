@@ -181,8 +181,8 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   }
 
   std::error_code ec;
-  for (const char* sub : {"", "curves", "plots", "histograms", "relative_actions", "support_sweep",
-                          "thresholds"}) {
+  for (const char* sub :
+       {"", "curves", "plots", "histograms", "relative_actions", "support_sweep", "thresholds"}) {
     fs::create_directories(out / sub, ec);
     if (ec) throw io_error(out.string() + ": cannot create directory: " + ec.message());
   }
@@ -195,8 +195,8 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   auto phase_time = [&](const std::string& name, auto&& fn) {
     const auto t0 = std::chrono::steady_clock::now();
     fn();
-    phases.emplace_back(name, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
-                                  .count());
+    phases.emplace_back(
+        name, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   };
 
   // 1. Objects: sense, features, candidates, simulation.
@@ -253,12 +253,13 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
             if (rel == "U1" || rel == "U1_bhat" || rel == "U1_beta") {
               const fs::path rcsv = out / "relative_actions" / ("open_" + rel + "_s5.csv");
               write_relative_actions_csv(rcsv, c.relative_actions);
-              write_relative_action_map_csv(out / "relative_actions" / ("open_" + rel + "_s5_grid.csv"),
-                                            relative_action_map(c.relative_actions));
-              note_plot(plot_relative_actions(out / "plots" / ("fig25_open_" + rel + "_s5.png"),
-                                              "Fig. 25: open, " + rel +
-                                                  ", sigma 5: DB actions around the feature",
-                                              rcsv, 0.12));
+              write_relative_action_map_csv(
+                  out / "relative_actions" / ("open_" + rel + "_s5_grid.csv"),
+                  relative_action_map(c.relative_actions));
+              note_plot(plot_relative_actions(
+                  out / "plots" / ("fig25_open_" + rel + "_s5.png"),
+                  "Fig. 25: open, " + rel + ", sigma 5: DB actions around the feature", rcsv,
+                  0.12));
             }
             c.supports.clear();
             c.probabilities.clear();
@@ -267,11 +268,11 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
           cells.push_back(std::move(c));
         }
         const std::string fig = set == "box" ? "22" : set == "round" ? "23" : "24";
-        note_plot(plot_curves(out / "plots" / ("fig" + fig + "_" + set + "_s" +
-                                               std::to_string(sigma) + ".png"),
-                              "Fig. " + fig + ": " + set + " objects, sigma " +
-                                  std::to_string(sigma) + " (voting, 2-fold)",
-                              series));
+        note_plot(plot_curves(
+            out / "plots" / ("fig" + fig + "_" + set + "_s" + std::to_string(sigma) + ".png"),
+            "Fig. " + fig + ": " + set + " objects, sigma " + std::to_string(sigma) +
+                " (voting, 2-fold)",
+            series));
       }
     }
   });
@@ -396,14 +397,15 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   for (const auto& c : cells) {
     const TopPoint t = top_point(c.curve);
     r << "| " << c.set << " | " << c.relation << " | " << c.sigma << " | " << fmt(t.avg1) << " | "
-      << fmt(t.avg2) << " | " << fmt(t.tau) << " | " << fmt(t.coverage) << " | "
-      << fmt(t.max_avg2) << " (" << fmt(t.tau_max_avg2) << ") | " << fmt(c.curve.random) << " | "
+      << fmt(t.avg2) << " | " << fmt(t.tau) << " | " << fmt(t.coverage) << " | " << fmt(t.max_avg2)
+      << " (" << fmt(t.tau_max_avg2) << ") | " << fmt(c.curve.random) << " | "
       << fmt(PaperNumbers::top(c.set)) << " |\n";
   }
 
   r << "\n## Direct action proposition (Table 1)\n\n"
-       "Proposals from DB particles with P ≥ " << fmt(learn.direct.min_probability)
-    << " and support ≥ the DB's median, at most " << learn.direct.max_proposals
+       "Proposals from DB particles with P ≥ "
+    << fmt(learn.direct.min_probability) << " and support ≥ the DB's median, at most "
+    << learn.direct.max_proposals
     << " per object, each simulated. Avg-2 = mean over objects with proposals of their "
        "success rate (the paper's single measure); Avg-1 counts objects without proposals as 0.\n\n"
        "| set | relation | σ | Avg-2 | Avg-1 | coverage | proposals | paper (σ=5) |\n"
@@ -440,8 +442,8 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   }
 
   r << "\n## Parameters (fixed before the run, the same for every set and fold)\n\n";
-  r << "- objects per set: " << (matrix.objects_per_set == 0 ? std::string("all")
-                                                              : std::to_string(matrix.objects_per_set))
+  r << "- objects per set: "
+    << (matrix.objects_per_set == 0 ? std::string("all") : std::to_string(matrix.objects_per_set))
     << "; candidates: " << config.candidate_frames << " σ=3 surflings per object × 2 templates × "
     << config.candidates.rotations << " rotations\n";
   r << "- particles per training object (Alg. 1): " << learn.particles_per_object
@@ -471,7 +473,8 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
     r << "| " << name << " | " << fmt(e.first, 1) << " | " << e.second << " |\n";
   }
   r << "\nCells: ";
-  for (const auto& c : cells) r << c.set << "/" << c.relation << "/σ" << c.sigma << " " << fmt(c.seconds, 1) << " s; ";
+  for (const auto& c : cells)
+    r << c.set << "/" << c.relation << "/σ" << c.sigma << " " << fmt(c.seconds, 1) << " s; ";
   r << "\n";
   if (!plot_notes.empty()) {
     r << "\n## Plots not made\n\n";

@@ -15,18 +15,18 @@
 #include <fstream>
 #include <iostream>
 #include <optional>
-#include <sstream>
 #include <span>
+#include <sstream>
 #include <string>
 #include <string_view>
 #include <system_error>
 #include <vector>
 
-#include "afford/core/hash.hpp"
 #include "afford/action/candidates.hpp"
 #include "afford/action/grasp.hpp"
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/error.hpp"
+#include "afford/core/hash.hpp"
 #include "afford/core/pose.hpp"
 #include "afford/core/random.hpp"
 #include "afford/geometry/object_sets.hpp"
@@ -263,7 +263,8 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
         for (const auto& r : results) verdicts.emplace_back(r.outcome, r.reason);
         simulated += n;
         if (progress) {
-          const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          const double s =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
           std::fprintf(stderr, "\rsimulate: object %zu/%zu (%s) %zu/%zu grasps, %.0f grasps/s   ",
                        oi + 1, items.size(), item.name.c_str(), begin + n, grasps.size(),
                        s > 0.0 ? static_cast<double>(simulated) / s : 0.0);
@@ -275,7 +276,8 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
         try {
           write_file_atomically(cache_file, [&](std::ostream& o) {
             o << "afford-simulate-cache-1\n";
-            for (const auto& [outcome, reason] : verdicts) o << name(outcome) << ',' << reason << '\n';
+            for (const auto& [outcome, reason] : verdicts)
+              o << name(outcome) << ',' << reason << '\n';
           });
         } catch (const io_error&) {
           // An unwritable cache only costs time on the next run.
@@ -289,8 +291,8 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
       csv << item.name << ',' << name(grasps[i].gripper) << ',' << p.position.x() + 0.0 << ','
           << p.position.y() + 0.0 << ',' << p.position.z() + 0.0 << ',' << p.rotation.w() + 0.0
           << ',' << p.rotation.x() + 0.0 << ',' << p.rotation.y() + 0.0 << ','
-          << p.rotation.z() + 0.0 << ','
-          << name(verdicts[i].first) << ',' << verdicts[i].second << '\n';
+          << p.rotation.z() + 0.0 << ',' << name(verdicts[i].first) << ',' << verdicts[i].second
+          << '\n';
       ++total;
       if (usable_for_training(verdicts[i].first)) {
         ++usable;
@@ -304,12 +306,14 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
   std::filesystem::path meta = out;
   meta += ".meta.txt";
   write_file_atomically(meta, [&](std::ostream& o) {
-    o << "# afford simulate: gripper geometry and simulator parameters of " << out.filename().string()
-      << "\n" << description << "candidate_rotations=" << candidate_params.rotations
+    o << "# afford simulate: gripper geometry and simulator parameters of "
+      << out.filename().string() << "\n"
+      << description << "candidate_rotations=" << candidate_params.rotations
       << "\nSidePinch.depth=" << candidate_params.side_pinch_depth
       << "\nTop.depth=" << candidate_params.top_depth << "\nseed=" << seed << "\n";
   });
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("grasps=%zu seconds=%.3f grasps_per_second=%.1f success_rate=%.4f\n", total, seconds,
               seconds > 0.0 ? static_cast<double>(total) / seconds : 0.0,
               usable > 0 ? static_cast<double>(successes) / static_cast<double>(usable) : 0.0);

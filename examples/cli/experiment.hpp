@@ -28,17 +28,17 @@ struct CellResult {
   std::string set;
   std::string relation;
   std::size_t sigma = 0;
-  SelectionCurve curve;                 ///< voting, over every object of the set
+  SelectionCurve curve;                        ///< voting, over every object of the set
   std::vector<ObjectPredictions> predictions;  ///< per object (test fold of its split)
-  double direct_avg1 = 0.0;             ///< direct: mean over objects of their success (0 if none)
+  double direct_avg1 = 0.0;  ///< direct: mean over objects of their success (0 if none)
   double direct_avg2 = std::numeric_limits<double>::quiet_NaN();  ///< over objects with proposals
-  double direct_coverage = 0.0;         ///< objects with ≥ 1 proposal
-  std::size_t direct_proposals = 0;     ///< over all objects
-  double direct_tau = 0.0;              ///< the P a DB particle needs to propose (DirectParams)
+  double direct_coverage = 0.0;                                   ///< objects with ≥ 1 proposal
+  std::size_t direct_proposals = 0;                               ///< over all objects
+  double direct_tau = 0.0;  ///< the P a DB particle needs to propose (DirectParams)
   double direct_pooled = std::numeric_limits<double>::quiet_NaN();  ///< mean E over all proposals
-  std::size_t db_particles[2] = {0, 0}; ///< DB size per split (test fold 0, 1)
-  std::string thresholds;               ///< stage-2 thresholds of the split testing fold 1
-  double seconds = 0.0;                 ///< wall time of the cell
+  std::size_t db_particles[2] = {0, 0};  ///< DB size per split (test fold 0, 1)
+  std::string thresholds;                ///< stage-2 thresholds of the split testing fold 1
+  double seconds = 0.0;                  ///< wall time of the cell
   /// Support and probability of the DB learned on fold 0 (tested on fold 1).
   std::vector<double> supports;
   std::vector<double> probabilities;
@@ -48,8 +48,8 @@ struct CellResult {
 
 /// Options of run_cell().
 struct CellOptions {
-  bool direct = true;           ///< also run the direct proposition
-  bool keep_database = false;   ///< fill CellResult::supports/probabilities/relative_actions
+  bool direct = true;          ///< also run the direct proposition
+  bool keep_database = false;  ///< fill CellResult::supports/probabilities/relative_actions
   std::size_t max_relative_actions = 20000;  ///< cap on the Fig. 25 scatter
 };
 
@@ -72,8 +72,8 @@ std::string format_thresholds(const threshold_vector<R>& t) {
 /// Every object is predicted by the DB learned on the other fold. Objects of
 /// a fold with no training counterpart are skipped.
 template <FeatureRelation R>
-CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set,
-                    std::size_t sigma, const PipelineConfig& config, const LearnConfig& learn,
+CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set, std::size_t sigma,
+                    const PipelineConfig& config, const LearnConfig& learn,
                     const CellOptions& options = {}) {
   const auto t0 = std::chrono::steady_clock::now();
   CellResult cell;
@@ -117,8 +117,8 @@ CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set
           cell.probabilities.push_back(std::isnan(n.probability) ? 0.0 : n.probability);
         }
         const auto ps = model.db.particles();
-        const std::size_t step =
-            std::max<std::size_t>(1, ps.size() / std::max<std::size_t>(1, options.max_relative_actions));
+        const std::size_t step = std::max<std::size_t>(
+            1, ps.size() / std::max<std::size_t>(1, options.max_relative_actions));
         for (std::size_t k = 0; k < ps.size(); k += step) {
           RelativeAction a;
           a.T_relation_action = ps[k].relative_pose();
@@ -150,7 +150,8 @@ CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set
   cell.curve = selection_curve(cell.predictions);
   if (options.direct && direct_objects > 0) {
     cell.direct_avg1 = direct_sum / static_cast<double>(direct_objects);
-    cell.direct_coverage = static_cast<double>(with_proposals) / static_cast<double>(direct_objects);
+    cell.direct_coverage =
+        static_cast<double>(with_proposals) / static_cast<double>(direct_objects);
     if (with_proposals > 0) cell.direct_avg2 = direct_sum / static_cast<double>(with_proposals);
     if (pooled_n > 0) cell.direct_pooled = pooled_sum / static_cast<double>(pooled_n);
   }
@@ -193,8 +194,8 @@ inline std::string summary_rows(const CellResult& c, bool with_direct = true) {
   if (with_direct) {
     s += c.set + "," + c.relation + "," + std::to_string(c.sigma) + ",direct," +
          csv_number(c.direct_avg1) + "," + csv_number(c.direct_avg2) + "," +
-         csv_number(c.direct_tau) + "," +
-         csv_number(c.curve.random) + "," + csv_number(c.direct_coverage) + "\n";
+         csv_number(c.direct_tau) + "," + csv_number(c.curve.random) + "," +
+         csv_number(c.direct_coverage) + "\n";
   }
   return s;
 }

@@ -13,6 +13,8 @@
 /// Objects are processed in parallel, one object per thread.
 #pragma once
 
+#include <unistd.h>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -29,15 +31,14 @@
 #include <sstream>
 #include <string>
 #include <string_view>
-#include <unistd.h>
 #include <utility>
 #include <vector>
 
-#include "afford/core/hash.hpp"
 #include "afford/action/candidates.hpp"
 #include "afford/action/grasp.hpp"
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/error.hpp"
+#include "afford/core/hash.hpp"
 #include "afford/core/parallel.hpp"
 #include "afford/core/random.hpp"
 #include "afford/evaluation/curves.hpp"
@@ -92,8 +93,8 @@ class ScopedStage {
   ScopedStage& operator=(const ScopedStage&) = delete;
   ~ScopedStage() {
     if (times_ != nullptr) {
-      times_->add(stage_, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_)
-                              .count());
+      times_->add(stage_,
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count());
     }
   }
 
@@ -116,17 +117,17 @@ inline void progress(const std::string& line) {
 /// Every parameter of the perception and simulation stages. The defaults are
 /// the full reproduction's; PipelineConfig::quick() shrinks the expensive ones.
 struct PipelineConfig {
-  ode::RigOptions rig{};                 ///< the four depth sensors (Fig. 16)
-  PerceptionParams perception{};         ///< sub-features, boundaries, surflings (σ set per use)
-  std::size_t candidate_sigma = 3;       ///< σ of the surflings that carry candidates (§5.4)
-  std::size_t candidate_frames = 24;     ///< σ = 3 surflings drawn per object for candidates
-  CandidateParams candidates{};          ///< 32 rotations, template depths
-  ode::SimulatorParams simulator{};      ///< the ODE grasp simulator
-  RelationParams relations{};            ///< d_max, caps on relations per object
-  std::uint64_t seed = 1;                ///< base seed of every stream
-  unsigned threads = 0;                  ///< 0 = all cores
-  std::filesystem::path cache_dir;       ///< empty = no caching
-  StageTimes* times = nullptr;           ///< where stage wall times go (optional)
+  ode::RigOptions rig{};              ///< the four depth sensors (Fig. 16)
+  PerceptionParams perception{};      ///< sub-features, boundaries, surflings (σ set per use)
+  std::size_t candidate_sigma = 3;    ///< σ of the surflings that carry candidates (§5.4)
+  std::size_t candidate_frames = 24;  ///< σ = 3 surflings drawn per object for candidates
+  CandidateParams candidates{};       ///< 32 rotations, template depths
+  ode::SimulatorParams simulator{};   ///< the ODE grasp simulator
+  RelationParams relations{};         ///< d_max, caps on relations per object
+  std::uint64_t seed = 1;             ///< base seed of every stream
+  unsigned threads = 0;               ///< 0 = all cores
+  std::filesystem::path cache_dir;    ///< empty = no caching
+  StageTimes* times = nullptr;        ///< where stage wall times go (optional)
 
   /// The reduced configuration of `reproduce --quick`.
   static PipelineConfig quick() {
@@ -233,13 +234,13 @@ inline void write_grasp_cache(const std::filesystem::path& p,
 /// One object carried through the pipeline: its mesh, what the sensors saw,
 /// its sub-features and surflings, and its candidate grasps with outcomes.
 struct PipelineObject {
-  std::string name;      ///< unique within its set
-  std::string set;       ///< "box", "round", "open" or a user folder's name
-  std::string category;  ///< e.g. "mug" (user meshes: the file's stem)
-  int id = 0;            ///< index within its set (the key of its random streams)
-  int fold = 0;          ///< 0 or 1
-  TriangleMesh mesh;     ///< in the object frame (centred)
-  PointCloud cloud;      ///< fused cloud of the four sensors
+  std::string name;           ///< unique within its set
+  std::string set;            ///< "box", "round", "open" or a user folder's name
+  std::string category;       ///< e.g. "mug" (user meshes: the file's stem)
+  int id = 0;                 ///< index within its set (the key of its random streams)
+  int fold = 0;               ///< 0 or 1
+  TriangleMesh mesh;          ///< in the object frame (centred)
+  PointCloud cloud;           ///< fused cloud of the four sensors
   SubFeatureSet subfeatures;  ///< with boundaries detected
   std::map<std::size_t, std::vector<Surfling>> surflings;  ///< by σ
   /// Candidate grasps with simulated outcomes; grasps the simulator gave no
@@ -408,8 +409,8 @@ inline std::vector<PipelineObject> builtin_objects(ObjectSet set, std::size_t ma
 /// Prepares every object, in parallel over objects (one thread each).
 inline void prepare_objects(std::vector<PipelineObject>& objects, const PipelineConfig& config) {
   parallel_for(
-      objects.size(), [&](std::size_t i) { prepare_object(objects[i], config, 1); },
-      config.threads, 1);
+      objects.size(), [&](std::size_t i) { prepare_object(objects[i], config, 1); }, config.threads,
+      1);
 }
 
 // ------------------------------------------------------------- relations --
@@ -429,7 +430,7 @@ std::vector<R> relations_of(PipelineObject& object, std::size_t sigma,
 
 /// The CLI names of the six relation types, in the paper's order.
 inline constexpr std::array<std::string_view, 6> relation_names{"U1", "U1_bhat", "U1_beta",
-                                                               "U2", "U2_bhat", "U2_beta"};
+                                                                "U2", "U2_bhat", "U2_beta"};
 
 /// Calls fn.template operator()<R>() with the relation type named @p name.
 /// @throws afford::invalid_argument for an unknown name (listing the valid ones).
@@ -451,18 +452,18 @@ decltype(auto) with_relation(std::string_view name, Fn&& fn) {
 struct LearnConfig {
   std::size_t particles_per_object = 10000;  ///< N of Alg. 1 per training object
   double locality_radius = 0.12;             ///< r_loc (m): the action within r_loc of the relation
-  bool scott = false;                        ///< threshold policy: Scott (eq. 15–16) or Manual (eq. 14)
-  double multiplier = 2.0;                   ///< M_m or M_s (see docs/results.md)
-  double support_level = 0.0;                ///< stage-1 support filter quantile in [0, 1]
-  bool database_probability = false;         ///< voting: P_k = mean stored P instead of mean E
-  std::size_t voting_particles = 16;         ///< particles combined per candidate (Alg. 3)
-  DirectParams direct{};                     ///< direct proposition
+  bool scott = false;                 ///< threshold policy: Scott (eq. 15–16) or Manual (eq. 14)
+  double multiplier = 2.0;            ///< M_m or M_s (see docs/results.md)
+  double support_level = 0.0;         ///< stage-1 support filter quantile in [0, 1]
+  bool database_probability = false;  ///< voting: P_k = mean stored P instead of mean E
+  std::size_t voting_particles = 16;  ///< particles combined per candidate (Alg. 3)
+  DirectParams direct{};              ///< direct proposition
 
   /// A short text key of everything that changes a learned database.
   [[nodiscard]] std::string key() const {
     char buf[160];
-    std::snprintf(buf, sizeof buf, "n%zu_r%.4f_%s%.4f_s%.3f", particles_per_object,
-                  locality_radius, scott ? "scott" : "manual", multiplier, support_level);
+    std::snprintf(buf, sizeof buf, "n%zu_r%.4f_%s%.4f_s%.3f", particles_per_object, locality_radius,
+                  scott ? "scott" : "manual", multiplier, support_level);
     return buf;
   }
 };
@@ -559,7 +560,8 @@ LearnedModel<R> learn_from_particles(const std::vector<std::vector<Particle<R, G
   for (const auto& o : objects) {
     model.stage1_particles += o.size();
     if (o.size() >= 2) {
-      model.stage1_thresholds += policy_thresholds<R>(std::span<const Particle<R, Grasp>>(o), learn);
+      model.stage1_thresholds +=
+          policy_thresholds<R>(std::span<const Particle<R, Grasp>>(o), learn);
       ++with_t;
     }
   }
@@ -629,8 +631,7 @@ template <FeatureRelation R>
 class DatabaseVoter {
  public:
   DatabaseVoter(const ActionPerceptionDB<R, Grasp>& db, bool database_probability)
-      : db_(&db),
-        value_(database_probability ? QueryValue::probability : QueryValue::evaluation) {}
+      : db_(&db), value_(database_probability ? QueryValue::probability : QueryValue::evaluation) {}
   [[nodiscard]] Neighbourhood query(const Particle<R, Grasp>& q) const {
     return db_->query(q, value_);
   }
@@ -659,7 +660,8 @@ ObjectPredictions predict_object(const DatabaseVoter<R>& db, PipelineObject& obj
   vp.seed = config.seed;
   vp.object_id = object.key();
   vp.threads = threads;
-  auto pred = vote<R, Grasp>(db, std::span<const R>(rel), std::span<const Grasp>(object.grasps), vp);
+  auto pred =
+      vote<R, Grasp>(db, std::span<const R>(rel), std::span<const Grasp>(object.grasps), vp);
   ObjectPredictions o;
   o.name = object.name;
   o.predicted = predicted_probabilities(pred);
@@ -678,9 +680,9 @@ struct DirectOutcome {
 
 /// §4.3.1 on one object: propose grasps from the model, simulate them (cached).
 template <FeatureRelation R>
-DirectOutcome direct_object(const LearnedModel<R>& model, PipelineObject& object,
-                            std::size_t sigma, const PipelineConfig& config,
-                            const LearnConfig& learn, unsigned threads) {
+DirectOutcome direct_object(const LearnedModel<R>& model, PipelineObject& object, std::size_t sigma,
+                            const PipelineConfig& config, const LearnConfig& learn,
+                            unsigned threads) {
   const std::vector<R> rel = relations_of<R>(object, sigma, config);
   std::vector<ProposedAction> proposals;
   {

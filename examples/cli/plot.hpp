@@ -62,8 +62,7 @@ inline const GnuplotProbe& gnuplot_probe() {
   static const GnuplotProbe probe = [] {
     GnuplotProbe p;
     p.available = std::system("gnuplot --version >/dev/null 2>&1") == 0;
-    if (p.available &&
-        std::system("gnuplot -e 'set terminal pngcairo' >/dev/null 2>&1") == 0) {
+    if (p.available && std::system("gnuplot -e 'set terminal pngcairo' >/dev/null 2>&1") == 0) {
       p.terminal = "pngcairo";
     }
     return p;
@@ -122,8 +121,8 @@ inline bool gnuplot_available() { return detail::gnuplot_probe().available; }
 
 /// One curve of a voting plot: a CSV written by afford::write_curve_csv.
 struct CurveSeries {
-  std::string label;              ///< legend text, e.g. "U2 σ=5"
-  std::filesystem::path csv;      ///< tau,avg1,avg2,random,coverage,…
+  std::string label;          ///< legend text, e.g. "U2 σ=5"
+  std::filesystem::path csv;  ///< tau,avg1,avg2,random,coverage,…
 };
 
 /// Plots selection-threshold curves as in Figs. 22–24: per series Avg-1
@@ -205,8 +204,8 @@ inline PlotResult plot_support_sweep(const std::filesystem::path& png, const std
     char label[32];
     std::snprintf(label, sizeof label, "%.1f", levels[i]);
     s << (i ? ", " : "") << f << " every ::1 using 3:(abs($1-" << levels[i] << ")<1e-9 ? $"
-      << column << " : NaN) with lines lw 2 lc palette frac " << levels[i] << " title '"
-      << label << "'";
+      << column << " : NaN) with lines lw 2 lc palette frac " << levels[i] << " title '" << label
+      << "'";
   }
   if (levels.empty()) s << "NaN notitle";
   s << ", " << f << " every ::1 using 3:(abs($1-" << (levels.empty() ? 0.0 : levels.front())

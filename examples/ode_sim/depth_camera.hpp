@@ -234,8 +234,10 @@ struct RigOptions {
   double elevation = 0.436;      ///< rad (25°) above the horizontal, side cameras
   double azimuth = 0.0;          ///< rad, azimuth of the first side camera
   double noise_sigma = 0.0;      ///< m
-  PinholeIntrinsics intrinsics = PinholeIntrinsics::from_fov(320, 240, 57.0 * 3.14159265358979 / 180);
-  Eigen::Vector3d target = Eigen::Vector3d::Zero();  ///< where all cameras look (the object's centre)
+  PinholeIntrinsics intrinsics =
+      PinholeIntrinsics::from_fov(320, 240, 57.0 * 3.14159265358979 / 180);
+  Eigen::Vector3d target =
+      Eigen::Vector3d::Zero();  ///< where all cameras look (the object's centre)
 };
 
 /// The paper's four-sensor rig (Fig. 16): cameras 0–2 around the target at
@@ -267,8 +269,8 @@ inline DepthCameraRig make_fig16_rig(const RigOptions& opt = {}) {
 
 /// Colour of sensor @p id in pictures and PLY files (red, green, blue, orange, ...).
 inline Rgb sensor_colour(std::size_t id) {
-  static constexpr Rgb palette[] = {{230, 60, 50}, {60, 180, 75}, {60, 110, 230}, {245, 160, 30},
-                                    {150, 60, 200}, {70, 200, 200}};
+  static constexpr Rgb palette[] = {{230, 60, 50},  {60, 180, 75},  {60, 110, 230},
+                                    {245, 160, 30}, {150, 60, 200}, {70, 200, 200}};
   return palette[id % (sizeof(palette) / sizeof(palette[0]))];
 }
 
@@ -291,7 +293,8 @@ inline void write_sensed_ply(const std::filesystem::path& path, const PointCloud
     if (cloud.has_sensor_ids()) out << "property ushort sensor\n";
     out << "end_header\n";
     for (std::size_t i = 0; i < cloud.size(); ++i) {
-      for (int k = 0; k < 3; ++k) afford::detail::put_le(out, static_cast<float>(cloud.points[i][k]));
+      for (int k = 0; k < 3; ++k)
+        afford::detail::put_le(out, static_cast<float>(cloud.points[i][k]));
       const Rgb c = cloud.has_sensor_ids() ? sensor_colour(cloud.sensor_ids[i]) : Rgb{};
       afford::detail::put_le(out, c.r);
       afford::detail::put_le(out, c.g);

@@ -87,27 +87,28 @@ struct SimulatorParams {
   double shell_thickness = 0.003;  ///< m; an open (non-closed) mesh weighs density · area · this
   double friction = 0.8;           ///< Coulomb μ between fingers/palm and object (pyramid approx.)
   double closing_speed = 0.4;      ///< m/s of each finger while closing
-  double gravity_reference = 9.81; ///< m/s², only to scale the pull force (no gravity acts)
-  double pull_factor = 1.5;        ///< pull force = pull_factor · m · g
-  double pull_duration = 0.035;    ///< s per pull direction (6 directions)
-  double time_step = 0.005;        ///< s, one dynamics step
-  Solver solver = Solver::step;    ///< see Solver (deterministic in parallel: step)
-  int solver_iterations = 12;      ///< QuickStep SOR iterations (Solver::quick_step only)
-  double erp = 0.2;                ///< world and contact error reduction parameter
-  double cfm = 1e-5;               ///< world (joint) constraint force mixing
-  double contact_erp = 0.2;        ///< contact error reduction (soft contacts)
-  double contact_cfm = 1e-3;       ///< contact constraint force mixing: ≈ 0.3 mm per 15 N
+  double gravity_reference = 9.81;       ///< m/s², only to scale the pull force (no gravity acts)
+  double pull_factor = 1.5;              ///< pull force = pull_factor · m · g
+  double pull_duration = 0.035;          ///< s per pull direction (6 directions)
+  double time_step = 0.005;              ///< s, one dynamics step
+  Solver solver = Solver::step;          ///< see Solver (deterministic in parallel: step)
+  int solver_iterations = 12;            ///< QuickStep SOR iterations (Solver::quick_step only)
+  double erp = 0.2;                      ///< world and contact error reduction parameter
+  double cfm = 1e-5;                     ///< world (joint) constraint force mixing
+  double contact_erp = 0.2;              ///< contact error reduction (soft contacts)
+  double contact_cfm = 1e-3;             ///< contact constraint force mixing: ≈ 0.3 mm per 15 N
   double max_correcting_velocity = 0.2;  ///< m/s, dWorldSetContactMaxCorrectingVel
-  double surface_layer = 0.0005;   ///< m, allowed penetration depth (stable resting contacts)
-  int max_contacts = 4;            ///< contact points per finger/palm–object pair per step
-  double close_time_limit = 0.4;   ///< s, closing gives up after this
-  double stall_speed = 0.02;       ///< m/s, mean finger (and object) speed over the window below which closing has stalled
-  int stall_steps = 5;             ///< the stall window, in steps (< 64)
+  double surface_layer = 0.0005;         ///< m, allowed penetration depth (stable resting contacts)
+  int max_contacts = 4;                  ///< contact points per finger/palm–object pair per step
+  double close_time_limit = 0.4;         ///< s, closing gives up after this
+  double stall_speed =
+      0.02;  ///< m/s, mean finger (and object) speed over the window below which closing has stalled
+  int stall_steps = 5;                    ///< the stall window, in steps (< 64)
   double slip_distance_tolerance = 0.01;  ///< m, object displacement in the hand allowed
   double slip_angle_tolerance = 20.0 * std::numbers::pi / 180.0;  ///< rad, rotation allowed
-  int lost_contact_steps = 3;      ///< consecutive steps without contact that count as dropped
+  int lost_contact_steps = 3;          ///< consecutive steps without contact that count as dropped
   double precheck_tolerance = 0.0005;  ///< m, start penetration tolerated as touching
-  double max_speed = 20.0;         ///< m/s (or rad/s); faster means the simulation exploded
+  double max_speed = 20.0;             ///< m/s (or rad/s); faster means the simulation exploded
   /// Force limit of finger 0's mirror drive, as a multiple of max_finger_force
   /// (finger 0 follows finger 1 symmetrically; see the closing step).
   double mirror_force_factor = 3.0;
@@ -146,13 +147,14 @@ struct SimulatorParams {
       throw invalid_argument("SimulatorParams: field 'friction' must be >= 0 and finite");
     }
     if (!(surface_layer >= 0.0) || !(precheck_tolerance >= 0.0)) {
-      throw invalid_argument("SimulatorParams: 'surface_layer' and 'precheck_tolerance' must be >= 0");
+      throw invalid_argument(
+          "SimulatorParams: 'surface_layer' and 'precheck_tolerance' must be >= 0");
     }
     if (solver_iterations < 1 || max_contacts < 1 || max_contacts > 64 || stall_steps < 1 ||
-        stall_steps >= 64 ||
-        lost_contact_steps < 1) {
-      throw invalid_argument("SimulatorParams: solver_iterations, max_contacts (<= 64), "
-                             "stall_steps and lost_contact_steps must be >= 1");
+        stall_steps >= 64 || lost_contact_steps < 1) {
+      throw invalid_argument(
+          "SimulatorParams: solver_iterations, max_contacts (<= 64), "
+          "stall_steps and lost_contact_steps must be >= 1");
     }
     if (erp > 1.0) throw invalid_argument("SimulatorParams: field 'erp' must be <= 1");
   }
@@ -218,9 +220,9 @@ inline std::string describe(const SimulatorParams& p) {
 
 /// Mass properties of a solid (or shell) object.
 struct MassProperties {
-  double mass = 0.0;                                     ///< kg
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();    ///< centre of mass, mesh frame
-  Eigen::Matrix3d inertia = Eigen::Matrix3d::Identity(); ///< kg·m² about the centroid, mesh axes
+  double mass = 0.0;                                      ///< kg
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();     ///< centre of mass, mesh frame
+  Eigen::Matrix3d inertia = Eigen::Matrix3d::Identity();  ///< kg·m² about the centroid, mesh axes
   bool solid = true;  ///< false: shell approximation of an open mesh
 };
 
@@ -244,8 +246,8 @@ inline MassProperties compute_mass_properties(const TriangleMesh& mesh, double d
     volume += det / 6.0;
     first += det / 24.0 * (a + b + c);
     const Eigen::Vector3d s = a + b + c;
-    second += det / 120.0 * (a * a.transpose() + b * b.transpose() + c * c.transpose() +
-                             s * s.transpose());
+    second += det / 120.0 *
+              (a * a.transpose() + b * b.transpose() + c * c.transpose() + s * s.transpose());
   }
   const double area = mesh.area();
   if (closed && volume > 1e-12) {
@@ -279,12 +281,12 @@ namespace detail {
 
 /// The immutable, shareable part of a prepared object.
 struct ObjectData {
-  std::vector<double> vertices;      ///< x,y,z per vertex, centred on the centroid (ODE layout)
-  std::vector<dTriIndex> indices;    ///< 3 per face
-  TriangleMesh centred;              ///< the same mesh, for the inside test
-  MassProperties mass;               ///< centroid in the caller's (world) frame
-  bool closed = false;               ///< closed mesh: inside test valid
-  Eigen::AlignedBox3d box;           ///< bounds of `centred`
+  std::vector<double> vertices;    ///< x,y,z per vertex, centred on the centroid (ODE layout)
+  std::vector<dTriIndex> indices;  ///< 3 per face
+  TriangleMesh centred;            ///< the same mesh, for the inside test
+  MassProperties mass;             ///< centroid in the caller's (world) frame
+  bool closed = false;             ///< closed mesh: inside test valid
+  Eigen::AlignedBox3d box;         ///< bounds of `centred`
 };
 
 /// Ray-parity inside test (valid for closed meshes): counts crossings of the
@@ -627,8 +629,9 @@ class OdeGraspSimulator {
     const Eigen::Matrix3d& R = grasp.T_world_gripper.linear();
     if (!((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-6) ||
         !(R.determinant() > 0.0)) {
-      throw invalid_argument("OdeGraspSimulator::evaluate: the grasp pose's rotation is not a "
-                             "proper orthonormal matrix");
+      throw invalid_argument(
+          "OdeGraspSimulator::evaluate: the grasp pose's rotation is not a "
+          "proper orthonormal matrix");
     }
     // Hand geometry in the gripper frame.
     const Eigen::Vector3d palm_centre(0.0, 0.0, -g.finger_length - 0.5 * g.palm_thickness);
@@ -709,9 +712,9 @@ class OdeGraspSimulator {
       // symmetric one-motor gripper: the common mode is rigid, the squeeze
       // is limited to max_finger_force (two independent force-limited
       // fingers would let any pull along x carry the object away).
-      dJointSetSliderParam(slider_[i], dParamFMax,
-                           i == 1 ? g.max_finger_force
-                                  : params_.mirror_force_factor * g.max_finger_force);
+      dJointSetSliderParam(
+          slider_[i], dParamFMax,
+          i == 1 ? g.max_finger_force : params_.mirror_force_factor * g.max_finger_force);
     }
 
     // 3. Closing.
@@ -736,8 +739,7 @@ class OdeGraspSimulator {
       // (a window, because contact resolution jitters step to step).
       const std::size_t slot = k % history_.size();
       const Eigen::Vector3d now(dJointGetSliderPosition(slider_[0]),
-                                dJointGetSliderPosition(slider_[1]),
-                                position(object_body_).norm());
+                                dJointGetSliderPosition(slider_[1]), position(object_body_).norm());
       const std::size_t window = static_cast<std::size_t>(params_.stall_steps);
       if (k >= window) {
         const Eigen::Vector3d then = history_[(k - window) % history_.size()];
@@ -781,9 +783,9 @@ class OdeGraspSimulator {
         slip_d = std::max(slip_d, (position(object_body_) - p_ref).norm());
         slip_a = std::max(slip_a, orientation(object_body_).angularDistance(q_ref));
         if (slip_d > params_.slip_distance_tolerance || slip_a > params_.slip_angle_tolerance) {
-          GraspResult r = make_result(GraspOutcome::slipped,
-                                      slip_d > params_.slip_distance_tolerance ? "slip_distance"
-                                                                               : "slip_angle");
+          GraspResult r = make_result(
+              GraspOutcome::slipped,
+              slip_d > params_.slip_distance_tolerance ? "slip_distance" : "slip_angle");
           r.slip_distance = slip_d;
           r.slip_angle = slip_a;
           return finish(r, s);

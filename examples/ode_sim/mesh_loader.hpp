@@ -75,14 +75,15 @@ namespace afford::ode {
 
 /// Limits and behaviour of load_mesh().
 struct MeshLoadOptions {
-  double scale = 1.0;                                 ///< multiplies every coordinate (mm → m: 0.001)
-  std::uintmax_t max_file_bytes = 1ULL << 30;         ///< 1 GiB
-  std::size_t max_vertices = 20'000'000;              ///< after import
-  std::size_t max_faces = 40'000'000;                 ///< after import
-  double max_coordinate = 1000.0;                     ///< m, after scaling
-  bool isolate = true;                                ///< import in a forked child (see @file)
-  double timeout_seconds = 60.0;                      ///< wall clock, isolated import only
-  std::uint64_t memory_limit_bytes = 4ULL << 30;      ///< address space for the child, above the parent's
+  double scale = 1.0;                          ///< multiplies every coordinate (mm → m: 0.001)
+  std::uintmax_t max_file_bytes = 1ULL << 30;  ///< 1 GiB
+  std::size_t max_vertices = 20'000'000;       ///< after import
+  std::size_t max_faces = 40'000'000;          ///< after import
+  double max_coordinate = 1000.0;              ///< m, after scaling
+  bool isolate = true;                         ///< import in a forked child (see @file)
+  double timeout_seconds = 60.0;               ///< wall clock, isolated import only
+  std::uint64_t memory_limit_bytes = 4ULL
+                                     << 30;  ///< address space for the child, above the parent's
 };
 
 namespace detail::mesh_loader {
@@ -135,7 +136,8 @@ inline void check_off(const std::filesystem::path& path, std::uintmax_t size,
   if (toks.empty() || lower(toks[0]).find("off") == std::string::npos) {
     fail(path, "not an OFF file (no OFF header)");
   }
-  if (lower(toks[0]).find("binary") != std::string::npos || (toks.size() > 1 && lower(toks[1]) == "binary")) {
+  if (lower(toks[0]).find("binary") != std::string::npos ||
+      (toks.size() > 1 && lower(toks[1]) == "binary")) {
     fail(path, "binary OFF is not supported");
   }
   std::uint64_t nv = 0, nf = 0;
@@ -144,13 +146,12 @@ inline void check_off(const std::filesystem::path& path, std::uintmax_t size,
   }
   if (nv == 0 || nf == 0) fail(path, "OFF file declares no vertices or no faces");
   if (nv > opt.max_vertices || nf > opt.max_faces) {
-    fail(path, "OFF header declares " + std::to_string(nv) + " vertices and " +
-                   std::to_string(nf) + " faces, more than the limit");
+    fail(path, "OFF header declares " + std::to_string(nv) + " vertices and " + std::to_string(nf) +
+                   " faces, more than the limit");
   }
   if (nv * 6 + nf * 8 > size) {
-    fail(path, "OFF header declares " + std::to_string(nv) + " vertices and " +
-                   std::to_string(nf) + " faces, more than the file's " + std::to_string(size) +
-                   " bytes can hold");
+    fail(path, "OFF header declares " + std::to_string(nv) + " vertices and " + std::to_string(nf) +
+                   " faces, more than the file's " + std::to_string(size) + " bytes can hold");
   }
 }
 
@@ -196,7 +197,8 @@ inline void check_ply(const std::filesystem::path& path, std::uintmax_t size,
       close_element();
       std::string name, n;
       ls >> name >> n;
-      if (!parse_count(n, count)) fail(path, "PLY element '" + name + "' has a bad count '" + n + "'");
+      if (!parse_count(n, count))
+        fail(path, "PLY element '" + name + "' has a bad count '" + n + "'");
       in_element = true;
       record_min = 0;
       if (name == "vertex") {
@@ -225,8 +227,9 @@ inline void check_ply(const std::filesystem::path& path, std::uintmax_t size,
     if (body != std::string::npos && body + 1 < h.size()) {
       const char first = h[body + 1];
       if (first == ' ' || (first >= '\t' && first <= '\r')) {
-        fail(path, "binary PLY whose data starts with a whitespace byte, which assimp 5.2 "
-                   "misreads; convert it to ASCII PLY, OBJ or STL");
+        fail(path,
+             "binary PLY whose data starts with a whitespace byte, which assimp 5.2 "
+             "misreads; convert it to ASCII PLY, OBJ or STL");
       }
     }
   }
@@ -238,8 +241,8 @@ inline void check_ply(const std::filesystem::path& path, std::uintmax_t size,
   }
   if (total_min > size) {
     fail(path, "PLY header declares " + std::to_string(vertices) + " vertices and " +
-                   std::to_string(faces) + " faces, more than the file's " +
-                   std::to_string(size) + " bytes can hold");
+                   std::to_string(faces) + " faces, more than the file's " + std::to_string(size) +
+                   " bytes can hold");
   }
 }
 
@@ -250,14 +253,15 @@ inline void check_stl(const std::filesystem::path& path, std::uintmax_t size,
   const std::string h = head(path, 1024);
   const std::string lh = lower(h);
   const bool ascii = lh.find("solid") != std::string::npos &&
-                     (lh.find("facet") != std::string::npos || lh.find("endsolid") != std::string::npos ||
-                      size < 84);
+                     (lh.find("facet") != std::string::npos ||
+                      lh.find("endsolid") != std::string::npos || size < 84);
   if (ascii) return;
   if (size < 84) fail(path, "binary STL shorter than its 84-byte header");
   std::uint32_t n = 0;
   std::memcpy(&n, h.data() + 80, 4);
   if (n == 0) fail(path, "binary STL declares no triangles");
-  if (n > opt.max_faces) fail(path, "binary STL declares " + std::to_string(n) + " triangles, more than the limit");
+  if (n > opt.max_faces)
+    fail(path, "binary STL declares " + std::to_string(n) + " triangles, more than the limit");
   if (84 + 50ULL * n > size) {
     fail(path, "binary STL declares " + std::to_string(n) + " triangles, more than the file's " +
                    std::to_string(size) + " bytes can hold");
@@ -266,9 +270,9 @@ inline void check_stl(const std::filesystem::path& path, std::uintmax_t size,
 
 /// The raw result of an import: triangles (vertex triplets) and any error.
 struct Imported {
-  std::vector<double> vertices;         ///< 3 per vertex
-  std::vector<std::uint32_t> faces;     ///< 3 per triangle
-  std::string error;                    ///< non-empty when the import failed
+  std::vector<double> vertices;      ///< 3 per vertex
+  std::vector<std::uint32_t> faces;  ///< 3 per triangle
+  std::string error;                 ///< non-empty when the import failed
 };
 
 /// Runs assimp in this process. Never throws: errors go in Imported::error.
@@ -276,7 +280,8 @@ inline Imported import_in_process(const std::filesystem::path& path) noexcept {
   Imported out;
   try {
     Assimp::Importer importer;
-    importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+    importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                                aiPrimitiveType_POINT | aiPrimitiveType_LINE);
     const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
                            aiProcess_SortByPType | aiProcess_PreTransformVertices |
                            aiProcess_ValidateDataStructure;
@@ -392,8 +397,9 @@ inline Imported import_isolated(const std::filesystem::path& path, const MeshLoa
   // Parent: read everything before the deadline, then reap the child.
   ::close(fds[1]);
   std::string buf;
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::milliseconds(static_cast<long long>(opt.timeout_seconds * 1000));
+  const auto deadline =
+      std::chrono::steady_clock::now() +
+      std::chrono::milliseconds(static_cast<long long>(opt.timeout_seconds * 1000));
   bool timed_out = false;
   char chunk[1 << 16];
   for (;;) {
@@ -493,7 +499,8 @@ inline TriangleMesh load_mesh(const std::filesystem::path& path, const MeshLoadO
   } else if (ext != ".obj") {
     ml::fail(path, "unsupported mesh format '" + ext + "' (expected .obj, .stl, .ply or .off)");
   }
-  const ml::Imported imp = opt.isolate ? ml::import_isolated(path, opt) : ml::import_in_process(path);
+  const ml::Imported imp =
+      opt.isolate ? ml::import_isolated(path, opt) : ml::import_in_process(path);
   if (!imp.error.empty()) ml::fail(path, imp.error);
   const std::size_t nv = imp.vertices.size() / 3;
   if (nv == 0 || imp.faces.empty()) ml::fail(path, "contains no triangles");
@@ -520,21 +527,25 @@ inline TriangleMesh load_mesh(const std::filesystem::path& path, const MeshLoadO
   seen.reserve(nv);
   for (std::size_t i = 0; i < nv; ++i) {
     Eigen::Vector3d v(imp.vertices[3 * i], imp.vertices[3 * i + 1], imp.vertices[3 * i + 2]);
-    if (!v.allFinite()) ml::fail(path, "vertex " + std::to_string(i) + " is not finite (NaN or infinity)");
+    if (!v.allFinite())
+      ml::fail(path, "vertex " + std::to_string(i) + " is not finite (NaN or infinity)");
     v *= opt.scale;
     if (v.cwiseAbs().maxCoeff() > opt.max_coordinate) {
-      ml::fail(path, "vertex " + std::to_string(i) + " lies " + std::to_string(v.cwiseAbs().maxCoeff()) +
+      ml::fail(path, "vertex " + std::to_string(i) + " lies " +
+                         std::to_string(v.cwiseAbs().maxCoeff()) +
                          " m from the origin after scaling, beyond the limit of " +
                          std::to_string(opt.max_coordinate) + " m (wrong units? try --scale)");
     }
-    const auto [it, inserted] = seen.try_emplace(v, static_cast<std::uint32_t>(mesh.vertices.size()));
+    const auto [it, inserted] =
+        seen.try_emplace(v, static_cast<std::uint32_t>(mesh.vertices.size()));
     if (inserted) mesh.vertices.push_back(v);
     remap[i] = it->second;
   }
   for (std::size_t f = 0; f + 2 < imp.faces.size(); f += 3) {
     std::array<std::uint32_t, 3> t{};
     for (std::size_t k = 0; k < 3; ++k) {
-      if (imp.faces[f + k] >= nv) ml::fail(path, "face " + std::to_string(f / 3) + " has a vertex index out of range");
+      if (imp.faces[f + k] >= nv)
+        ml::fail(path, "face " + std::to_string(f / 3) + " has a vertex index out of range");
       t[k] = remap[imp.faces[f + k]];
     }
     if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) continue;  // collapsed by joining

@@ -33,7 +33,8 @@ struct Image {
   std::vector<Rgb> pixels;
   Image() = default;
   Image(int w, int h, Rgb background = {255, 255, 255})
-      : width(w), height(h),
+      : width(w),
+        height(h),
         pixels(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), background) {}
   Rgb& at(int x, int y) {
     return pixels[static_cast<std::size_t>(y) * static_cast<std::size_t>(width) +
@@ -51,7 +52,8 @@ inline std::uint32_t crc32(const std::uint8_t* data, std::size_t n, std::uint32_
   return ~crc;
 }
 inline void put_be32(std::vector<std::uint8_t>& v, std::uint32_t x) {
-  for (int s = 24; s >= 0; s -= 8) v.push_back(static_cast<std::uint8_t>(x >> static_cast<unsigned>(s)));
+  for (int s = 24; s >= 0; s -= 8)
+    v.push_back(static_cast<std::uint8_t>(x >> static_cast<unsigned>(s)));
 }
 inline void chunk(std::ostream& out, const char* type, const std::vector<std::uint8_t>& data) {
   std::vector<std::uint8_t> buf;
@@ -160,10 +162,12 @@ inline Image render_mesh(const TriangleMesh& mesh, double azimuth = 0.6, double 
     const Eigen::Vector3d c = view.project(mesh.vertices[t[2]]);
     const Eigen::Vector3d n = mesh.face_normal(f);
     const bool front = n.dot(view.forward) < 0.0;
-    const double shade = 0.25 + 0.45 * std::abs(n.dot(view.forward)) + 0.3 * std::max(0.0, n.dot(key));
-    const Rgb shaded{static_cast<std::uint8_t>(std::min(255.0, colour.r * shade * (front ? 1.0 : 0.6))),
-                     static_cast<std::uint8_t>(std::min(255.0, colour.g * shade * (front ? 1.0 : 0.6))),
-                     static_cast<std::uint8_t>(std::min(255.0, colour.b * shade * (front ? 1.0 : 0.6)))};
+    const double shade =
+        0.25 + 0.45 * std::abs(n.dot(view.forward)) + 0.3 * std::max(0.0, n.dot(key));
+    const Rgb shaded{
+        static_cast<std::uint8_t>(std::min(255.0, colour.r * shade * (front ? 1.0 : 0.6))),
+        static_cast<std::uint8_t>(std::min(255.0, colour.g * shade * (front ? 1.0 : 0.6))),
+        static_cast<std::uint8_t>(std::min(255.0, colour.b * shade * (front ? 1.0 : 0.6)))};
     const double area = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
     if (std::abs(area) < 1e-12) continue;
     const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
@@ -193,7 +197,8 @@ inline Image render_mesh(const TriangleMesh& mesh, double azimuth = 0.6, double 
   for (std::size_t i = 0; i < img.pixels.size(); ++i) {
     if (!std::isfinite(zbuf[i])) continue;
     const double k = 1.0 - 0.45 * (zbuf[i] - zmin) / span;
-    img.pixels[i] = {static_cast<std::uint8_t>(base[i].r * k), static_cast<std::uint8_t>(base[i].g * k),
+    img.pixels[i] = {static_cast<std::uint8_t>(base[i].r * k),
+                     static_cast<std::uint8_t>(base[i].g * k),
                      static_cast<std::uint8_t>(base[i].b * k)};
   }
   return img;
@@ -258,8 +263,9 @@ inline Image tile(const std::vector<Image>& images) {
   for (const auto& im : images) {
     for (int y = 0; y < im.height; ++y) {
       for (int x = 0; x < im.width; ++x) {
-        out.at(x0 + x, y) = im.pixels[static_cast<std::size_t>(y) * static_cast<std::size_t>(im.width) +
-                                      static_cast<std::size_t>(x)];
+        out.at(x0 + x, y) =
+            im.pixels[static_cast<std::size_t>(y) * static_cast<std::size_t>(im.width) +
+                      static_cast<std::size_t>(x)];
       }
     }
     x0 += im.width;

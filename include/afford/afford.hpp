@@ -4,8 +4,9 @@
 /// (examples/ode_sim), which need ODE and are included on their own.
 #pragma once
 
-#include "afford/version.hpp"
-
+#include "afford/action/candidates.hpp"
+#include "afford/action/grasp.hpp"
+#include "afford/action/gripper.hpp"
 #include "afford/core/angles.hpp"
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/concepts.hpp"
@@ -15,7 +16,11 @@
 #include "afford/core/pose.hpp"
 #include "afford/core/random.hpp"
 #include "afford/core/rotation.hpp"
-
+#include "afford/evaluation/curves.hpp"
+#include "afford/evaluation/folds.hpp"
+#include "afford/evaluation/histogram.hpp"
+#include "afford/evaluation/relative_action_map.hpp"
+#include "afford/evaluation/support_sweep.hpp"
 #include "afford/geometry/bvh.hpp"
 #include "afford/geometry/io.hpp"
 #include "afford/geometry/kdtree.hpp"
@@ -25,19 +30,6 @@
 #include "afford/geometry/sampling.hpp"
 #include "afford/geometry/shapes.hpp"
 #include "afford/geometry/triangle_mesh.hpp"
-
-#include "afford/perception/boundary.hpp"
-#include "afford/perception/features_csv.hpp"
-#include "afford/perception/pair_sampling.hpp"
-#include "afford/perception/relations.hpp"
-#include "afford/perception/subfeatures.hpp"
-#include "afford/perception/surflings.hpp"
-#include "afford/perception/visualise.hpp"
-
-#include "afford/action/candidates.hpp"
-#include "afford/action/grasp.hpp"
-#include "afford/action/gripper.hpp"
-
 #include "afford/learning/combine.hpp"
 #include "afford/learning/database.hpp"
 #include "afford/learning/metric.hpp"
@@ -46,15 +38,15 @@
 #include "afford/learning/particle_csv.hpp"
 #include "afford/learning/thresholds.hpp"
 #include "afford/learning/two_stage.hpp"
-
+#include "afford/perception/boundary.hpp"
+#include "afford/perception/features_csv.hpp"
+#include "afford/perception/pair_sampling.hpp"
+#include "afford/perception/relations.hpp"
+#include "afford/perception/subfeatures.hpp"
+#include "afford/perception/surflings.hpp"
+#include "afford/perception/visualise.hpp"
 #include "afford/prediction/direct.hpp"
 #include "afford/prediction/voting.hpp"
-
-#include "afford/evaluation/curves.hpp"
-#include "afford/evaluation/folds.hpp"
-#include "afford/evaluation/histogram.hpp"
-#include "afford/evaluation/relative_action_map.hpp"
-#include "afford/evaluation/support_sweep.hpp"
-
 #include "afford/simulation/depth_sensor.hpp"
 #include "afford/simulation/grasp_simulator.hpp"
+#include "afford/version.hpp"

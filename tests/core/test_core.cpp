@@ -26,7 +26,7 @@ using Catch::Detail::Approx;
 
 TEST_CASE("wrap_angle maps into (-pi, pi]", "[core][angles]") {
   CHECK(afford::wrap_angle(0.0) == 0.0);
-  CHECK(afford::wrap_angle(afford::pi) == afford::pi);     // +pi stays +pi
+  CHECK(afford::wrap_angle(afford::pi) == afford::pi);           // +pi stays +pi
   CHECK(afford::wrap_angle(-afford::pi) == Approx(afford::pi));  // -pi maps to +pi
   CHECK(afford::wrap_angle(-afford::pi) > 0.0);
   CHECK(afford::wrap_angle(3.0 * afford::pi) == Approx(afford::pi));
@@ -136,13 +136,13 @@ TEST_CASE("frame_from_normal_and_direction", "[core][pose]") {
     }
   }
   SECTION("zero or NaN normal is rejected with a message") {
-    CHECK_THROWS_AS(afford::frame_from_normal_and_direction(Eigen::Vector3d::Zero(),
-                                                            Eigen::Vector3d::UnitX()),
-                    afford::invalid_argument);
+    CHECK_THROWS_AS(
+        afford::frame_from_normal_and_direction(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX()),
+        afford::invalid_argument);
     const double nan = std::numeric_limits<double>::quiet_NaN();
-    CHECK_THROWS_WITH(
-        afford::frame_from_normal_and_direction(Eigen::Vector3d(nan, 0, 1), Eigen::Vector3d::UnitX()),
-        Catch::Contains("normal"));
+    CHECK_THROWS_WITH(afford::frame_from_normal_and_direction(Eigen::Vector3d(nan, 0, 1),
+                                                              Eigen::Vector3d::UnitX()),
+                      Catch::Contains("normal"));
   }
 }
 
@@ -205,7 +205,8 @@ TEST_CASE("random streams are deterministic and independent", "[core][random]") 
 TEST_CASE("parallel_for covers every index once and propagates exceptions", "[core][parallel]") {
   for (unsigned threads : {1U, 2U, 3U, 8U}) {
     std::vector<int> hits(1000, 0);
-    afford::parallel_for(hits.size(), [&](std::size_t i) { hits[i] += 1; }, threads, 7);
+    afford::parallel_for(
+        hits.size(), [&](std::size_t i) { hits[i] += 1; }, threads, 7);
     for (const int h : hits) REQUIRE(h == 1);
   }
   afford::parallel_for(0, [](std::size_t) { FAIL("called for n = 0"); });
@@ -243,12 +244,11 @@ TEST_CASE("write_file_atomically replaces or leaves the target intact", "[core][
     in >> s;
     CHECK(s == "first");
   }
-  CHECK_THROWS_AS(afford::write_file_atomically(
-                      target,
-                      [](std::ostream& o) {
-                        o << "partial";
-                        throw afford::io_error("interrupted");
-                      }),
+  CHECK_THROWS_AS(afford::write_file_atomically(target,
+                                                [](std::ostream& o) {
+                                                  o << "partial";
+                                                  throw afford::io_error("interrupted");
+                                                }),
                   afford::io_error);
   {
     std::ifstream in(target);
@@ -270,7 +270,8 @@ struct GoodRelation {
   static constexpr std::string_view name = "good";
   static constexpr bool has_boundary = false;
   static constexpr bool has_boundary_direction = false;
-  static constexpr std::array<afford::ParameterKind, 1> parameter_kinds{afford::ParameterKind::length};
+  static constexpr std::array<afford::ParameterKind, 1> parameter_kinds{
+      afford::ParameterKind::length};
   static constexpr std::array<std::string_view, 1> parameter_names{"d1"};
   Eigen::Isometry3d T_world_relation = Eigen::Isometry3d::Identity();
   Eigen::Matrix<double, 1, 1> parameters = Eigen::Matrix<double, 1, 1>::Zero();

@@ -17,7 +17,7 @@ struct Tiny {
   std::vector<afford::cli::PipelineObject> objects;
 
   Tiny() {
-    config.candidate_frames = 4;       // 4 frames × 2 templates × 32 rotations per object
+    config.candidate_frames = 4;  // 4 frames × 2 templates × 32 rotations per object
     config.relations.max_pairs = 500;
     config.threads = 2;
     learn.particles_per_object = 3000;

@@ -176,10 +176,10 @@ TEST_CASE("support x probability histogram counts every particle once", "[evalua
   for (const auto c : h.counts) sum += c;
   CHECK(sum == 6);
   CHECK(h.support_edges.back() == Approx(10.0));
-  CHECK(h.count(0, 0) == 1);   // s 1, P 0
-  CHECK(h.count(0, 3) == 1);   // s 1, P 1 (closed last bin)
-  CHECK(h.count(1, 2) == 1);   // s 2 → [2, 4), P 0.5 → [0.5, 0.75)
-  CHECK(h.count(4, 2) == 2);   // s 10 (last bin), P 0.5 and 0.52
+  CHECK(h.count(0, 0) == 1);  // s 1, P 0
+  CHECK(h.count(0, 3) == 1);  // s 1, P 1 (closed last bin)
+  CHECK(h.count(1, 2) == 1);  // s 2 → [2, 4), P 0.5 → [0.5, 0.75)
+  CHECK(h.count(4, 2) == 2);  // s 10 (last bin), P 0.5 and 0.52
   CHECK(h.count(4, 3) == 1);
   CHECK(h.log10_count(4, 2) == Approx(std::log10(2.0)));
   CHECK(std::isnan(h.log10_count(2, 2)));

@@ -44,7 +44,9 @@ void fix_checksum(std::string& s) {
 void patch(std::string& s, const std::uint8_t* data, std::size_t size) {
   // Pairs of (offset u16, xor byte).
   for (std::size_t i = 0; i + 2 < size && !s.empty(); i += 3) {
-    const std::size_t off = (static_cast<std::size_t>(data[i]) | (static_cast<std::size_t>(data[i + 1]) << 8U)) % s.size();
+    const std::size_t off =
+        (static_cast<std::size_t>(data[i]) | (static_cast<std::size_t>(data[i + 1]) << 8U)) %
+        s.size();
     s[off] = static_cast<char>(static_cast<unsigned char>(s[off]) ^ data[i + 2]);
   }
 }

@@ -77,9 +77,9 @@ TEST_CASE("validate rejects NaN, empty and out-of-range input with clear message
   afford::TriangleMesh m = box({0.01, 0.01, 0.01});
   SECTION("NaN vertex") {
     m.vertices[3].y() = std::numeric_limits<double>::quiet_NaN();
-    CHECK_THROWS_WITH(afford::validate(m, "cup.obj"),
-                      Catch::Contains("cup.obj") && Catch::Contains("vertex 3") &&
-                          Catch::Contains("not finite"));
+    CHECK_THROWS_WITH(afford::validate(m, "cup.obj"), Catch::Contains("cup.obj") &&
+                                                          Catch::Contains("vertex 3") &&
+                                                          Catch::Contains("not finite"));
   }
   SECTION("infinite vertex") {
     m.vertices[0].x() = std::numeric_limits<double>::infinity();
@@ -94,8 +94,8 @@ TEST_CASE("validate rejects NaN, empty and out-of-range input with clear message
     CHECK_THROWS_WITH(afford::validate(afford::TriangleMesh{}, "e"), Catch::Contains("empty"));
   }
   SECTION("defects are reported, not thrown") {
-    m.faces.pop_back();                    // opens the mesh
-    m.faces.push_back({0, 0, 1});          // degenerate
+    m.faces.pop_back();                      // opens the mesh
+    m.faces.push_back({0, 0, 1});            // degenerate
     m.vertices.emplace_back(1.0, 1.0, 1.0);  // unused
     const afford::MeshReport r = afford::validate(m);
     CHECK_FALSE(r.closed());
@@ -139,8 +139,8 @@ TEST_CASE("sample_surface is area-weighted and on the surface", "[geometry][samp
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     const Eigen::Vector3d& p = cloud.points[i];
     const Eigen::Vector3d d = (p.cwiseAbs() - h);
-    REQUIRE(d.maxCoeff() < 1e-12);                  // inside or on the box
-    REQUIRE(std::abs(d.maxCoeff()) < 1e-12);        // on a face
+    REQUIRE(d.maxCoeff() < 1e-12);            // inside or on the box
+    REQUIRE(std::abs(d.maxCoeff()) < 1e-12);  // on a face
     if (std::abs(cloud.normals[i].z()) > 0.99) ++on_large;
   }
   const double large_area = 2 * 0.1 * 0.1;

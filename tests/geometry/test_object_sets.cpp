@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: MIT
 // Object sets (paper §5.1), shape primitives and the triangle BVH.
 #include <catch2/catch.hpp>
-
 #include <cmath>
 #include <map>
 #include <set>
@@ -33,7 +32,8 @@ void require_closed_outward(const TriangleMesh& m, const std::string& name) {
 }  // namespace
 
 TEST_CASE("object set names parse and format", "[object_sets]") {
-  for (const ObjectSet s : all_sets) CHECK(afford::parse_object_set(afford::format_object_set(s)) == s);
+  for (const ObjectSet s : all_sets)
+    CHECK(afford::parse_object_set(afford::format_object_set(s)) == s);
   CHECK_THROWS_AS(afford::parse_object_set("boxes"), afford::invalid_argument);
   CHECK_THROWS_WITH(afford::parse_object_set(""), Catch::Contains("expected box, round or open"));
 }
@@ -51,13 +51,14 @@ TEST_CASE("primitives are closed and outward with the expected volume", "[shapes
       {"box", sh::box({0.05, 0.03, 0.02}), 0.05 * 0.03 * 0.02, 1e-12},
       {"rounded_box", sh::rounded_box({0.06, 0.06, 0.06}, 0.01),
        // cube minus the edge and corner material a radius-r rounding removes
-       std::pow(0.06, 3) - (12 * 0.04 * (1 - pi / 4) + 8 * (1 - pi / 6) * 0.01) * 0.01 * 0.01, 0.01},
+       std::pow(0.06, 3) - (12 * 0.04 * (1 - pi / 4) + 8 * (1 - pi / 6) * 0.01) * 0.01 * 0.01,
+       0.01},
       {"sphere", sh::sphere(0.05), 4.0 / 3.0 * pi * std::pow(0.05, 3), 0.02},
       {"ellipsoid", sh::ellipsoid({0.03, 0.02, 0.01}), 4.0 / 3.0 * pi * 0.03 * 0.02 * 0.01, 0.02},
       {"cylinder", sh::cylinder(0.03, 0.1), pi * 0.03 * 0.03 * 0.1, 0.01},
       {"frustum", sh::frustum(0.04, 0.02, 0.1), pi * 0.1 / 3 * (0.0016 + 0.0008 + 0.0004), 0.01},
-      {"open_box", sh::open_box({0.1, 0.08, 0.06}, 0.005),
-       0.1 * 0.08 * 0.06 - 0.09 * 0.07 * 0.055, 1e-9},
+      {"open_box", sh::open_box({0.1, 0.08, 0.06}, 0.005), 0.1 * 0.08 * 0.06 - 0.09 * 0.07 * 0.055,
+       1e-9},
       {"cup", sh::revolve(sh::container_profile({{0.03, 0.0}, {0.03, 0.1}}, 0.004), 64),
        pi * (0.03 * 0.03 * 0.1 - 0.026 * 0.026 * 0.096), 0.01},
   };

@@ -209,7 +209,8 @@ TEST_CASE("analysis exact at ties, wrap, sign flips and huge thresholds", "[lear
     Eigen::Quaterniond q(Eigen::AngleAxisd(ang, Eigen::Vector3d::UnitZ()));
     if (rng.uniform() < 0.5) q.coeffs() = -q.coeffs();
     p.rotation = q;
-    p.parameters << 0.5 * static_cast<double>(rng.below(6)), 0.25 * static_cast<double>(rng.below(4)),
+    p.parameters << 0.5 * static_cast<double>(rng.below(6)),
+        0.25 * static_cast<double>(rng.below(4)),
         afford::wrap_angle(afford::pi - 0.5 * static_cast<double>(rng.below(13))),
         rng.uniform() < 0.3 ? afford::pi : -afford::pi + 1e-9 * static_cast<double>(rng.below(3)),
         0.25 * static_cast<double>(rng.below(3));
@@ -339,7 +340,8 @@ TEST_CASE("combine: locality, relative pose, determinism", "[learning][combine]"
 TEST_CASE("two-stage analysis: filters and thread independence", "[learning][two_stage]") {
   using R = afford::U2;
   std::vector<std::vector<Particle<R, PoseAction>>> objects;
-  for (std::uint64_t o = 0; o < 5; ++o) objects.push_back(random_particles<R>(700 + 50 * o, 100 + o));
+  for (std::uint64_t o = 0; o < 5; ++o)
+    objects.push_back(random_particles<R>(700 + 50 * o, 100 + o));
   const std::span<const std::vector<Particle<R, PoseAction>>> span(objects);
   std::size_t last = 1U << 30;
   for (int d = 0; d <= 10; d += 5) {
@@ -377,7 +379,8 @@ TEST_CASE("two-stage analysis: filters and thread independence", "[learning][two
     last = kept;
     // Stage 2 equals a plain analysis of the pooled survivors.
     const auto direct = afford::analyse<R, PoseAction>(a.particles(), a.thresholds());
-    for (std::size_t i = 0; i < a.size(); ++i) CHECK(direct[i].support == a.evaluations()[i].support);
+    for (std::size_t i = 0; i < a.size(); ++i)
+      CHECK(direct[i].support == a.evaluations()[i].support);
   }
   afford::TwoStageOptions g;
   g.scope = afford::ThresholdScope::global;
@@ -435,8 +438,8 @@ TEST_CASE("database queries equal brute force", "[learning][database]") {
     const auto m = db.perception_matches(queries[k].parameters, 0.0, 2);
     std::vector<std::uint32_t> want;
     for (std::size_t i = 0; i < train.size(); ++i) {
-      if (afford::ParticleMetric<R>::perception_neighbours<PoseAction>(
-              train[i].parameters, queries[k].parameters, t) &&
+      if (afford::ParticleMetric<R>::perception_neighbours<PoseAction>(train[i].parameters,
+                                                                       queries[k].parameters, t) &&
           ev[i].support >= 2) {
         want.push_back(static_cast<std::uint32_t>(i));
       }

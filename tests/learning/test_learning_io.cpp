@@ -80,7 +80,8 @@ TEMPLATE_TEST_CASE("database save/load round trip", "[learning][database][io]", 
   }
 }
 
-TEST_CASE("database refuses wrong type, version, truncation, corruption", "[learning][database][io]") {
+TEST_CASE("database refuses wrong type, version, truncation, corruption",
+          "[learning][database][io]") {
   using R = afford::U2Boundary;
   const auto db = small_db<R>(300);
   const std::string bytes = db.to_bytes();
@@ -95,8 +96,9 @@ TEST_CASE("database refuses wrong type, version, truncation, corruption", "[lear
   std::string v = bytes;
   v[8] = 2;
   CHECK_THAT(message_of([&] { (void)DB::from_bytes(v, "f.apdb"); }), Catch::Contains("version 2"));
-  CHECK_THAT(message_of([&] { (void)DB::from_bytes(bytes.substr(0, bytes.size() - 100), "f.apdb"); }),
-             Catch::Contains("truncated"));
+  CHECK_THAT(
+      message_of([&] { (void)DB::from_bytes(bytes.substr(0, bytes.size() - 100), "f.apdb"); }),
+      Catch::Contains("truncated"));
   CHECK_THAT(message_of([&] { (void)DB::from_bytes(bytes.substr(0, 20), "f.apdb"); }),
              Catch::Contains("truncated"));
   CHECK_THAT(message_of([&] { (void)DB::from_bytes(bytes + "xx", "f.apdb"); }),
@@ -172,6 +174,7 @@ TEST_CASE("particle CSV round trip and errors", "[learning][csv]") {
   write_text(bad, "object,gripper,x,y,z,qw,qx,qz,qy,E\n");
   CHECK_THAT(message_of([&] { (void)afford::particle_csv_parameter_names(bad); }),
              Catch::Contains("header column 8"));
-  CHECK_THAT(message_of([&] { (void)afford::particle_csv_parameter_names(temp_dir() / "nope.csv"); }),
-             Catch::Contains("cannot open"));
+  CHECK_THAT(
+      message_of([&] { (void)afford::particle_csv_parameter_names(temp_dir() / "nope.csv"); }),
+      Catch::Contains("cannot open"));
 }

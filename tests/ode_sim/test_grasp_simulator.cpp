@@ -2,7 +2,6 @@
 // Tests of the grasp world: gripper templates, candidates, the GraspSimulator
 // concept and the ODE grasp simulator (examples/ode_sim/grasp_simulator.hpp).
 #include <catch2/catch.hpp>
-
 #include <cmath>
 #include <vector>
 
@@ -21,7 +20,8 @@ using afford::GripperTemplate;
 using afford::TriangleMesh;
 
 /// Axis-aligned box centred on @p centre, outward faces.
-TriangleMesh make_box(const Eigen::Vector3d& size, const Eigen::Vector3d& centre = Eigen::Vector3d::Zero()) {
+TriangleMesh make_box(const Eigen::Vector3d& size,
+                      const Eigen::Vector3d& centre = Eigen::Vector3d::Zero()) {
   TriangleMesh m;
   for (int i = 0; i < 8; ++i) {
     const Eigen::Vector3d s((i & 1) ? 0.5 : -0.5, (i & 2) ? 0.5 : -0.5, (i & 4) ? 0.5 : -0.5);
@@ -227,10 +227,9 @@ TEST_CASE("OdeGraspSimulator: deterministic across reruns and thread counts", "[
   afford::ode::OdeGraspSimulator sim;
   const auto mesh = make_box({0.06, 0.08, 0.05});
   const auto object = sim.prepare(mesh);
-  std::vector<Eigen::Isometry3d> frames{afford::make_pose({0, 0, 0.025}, Z, X),
-                                        afford::make_pose({0.03, 0.0, 0.0}, X, Y),
-                                        afford::make_pose({0.01, 0.04, 0.01}, Y, X),
-                                        afford::make_pose({0.02, 0.02, -0.025}, -Z, X)};
+  std::vector<Eigen::Isometry3d> frames{
+      afford::make_pose({0, 0, 0.025}, Z, X), afford::make_pose({0.03, 0.0, 0.0}, X, Y),
+      afford::make_pose({0.01, 0.04, 0.01}, Y, X), afford::make_pose({0.02, 0.02, -0.025}, -Z, X)};
   afford::CandidateParams params;
   params.rotations = 8;
   const auto grasps = afford::make_candidates(frames, params);
@@ -255,9 +254,9 @@ TEST_CASE("OdeGraspSimulator: deterministic across reruns and thread counts", "[
   CHECK(successes < static_cast<int>(a.size()));
   // A finer mesh (a cup, 32 segments), where the trimesh collider's caches matter.
   const auto cup = sim.prepare(make_cup(0.04, 0.004, 0.1));
-  const std::vector<Eigen::Isometry3d> cup_frames{
-      afford::make_pose({0.038, 0.0, 0.1}, Z, X), afford::make_pose({0.0, 0.04, 0.05}, Y, X),
-      afford::make_pose({0.0, 0.0, 0.0}, -Z, X)};
+  const std::vector<Eigen::Isometry3d> cup_frames{afford::make_pose({0.038, 0.0, 0.1}, Z, X),
+                                                  afford::make_pose({0.0, 0.04, 0.05}, Y, X),
+                                                  afford::make_pose({0.0, 0.0, 0.0}, -Z, X)};
   const auto cup_grasps = afford::make_candidates(cup_frames, params);
   const auto ca = afford::evaluate_batch(sim, cup, std::span<const Grasp>(cup_grasps), 1);
   const auto cb = afford::evaluate_batch(sim, cup, std::span<const Grasp>(cup_grasps), 2);

@@ -27,8 +27,8 @@ namespace {
 
 /// A fresh scratch directory per test case.
 fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("afford_test_world_" + std::to_string(::getpid()) + "_" + name);
+  const fs::path dir =
+      fs::temp_directory_path() / ("afford_test_world_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
@@ -144,20 +144,23 @@ TEST_CASE("load_mesh reads the formats it supports", "[mesh_loader]") {
     afford::write_ply(dir / "cube_binary.ply", scene2, afford::PlyFormat::binary);
     std::string off = "OFF\n8 12 0\n";
     for (const auto& v : cube.vertices) {
-      off += std::to_string(v.x()) + " " + std::to_string(v.y()) + " " + std::to_string(v.z()) + "\n";
+      off +=
+          std::to_string(v.x()) + " " + std::to_string(v.y()) + " " + std::to_string(v.z()) + "\n";
     }
     for (const auto& f : cube.faces) {
-      off += "3 " + std::to_string(f[0]) + " " + std::to_string(f[1]) + " " + std::to_string(f[2]) + "\n";
+      off += "3 " + std::to_string(f[0]) + " " + std::to_string(f[1]) + " " + std::to_string(f[2]) +
+             "\n";
     }
     write_text(dir / "cube.off", off);
-    for (const char* name : {"cube_ascii.stl", "cube_binary.stl", "cube_binary.ply", "cube_ascii.ply",
-                             "cube.off"}) {
+    for (const char* name :
+         {"cube_ascii.stl", "cube_binary.stl", "cube_binary.ply", "cube_ascii.ply", "cube.off"}) {
       INFO(name);
       const TriangleMesh m = load_mesh(dir / name);
       CHECK(m.vertices.size() == 8);  // STL's unindexed corners are joined
       CHECK(m.faces.size() == 12);
       CHECK(afford::validate(m).closed());
-      const double expected = std::string(name) == "cube_binary.ply" ? std::pow(0.05, 3) : cube.volume();
+      const double expected =
+          std::string(name) == "cube_binary.ply" ? std::pow(0.05, 3) : cube.volume();
       CHECK(std::abs(m.volume()) == Approx(expected).epsilon(1e-4));
     }
   }
@@ -281,9 +284,9 @@ TEST_CASE("load_mesh survives the assimp-testmodels corpus", "[mesh_loader][corp
     }
   }
   // The corpus's good meshes load.
-  for (const char* good : {"OBJ/box.obj", "OBJ/spider.obj", "STL/Spider_binary.stl",
-                           "STL/Spider_ascii.stl", "PLY/cube.ply", "PLY/cube_binary.ply",
-                           "OFF/Cube.off", "OFF/Wuson.off", "PLY/Wuson.ply"}) {
+  for (const char* good :
+       {"OBJ/box.obj", "OBJ/spider.obj", "STL/Spider_binary.stl", "STL/Spider_ascii.stl",
+        "PLY/cube.ply", "PLY/cube_binary.ply", "OFF/Cube.off", "OFF/Wuson.off", "PLY/Wuson.ply"}) {
     INFO(good);
     CHECK(load_outcome(corpus_root / good) == Outcome::mesh);
   }
@@ -377,8 +380,8 @@ TEST_CASE("a sensed cube lies on the cube's surface", "[depth_camera]") {
       } else if (sigma == 0.0) {
         // Side cameras never see the bottom face (its inside, beyond the edges).
         const Vector3d& q = cloud.points[i];
-        const bool on_bottom = std::abs(q.z() + h) < 1e-9 && std::abs(q.x()) < h - 1e-4 &&
-                               std::abs(q.y()) < h - 1e-4;
+        const bool on_bottom =
+            std::abs(q.z() + h) < 1e-9 && std::abs(q.x()) < h - 1e-4 && std::abs(q.y()) < h - 1e-4;
         CHECK_FALSE(on_bottom);
       }
     }

@@ -4,9 +4,8 @@
 // plane / cube / cup / sphere (clean, noisy, cut), surflings, the six
 // relation types (hand-built pairs with known α1…α4, d1) and invariance of
 // every parameter under a rigid motion of the input.
-#include <catch2/catch.hpp>
-
 #include <Eigen/Geometry>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -98,7 +97,8 @@ void write_text(const std::filesystem::path& p, const std::string& text) {
 
 Eigen::Isometry3d some_motion() {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.3, -0.8, 0.5).normalized()).toRotationMatrix();
+  T.linear() =
+      Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.3, -0.8, 0.5).normalized()).toRotationMatrix();
   T.translation() = Eigen::Vector3d(0.4, -1.3, 0.25);
   return T;
 }
@@ -116,11 +116,13 @@ TEST_CASE("KdTree3: knn and radius agree with brute force", "[perception][kdtree
   const afford::KdTree3 tree(pts);
   REQUIRE(tree.size() == pts.size());
   for (int q = 0; q < 40; ++q) {
-    const Eigen::Vector3d query = q == 0 ? Eigen::Vector3d(0.5, 0.5, 0.5)
-                                         : Eigen::Vector3d(rng.uniform(), rng.uniform(), rng.uniform());
+    const Eigen::Vector3d query =
+        q == 0 ? Eigen::Vector3d(0.5, 0.5, 0.5)
+               : Eigen::Vector3d(rng.uniform(), rng.uniform(), rng.uniform());
     const double r = q == 0 ? 0.25 : 0.12;
     std::vector<std::pair<double, std::uint32_t>> brute;
-    for (std::uint32_t i = 0; i < pts.size(); ++i) brute.emplace_back((pts[i] - query).squaredNorm(), i);
+    for (std::uint32_t i = 0; i < pts.size(); ++i)
+      brute.emplace_back((pts[i] - query).squaredNorm(), i);
     std::sort(brute.begin(), brute.end());
     const auto knn = tree.knn(query, 17);
     REQUIRE(knn.size() == 17);
@@ -135,9 +137,8 @@ TEST_CASE("KdTree3: knn and radius agree with brute force", "[perception][kdtree
   }
   // Inclusive radius: the point at distance exactly 0.25 is found.
   const auto on = tree.radius(Eigen::Vector3d(0.5, 0.5, 0.5), 0.25);
-  CHECK(std::any_of(on.begin(), on.end(), [&](const afford::Neighbour& n) {
-    return n.index == pts.size() - 1;
-  }));
+  CHECK(std::any_of(on.begin(), on.end(),
+                    [&](const afford::Neighbour& n) { return n.index == pts.size() - 1; }));
   // Copy and move keep working; empty trees answer nothing.
   afford::KdTree3 copy = tree;
   afford::KdTree3 moved = std::move(copy);
@@ -161,7 +162,7 @@ TEST_CASE("read_point_cloud_ply: round trip of binary and ASCII files", "[percep
     REQUIRE(r.size() == c.size());
     REQUIRE(r.has_normals());
     for (std::size_t i = 0; i < c.size(); ++i) {
-      CHECK((r.points[i] - c.points[i]).norm() < 1e-6);   // float precision
+      CHECK((r.points[i] - c.points[i]).norm() < 1e-6);  // float precision
       CHECK((r.normals[i] - c.normals[i]).norm() < 1e-6);
     }
   }
@@ -185,10 +186,11 @@ TEST_CASE("read_point_cloud_ply: round trip of binary and ASCII files", "[percep
   CHECK(d.points[0].isApprox(Eigen::Vector3d(1.5, -2, 3e-3)));
   // Sensor ids and origins (the format of examples/ode_sim write_sensed_ply).
   {
-    std::string bin = "ply\nformat binary_little_endian 1.0\ncomment sensor_origin 0 0 0 1\n"
-                      "comment sensor_origin 1 0.5 0 -2e-1\nelement vertex 2\nproperty float x\n"
-                      "property float y\nproperty float z\nproperty uchar red\nproperty ushort sensor\n"
-                      "end_header\n";
+    std::string bin =
+        "ply\nformat binary_little_endian 1.0\ncomment sensor_origin 0 0 0 1\n"
+        "comment sensor_origin 1 0.5 0 -2e-1\nelement vertex 2\nproperty float x\n"
+        "property float y\nproperty float z\nproperty uchar red\nproperty ushort sensor\n"
+        "end_header\n";
     for (const std::uint16_t id : {std::uint16_t{1}, std::uint16_t{0}}) {
       const float p[3] = {0.1F, 0.2F, 0.3F};
       bin += std::string(reinterpret_cast<const char*>(p), 12) + "r";
@@ -206,9 +208,11 @@ TEST_CASE("read_point_cloud_ply: round trip of binary and ASCII files", "[percep
 TEST_CASE("read_point_cloud_ply: hostile files give io_error naming the problem",
           "[perception][ply]") {
   const auto dir = temp_dir();
-  const std::string head = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\n"
-                           "property float y\nproperty float z\nend_header\n";
-  auto expect_error = [&](const std::string& name, const std::string& text, const std::string& what) {
+  const std::string head =
+      "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\n"
+      "property float y\nproperty float z\nend_header\n";
+  auto expect_error = [&](const std::string& name, const std::string& text,
+                          const std::string& what) {
     const auto path = dir / name;
     write_text(path, text);
     try {
@@ -257,8 +261,9 @@ TEST_CASE("read_point_cloud_ply: hostile files give io_error naming the problem"
                "element");
   // Binary truncated mid-record, and a NaN in binary.
   {
-    std::string bin = "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\n"
-                      "property float y\nproperty float z\nend_header\n";
+    std::string bin =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\n"
+        "property float y\nproperty float z\nend_header\n";
     const float good[3] = {1.0F, 2.0F, 3.0F};
     const float nan3[3] = {1.0F, std::nanf(""), 3.0F};
     std::string rec(reinterpret_cast<const char*>(good), 12);
@@ -269,9 +274,10 @@ TEST_CASE("read_point_cloud_ply: hostile files give io_error naming the problem"
   }
   // A list element with an absurd length in binary.
   {
-    std::string bin = "ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty float x\n"
-                      "property float y\nproperty float z\nelement face 1\n"
-                      "property list int int vertex_indices\nend_header\n";
+    std::string bin =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty float x\n"
+        "property float y\nproperty float z\nelement face 1\n"
+        "property list int int vertex_indices\nend_header\n";
     const float p[3] = {1.0F, 2.0F, 3.0F};
     const std::int32_t n = 2000000000;
     std::string body(reinterpret_cast<const char*>(p), 12);
@@ -299,7 +305,8 @@ TEST_CASE("Sub-features of a plane: exact normals, voxel grid", "[perception][su
   CHECK(set.spacing == Approx(0.005));
   for (const auto& f : set.features) {
     CHECK((f.normal - Eigen::Vector3d::UnitZ()).norm() < 1e-9);  // exact, oriented by input normals
-    if (std::max(std::fabs(f.position.x()), std::fabs(f.position.y())) < 0.04) CHECK(f.planarity > 0.5);
+    if (std::max(std::fabs(f.position.x()), std::fabs(f.position.y())) < 0.04)
+      CHECK(f.planarity > 0.5);
     CHECK(f.surface_variation < 1e-12);
   }
   // Sensor orientation: a sensor below the plane flips every normal.
@@ -331,7 +338,8 @@ TEST_CASE("Sub-features of a plane: exact normals, voxel grid", "[perception][su
   CHECK(afford::extract_subfeatures(afford::PointCloud{}).empty());
 }
 
-TEST_CASE("Sub-features of a noisy plane: normals within a few degrees", "[perception][subfeatures]") {
+TEST_CASE("Sub-features of a noisy plane: normals within a few degrees",
+          "[perception][subfeatures]") {
   const afford::PointCloud c = sampled(shapes::plane(0.1), 20000, 0.001, 12);
   const auto set = afford::extract_subfeatures(c);
   double worst = 0.0;
@@ -371,10 +379,12 @@ TEST_CASE("Boundaries of a plane: none inside, all along the border, pointing ou
     CHECK(border_checked > 40);
     // Every point of the border has a boundary sub-feature near it.
     for (int k = -9; k <= 9; ++k) {
-      for (const Eigen::Vector3d& q : {Eigen::Vector3d(0.005 * k, 0.05, 0), Eigen::Vector3d(0.005 * k, -0.05, 0),
-                                      Eigen::Vector3d(0.05, 0.005 * k, 0), Eigen::Vector3d(-0.05, 0.005 * k, 0)}) {
+      for (const Eigen::Vector3d& q :
+           {Eigen::Vector3d(0.005 * k, 0.05, 0), Eigen::Vector3d(0.005 * k, -0.05, 0),
+            Eigen::Vector3d(0.05, 0.005 * k, 0), Eigen::Vector3d(-0.05, 0.005 * k, 0)}) {
         bool found = false;
-        for (const auto& f : set.features) found = found || (f.boundary && (f.position - q).norm() < 0.0065);
+        for (const auto& f : set.features)
+          found = found || (f.boundary && (f.position - q).norm() < 0.0065);
         CHECK(found);
       }
     }
@@ -412,7 +422,8 @@ TEST_CASE("Boundaries of a cube: creases on all 12 edges pointing at the edge, f
             q[(axis + 1) % 3] = s1 * h;
             q[(axis + 2) % 3] = s2 * h;
             bool found = false;
-            for (const auto& f : set.features) found = found || (f.crease && (f.position - q).norm() < 0.008);
+            for (const auto& f : set.features)
+              found = found || (f.crease && (f.position - q).norm() < 0.008);
             CHECK(found);
           }
         }
@@ -471,7 +482,8 @@ TEST_CASE("Boundaries of a cup with wall thickness: rim found all round, pointin
       for (std::size_t b = 0; b < bins.size(); ++b) {
         const double az = -pi + (static_cast<double>(b) + 0.5) * afford::two_pi / 24.0;
         const double half = 0.5 * afford::two_pi / 24.0;
-        if (cut && r * std::max(std::cos(az - half), std::cos(az + half)) > 0.018) continue;  // cut away
+        if (cut && r * std::max(std::cos(az - half), std::cos(az + half)) > 0.018)
+          continue;  // cut away
         INFO("azimuth bin " << b);
         CHECK(bins[b] > 0);
       }
@@ -486,9 +498,11 @@ TEST_CASE("Sensor-like cup cloud: no normals, sensor orientation, thin wall kept
   // faces it most (a crude visibility model, no occlusion), plus noise.
   const double r = 0.04, height = 0.1;
   afford::RandomStream rng(52);
-  const afford::PointCloud s = afford::sample_surface(shapes::cup(r, height, 0.004, 0.005), 60000, rng);
+  const afford::PointCloud s =
+      afford::sample_surface(shapes::cup(r, height, 0.004, 0.005), 60000, rng);
   afford::PointCloud c;
-  c.sensor_origins = {{0.45, 0.0, 0.3}, {-0.225, 0.39, 0.3}, {-0.225, -0.39, 0.3}, {0.0, 0.0, -0.5}};
+  c.sensor_origins = {
+      {0.45, 0.0, 0.3}, {-0.225, 0.39, 0.3}, {-0.225, -0.39, 0.3}, {0.0, 0.0, -0.5}};
   for (std::size_t i = 0; i < s.size(); ++i) {
     double best = 0.05;
     int id = -1;
@@ -500,7 +514,8 @@ TEST_CASE("Sensor-like cup cloud: no normals, sensor orientation, thin wall kept
       }
     }
     if (id < 0) continue;
-    c.points.push_back(s.points[i] + 0.001 * Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal()));
+    c.points.push_back(s.points[i] +
+                       0.001 * Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal()));
     c.sensor_ids.push_back(static_cast<std::uint16_t>(id));
   }
   const auto set = features_of(c);
@@ -518,7 +533,9 @@ TEST_CASE("Sensor-like cup cloud: no normals, sensor orientation, thin wall kept
       mid_boundary += f.boundary ? 1 : 0;
     }
     if (f.boundary && p.z() > height - 0.008) {
-      ++bins[static_cast<std::size_t>(std::floor((std::atan2(p.y(), p.x()) + pi) / afford::two_pi * 12.0)) % 12];
+      ++bins[static_cast<std::size_t>(
+                 std::floor((std::atan2(p.y(), p.x()) + pi) / afford::two_pi * 12.0)) %
+             12];
     }
   }
   CHECK(mid_wall > 300);
@@ -626,21 +643,25 @@ struct KnownPair {
 
 // Two surflings whose relation has the given parameters, in the Π1 frame
 // rotated by phi about n1 (phi is the x of the relation frame) and then moved by T.
-std::vector<afford::Surfling> known_pair(const KnownPair& k, double phi, const Eigen::Isometry3d& T) {
+std::vector<afford::Surfling> known_pair(const KnownPair& k, double phi,
+                                         const Eigen::Isometry3d& T) {
   const Eigen::Vector3d xr(std::cos(phi), std::sin(phi), 0.0);
   const Eigen::Vector3d yr(-std::sin(phi), std::cos(phi), 0.0);
   const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d c2 = k.d1 * (std::sin(k.a1) * xr + std::cos(k.a1) * z);
-  const Eigen::Vector3d n2 = std::sin(k.a2) * (std::cos(k.a3) * xr + std::sin(k.a3) * yr) + std::cos(k.a2) * z;
+  const Eigen::Vector3d n2 =
+      std::sin(k.a2) * (std::cos(k.a3) * xr + std::sin(k.a3) * yr) + std::cos(k.a2) * z;
   const Eigen::Vector3d b1 = std::cos(k.a4) * xr + std::sin(k.a4) * yr;
-  std::vector<afford::Surfling> s{hand_surfling(Eigen::Vector3d::Zero(), z, Eigen::Vector3d::UnitX(), b1),
-                                  hand_surfling(c2, n2, Eigen::Vector3d::UnitY(), Eigen::Vector3d::Zero())};
+  std::vector<afford::Surfling> s{
+      hand_surfling(Eigen::Vector3d::Zero(), z, Eigen::Vector3d::UnitX(), b1),
+      hand_surfling(c2, n2, Eigen::Vector3d::UnitY(), Eigen::Vector3d::Zero())};
   for (auto& x : s) x = moved(x, T);
   return s;
 }
 }  // namespace
 
-TEST_CASE("Relation types model FeatureRelation with the agreed traits", "[perception][relations]") {
+TEST_CASE("Relation types model FeatureRelation with the agreed traits",
+          "[perception][relations]") {
   STATIC_REQUIRE(afford::FeatureRelation<afford::U1>);
   STATIC_REQUIRE(afford::FeatureRelation<afford::U1BoundaryKnown>);
   STATIC_REQUIRE(afford::FeatureRelation<afford::U1Boundary>);
@@ -648,7 +669,8 @@ TEST_CASE("Relation types model FeatureRelation with the agreed traits", "[perce
   STATIC_REQUIRE(afford::FeatureRelation<afford::U2BoundaryKnown>);
   STATIC_REQUIRE(afford::FeatureRelation<afford::U2Boundary>);
   STATIC_REQUIRE(afford::relation_traits<afford::U2Boundary>::parameter_count == 5);
-  STATIC_REQUIRE(afford::relation_traits<afford::U2>::parameter_kinds[2] == afford::ParameterKind::azimuth);
+  STATIC_REQUIRE(afford::relation_traits<afford::U2>::parameter_kinds[2] ==
+                 afford::ParameterKind::azimuth);
   STATIC_REQUIRE(afford::relation_traits<afford::U2Boundary>::parameter_names[3] == "a4");
   STATIC_REQUIRE(afford::U1Boundary::name == "U1_beta");
   STATIC_REQUIRE(afford::U2BoundaryKnown::name == "U2_bhat");
@@ -668,7 +690,8 @@ TEST_CASE("Order-2 parameters of hand-built pairs (incl. α3/α4 near ±π), mov
   for (const auto& T : {Eigen::Isometry3d::Identity(), some_motion()}) {
     for (const double phi : {0.0, 1.3, -2.9}) {
       for (const auto& k : cases) {
-        INFO("case a1=" << k.a1 << " a2=" << k.a2 << " a3=" << k.a3 << " a4=" << k.a4 << " phi=" << phi);
+        INFO("case a1=" << k.a1 << " a2=" << k.a2 << " a3=" << k.a3 << " a4=" << k.a4
+                        << " phi=" << phi);
         const auto s = known_pair(k, phi, T);
         const auto u2 = afford::make_relation<afford::U2>(s, 0, 1);
         const auto ub = afford::make_relation<afford::U2Boundary>(s, 0, 1);
@@ -710,14 +733,15 @@ TEST_CASE("Order-2 parameters of hand-built pairs (incl. α3/α4 near ±π), mov
   CHECK_THROWS_AS(afford::make_relation<afford::U2Boundary>(s, 1, 0), afford::invalid_argument);
 }
 
-TEMPLATE_TEST_CASE("make_relations: eligibility, d_max, cap, determinism", "[perception][relations]",
-                   afford::U1, afford::U1BoundaryKnown, afford::U1Boundary, afford::U2,
-                   afford::U2BoundaryKnown, afford::U2Boundary) {
+TEMPLATE_TEST_CASE("make_relations: eligibility, d_max, cap, determinism",
+                   "[perception][relations]", afford::U1, afford::U1BoundaryKnown,
+                   afford::U1Boundary, afford::U2, afford::U2BoundaryKnown, afford::U2Boundary) {
   using R = TestType;
   using Traits = afford::relation_traits<R>;
   afford::PerceptionParams pp;
   pp.surflings.granularity = 5;
-  const auto f = afford::extract_features(sampled(shapes::box({0.1, 0.06, 0.04}), 40000, 0.0, 71), pp);
+  const auto f =
+      afford::extract_features(sampled(shapes::box({0.1, 0.06, 0.04}), 40000, 0.0, 71), pp);
   const auto& s = f.surflings;
   std::size_t n_boundary = 0;
   for (const auto& x : s) n_boundary += x.boundary ? 1 : 0;
@@ -787,7 +811,8 @@ TEST_CASE("Invariance: a rigid motion of the input leaves every parameter unchan
   // Relation level: hand-moved surflings of a real object.
   afford::PerceptionParams pp;
   pp.surflings.granularity = 5;
-  const auto f = afford::extract_features(sampled(shapes::cup(0.04, 0.09, 0.004, 0.005), 30000, 0.0, 81), pp);
+  const auto f =
+      afford::extract_features(sampled(shapes::cup(0.04, 0.09, 0.004, 0.005), 30000, 0.0, 81), pp);
   const Eigen::Isometry3d T = some_motion();
   std::vector<afford::Surfling> m;
   for (const auto& s : f.surflings) m.push_back(moved(s, T));
@@ -802,7 +827,8 @@ TEST_CASE("Invariance: a rigid motion of the input leaves every parameter unchan
     for (std::size_t k = 0; k < ra.size(); ++k) {
       REQUIRE(ra[k].first == rb[k].first);
       CHECK((ra[k].parameters - rb[k].parameters).cwiseAbs().maxCoeff() < 1e-9);
-      CHECK(((T * ra[k].T_world_relation).matrix() - rb[k].T_world_relation.matrix()).norm() < 1e-9);
+      CHECK(((T * ra[k].T_world_relation).matrix() - rb[k].T_world_relation.matrix()).norm() <
+            1e-9);
     }
   }
   // Pipeline level: the moved cloud (no voxel grid, which is axis-aligned)
@@ -840,12 +866,14 @@ TEST_CASE("Invariance: a rigid motion of the input leaves every parameter unchan
 TEST_CASE("Feature CSV and PLY writers", "[perception][io]") {
   afford::PerceptionParams pp;
   pp.surflings.granularity = 15;
-  const auto f = afford::extract_features(sampled(shapes::box({0.03, 0.03, 0.03}), 20000, 0.0, 91), pp);
+  const auto f =
+      afford::extract_features(sampled(shapes::box({0.03, 0.03, 0.03}), 20000, 0.0, 91), pp);
   const auto dir = temp_dir();
   afford::write_features_csv(dir / "f.csv", f.surflings);
   const std::string csv = slurp(dir / "f.csv");
   CHECK(csv.rfind("x,y,z,nx,ny,nz,ax,ay,az,boundary,bx,by,bz,size\n", 0) == 0);
-  CHECK(static_cast<std::size_t>(std::count(csv.begin(), csv.end(), '\n')) == f.surflings.size() + 1);
+  CHECK(static_cast<std::size_t>(std::count(csv.begin(), csv.end(), '\n')) ==
+        f.surflings.size() + 1);
   std::istringstream lines(csv);
   std::string line;
   std::getline(lines, line);
@@ -867,5 +895,6 @@ TEST_CASE("Feature CSV and PLY writers", "[perception][io]") {
   afford::PlyScene scene;
   afford::add_surflings(scene, f.surflings);
   CHECK(back.size() == scene.vertices.size());
-  CHECK_THROWS_AS(afford::write_features_csv(dir / "no_such_dir" / "f.csv", f.surflings), afford::io_error);
+  CHECK_THROWS_AS(afford::write_features_csv(dir / "no_such_dir" / "f.csv", f.surflings),
+                  afford::io_error);
 }

@@ -38,7 +38,8 @@ struct BruteDb {
 // The same database answering in batches (vote() must then use query_batch).
 struct BatchDb : BruteDb {
   mutable std::size_t batch_calls = 0;
-  std::vector<afford::Neighbourhood> query_batch(std::span<const P2> q, unsigned /*threads*/) const {
+  std::vector<afford::Neighbourhood> query_batch(std::span<const P2> q,
+                                                 unsigned /*threads*/) const {
     ++batch_calls;
     std::vector<afford::Neighbourhood> out;
     for (const auto& p : q) out.push_back(query(p));
@@ -48,7 +49,9 @@ struct BatchDb : BruteDb {
 static_assert(afford::BatchVotingDatabase<BatchDb, afford::U2, afford::PoseAction>);
 static_assert(!afford::BatchVotingDatabase<BruteDb, afford::U2, afford::PoseAction>);
 
-P2 mp(const afford::U2& r, const afford::PoseAction& a) { return afford::make_particle(r, a, 0, 0); }
+P2 mp(const afford::U2& r, const afford::PoseAction& a) {
+  return afford::make_particle(r, a, 0, 0);
+}
 
 afford::U2 relation_at(const Eigen::Vector3d& origin, double d1) {
   afford::U2 r;
@@ -72,15 +75,16 @@ TEST_CASE("make_particle expresses the action in the relation frame", "[predicti
   r.T_world_relation.linear() = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   afford::PoseAction a = action_at({1.1, 2, 3}, 1, 1.0);
   const auto p = mp(r, a);
-  CHECK((r.T_world_relation * p.relative_pose()).translation().isApprox(a.T_world_action.translation()));
+  CHECK((r.T_world_relation * p.relative_pose())
+            .translation()
+            .isApprox(a.T_world_action.translation()));
   CHECK(p.rotation.w() >= 0.0);
   CHECK(p.kind == 1);
   CHECK(p.evaluation == 1.0);
   CHECK(p.parameters[3] == 0.05);
 }
 
-TEST_CASE("voting: candidates near good particles score high, others get no vote",
-          "[prediction]") {
+TEST_CASE("voting: candidates near good particles score high, others get no vote", "[prediction]") {
   // Database: particles with the action 2 cm above the relation, kind 0.
   // Good (E = 1) for d1 = 0.05, bad (E = 0) for d1 = 0.10.
   BruteDb db;
@@ -94,12 +98,13 @@ TEST_CASE("voting: candidates near good particles score high, others get no vote
     db.particles.push_back(mp(r, a));
   }
   // Novel object: two relations, one good-looking (d1 0.05), one bad-looking (d1 0.10), far apart.
-  const std::vector<afford::U2> relations{relation_at({0, 0, 0}, 0.05), relation_at({5, 0, 0}, 0.10)};
+  const std::vector<afford::U2> relations{relation_at({0, 0, 0}, 0.05),
+                                          relation_at({5, 0, 0}, 0.10)};
   const std::vector<afford::PoseAction> candidates{
-      action_at({0, 0, 0.02}, 0, 0),   // above the good relation → P 1
-      action_at({5, 0, 0.02}, 0, 0),   // above the bad relation → P 0
-      action_at({0, 0, 0.02}, 1, 0),   // wrong kind → no neighbours → no prediction
-      action_at({20, 0, 0}, 0, 0),     // no relation within r_loc → no particles
+      action_at({0, 0, 0.02}, 0, 0),  // above the good relation → P 1
+      action_at({5, 0, 0.02}, 0, 0),  // above the bad relation → P 0
+      action_at({0, 0, 0.02}, 1, 0),  // wrong kind → no neighbours → no prediction
+      action_at({20, 0, 0}, 0, 0),    // no relation within r_loc → no particles
   };
   afford::VotingParams params;
   params.threads = 1;
@@ -131,10 +136,10 @@ TEST_CASE("voting is deterministic for any thread count and bounded", "[predicti
   };
   for (int i = 0; i < 300; ++i) {
     const afford::U2 r = rand_rel();
-    db.particles.push_back(mp(
-        r, action_at(r.T_world_relation.translation() +
-                         Eigen::Vector3d(rng.uniform(-0.02, 0.02), 0, 0.01),
-                     static_cast<int>(rng.below(2)), rng.uniform() < 0.5 ? 1.0 : 0.0)));
+    db.particles.push_back(
+        mp(r, action_at(r.T_world_relation.translation() +
+                            Eigen::Vector3d(rng.uniform(-0.02, 0.02), 0, 0.01),
+                        static_cast<int>(rng.below(2)), rng.uniform() < 0.5 ? 1.0 : 0.0)));
   }
   std::vector<afford::U2> relations;
   for (int i = 0; i < 60; ++i) relations.push_back(rand_rel());
@@ -169,7 +174,8 @@ TEST_CASE("voting is deterministic for any thread count and bounded", "[predicti
   params.seed = 2;
   const auto c = afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params);
   bool differs = false;
-  for (std::size_t i = 0; i < a.size(); ++i) differs = differs || a[i].probability != c[i].probability;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    differs = differs || a[i].probability != c[i].probability;
   CHECK(differs);
   params.particles_per_candidate = 0;
   CHECK_THROWS_AS((afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params)),
@@ -183,7 +189,7 @@ TEST_CASE("direct proposition carries high-P actions into the novel relation's f
   std::vector<afford::Neighbourhood> stats(3);
   for (std::size_t i = 0; i < 3; ++i) {
     db[i] = mp(relation_at({0, 0, 0}, 0.05),
-                                  action_at({0, 0, 0.02 * static_cast<double>(i + 1)}, 1, 1.0));
+               action_at({0, 0, 0.02 * static_cast<double>(i + 1)}, 1, 1.0));
     stats[i].support = 10;
   }
   stats[0].probability = 0.2;
@@ -198,8 +204,8 @@ TEST_CASE("direct proposition carries high-P actions into the novel relation's f
   const std::vector<afford::U2> relations{similar, relation_at({2, 0, 0}, 0.2)};
   afford::DirectParams params;
   params.threads = 1;
-  const auto out = afford::propose_actions<afford::U2, afford::PoseAction>(db, stats, t, relations,
-                                                                           params);
+  const auto out =
+      afford::propose_actions<afford::U2, afford::PoseAction>(db, stats, t, relations, params);
   REQUIRE(out.size() == 1);
   CHECK(out[0].database_index == 1);
   CHECK(out[0].relation_index == 0);
@@ -211,8 +217,8 @@ TEST_CASE("direct proposition carries high-P actions into the novel relation's f
   CHECK(afford::propose_actions<afford::U2, afford::PoseAction>(db, stats, t, relations, params)
             .empty());
   params.min_probability = 2.0;
-  CHECK_THROWS_AS((afford::propose_actions<afford::U2, afford::PoseAction>(db, stats, t, relations,
-                                                                           params)),
-                  afford::invalid_argument);
+  CHECK_THROWS_AS(
+      (afford::propose_actions<afford::U2, afford::PoseAction>(db, stats, t, relations, params)),
+      afford::invalid_argument);
   CHECK(afford::support_quantile(stats, 0.5) == 10);
 }

@@ -40,7 +40,7 @@ namespace afford {
 /// Every depth must be smaller than the template's finger_length, or the
 /// palm would start inside the surface.
 struct CandidateParams {
-  std::size_t rotations = 32;     ///< steps of 2π/rotations about the normal (paper: 32)
+  std::size_t rotations = 32;       ///< steps of 2π/rotations about the normal (paper: 32)
   double side_pinch_depth = 0.012;  ///< m, see above
   double top_depth = 0.045;         ///< m, see above
   /// The depth of template @p t.
@@ -104,7 +104,8 @@ inline std::vector<Grasp> make_candidates(std::span<const Eigen::Isometry3d> fra
     }
     for (const GripperTemplate t : templates) {
       for (std::size_t k = 0; k < params.rotations; ++k) {
-        const double angle = two_pi * static_cast<double>(k) / static_cast<double>(params.rotations);
+        const double angle =
+            two_pi * static_cast<double>(k) / static_cast<double>(params.rotations);
         Grasp g = make_candidate(T, t, angle, params);
         g.source = static_cast<std::uint32_t>(f);
         out.push_back(g);

@@ -19,33 +19,45 @@ namespace afford {
 
 /// What happened when a grasp was executed. Only `success` gives E = 1.
 enum class GraspOutcome : std::uint8_t {
-  success = 0,         ///< the object stayed between both fingers through the hold test
-  missed = 1,          ///< a finger closed without touching the object
-  collision = 2,       ///< the open hand already penetrated the object at the start pose
-  slipped = 3,         ///< the object moved or turned beyond tolerance during the hold test
-  dropped = 4,         ///< a finger lost contact during the hold test
-  timeout = 5,         ///< the simulation reached a time limit before the outcome was decided
+  success = 0,             ///< the object stayed between both fingers through the hold test
+  missed = 1,              ///< a finger closed without touching the object
+  collision = 2,           ///< the open hand already penetrated the object at the start pose
+  slipped = 3,             ///< the object moved or turned beyond tolerance during the hold test
+  dropped = 4,             ///< a finger lost contact during the hold test
+  timeout = 5,             ///< the simulation reached a time limit before the outcome was decided
   simulation_failure = 6,  ///< NaN or an exploding state: no verdict on the grasp
-  unevaluated = 7,     ///< not simulated (yet)
+  unevaluated = 7,         ///< not simulated (yet)
 };
 
 /// All outcomes in value order.
-inline constexpr std::array<GraspOutcome, 8> all_grasp_outcomes{
-    GraspOutcome::success,   GraspOutcome::missed,  GraspOutcome::collision,
-    GraspOutcome::slipped,   GraspOutcome::dropped, GraspOutcome::timeout,
-    GraspOutcome::simulation_failure, GraspOutcome::unevaluated};
+inline constexpr std::array<GraspOutcome, 8> all_grasp_outcomes{GraspOutcome::success,
+                                                                GraspOutcome::missed,
+                                                                GraspOutcome::collision,
+                                                                GraspOutcome::slipped,
+                                                                GraspOutcome::dropped,
+                                                                GraspOutcome::timeout,
+                                                                GraspOutcome::simulation_failure,
+                                                                GraspOutcome::unevaluated};
 
 /// Name of an outcome as written in CSV files ("success", "missed", ...).
 constexpr std::string_view name(GraspOutcome o) {
   switch (o) {
-    case GraspOutcome::success: return "success";
-    case GraspOutcome::missed: return "missed";
-    case GraspOutcome::collision: return "collision";
-    case GraspOutcome::slipped: return "slipped";
-    case GraspOutcome::dropped: return "dropped";
-    case GraspOutcome::timeout: return "timeout";
-    case GraspOutcome::simulation_failure: return "simulation_failure";
-    case GraspOutcome::unevaluated: return "unevaluated";
+    case GraspOutcome::success:
+      return "success";
+    case GraspOutcome::missed:
+      return "missed";
+    case GraspOutcome::collision:
+      return "collision";
+    case GraspOutcome::slipped:
+      return "slipped";
+    case GraspOutcome::dropped:
+      return "dropped";
+    case GraspOutcome::timeout:
+      return "timeout";
+    case GraspOutcome::simulation_failure:
+      return "simulation_failure";
+    case GraspOutcome::unevaluated:
+      return "unevaluated";
   }
   return "unevaluated";
 }

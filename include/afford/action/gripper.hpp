@@ -24,8 +24,9 @@ namespace afford {
 /// A grasp template (paper §5.4). The numeric value is the action kind
 /// (action_traits::kind): grasps of different templates are never neighbours.
 enum class GripperTemplate : std::uint8_t {
-  side_pinch = 0,  ///< "SidePinch": narrow opening, one finger enters a container and pinches its wall
-  top = 1,         ///< "Top": wide opening, encompassing grasp of a whole object
+  side_pinch =
+      0,    ///< "SidePinch": narrow opening, one finger enters a container and pinches its wall
+  top = 1,  ///< "Top": wide opening, encompassing grasp of a whole object
 };
 
 /// Both templates, in kind order (for loops).
@@ -34,8 +35,7 @@ inline constexpr std::array<GripperTemplate, 2> all_gripper_templates{GripperTem
 
 /// CLI / CSV name of a template: "SidePinch" or "Top".
 constexpr std::string_view name(GripperTemplate t) {
-  return t == GripperTemplate::side_pinch ? std::string_view{"SidePinch"}
-                                          : std::string_view{"Top"};
+  return t == GripperTemplate::side_pinch ? std::string_view{"SidePinch"} : std::string_view{"Top"};
 }
 
 /// Parses a template name as written by name(GripperTemplate); std::nullopt otherwise.
@@ -62,15 +62,15 @@ inline GripperTemplate parse_gripper_template(std::string_view s, const std::str
 /// Invariant (checked by validate()): every length is positive and finite,
 /// palm_width ≥ opening + 2·finger_thickness (the palm carries both fingers).
 struct GripperGeometry {
-  double opening = 0.03;           ///< distance between the inner finger faces when open
-  double finger_length = 0.04;     ///< along z, from the palm to the fingertip
-  double finger_width = 0.015;     ///< along y
-  double finger_thickness = 0.008; ///< along x
-  double palm_width = 0.05;        ///< along x
-  double palm_depth = 0.02;        ///< along y
-  double palm_thickness = 0.01;    ///< along z
-  double finger_mass = 0.05;       ///< kg, each finger (the palm is kinematic in simulation)
-  double max_finger_force = 15.0;  ///< N, the force limit of each finger's prismatic drive
+  double opening = 0.03;            ///< distance between the inner finger faces when open
+  double finger_length = 0.04;      ///< along z, from the palm to the fingertip
+  double finger_width = 0.015;      ///< along y
+  double finger_thickness = 0.008;  ///< along x
+  double palm_width = 0.05;         ///< along x
+  double palm_depth = 0.02;         ///< along y
+  double palm_thickness = 0.01;     ///< along z
+  double finger_mass = 0.05;        ///< kg, each finger (the palm is kinematic in simulation)
+  double max_finger_force = 15.0;   ///< N, the force limit of each finger's prismatic drive
 
   /// Checks the invariant. @throws afford::invalid_argument naming the field.
   void validate() const {
@@ -90,8 +90,9 @@ struct GripperGeometry {
     check(finger_mass, "finger_mass");
     check(max_finger_force, "max_finger_force");
     if (palm_width < opening + 2.0 * finger_thickness) {
-      throw invalid_argument("GripperGeometry: field 'palm_width' must be at least opening + "
-                             "2 * finger_thickness");
+      throw invalid_argument(
+          "GripperGeometry: field 'palm_width' must be at least opening + "
+          "2 * finger_thickness");
     }
   }
 };

@@ -34,9 +34,8 @@ inline void write_file_atomically(const std::filesystem::path& path,
   }
   // Unique per process and call, so concurrent writers of different files are safe.
   static std::atomic<unsigned long> counter{0};
-  const fs::path tmp =
-      dir / ("." + path.filename().string() + ".tmp" + std::to_string(::getpid()) + "_" +
-             std::to_string(counter.fetch_add(1)));
+  const fs::path tmp = dir / ("." + path.filename().string() + ".tmp" + std::to_string(::getpid()) +
+                              "_" + std::to_string(counter.fetch_add(1)));
   try {
     {
       std::ofstream out(tmp, std::ios::binary | std::ios::trunc);

@@ -77,10 +77,9 @@ inline assert_handler set_assert_handler(assert_handler handler) {
 /// AFFORD_ENABLE_ASSERTS is defined); compiles to nothing otherwise.
 #ifndef AFFORD_ASSERT
 #if !defined(NDEBUG) || defined(AFFORD_ENABLE_ASSERTS)
-#define AFFORD_ASSERT(cond, msg)                                                  \
-  ((cond) ? static_cast<void>(0)                                                  \
-          : ::afford::detail::current_assert_handler()(#cond, __FILE__, __LINE__, \
-                                                       (msg)))
+#define AFFORD_ASSERT(cond, msg) \
+  ((cond) ? static_cast<void>(0) \
+          : ::afford::detail::current_assert_handler()(#cond, __FILE__, __LINE__, (msg)))
 #else
 #define AFFORD_ASSERT(cond, msg) static_cast<void>(0)
 #endif

@@ -35,20 +35,20 @@ struct ObjectPredictions {
 /// One point of the curve at selection threshold τ.
 /// avg2 is NaN when no object has a selected candidate.
 struct CurvePoint {
-  double tau = 0.0;                   ///< selection threshold τ
-  double avg1 = 0.0;                  ///< Avg-1: mean over all objects, 0 for objects with none selected
-  double avg2 = 0.0;                  ///< Avg-2: mean over objects with ≥ 1 selected (NaN if none)
-  double coverage = 0.0;              ///< fraction of objects with ≥ 1 selected candidate
-  std::size_t objects_selected = 0;   ///< number of objects with ≥ 1 selected candidate
-  std::size_t candidates_selected = 0;///< number of selected candidates over all objects
+  double tau = 0.0;       ///< selection threshold τ
+  double avg1 = 0.0;      ///< Avg-1: mean over all objects, 0 for objects with none selected
+  double avg2 = 0.0;      ///< Avg-2: mean over objects with ≥ 1 selected (NaN if none)
+  double coverage = 0.0;  ///< fraction of objects with ≥ 1 selected candidate
+  std::size_t objects_selected = 0;     ///< number of objects with ≥ 1 selected candidate
+  std::size_t candidates_selected = 0;  ///< number of selected candidates over all objects
 };
 
 /// A full selection-threshold sweep and the random chance of the set.
 /// Invariant: points sorted by increasing τ; coverage non-increasing in τ.
 struct SelectionCurve {
   std::vector<CurvePoint> points;  ///< one per τ
-  double random = 0.0;  ///< mean over objects of each object's mean E over all its candidates
-  std::size_t objects = 0;     ///< number of test objects
+  double random = 0.0;      ///< mean over objects of each object's mean E over all its candidates
+  std::size_t objects = 0;  ///< number of test objects
   std::size_t candidates = 0;  ///< number of candidates over all objects
 };
 
@@ -171,7 +171,7 @@ struct TopPoint {
   double avg2 = 0.0;      ///< Avg-2 at τ (NaN when nothing is selected anywhere)
   double coverage = 0.0;  ///< coverage at τ
   double max_avg2 = std::numeric_limits<double>::quiet_NaN();  ///< max over τ of Avg-2
-  double tau_max_avg2 = 0.0;  ///< τ of max_avg2
+  double tau_max_avg2 = 0.0;                                   ///< τ of max_avg2
 };
 
 /// The top point of @p curve (see TopPoint). A curve without points gives a

@@ -16,9 +16,9 @@ namespace afford {
 /// One train/test split: indices into the caller's object list.
 /// Invariant: train and test are disjoint and sorted.
 struct FoldSplit {
-  int test_fold = 0;                ///< the fold held out
-  std::vector<std::size_t> train;   ///< objects to learn from
-  std::vector<std::size_t> test;    ///< objects to predict
+  int test_fold = 0;               ///< the fold held out
+  std::vector<std::size_t> train;  ///< objects to learn from
+  std::vector<std::size_t> test;   ///< objects to predict
 };
 
 /// Splits objects by their fold labels (0 or 1 for the 2-fold protocol):
@@ -28,8 +28,8 @@ struct FoldSplit {
 /// @param folds number of folds (2 in the paper)
 /// @throws afford::invalid_argument on a label out of range or folds < 2.
 inline std::vector<FoldSplit> fold_splits(const std::vector<int>& fold_of_object, int folds = 2) {
-  if (folds < 2) throw invalid_argument("fold_splits: need at least 2 folds, got " +
-                                        std::to_string(folds));
+  if (folds < 2)
+    throw invalid_argument("fold_splits: need at least 2 folds, got " + std::to_string(folds));
   for (std::size_t i = 0; i < fold_of_object.size(); ++i) {
     if (fold_of_object[i] < 0 || fold_of_object[i] >= folds) {
       throw invalid_argument("fold_splits: object " + std::to_string(i) + " has fold " +

@@ -47,8 +47,8 @@ struct RelativeActionMap {
 
   /// Centre of cell index @p i along either axis.
   [[nodiscard]] double centre(std::size_t i) const {
-    return -half_extent + (static_cast<double>(i) + 0.5) * 2.0 * half_extent /
-                              static_cast<double>(bins);
+    return -half_extent +
+           (static_cast<double>(i) + 0.5) * 2.0 * half_extent / static_cast<double>(bins);
   }
 };
 
@@ -85,7 +85,8 @@ inline RelativeActionMap relative_action_map(const std::vector<RelativeAction>& 
           fy < static_cast<double>(options.bins))) {
       continue;
     }
-    const std::size_t cell = static_cast<std::size_t>(fy) * options.bins + static_cast<std::size_t>(fx);
+    const std::size_t cell =
+        static_cast<std::size_t>(fy) * options.bins + static_cast<std::size_t>(fx);
     ++map.counts[cell];
     sums[cell] += a.probability;
   }
@@ -103,8 +104,8 @@ inline void write_relative_action_map_csv(std::ostream& out, const RelativeActio
   for (std::size_t iy = 0; iy < map.bins; ++iy) {
     for (std::size_t ix = 0; ix < map.bins; ++ix) {
       const std::size_t c = iy * map.bins + ix;
-      out << csv_number(map.centre(ix)) << ',' << csv_number(map.centre(iy)) << ','
-          << map.counts[c] << ',' << csv_number(map.mean_probability[c]) << '\n';
+      out << csv_number(map.centre(ix)) << ',' << csv_number(map.centre(iy)) << ',' << map.counts[c]
+          << ',' << csv_number(map.mean_probability[c]) << '\n';
     }
   }
 }

@@ -38,9 +38,9 @@ inline std::vector<double> support_levels(double step = 0.1) {
 
 /// One level of the sweep: the level, the resulting database size and curve.
 struct SupportSweepEntry {
-  double level = 0.0;           ///< support level in [0, 1]
-  std::size_t db_particles = 0; ///< particles in the stage-2 database at this level
-  SelectionCurve curve;         ///< voting curve on the test objects
+  double level = 0.0;            ///< support level in [0, 1]
+  std::size_t db_particles = 0;  ///< particles in the stage-2 database at this level
+  SelectionCurve curve;          ///< voting curve on the test objects
 };
 
 /// Writes a sweep as one long CSV:
@@ -51,8 +51,8 @@ inline void write_support_sweep_csv(std::ostream& out,
   for (const auto& e : sweep) {
     for (const auto& p : e.curve.points) {
       out << csv_number(e.level) << ',' << e.db_particles << ',' << csv_number(p.tau) << ','
-          << csv_number(p.avg1) << ',' << csv_number(p.avg2) << ','
-          << csv_number(e.curve.random) << ',' << csv_number(p.coverage) << '\n';
+          << csv_number(p.avg1) << ',' << csv_number(p.avg2) << ',' << csv_number(e.curve.random)
+          << ',' << csv_number(p.coverage) << '\n';
     }
   }
 }

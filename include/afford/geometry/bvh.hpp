@@ -31,8 +31,8 @@ namespace afford {
 
 /// The closest intersection of a ray with a mesh.
 struct RayHit {
-  double distance = 0.0;  ///< along the ray, metres (the direction is normalised)
-  std::uint32_t face = 0; ///< index into the mesh's faces
+  double distance = 0.0;   ///< along the ray, metres (the direction is normalised)
+  std::uint32_t face = 0;  ///< index into the mesh's faces
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();  ///< unit face normal (the face's winding)
 };
 
@@ -185,10 +185,10 @@ class TriangleBvh {
     const double ax = (n.lo.x() - o.x()) * inv.x(), bx = (n.hi.x() - o.x()) * inv.x();
     const double ay = (n.lo.y() - o.y()) * inv.y(), by = (n.hi.y() - o.y()) * inv.y();
     const double az = (n.lo.z() - o.z()) * inv.z(), bz = (n.hi.z() - o.z()) * inv.z();
-    const double t0 = std::max(std::max(std::min(ax, bx), std::min(ay, by)),
-                               std::max(std::min(az, bz), t_min));
-    const double t1 = std::min(std::min(std::max(ax, bx), std::max(ay, by)),
-                               std::min(std::max(az, bz), t_max));
+    const double t0 =
+        std::max(std::max(std::min(ax, bx), std::min(ay, by)), std::max(std::min(az, bz), t_min));
+    const double t1 =
+        std::min(std::min(std::max(ax, bx), std::max(ay, by)), std::min(std::max(az, bz), t_max));
     return t0 <= t1 ? t0 : std::numeric_limits<double>::infinity();
   }
 

@@ -38,8 +38,8 @@ inline Rgb red_to_green(double p) {
 /// Invariant: normals is empty or as long as vertices; indices are in range.
 struct PlyScene {
   std::vector<Eigen::Vector3f> vertices;
-  std::vector<Rgb> colours;                 ///< one per vertex
-  std::vector<Eigen::Vector3f> normals;     ///< empty, or one per vertex
+  std::vector<Rgb> colours;              ///< one per vertex
+  std::vector<Eigen::Vector3f> normals;  ///< empty, or one per vertex
   std::vector<std::array<std::uint32_t, 3>> faces;
   std::vector<std::array<std::uint32_t, 2>> edges;
 
@@ -180,7 +180,8 @@ inline void write_obj(const std::filesystem::path& path, const TriangleMesh& mes
   write_file_atomically(path, [&](std::ostream& out) {
     out.precision(9);
     out << "# written by afford\n";
-    for (const auto& v : mesh.vertices) out << "v " << v.x() << ' ' << v.y() << ' ' << v.z() << '\n';
+    for (const auto& v : mesh.vertices)
+      out << "v " << v.x() << ' ' << v.y() << ' ' << v.z() << '\n';
     for (const auto& f : mesh.faces) {
       out << "f " << f[0] + 1 << ' ' << f[1] + 1 << ' ' << f[2] + 1 << '\n';
     }

@@ -5,14 +5,13 @@
 /// includes <nanoflann.hpp> (STYLE.md); everything else searches through it.
 #pragma once
 
-#include <nanoflann.hpp>
-
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <nanoflann.hpp>
 #include <utility>
 #include <vector>
 

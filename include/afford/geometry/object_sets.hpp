@@ -69,7 +69,7 @@ inline ObjectSet parse_object_set(std::string_view name) {
 /// make_object_set()'s result; fold ∈ {0, 1}; size is the mesh's bounding-box
 /// extent (metres); mass_hint = volume × a density typical of the category (kg).
 struct ObjectInfo {
-  std::string name;      ///< unique within the set, e.g. "mug_1"
+  std::string name;  ///< unique within the set, e.g. "mug_1"
   ObjectSet set = ObjectSet::box;
   int id = 0;            ///< index within the set
   int fold = 0;          ///< 0 or 1 (2-fold cross-validation, §6)
@@ -125,8 +125,7 @@ inline TriangleMesh ear_handle(const shapes::Profile& profile, double z, double 
   const shapes::WallRadii w = shapes::wall_radii_at(profile, z);
   const double mid = (w.outer + w.inner) / 2;
   const double u_att = std::sqrt(std::max(mid * mid - half_span * half_span, 0.0));
-  const auto path =
-      shapes::loop_handle_path(u_att, u_att, w.outer + reach - half_span, half_span);
+  const auto path = shapes::loop_handle_path(u_att, u_att, w.outer + reach - half_span, half_span);
   const Eigen::Vector3d e_u(std::cos(phi), std::sin(phi), 0);
   const Eigen::Vector3d e_v(-std::sin(phi), std::cos(phi), 0);
   return shapes::sweep_planar(path, Eigen::Vector3d(0, 0, z), e_u, e_v, tube, tube * 0.7);
@@ -265,11 +264,17 @@ inline std::vector<ObjectRecipe> recipes(ObjectSet set) {
       // ends sit inside the wall. Densities are those of ceramic/plastic shells.
       r = {
           {"cup", 1000,
-           [](J j) { return container({{j(0.028), 0}, {j(0.04), j(0.09)}}, 0.003); }},
+           [](J j) {
+             return container({{j(0.028), 0}, {j(0.04), j(0.09)}}, 0.003);
+           }},
           {"cup", 1000,
-           [](J j) { return container({{j(0.033), 0}, {j(0.036), j(0.10)}}, 0.004); }},
+           [](J j) {
+             return container({{j(0.033), 0}, {j(0.036), j(0.10)}}, 0.004);
+           }},
           {"cup", 1000,
-           [](J j) { return container({{j(0.025), 0}, {j(0.031), j(0.06)}}, 0.004); }},
+           [](J j) {
+             return container({{j(0.025), 0}, {j(0.031), j(0.06)}}, 0.004);
+           }},
           {"mug", 1000,
            [](J j) {
              const Profile outer{{j(0.036), 0}, {j(0.04), 0.003}, {j(0.04), j(0.095)}};
@@ -351,8 +356,10 @@ inline std::vector<ObjectRecipe> recipes(ObjectSet set) {
              m.append(stick_handle(p, 0.8 * h, 0.11, 0.012, 0.005));
              return m;
            }},
-          {"open_box", 500, [](J j) { return shapes::open_box(V3(j(0.10), j(0.08), j(0.06)), 0.004); }},
-          {"open_box", 500, [](J j) { return shapes::open_box(V3(j(0.07), j(0.07), j(0.05)), 0.005); }},
+          {"open_box", 500,
+           [](J j) { return shapes::open_box(V3(j(0.10), j(0.08), j(0.06)), 0.004); }},
+          {"open_box", 500,
+           [](J j) { return shapes::open_box(V3(j(0.07), j(0.07), j(0.05)), 0.005); }},
       };
       break;
   }
@@ -391,7 +398,8 @@ inline std::vector<Object> make_object_set(ObjectSet set, std::uint64_t seed = 1
       // The jitter of a dimension depends on its nominal value, not on call order (argument
       // evaluation order is unspecified), and equal dimensions (a cube's) stay equal.
       const auto jitter = [seed, set, i](double x) {
-        RandomStream rng(seed, {static_cast<std::uint64_t>(set), i, std::bit_cast<std::uint64_t>(x)});
+        RandomStream rng(seed,
+                         {static_cast<std::uint64_t>(set), i, std::bit_cast<std::uint64_t>(x)});
         return x * (1.0 + rng.uniform(-0.06, 0.06));
       };
       Object& obj = objects[i];

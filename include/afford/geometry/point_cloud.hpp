@@ -18,9 +18,9 @@ namespace afford {
 /// so normals can be oriented towards the sensor.
 struct PointCloud {
   std::vector<Eigen::Vector3d> points;
-  std::vector<Eigen::Vector3d> normals;        ///< empty, or one per point
-  std::vector<std::uint16_t> sensor_ids;       ///< empty, or one per point
-  std::vector<Eigen::Vector3d> sensor_origins; ///< indexed by sensor id
+  std::vector<Eigen::Vector3d> normals;         ///< empty, or one per point
+  std::vector<std::uint16_t> sensor_ids;        ///< empty, or one per point
+  std::vector<Eigen::Vector3d> sensor_origins;  ///< indexed by sensor id
 
   [[nodiscard]] std::size_t size() const { return points.size(); }
   [[nodiscard]] bool empty() const { return points.empty(); }

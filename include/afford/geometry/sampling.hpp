@@ -17,8 +17,7 @@ namespace afford {
 /// proportional to area), each with its face's outward normal.
 /// Deterministic for a given mesh, count and stream state.
 /// @throws afford::invalid_argument for a mesh of zero area.
-inline PointCloud sample_surface(const TriangleMesh& mesh, std::size_t count,
-                                 RandomStream& rng) {
+inline PointCloud sample_surface(const TriangleMesh& mesh, std::size_t count, RandomStream& rng) {
   std::vector<double> cumulative(mesh.faces.size());
   double total = 0.0;
   for (std::size_t f = 0; f < mesh.faces.size(); ++f) {

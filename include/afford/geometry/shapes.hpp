@@ -282,8 +282,7 @@ inline std::vector<double> uniform_axis(double h, double max_edge) {
 
 /// Coordinates for a rounded box: flat part uniform, each rounded part spaced
 /// so that the projected arc is uniform in angle (t = r·tan θ).
-inline std::vector<double> rounded_axis(double h, double r, int quarter_segments,
-                                        double max_edge) {
+inline std::vector<double> rounded_axis(double h, double r, int quarter_segments, double max_edge) {
   const double hi = h - r;
   std::vector<double> c;
   const int m = std::max(1, quarter_segments / 2);
@@ -372,7 +371,8 @@ inline TriangleMesh sweep_planar(const std::vector<Eigen::Vector2d>& path_in,
   std::vector<Ring> rings;
   const std::size_t n = path.size();
   for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector2d t2 = (path[std::min(i + 1, n - 1)] - path[i == 0 ? 0 : i - 1]).normalized();
+    const Eigen::Vector2d t2 =
+        (path[std::min(i + 1, n - 1)] - path[i == 0 ? 0 : i - 1]).normalized();
     const Eigen::Vector3d t = t2.x() * e_u + t2.y() * e_v;
     const Eigen::Vector3d nrm = b.cross(t);
     const Eigen::Vector3d p = origin + path[i].x() * e_u + path[i].y() * e_v;

@@ -37,10 +37,10 @@
 #include <string_view>
 #include <vector>
 
-#include "afford/core/hash.hpp"
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/concepts.hpp"
 #include "afford/core/error.hpp"
+#include "afford/core/hash.hpp"
 #include "afford/learning/metric.hpp"
 #include "afford/learning/neighbourhood.hpp"
 #include "afford/learning/particle.hpp"
@@ -92,8 +92,8 @@ struct ByteReader {
   void need(std::size_t n, const char* what) const {
     if (in.size() - pos < n) {
       throw io_error(*source + ": truncated file: " + what + " at byte " + std::to_string(pos) +
-                     " needs " + std::to_string(n) + " bytes, " +
-                     std::to_string(in.size() - pos) + " left");
+                     " needs " + std::to_string(n) + " bytes, " + std::to_string(in.size() - pos) +
+                     " left");
     }
   }
   std::uint8_t u8(const char* what) {
@@ -279,8 +279,8 @@ class ActionPerceptionDB {
     if (name_len > 256) throw io_error(source + ": corrupted header (relation name length)");
     const std::string_view name = r.bytes(name_len, "relation name");
     if (name != relation_traits<R>::name) {
-      throw io_error(source + ": database of relation '" + std::string(name) +
-                     "', expected '" + std::string(relation_traits<R>::name) + "'");
+      throw io_error(source + ": database of relation '" + std::string(name) + "', expected '" +
+                     std::string(relation_traits<R>::name) + "'");
     }
     const std::uint32_t k = r.u32("parameter count");
     if (k != K) {
@@ -333,8 +333,7 @@ class ActionPerceptionDB {
     std::vector<Neighbourhood> ev(static_cast<std::size_t>(count));
     auto finite = [&](double v, std::size_t i, const char* what) {
       if (!std::isfinite(v)) {
-        throw io_error(source + ": particle " + std::to_string(i) + ": " + what +
-                       " is not finite");
+        throw io_error(source + ": particle " + std::to_string(i) + ": " + what + " is not finite");
       }
       return v;
     };
@@ -390,7 +389,7 @@ class ActionPerceptionDB {
   }
 
  private:
-  std::vector<particle_type> particles_;   ///< ρ_k, in the analysed order
+  std::vector<particle_type> particles_;    ///< ρ_k, in the analysed order
   std::vector<Neighbourhood> evaluations_;  ///< (s_k, P_k), same order
   threshold_vector<R> thresholds_ = threshold_vector<R>::Ones();
   /// Counting index over particles_: channel 0 = E, channel 1 = learned P.

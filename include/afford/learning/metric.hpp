@@ -104,8 +104,7 @@ struct ParticleMetric {
     if (!(std::fabs(a.position.z() - b.position.z()) < t[2])) return false;
     if (!parameters_within(a, b, t, std::make_index_sequence<parameter_count>{})) return false;
     return rotation_distance(a.rotation.w(), a.rotation.x(), a.rotation.y(), a.rotation.z(),
-                             b.rotation.w(), b.rotation.x(), b.rotation.y(), b.rotation.z()) <
-           t[3];
+                             b.rotation.w(), b.rotation.x(), b.rotation.y(), b.rotation.z()) < t[3];
   }
 
   /// Perception-only part of eq. 7: every parameter component strictly below

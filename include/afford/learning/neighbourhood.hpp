@@ -259,8 +259,8 @@ class NeighbourhoodIndex {
   static Neighbourhood make_result(std::uint32_t count, double sum) {
     Neighbourhood r;
     r.support = count;
-    r.probability = count > 0 ? sum / static_cast<double>(count)
-                              : std::numeric_limits<double>::quiet_NaN();
+    r.probability =
+        count > 0 ? sum / static_cast<double>(count) : std::numeric_limits<double>::quiet_NaN();
     return r;
   }
 
@@ -301,27 +301,26 @@ std::vector<Neighbourhood> analyse(std::span<const Particle<R, A>> particles,
 /// Result of analyse() with a threshold policy.
 template <FeatureRelation R>
 struct AnalysisResult {
-  threshold_vector<R> thresholds;          ///< t used (the policy's answer)
+  threshold_vector<R> thresholds;             ///< t used (the policy's answer)
   std::vector<Neighbourhood> neighbourhoods;  ///< per particle, input order
 };
 
 /// Alg. 2 with thresholds from a policy (line 1: t = Compute threshold).
 template <FeatureRelation R, Action A, class Policy>
-  requires ThresholdPolicy<Policy, R, A>
-AnalysisResult<R> analyse(std::span<const Particle<R, A>> particles, const Policy& policy,
-                          const AnalysisOptions& options = {}) {
-  AnalysisResult<R> r;
-  r.thresholds = policy.template thresholds<R, A>(particles);
-  r.neighbourhoods = analyse<R, A>(particles, r.thresholds, options);
-  return r;
-}
+  requires ThresholdPolicy<Policy, R, A> AnalysisResult<R> analyse(
+      std::span<const Particle<R, A>> particles, const Policy& policy,
+      const AnalysisOptions& options = {}) {
+    AnalysisResult<R> r;
+    r.thresholds = policy.template thresholds<R, A>(particles);
+    r.neighbourhoods = analyse<R, A>(particles, r.thresholds, options);
+    return r;
+  }
 
 /// The O(n²) oracle: the same predicate, pair by pair (parallel over queries).
 /// For tests and small sets.
 template <FeatureRelation R, Action A>
 std::vector<Neighbourhood> analyse_brute_force(std::span<const Particle<R, A>> particles,
-                                               const threshold_vector<R>& t,
-                                               unsigned threads = 0) {
+                                               const threshold_vector<R>& t, unsigned threads = 0) {
   validate_thresholds<R>(t);
   std::vector<Neighbourhood> out(particles.size());
   parallel_for(
@@ -336,8 +335,8 @@ std::vector<Neighbourhood> analyse_brute_force(std::span<const Particle<R, A>> p
           }
         }
         out[k].support = s;
-        out[k].probability = s > 0 ? e / static_cast<double>(s)
-                                   : std::numeric_limits<double>::quiet_NaN();
+        out[k].probability =
+            s > 0 ? e / static_cast<double>(s) : std::numeric_limits<double>::quiet_NaN();
       },
       threads, 64);
   return out;

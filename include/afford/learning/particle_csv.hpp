@@ -45,7 +45,8 @@ inline void split_csv_line(std::string_view line, std::vector<std::string_view>&
   std::size_t a = 0;
   for (;;) {
     const std::size_t b = line.find(',', a);
-    std::string_view f = line.substr(a, b == std::string_view::npos ? std::string_view::npos : b - a);
+    std::string_view f =
+        line.substr(a, b == std::string_view::npos ? std::string_view::npos : b - a);
     while (!f.empty() && f.front() == ' ') f.remove_prefix(1);
     while (!f.empty() && f.back() == ' ') f.remove_suffix(1);
     out.push_back(f);
@@ -106,8 +107,8 @@ inline std::vector<std::string> particle_csv_parameter_names(const std::filesyst
     }
   }
   if (f.back() != "E") {
-    throw io_error(where(path.string(), 1) + ": last header column is '" +
-                   std::string(f.back()) + "', want 'E'");
+    throw io_error(where(path.string(), 1) + ": last header column is '" + std::string(f.back()) +
+                   "', want 'E'");
   }
   std::vector<std::string> names;
   for (std::size_t c = fixed.size(); c + 1 < f.size(); ++c) names.emplace_back(f[c]);
@@ -127,11 +128,13 @@ std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path
   // as U2_beta (or the other way round) is refused rather than misread.
   const std::vector<std::string> names = particle_csv_parameter_names(path);
   bool match = names.size() == K;
-  for (std::size_t j = 0; match && j < K; ++j) match = names[j] == relation_traits<R>::parameter_names[j];
+  for (std::size_t j = 0; match && j < K; ++j)
+    match = names[j] == relation_traits<R>::parameter_names[j];
   if (!match) {
     std::string want;
     std::string got;
-    for (std::size_t j = 0; j < K; ++j) want += std::string(j ? "," : "") + std::string(relation_traits<R>::parameter_names[j]);
+    for (std::size_t j = 0; j < K; ++j)
+      want += std::string(j ? "," : "") + std::string(relation_traits<R>::parameter_names[j]);
     for (std::size_t j = 0; j < names.size(); ++j) got += (j ? "," : "") + names[j];
     throw io_error(where(file, 1) + ": parameter columns are '" + got + "', relation " +
                    std::string(relation_traits<R>::name) + " wants '" + want + "'");
@@ -160,15 +163,16 @@ std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path
     if (sv.empty()) continue;
     detail::split_csv_line(sv, f);
     if (f.size() != ncol) {
-      throw io_error(where(file, lineno) + ": " + std::to_string(f.size()) + " columns, header has " +
-                     std::to_string(ncol));
+      throw io_error(where(file, lineno) + ": " + std::to_string(f.size()) +
+                     " columns, header has " + std::to_string(ncol));
     }
     // Columns are numbered from 1 in messages, as a spreadsheet shows them.
     Particle<R, A> p;
     p.object = detail::parse_csv_int(f[0], file, lineno, 1, col_name(0));
     p.kind = detail::parse_csv_int(f[1], file, lineno, 2, col_name(1));
     double v[7];
-    for (std::size_t c = 0; c < 7; ++c) v[c] = detail::parse_csv_double(f[2 + c], file, lineno, 3 + c, col_name(2 + c));
+    for (std::size_t c = 0; c < 7; ++c)
+      v[c] = detail::parse_csv_double(f[2 + c], file, lineno, 3 + c, col_name(2 + c));
     p.position = Eigen::Vector3d(v[0], v[1], v[2]);
     // Kept as written, not normalised: the predicate uses the raw values, as
     // every peer does, so all tools decide ties alike.
@@ -197,7 +201,8 @@ void write_particles_csv(const std::filesystem::path& path,
   constexpr std::size_t K = relation_traits<R>::parameter_count;
   write_file_atomically(path, [&](std::ostream& os) {
     std::string head = "object,gripper,x,y,z,qw,qx,qy,qz";
-    for (std::size_t j = 0; j < K; ++j) head += "," + std::string(relation_traits<R>::parameter_names[j]);
+    for (std::size_t j = 0; j < K; ++j)
+      head += "," + std::string(relation_traits<R>::parameter_names[j]);
     os << head << ",E\n";
     // %.17g round-trips every double exactly.
     char buf[64];
@@ -247,7 +252,8 @@ inline std::vector<Neighbourhood> read_neighbourhoods_csv(const std::filesystem:
   std::ifstream in(path, std::ios::binary);
   if (!in) throw io_error(file + ": cannot open for reading");
   std::string line;
-  if (!std::getline(in, line) || (line != "support,probability" && line != "support,probability\r")) {
+  if (!std::getline(in, line) ||
+      (line != "support,probability" && line != "support,probability\r")) {
     throw io_error(where(file, 1) + ": header must be 'support,probability'");
   }
   std::vector<Neighbourhood> out;

@@ -63,7 +63,8 @@ struct SupportFilter {
     std::vector<std::uint32_t> s(n.size());
     for (std::size_t i = 0; i < n.size(); ++i) s[i] = n[i].support;
     std::sort(s.begin(), s.end());
-    if (kind == SupportFilterKind::median) return value * static_cast<double>(s[(s.size() - 1) / 2]);
+    if (kind == SupportFilterKind::median)
+      return value * static_cast<double>(s[(s.size() - 1) / 2]);
     if (value > 1.0) throw invalid_argument("SupportFilter: quantile level must be in [0, 1]");
     const auto k = static_cast<std::size_t>(std::floor(value * static_cast<double>(s.size() - 1)));
     return static_cast<double>(s[std::min(k, s.size() - 1)]);
@@ -94,11 +95,11 @@ struct TwoStageOptions {
 /// Result of two_stage_analysis().
 template <FeatureRelation R, Action A>
 struct TwoStageResult {
-  ActionPerceptionDB<R, A> database;                 ///< stage 2 over the survivors
+  ActionPerceptionDB<R, A> database;                      ///< stage 2 over the survivors
   std::vector<threshold_vector<R>> stage_one_thresholds;  ///< per object
   std::vector<std::vector<Neighbourhood>> stage_one;      ///< per object, per particle
-  std::vector<double> minimum_support;               ///< per object, the filter's minimum
-  std::vector<std::size_t> survivors;                ///< per object, particles kept
+  std::vector<double> minimum_support;                    ///< per object, the filter's minimum
+  std::vector<std::size_t> survivors;                     ///< per object, particles kept
   threshold_vector<R> stage_two_thresholds;
 };
 
@@ -110,75 +111,72 @@ struct TwoStageResult {
 /// @throws afford::invalid_argument from the policy (e.g. Scott on fewer
 /// than 2 particles) or the filter.
 template <FeatureRelation R, Action A, class Policy>
-  requires ThresholdPolicy<Policy, R, A>
-TwoStageResult<R, A> two_stage_analysis(std::span<const std::vector<Particle<R, A>>> objects,
-                                        const Policy& policy,
-                                        const TwoStageOptions& options = {}) {
-  const std::size_t m = objects.size();
-  TwoStageResult<R, A> res;
-  res.stage_one_thresholds.resize(m);
-  res.stage_one.resize(m);
-  res.minimum_support.assign(m, 0.0);
-  res.survivors.assign(m, 0);
-  threshold_vector<R> global_t;
-  if (options.scope == ThresholdScope::global) {
-    std::vector<Particle<R, A>> all;
-    for (const auto& o : objects) all.insert(all.end(), o.begin(), o.end());
-    global_t = policy.template thresholds<R, A>(std::span<const Particle<R, A>>(all));
-  }
-  // Stage 1 (in parallel over objects, each analysis on one thread): every
-  // object writes only its own slots, so the result is thread-independent.
-  std::vector<std::vector<unsigned char>> keep(m);
-  AnalysisOptions inner;
-  inner.threads = 1;  // parallel over objects instead
-  inner.index = options.index;
-  parallel_for(
-      m,
-      [&](std::size_t o) {
-        const std::span<const Particle<R, A>> ps(objects[o]);
-        if (ps.empty()) return;
-        const threshold_vector<R> t = options.scope == ThresholdScope::global
-                                          ? global_t
-                                          : policy.template thresholds<R, A>(ps);
-        res.stage_one_thresholds[o] = t;
-        res.stage_one[o] = analyse<R, A>(ps, t, inner);
-        const double minimum = options.filter.minimum(res.stage_one[o]);
-        res.minimum_support[o] = minimum;
-        keep[o].assign(ps.size(), 0);
-        std::size_t kept = 0;
-        for (std::size_t i = 0; i < ps.size(); ++i) {
-          if (static_cast<double>(res.stage_one[o][i].support) >= minimum) {
-            keep[o][i] = 1;
-            ++kept;
-          }
-        }
-        res.survivors[o] = kept;
-      },
-      options.threads, 1);
-  // Stage 2: the pooled survivors, object by object, in particle order.
-  std::vector<Particle<R, A>> pooled;
-  for (std::size_t o = 0; o < m; ++o) {
-    for (std::size_t i = 0; i < objects[o].size(); ++i) {
-      if (keep[o][i] != 0) pooled.push_back(objects[o][i]);
+  requires ThresholdPolicy<Policy, R, A> TwoStageResult<R, A> two_stage_analysis(
+      std::span<const std::vector<Particle<R, A>>> objects, const Policy& policy,
+      const TwoStageOptions& options = {}) {
+    const std::size_t m = objects.size();
+    TwoStageResult<R, A> res;
+    res.stage_one_thresholds.resize(m);
+    res.stage_one.resize(m);
+    res.minimum_support.assign(m, 0.0);
+    res.survivors.assign(m, 0);
+    threshold_vector<R> global_t;
+    if (options.scope == ThresholdScope::global) {
+      std::vector<Particle<R, A>> all;
+      for (const auto& o : objects) all.insert(all.end(), o.begin(), o.end());
+      global_t = policy.template thresholds<R, A>(std::span<const Particle<R, A>>(all));
     }
-  }
-  if (pooled.empty()) {
-    res.stage_two_thresholds = options.scope == ThresholdScope::global
-                                   ? global_t
-                                   : threshold_vector<R>::Ones();
+    // Stage 1 (in parallel over objects, each analysis on one thread): every
+    // object writes only its own slots, so the result is thread-independent.
+    std::vector<std::vector<unsigned char>> keep(m);
+    AnalysisOptions inner;
+    inner.threads = 1;  // parallel over objects instead
+    inner.index = options.index;
+    parallel_for(
+        m,
+        [&](std::size_t o) {
+          const std::span<const Particle<R, A>> ps(objects[o]);
+          if (ps.empty()) return;
+          const threshold_vector<R> t = options.scope == ThresholdScope::global
+                                            ? global_t
+                                            : policy.template thresholds<R, A>(ps);
+          res.stage_one_thresholds[o] = t;
+          res.stage_one[o] = analyse<R, A>(ps, t, inner);
+          const double minimum = options.filter.minimum(res.stage_one[o]);
+          res.minimum_support[o] = minimum;
+          keep[o].assign(ps.size(), 0);
+          std::size_t kept = 0;
+          for (std::size_t i = 0; i < ps.size(); ++i) {
+            if (static_cast<double>(res.stage_one[o][i].support) >= minimum) {
+              keep[o][i] = 1;
+              ++kept;
+            }
+          }
+          res.survivors[o] = kept;
+        },
+        options.threads, 1);
+    // Stage 2: the pooled survivors, object by object, in particle order.
+    std::vector<Particle<R, A>> pooled;
+    for (std::size_t o = 0; o < m; ++o) {
+      for (std::size_t i = 0; i < objects[o].size(); ++i) {
+        if (keep[o][i] != 0) pooled.push_back(objects[o][i]);
+      }
+    }
+    if (pooled.empty()) {
+      res.stage_two_thresholds =
+          options.scope == ThresholdScope::global ? global_t : threshold_vector<R>::Ones();
+      return res;
+    }
+    const std::span<const Particle<R, A>> pool(pooled);
+    res.stage_two_thresholds =
+        options.scope == ThresholdScope::global ? global_t : policy.template thresholds<R, A>(pool);
+    AnalysisOptions outer;
+    outer.threads = options.threads;
+    outer.index = options.index;
+    std::vector<Neighbourhood> ev = analyse<R, A>(pool, res.stage_two_thresholds, outer);
+    res.database = ActionPerceptionDB<R, A>(std::move(pooled), std::move(ev),
+                                            res.stage_two_thresholds, options.index);
     return res;
   }
-  const std::span<const Particle<R, A>> pool(pooled);
-  res.stage_two_thresholds = options.scope == ThresholdScope::global
-                                 ? global_t
-                                 : policy.template thresholds<R, A>(pool);
-  AnalysisOptions outer;
-  outer.threads = options.threads;
-  outer.index = options.index;
-  std::vector<Neighbourhood> ev = analyse<R, A>(pool, res.stage_two_thresholds, outer);
-  res.database = ActionPerceptionDB<R, A>(std::move(pooled), std::move(ev),
-                                          res.stage_two_thresholds, options.index);
-  return res;
-}
 
 }  // namespace afford

@@ -55,8 +55,8 @@ struct BoundaryParams {
 
 /// Angular gap analysis of directions in a plane.
 struct AngularGap {
-  double size = 0.0;       ///< largest gap between consecutive angles (rad), 2π for < 2 angles
-  double bisector = 0.0;   ///< angle in the middle of that gap, (−π, π]
+  double size = 0.0;      ///< largest gap between consecutive angles (rad), 2π for < 2 angles
+  double bisector = 0.0;  ///< angle in the middle of that gap, (−π, π]
 };
 
 /// Largest gap between the angles @p theta (any order, in (−π, π]), with the
@@ -127,7 +127,9 @@ inline void detect_boundaries(SubFeatureSet& set, const BoundaryParams& params =
   if (!(params.radius >= 0.0) || !std::isfinite(params.radius) || !(params.radius_factor > 0.0) ||
       !std::isfinite(params.radius_factor) || !(params.crease_radius_factor > 0.0) ||
       !(params.crease_radius_factor <= 1.0)) {
-    throw invalid_argument("detect_boundaries: need radius >= 0, radius_factor > 0 (finite), crease_radius_factor in (0, 1]");
+    throw invalid_argument(
+        "detect_boundaries: need radius >= 0, radius_factor > 0 (finite), crease_radius_factor in "
+        "(0, 1]");
   }
   if (!(params.gap_threshold > 0.0) || !(params.crease_angle > 0.0) ||
       !(params.back_side_angle > params.crease_angle) || !(params.back_side_angle <= pi)) {
@@ -187,8 +189,8 @@ inline void detect_boundaries(SubFeatureSet& set, const BoundaryParams& params =
         const AngularGap gap = largest_angular_gap(theta);
         f.largest_gap = gap.size;
         // Robust "largest" deviation: the crease_min_neighbours-th largest.
-        const std::size_t k = std::min(std::max<std::size_t>(params.crease_min_neighbours, 1),
-                                       deviation.size());
+        const std::size_t k =
+            std::min(std::max<std::size_t>(params.crease_min_neighbours, 1), deviation.size());
         std::nth_element(deviation.begin(), deviation.begin() + static_cast<std::ptrdiff_t>(k - 1),
                          deviation.end());
         f.crease_angle = std::acos(std::clamp(deviation[k - 1], -1.0, 1.0));

@@ -60,8 +60,8 @@ struct relation_builder {
   /// Order 1: the relation of surfling @p i.
   static R make_single(const std::vector<Surfling>& s, std::uint32_t i) {
     R r{};
-    r.T_world_relation = relation_traits<R>::has_boundary_direction ? s[i].T_world_boundary
-                                                                    : s[i].T_world_surfling;
+    r.T_world_relation =
+        relation_traits<R>::has_boundary_direction ? s[i].T_world_boundary : s[i].T_world_surfling;
     r.first = i;
     r.second = i;
     return r;
@@ -149,8 +149,8 @@ inline std::vector<std::uint64_t> sample_without_replacement(std::uint64_t n, st
 /// @tparam R a FeatureRelation with a relation_builder
 /// @throws afford::invalid_argument for a negative or non-finite max_distance.
 template <FeatureRelation R>
-std::vector<R> make_relations(const std::vector<Surfling>& surflings,
-                              const RelationParams& params, RandomStream& rng) {
+std::vector<R> make_relations(const std::vector<Surfling>& surflings, const RelationParams& params,
+                              RandomStream& rng) {
   if (!(params.max_distance >= 0.0) || !std::isfinite(params.max_distance)) {
     throw invalid_argument("make_relations: max_distance must be finite and >= 0");
   }

@@ -71,8 +71,8 @@ struct SubFeatureParams {
 struct SubFeature {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< voxel centroid (m)
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();   ///< oriented unit normal
-  std::uint32_t point_count = 0;  ///< cloud points in the voxel
-  std::int32_t sensor_id = -1;    ///< majority sensor of the voxel, −1 when unknown
+  std::uint32_t point_count = 0;                       ///< cloud points in the voxel
+  std::int32_t sensor_id = -1;        ///< majority sensor of the voxel, −1 when unknown
   std::uint32_t neighbour_count = 0;  ///< sub-features in the normal's PCA neighbourhood
   /// Planarity (λ1 − λ0) / λ2 of the neighbourhood (eigenvalues ascending):
   /// ≈ 1 on a plane, → 0 on a line or an isotropic blob; a quality measure.
@@ -85,16 +85,17 @@ struct SubFeature {
   bool boundary = false;       ///< open_boundary || crease
   bool open_boundary = false;  ///< criterion (a): angular gap > threshold
   bool crease = false;         ///< criterion (b): neighbours' normals turn away
-  Eigen::Vector3d boundary_direction = Eigen::Vector3d::Zero();  ///< unit, tangent, to the gap/crease
-  double largest_gap = 0.0;    ///< largest angular gap of the projected neighbours (rad)
-  double crease_angle = 0.0;   ///< robust largest normal deviation of the neighbours (rad)
+  Eigen::Vector3d boundary_direction =
+      Eigen::Vector3d::Zero();  ///< unit, tangent, to the gap/crease
+  double largest_gap = 0.0;     ///< largest angular gap of the projected neighbours (rad)
+  double crease_angle = 0.0;    ///< robust largest normal deviation of the neighbours (rad)
 };
 
 /// Sub-features with a KD-tree over their positions (tree index = feature index)
 /// and the sampling scale of the set.
 struct SubFeatureSet {
   std::vector<SubFeature> features;
-  KdTree3 tree;           ///< over features[i].position
+  KdTree3 tree;  ///< over features[i].position
   /// Sampling scale (m): max(voxel size, median nearest-neighbour distance).
   double spacing = 0.0;
   [[nodiscard]] std::size_t size() const { return features.size(); }
@@ -152,7 +153,8 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
     throw invalid_argument("extract_subfeatures: normal_radius must be finite and >= 0");
   }
   if (params.normal_neighbours < 3 || params.min_normal_neighbours < 3) {
-    throw invalid_argument("extract_subfeatures: normal_neighbours and min_normal_neighbours must be >= 3");
+    throw invalid_argument(
+        "extract_subfeatures: normal_neighbours and min_normal_neighbours must be >= 3");
   }
   const bool sensors_known = cloud.has_sensor_ids() && !cloud.sensor_origins.empty();
   NormalOrientation orient = params.orientation;
@@ -162,10 +164,12 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
                                  : NormalOrientation::centroid;
   }
   if (orient == NormalOrientation::sensor && !sensors_known) {
-    throw invalid_argument("extract_subfeatures: sensor orientation needs sensor_ids and sensor_origins");
+    throw invalid_argument(
+        "extract_subfeatures: sensor orientation needs sensor_ids and sensor_origins");
   }
   if (orient == NormalOrientation::input_normals && !cloud.has_normals()) {
-    throw invalid_argument("extract_subfeatures: input_normals orientation needs a cloud with normals");
+    throw invalid_argument(
+        "extract_subfeatures: input_normals orientation needs a cloud with normals");
   }
 
   SubFeatureSet set;
@@ -207,7 +211,9 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
     if (hi[0] - lo[0] < span && hi[1] - lo[1] < span && hi[2] - lo[2] < span) {
       std::vector<std::pair<std::uint64_t, std::uint32_t>> packed(n);
       for (std::uint32_t i = 0; i < n; ++i) {
-        const auto u = [&](std::size_t a) { return static_cast<std::uint64_t>(keys[i][a] - lo[a]); };
+        const auto u = [&](std::size_t a) {
+          return static_cast<std::uint64_t>(keys[i][a] - lo[a]);
+        };
         packed[i] = {(u(0) << 42U) | (u(1) << 21U) | u(2), i};
       }
       std::sort(packed.begin(), packed.end());
@@ -258,8 +264,8 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
       if (can_split) {
         const Eigen::Vector3d r = side_of(p);
         // Join the first cluster facing the same side (angle below ~120°).
-        while (c < clusters.size() && !(r.dot(clusters[c].side) >
-                                        -0.5 * r.norm() * clusters[c].side.norm())) {
+        while (c < clusters.size() &&
+               !(r.dot(clusters[c].side) > -0.5 * r.norm() * clusters[c].side.norm())) {
           ++c;
         }
         if (c == clusters.size()) clusters.emplace_back();
@@ -293,7 +299,8 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
       positions.push_back(f.position);
       set.features.push_back(f);
       const double side_norm = cl.side.norm();
-      sides.push_back(side_norm > 0.0 ? Eigen::Vector3d(cl.side / side_norm) : Eigen::Vector3d::Zero());
+      sides.push_back(side_norm > 0.0 ? Eigen::Vector3d(cl.side / side_norm)
+                                      : Eigen::Vector3d::Zero());
       if (orient == NormalOrientation::input_normals) input_normal_sum.push_back(cl.normal_sum);
     }
   }

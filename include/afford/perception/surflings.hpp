@@ -45,11 +45,11 @@ struct Surfling {
   Eigen::Vector3d boundary_direction = Eigen::Vector3d::Zero();  ///< unit tangent, or zero
   /// Standard deviation of the members along the frame's x, y, z axes (m).
   Eigen::Vector3d extent = Eigen::Vector3d::Zero();
-  double radius = 0.0;          ///< largest member distance from the centre (m)
-  double planarity = 0.0;       ///< (λ1 − λ0) / λ2 of the members, 0 when < 3
-  std::uint32_t seed = 0;       ///< index of the seed sub-feature
-  std::uint32_t granularity = 0;   ///< σ asked for
-  std::uint32_t member_count = 0;  ///< members found (≤ σ when the cloud is small)
+  double radius = 0.0;                 ///< largest member distance from the centre (m)
+  double planarity = 0.0;              ///< (λ1 − λ0) / λ2 of the members, 0 when < 3
+  std::uint32_t seed = 0;              ///< index of the seed sub-feature
+  std::uint32_t granularity = 0;       ///< σ asked for
+  std::uint32_t member_count = 0;      ///< members found (≤ σ when the cloud is small)
   std::vector<std::uint32_t> members;  ///< sub-feature indices, seed first
 
   /// Centre c (the members' centroid).
@@ -212,9 +212,8 @@ inline Surfling make_surfling(const SubFeatureSet& set, std::uint32_t seed,
     s.members.push_back(b.index);
   }
   s.member_count = static_cast<std::uint32_t>(s.members.size());
-  const detail::Pca pc = detail::pca(s.members.size(), [&](std::size_t k) -> const Eigen::Vector3d& {
-    return pts[s.members[k]];
-  });
+  const detail::Pca pc = detail::pca(
+      s.members.size(), [&](std::size_t k) -> const Eigen::Vector3d& { return pts[s.members[k]]; });
   const Eigen::Vector3d& ev = pc.eigenvalues;
   Eigen::Vector3d z;
   if (s.members.size() >= std::max<std::size_t>(params.min_pca_members, 3) && ev(2) > 0.0 &&
@@ -286,15 +285,17 @@ inline Surfling make_surfling(const SubFeatureSet& set, std::uint32_t seed,
 /// @throws afford::invalid_argument for σ = 0 or a bad spacing.
 inline std::vector<Surfling> extract_surflings(const SubFeatureSet& set,
                                                const SurflingParams& params = {}) {
-  if (params.granularity == 0) throw invalid_argument("extract_surflings: granularity must be >= 1");
+  if (params.granularity == 0)
+    throw invalid_argument("extract_surflings: granularity must be >= 1");
   if (!(params.seed_spacing >= 0.0) || !std::isfinite(params.seed_spacing) ||
       !(params.spacing_factor >= 0.0) || !std::isfinite(params.spacing_factor)) {
-    throw invalid_argument("extract_surflings: seed_spacing and spacing_factor must be finite and >= 0");
+    throw invalid_argument(
+        "extract_surflings: seed_spacing and spacing_factor must be finite and >= 0");
   }
-  const double spacing =
-      params.seed_spacing > 0.0
-          ? params.seed_spacing
-          : params.spacing_factor * std::sqrt(static_cast<double>(params.granularity)) * set.spacing;
+  const double spacing = params.seed_spacing > 0.0
+                             ? params.seed_spacing
+                             : params.spacing_factor *
+                                   std::sqrt(static_cast<double>(params.granularity)) * set.spacing;
   const std::vector<std::uint32_t> seeds = select_seeds(set, spacing, params.boundary_first);
   std::vector<Surfling> out(seeds.size());
   parallel_for(

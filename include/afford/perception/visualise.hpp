@@ -22,18 +22,18 @@ namespace afford {
 
 /// Colours and sizes of the feature glyphs.
 struct FeatureStyle {
-  Rgb surfling{175, 175, 175};          ///< disc of a plain surfling
-  Rgb boundary_surfling{40, 90, 230};   ///< disc of a boundary surfling (blue, Fig. 5a)
-  Rgb direction{230, 30, 30};           ///< boundary direction line (red)
-  Rgb normal{25, 25, 25};               ///< normal line
-  int disc_segments = 12;               ///< polygon sides of a disc (≥ 3)
+  Rgb surfling{175, 175, 175};         ///< disc of a plain surfling
+  Rgb boundary_surfling{40, 90, 230};  ///< disc of a boundary surfling (blue, Fig. 5a)
+  Rgb direction{230, 30, 30};          ///< boundary direction line (red)
+  Rgb normal{25, 25, 25};              ///< normal line
+  int disc_segments = 12;              ///< polygon sides of a disc (≥ 3)
   /// Disc semi-axes = disc_scale × the surfling's extent along x and y (for
   /// points spread uniformly on a disc of radius ρ the standard deviation
   /// is ρ/2, so 2 covers the patch), at least min_disc_radius.
   double disc_scale = 2.0;
   double min_disc_radius = 0.0015;  ///< m
-  double normal_scale = 1.0;     ///< normal length = normal_scale × the disc's larger semi-axis
-  double direction_scale = 1.6;  ///< direction length = direction_scale × the larger semi-axis
+  double normal_scale = 1.0;        ///< normal length = normal_scale × the disc's larger semi-axis
+  double direction_scale = 1.6;     ///< direction length = direction_scale × the larger semi-axis
   bool draw_normals = true;
   bool draw_directions = true;
 };
@@ -61,7 +61,8 @@ inline void add_surflings(PlyScene& scene, const std::vector<Surfling>& surfling
       scene.faces.push_back({centre, ring + u, ring + v});
     }
     const double len = std::max(a, b);
-    if (style.draw_normals) scene.add_segment(c, c + style.normal_scale * len * R.col(2), style.normal);
+    if (style.draw_normals)
+      scene.add_segment(c, c + style.normal_scale * len * R.col(2), style.normal);
     if (style.draw_directions && s.boundary) {
       scene.add_segment(c, c + style.direction_scale * len * s.boundary_direction, style.direction);
     }

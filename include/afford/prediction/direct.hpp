@@ -54,12 +54,13 @@ struct DirectParams {
 
 /// One proposed action: where, which template, and where it came from.
 struct ProposedAction {
-  Eigen::Isometry3d T_world_action = Eigen::Isometry3d::Identity();  ///< T_world_relation · T_relation_action
-  int kind = 0;                     ///< the database particle's action kind (gripper template)
-  std::uint32_t relation_index = 0; ///< the novel relation it was attached to
-  std::uint32_t database_index = 0; ///< the database particle it came from
-  double probability = 0.0;         ///< that particle's P
-  std::uint32_t support = 0;        ///< that particle's s
+  Eigen::Isometry3d T_world_action =
+      Eigen::Isometry3d::Identity();  ///< T_world_relation · T_relation_action
+  int kind = 0;                       ///< the database particle's action kind (gripper template)
+  std::uint32_t relation_index = 0;   ///< the novel relation it was attached to
+  std::uint32_t database_index = 0;   ///< the database particle it came from
+  double probability = 0.0;           ///< that particle's P
+  std::uint32_t support = 0;          ///< that particle's s
 };
 
 /// The support at quantile @p q of @p stats (nearest rank; 0 when empty).
@@ -101,8 +102,8 @@ std::vector<ProposedAction> propose_actions(std::span<const Particle<R, A>> data
     throw invalid_argument("propose_actions: " + std::to_string(database.size()) +
                            " particles but " + std::to_string(stats.size()) + " statistics");
   }
-  const std::uint32_t min_support = std::max<std::uint32_t>(
-      1, support_quantile(stats, params.min_support_quantile));
+  const std::uint32_t min_support =
+      std::max<std::uint32_t>(1, support_quantile(stats, params.min_support_quantile));
   std::vector<std::uint32_t> eligible;
   for (std::size_t i = 0; i < database.size(); ++i) {
     if (stats[i].support >= min_support && stats[i].probability >= params.min_probability) {

@@ -142,68 +142,67 @@ concept BatchVotingDatabase = VotingDatabase<DB, R, A> &&
 /// @throws afford::invalid_argument on bad params or a database answer
 ///         outside [0, 1].
 template <FeatureRelation R, Action A, class DB>
-  requires VotingDatabase<DB, R, A>
-std::vector<CandidatePrediction> vote(const DB& db, std::span<const R> relations,
-                                      std::span<const A> candidates,
-                                      const VotingParams& params = {}) {
-  params.validate();
-  // Line 3: the particles of every candidate (each candidate's draw is independent).
-  std::vector<std::vector<Particle<R, A>>> per_candidate(candidates.size());
-  parallel_for(
-      candidates.size(),
-      [&](std::size_t l) {
-        per_candidate[l] =
-            voting_particles<R, A>(relations, candidates[l], static_cast<std::uint32_t>(l), params);
-      },
-      params.threads, 16);
-  std::vector<Particle<R, A>> all;
-  std::vector<std::size_t> first(candidates.size() + 1, 0);
-  for (std::size_t l = 0; l < candidates.size(); ++l) {
-    first[l + 1] = first[l] + per_candidate[l].size();
-  }
-  all.reserve(first.back());
-  for (auto& v : per_candidate) {
-    all.insert(all.end(), v.begin(), v.end());
-    std::vector<Particle<R, A>>().swap(v);
-  }
-  // Lines 4–8: the neighbourhood of every particle in the database.
-  std::vector<Neighbourhood> answers;
-  if constexpr (BatchVotingDatabase<DB, R, A>) {
-    answers = db.query_batch(std::span<const Particle<R, A>>(all), params.threads);
-  } else {
-    answers.resize(all.size());
+  requires VotingDatabase<DB, R, A> std::vector<CandidatePrediction> vote(
+      const DB& db, std::span<const R> relations, std::span<const A> candidates,
+      const VotingParams& params = {}) {
+    params.validate();
+    // Line 3: the particles of every candidate (each candidate's draw is independent).
+    std::vector<std::vector<Particle<R, A>>> per_candidate(candidates.size());
     parallel_for(
-        all.size(), [&](std::size_t k) { answers[k] = db.query(all[k]); }, params.threads, 64);
-  }
-  if (answers.size() != all.size()) {
-    throw invalid_argument("vote: the database answered " + std::to_string(answers.size()) +
-                           " of " + std::to_string(all.size()) + " queries");
-  }
-  // Lines 10–14: back-project to the origin candidates.
-  std::vector<CandidatePrediction> out(candidates.size());
-  for (std::size_t l = 0; l < candidates.size(); ++l) {
-    CandidatePrediction& c = out[l];
-    c.particles = static_cast<std::uint32_t>(first[l + 1] - first[l]);
-    double sum_p = 0.0;
-    double sum_s = 0.0;
-    for (std::size_t k = first[l]; k < first[l + 1]; ++k) {
-      const Neighbourhood& n = answers[k];
-      if (n.support == 0) continue;
-      if (!(n.probability >= 0.0 && n.probability <= 1.0)) {
-        throw invalid_argument("vote: database answered P = " + std::to_string(n.probability) +
-                               " for a query with support " + std::to_string(n.support));
+        candidates.size(),
+        [&](std::size_t l) {
+          per_candidate[l] = voting_particles<R, A>(relations, candidates[l],
+                                                    static_cast<std::uint32_t>(l), params);
+        },
+        params.threads, 16);
+    std::vector<Particle<R, A>> all;
+    std::vector<std::size_t> first(candidates.size() + 1, 0);
+    for (std::size_t l = 0; l < candidates.size(); ++l) {
+      first[l + 1] = first[l] + per_candidate[l].size();
+    }
+    all.reserve(first.back());
+    for (auto& v : per_candidate) {
+      all.insert(all.end(), v.begin(), v.end());
+      std::vector<Particle<R, A>>().swap(v);
+    }
+    // Lines 4–8: the neighbourhood of every particle in the database.
+    std::vector<Neighbourhood> answers;
+    if constexpr (BatchVotingDatabase<DB, R, A>) {
+      answers = db.query_batch(std::span<const Particle<R, A>>(all), params.threads);
+    } else {
+      answers.resize(all.size());
+      parallel_for(
+          all.size(), [&](std::size_t k) { answers[k] = db.query(all[k]); }, params.threads, 64);
+    }
+    if (answers.size() != all.size()) {
+      throw invalid_argument("vote: the database answered " + std::to_string(answers.size()) +
+                             " of " + std::to_string(all.size()) + " queries");
+    }
+    // Lines 10–14: back-project to the origin candidates.
+    std::vector<CandidatePrediction> out(candidates.size());
+    for (std::size_t l = 0; l < candidates.size(); ++l) {
+      CandidatePrediction& c = out[l];
+      c.particles = static_cast<std::uint32_t>(first[l + 1] - first[l]);
+      double sum_p = 0.0;
+      double sum_s = 0.0;
+      for (std::size_t k = first[l]; k < first[l + 1]; ++k) {
+        const Neighbourhood& n = answers[k];
+        if (n.support == 0) continue;
+        if (!(n.probability >= 0.0 && n.probability <= 1.0)) {
+          throw invalid_argument("vote: database answered P = " + std::to_string(n.probability) +
+                                 " for a query with support " + std::to_string(n.support));
+        }
+        sum_p += n.probability;
+        sum_s += static_cast<double>(n.support);
+        ++c.votes;
       }
-      sum_p += n.probability;
-      sum_s += static_cast<double>(n.support);
-      ++c.votes;
+      if (c.votes > 0) {
+        c.probability = sum_p / static_cast<double>(c.votes);
+        c.mean_support = sum_s / static_cast<double>(c.votes);
+      }
     }
-    if (c.votes > 0) {
-      c.probability = sum_p / static_cast<double>(c.votes);
-      c.mean_support = sum_s / static_cast<double>(c.votes);
-    }
+    return out;
   }
-  return out;
-}
 
 /// The predictions as the evaluation layer wants them (nullopt = no vote).
 inline std::vector<std::optional<double>> predicted_probabilities(

@@ -33,10 +33,12 @@ struct GraspResult {
   /// Contact points between each finger (0: at −x, 1: at +x) and the object
   /// at the last simulated step.
   std::array<int, 2> finger_contacts{0, 0};
-  double slip_distance = 0.0;  ///< m, largest displacement of the object in the hand during the hold test
-  double slip_angle = 0.0;     ///< rad, largest rotation of the object in the hand during the hold test
-  std::uint32_t steps = 0;     ///< dynamics steps taken (0 when rejected by the pre-check)
-  double simulated_time = 0.0; ///< s
+  double slip_distance =
+      0.0;  ///< m, largest displacement of the object in the hand during the hold test
+  double slip_angle =
+      0.0;  ///< rad, largest rotation of the object in the hand during the hold test
+  std::uint32_t steps = 0;      ///< dynamics steps taken (0 when rejected by the pre-check)
+  double simulated_time = 0.0;  ///< s
 };
 
 /// A grasp simulator.
@@ -61,13 +63,12 @@ struct GraspResult {
 ///   auto results = evaluate_batch(sim, object, grasps, /*threads=*/0);
 /// @endcode
 template <class S>
-concept GraspSimulator =
-    std::copy_constructible<S> &&
+concept GraspSimulator = std::copy_constructible<S> &&
     requires(S& sim, const S& csim, const TriangleMesh& mesh, const Grasp& grasp,
              const typename S::object_type& object) {
-      { csim.prepare(mesh) } -> std::convertible_to<typename S::object_type>;
-      { sim.evaluate(object, grasp) } -> std::same_as<GraspResult>;
-    };
+  { csim.prepare(mesh) } -> std::convertible_to<typename S::object_type>;
+  { sim.evaluate(object, grasp) } -> std::same_as<GraspResult>;
+};
 
 /// Simulates every grasp of @p grasps on @p object, over @p threads threads
 /// (0 = all cores), with one copy of @p prototype per thread.
@@ -82,8 +83,7 @@ std::vector<GraspResult> evaluate_batch(const S& prototype, const typename S::ob
                                         std::span<const Grasp> grasps, unsigned threads = 0) {
   std::vector<GraspResult> results(grasps.size());
   if (grasps.empty()) return results;
-  const std::size_t workers =
-      std::min<std::size_t>(resolve_threads(threads), grasps.size());
+  const std::size_t workers = std::min<std::size_t>(resolve_threads(threads), grasps.size());
   std::atomic<std::size_t> next{0};
   parallel_for(
       workers,
@@ -104,9 +104,8 @@ template <GraspSimulator S>
 std::vector<GraspResult> evaluate_in_place(const S& prototype,
                                            const typename S::object_type& object,
                                            std::span<Grasp> grasps, unsigned threads = 0) {
-  auto results =
-      evaluate_batch(prototype, object, std::span<const Grasp>(grasps.data(), grasps.size()),
-                     threads);
+  auto results = evaluate_batch(prototype, object,
+                                std::span<const Grasp>(grasps.data(), grasps.size()), threads);
   for (std::size_t i = 0; i < grasps.size(); ++i) grasps[i].outcome = results[i].outcome;
   return results;
 }

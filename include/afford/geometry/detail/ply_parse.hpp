@@ -25,7 +25,6 @@
 
 namespace afford::detail::ply {
 
-
 enum class Type : std::uint8_t { i8, u8, i16, u16, i32, u32, f32, f64 };
 
 inline std::optional<Type> parse_type(std::string_view s) {
@@ -175,7 +174,6 @@ class LineCursor {
   std::size_t line_;
 };
 
-
 /// The reader; see afford::read_point_cloud_ply() for the contract.
 inline PointCloud read_cloud(const std::filesystem::path& path) {
   namespace ply = afford::detail::ply;
@@ -236,7 +234,9 @@ inline PointCloud read_cloud(const std::filesystem::path& path) {
         throw io_error(where(file, line_no, "sensor_origin") +
                        ": expected 'comment sensor_origin <id 0..65535> <x> <y> <z>' (finite)");
       }
-      if (sensor_origins.size() <= id) sensor_origins.resize(static_cast<std::size_t>(id) + 1, Eigen::Vector3d::Constant(std::nan("")));
+      if (sensor_origins.size() <= id)
+        sensor_origins.resize(static_cast<std::size_t>(id) + 1,
+                              Eigen::Vector3d::Constant(std::nan("")));
       sensor_origins[static_cast<std::size_t>(id)] = o;
       continue;
     }
@@ -313,8 +313,7 @@ inline PointCloud read_cloud(const std::filesystem::path& path) {
   slot.fill(std::numeric_limits<std::size_t>::max());
   for (std::size_t p = 0; p < ve.properties.size(); ++p) {
     for (std::size_t w = 0; w < wanted.size(); ++w) {
-      if (ve.properties[p].name == wanted[w] ||
-          (w == 6 && ve.properties[p].name == "sensor_id")) {
+      if (ve.properties[p].name == wanted[w] || (w == 6 && ve.properties[p].name == "sensor_id")) {
         if (ve.properties[p].is_list) {
           throw io_error(where(file, ve.header_line, std::string(wanted[w])) +
                          ": is a list, expected a scalar");
@@ -333,9 +332,10 @@ inline PointCloud read_cloud(const std::filesystem::path& path) {
                      ": vertex element has no property '" + std::string(wanted[w]) + "'");
     }
   }
-  const std::size_t normal_slots = static_cast<std::size_t>(
-      std::count_if(slot.begin() + 3, slot.begin() + 6,
-                    [](std::size_t s) { return s != std::numeric_limits<std::size_t>::max(); }));
+  const std::size_t normal_slots =
+      static_cast<std::size_t>(std::count_if(slot.begin() + 3, slot.begin() + 6, [](std::size_t s) {
+        return s != std::numeric_limits<std::size_t>::max();
+      }));
   if (normal_slots != 0 && normal_slots != 3) {
     throw io_error(where(file, ve.header_line, "nx") +
                    ": vertex has some but not all of nx, ny, nz");
@@ -363,7 +363,8 @@ inline PointCloud read_cloud(const std::filesystem::path& path) {
       for (const auto& p : e.properties) {
         per += binary ? (p.is_list ? ply::type_size(p.count_type) : ply::type_size(p.type)) : 2;
       }
-      needed += static_cast<long double>(e.count) * static_cast<long double>(std::max<std::size_t>(per, 1));
+      needed += static_cast<long double>(e.count) *
+                static_cast<long double>(std::max<std::size_t>(per, 1));
     }
     if (needed > static_cast<long double>(body_bytes)) {
       throw io_error(where(file, ve.header_line, "vertex") + ": header declares " +
@@ -401,7 +402,8 @@ inline PointCloud read_cloud(const std::filesystem::path& path) {
                                        : where(file, at_line) + ": vertex " + std::to_string(v);
         throw io_error(loc + ": field 'sensor': " + std::to_string(id) +
                        " is not a sensor id with an origin (0.." +
-                       std::to_string(sensor_origins.empty() ? 65535 : sensor_origins.size() - 1) + ")");
+                       std::to_string(sensor_origins.empty() ? 65535 : sensor_origins.size() - 1) +
+                       ")");
       }
       cloud.sensor_ids.push_back(static_cast<std::uint16_t>(id));
     }
@@ -461,9 +463,9 @@ inline PointCloud read_cloud(const std::filesystem::path& path) {
       const auto& el = elements[e];
       for (std::uint64_t r = 0; r < el.count; ++r) {
         if (!cursor.next(line)) {
-          throw io_error(where(file, cursor.line() + 1) + ": element '" + el.name + "': file ends after " +
-                         std::to_string(r) + " of " + std::to_string(el.count) +
-                         " records (truncated or wrong count)");
+          throw io_error(where(file, cursor.line() + 1) + ": element '" + el.name +
+                         "': file ends after " + std::to_string(r) + " of " +
+                         std::to_string(el.count) + " records (truncated or wrong count)");
         }
         ply::tokens(line, tok);
         std::size_t t = 0;
@@ -483,7 +485,8 @@ inline PointCloud read_cloud(const std::filesystem::path& path) {
           for (std::size_t k = 0; k < n_values; ++k) {
             if (t >= tok.size()) fail("missing value (line has too few values)");
             double v = 0.0;
-            if (!ply::parse_double(tok[t], v)) fail("'" + std::string(tok[t]) + "' is not a number");
+            if (!ply::parse_double(tok[t], v))
+              fail("'" + std::string(tok[t]) + "' is not a number");
             if (e == vertex_element && !prop.is_list) {
               for (std::size_t w = 0; w < wanted.size(); ++w) {
                 if (slot[w] == p) values[w] = v;

@@ -29,7 +29,6 @@
 
 namespace afford::detail {
 
-
 /// Thresholds prepared for one search: linear components, the rotation
 /// threshold and the cosines that decide most rotation tests without acos.
 template <std::size_t L>
@@ -203,8 +202,8 @@ class AggregateTree {
 
   /// Counts, for every query of @p blk, the points within thresholds and
   /// sums their values, visiting nodes in a fixed order (deterministic sums).
-  void count_block(const Block& blk, const SearchThresholds<L>& t, double margin,
-                   Accumulator& acc, std::vector<std::uint32_t>& stack) const {
+  void count_block(const Block& blk, const SearchThresholds<L>& t, double margin, Accumulator& acc,
+                   std::vector<std::uint32_t>& stack) const {
     acc.reset(blk.count);
     if (blk.count == 0) return;
     const RotationBounds rb = rotation_bounds(blk, t, margin);
@@ -263,8 +262,7 @@ class AggregateTree {
   }
 
   [[nodiscard]] static RotationBounds rotation_bounds(const Block& blk,
-                                                     const SearchThresholds<L>& t,
-                                                     double margin) {
+                                                      const SearchThresholds<L>& t, double margin) {
     RotationBounds rb;
     rb.active = t.rotation <= pi;
     if (!rb.active) return rb;
@@ -326,7 +324,8 @@ class AggregateTree {
     std::vector<RotationBounds> rbs(nn);
     for (std::size_t k = 0; k < nn; ++k) rbs[k] = rotation_bounds(block_of(nodes[k]), t, margin);
     const bool atomic = resolve_threads(threads) > 1;
-    SymmetricWalk w{*this, t, rbs, ivalue, node_isum, count_out, sum_out, node_count, node_sum, atomic};
+    SymmetricWalk w{*this,     t,       rbs,        ivalue,   node_isum,
+                    count_out, sum_out, node_count, node_sum, atomic};
     // Tasks: expand the walk breadth-first until there are enough of them.
     std::vector<std::pair<std::uint32_t, std::uint32_t>> tasks;
     for (const auto& r : roots) tasks.emplace_back(r.second, r.second);
@@ -335,14 +334,16 @@ class AggregateTree {
       std::vector<std::pair<std::uint32_t, std::uint32_t>> next;
       bool grew = false;
       for (const auto& [a, b] : tasks) {
-        if (!w.expand(a, b, next)) next.emplace_back(a, b);
-        else grew = true;
+        if (!w.expand(a, b, next))
+          next.emplace_back(a, b);
+        else
+          grew = true;
       }
       tasks.swap(next);
       if (!grew) break;
     }
-    parallel_for(tasks.size(), [&](std::size_t k) { w.walk(tasks[k].first, tasks[k].second); },
-                 threads, 1);
+    parallel_for(
+        tasks.size(), [&](std::size_t k) { w.walk(tasks[k].first, tasks[k].second); }, threads, 1);
     // Push node-level acceptances down to the points.
     for (std::size_t k = 0; k < nn; ++k) {
       if (node_count[k] == 0 && node_sum[k] == 0) continue;
@@ -459,8 +460,8 @@ class AggregateTree {
 
     /// The exact predicate between tree positions j and i (symmetric), with
     /// i's values hoisted into @p ql and @p qq.
-    [[nodiscard]] inline bool pair(const std::array<double, L>& ql,
-                                   const std::array<double, 4>& qq, std::size_t j) const {
+    [[nodiscard]] inline bool pair(const std::array<double, L>& ql, const std::array<double, 4>& qq,
+                                   std::size_t j) const {
       // All linear components without short-circuit (each passes ~40 % of
       // the time, so per-component branches would mispredict; the conjunction
       // rarely holds, so its one branch predicts well; measured faster than
@@ -531,7 +532,6 @@ class AggregateTree {
       if (a < t.cos_out) return false;
       return rotation_within(dot, t.rotation);
     }
-
 
     void cross_leaf(const Node& na, const Node& nb) const {
       const std::size_t eb = nb.end;
@@ -654,8 +654,7 @@ class AggregateTree {
     double min_dot = 1.0;
     for (std::size_t i = b; i < e; ++i) {
       const auto q = unit_quat(i);
-      min_dot = std::min(min_dot,
-                         std::fabs(q[0] * m[0] + q[1] * m[1] + q[2] * m[2] + q[3] * m[3]));
+      min_dot = std::min(min_dot, std::fabs(q[0] * m[0] + q[1] * m[1] + q[2] * m[2] + q[3] * m[3]));
     }
     nd.qmean = m;
     nd.qradius = ball_angle(min_dot) + 1e-7;
@@ -734,7 +733,9 @@ class AggregateTree {
       for (std::size_t k = 0; k < bins; ++k) prefix[k + 1] = prefix[k] + hist[k];
       const double tb_real = 1.0 / (inv_scale_[d] * w);  // threshold in bins
       const std::size_t tb =
-          tb_real >= static_cast<double>(bins) ? bins : std::max<std::size_t>(1, static_cast<std::size_t>(tb_real + 0.5));
+          tb_real >= static_cast<double>(bins)
+              ? bins
+              : std::max<std::size_t>(1, static_cast<std::size_t>(tb_real + 0.5));
       for (std::size_t k = 1; k < bins; ++k) {
         const std::size_t nl = prefix[k];
         const std::size_t nr = n - nl;

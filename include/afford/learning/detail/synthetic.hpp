@@ -83,13 +83,14 @@ std::vector<Particle<R, A>> synthetic_particles(std::size_t n, std::uint64_t see
     p.position = pos;
     const Eigen::Vector3d noise(r.normal(0, 0.105), r.normal(0, 0.105), r.normal(0, 0.105));
     const Eigen::Vector3d approach =
-        (Eigen::AngleAxisd(noise.norm(), noise.norm() > 0 ? noise.normalized()
-                                                          : Eigen::Vector3d::UnitZ()) *
+        (Eigen::AngleAxisd(noise.norm(),
+                           noise.norm() > 0 ? noise.normalized() : Eigen::Vector3d::UnitZ()) *
          (-fc.normal))
             .normalized();
-    const double roll = fc.roll + static_cast<double>(r.below(32)) * (two_pi / 32.0) +
-                        r.normal(0, 0.01);
-    const Eigen::Matrix3d base = frame_from_normal_and_direction(approach, any_orthogonal(approach));
+    const double roll =
+        fc.roll + static_cast<double>(r.below(32)) * (two_pi / 32.0) + r.normal(0, 0.01);
+    const Eigen::Matrix3d base =
+        frame_from_normal_and_direction(approach, any_orthogonal(approach));
     Eigen::Quaterniond q(base * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()));
     q.normalize();
     if (r.uniform() < 0.5) q.coeffs() = -q.coeffs();
