@@ -18,6 +18,7 @@
 #include "afford/evaluation/curves.hpp"
 #include "afford/learning/database.hpp"
 #include "args.hpp"
+#include "db_options.hpp"
 #include "experiment.hpp"
 #include "ode_sim/mesh_loader.hpp"
 #include "pipeline.hpp"
@@ -89,18 +90,11 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   const fs::path dir = args.required("--meshes");
   const fs::path out = args.required("--out");
   const double scale = args.get_double("--scale", 1.0, 1e-9, 1e9);
-  PipelineConfig config;
-  config.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
-  config.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
-  config.candidate_frames =
-      static_cast<std::size_t>(args.get_int("--candidate-frames", 24, 1, 100000));
-  const std::string relation = database_relation(db_path);
-  const auto meta = read_database_meta(db_path);
-  const auto sigma = static_cast<std::size_t>(
-      args.get_int("--sigma", meta ? static_cast<std::int64_t>(meta->sigma) : 5, 1, 1000));
-  LearnConfig learn;
-  if (meta) learn.locality_radius = meta->locality_radius;
-  learn.database_probability = args.has("--db-probability");
+  const DatabaseRun run = read_database_run(args, db_path);
+  PipelineConfig config = run.config;
+  const std::string& relation = run.relation;
+  const std::size_t sigma = run.sigma;
+  const LearnConfig& learn = run.learn;
 
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw io_error(dir.string() + ": not a directory");

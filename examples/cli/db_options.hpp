@@ -1,0 +1,43 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// The options shared by the subcommands that apply a saved ActionPerceptionDB
+/// (`predict`, `evaluate`): pipeline settings from the flags, and the
+/// relation, σ and learning settings the DB was learned with (from the DB and
+/// its DB.meta, overridable by --sigma).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+#include "args.hpp"
+#include "pipeline.hpp"
+
+namespace afford::cli {
+
+/// What a command needs to predict with a saved database.
+struct DatabaseRun {
+  PipelineConfig config;  ///< --seed, --threads, --candidate-frames
+  std::string relation;   ///< the DB's relation name (U1 … U2_beta)
+  std::size_t sigma = 5;  ///< --sigma, else DB.meta's, else 5
+  LearnConfig learn;      ///< locality from DB.meta; --db-probability
+};
+
+/// Reads the shared flags and the database's own settings.
+/// @throws afford::io_error when @p db_path is not a readable database.
+inline DatabaseRun read_database_run(const Args& args, const std::filesystem::path& db_path) {
+  DatabaseRun run;
+  run.config.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
+  run.config.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
+  run.config.candidate_frames =
+      static_cast<std::size_t>(args.get_int("--candidate-frames", 24, 1, 100000));
+  run.relation = database_relation(db_path);
+  const auto meta = read_database_meta(db_path);
+  run.sigma = static_cast<std::size_t>(
+      args.get_int("--sigma", meta ? static_cast<std::int64_t>(meta->sigma) : 5, 1, 1000));
+  if (meta) run.learn.locality_radius = meta->locality_radius;
+  run.learn.database_probability = args.has("--db-probability");
+  return run;
+}
+
+}  // namespace afford::cli
