@@ -53,10 +53,13 @@ Outputs, under DIR:
   support_sweep/*.csv                    Figs. 27-28
   thresholds/*.csv                       Fig. 29 (Scott vs manual)
   objects.csv                            per object: candidates, random chance
+  selection.csv                          M and voting particles chosen per split
   summary.csv                            set,relation,sigma,method,top_avg1,top_avg2,
                                          tau_at_top,random,coverage_at_top
   REPORT.md                              our numbers next to the paper's
-Parameters are fixed in advance (see REPORT.md), never tuned on a test fold.
+Parameters are fixed in advance or chosen per split by an inner
+cross-validation on its training fold (M, voting particles; see REPORT.md),
+never on a test fold.
 Simulated grasps and learned databases are cached under --cache
 (default DIR/.cache), keyed by their inputs.
 
@@ -153,12 +156,22 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   StageTimes times;
   config.times = &times;
 
-  LearnConfig learn;  // fixed in advance: manual thresholds, M_m = 2 (docs/results.md)
+  // Fixed in advance: manual thresholds, the learning and voting sizes below.
+  // M_m and the voting particles are chosen per outer split by an inner
+  // cross-validation on its training fold (select_parameters()); the first
+  // grid value is the one a tie keeps (docs/results.md).
+  LearnConfig learn;
   learn.particles_per_object = quick ? 5000 : 10000;
   learn.voting_particles = quick ? 12 : 16;
   learn.direct.min_probability = 0.7;
   learn.direct.min_support_quantile = 0.5;
   learn.direct.max_proposals = quick ? 32 : 64;
+  SelectionGrid grid;
+  grid.multipliers = {2.0, 1.5, 3.0};
+  grid.voting_particles = {learn.voting_particles, 3 * learn.voting_particles};
+  SelectionGrid scott_grid;
+  scott_grid.multipliers = {1.0, 0.5, 2.0};
+  scott_grid.voting_particles = grid.voting_particles;
 
   Matrix matrix;
   if (quick) {
@@ -236,6 +249,7 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
         for (const auto& rel : Matrix::relations(set)) {
           progress("reproduce: " + set + " " + rel + " sigma " + std::to_string(sigma));
           CellOptions co;
+          co.grid = grid;
           co.keep_database = set == "open" && sigma == 5;
           CellResult c = run_cell_named(rel, objects[set], set, sigma, config, learn, co);
           const fs::path csv =
@@ -316,6 +330,7 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
     TopPoint manual, scott;
     double random = 0.0;
     std::string scott_thresholds;
+    std::vector<SelectedParameters> scott_selected;
   };
   std::vector<ThresholdRow> threshold_rows;
   phase_time("scott vs manual", [&] {
@@ -329,9 +344,10 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
       progress("reproduce: Scott thresholds " + set + " " + rel);
       LearnConfig l = learn;
       l.scott = true;
-      l.multiplier = 1.0;  // M_s fixed in advance
+      l.multiplier = 1.0;
       CellOptions co;
       co.direct = false;
+      co.grid = scott_grid;  // M_s chosen on the training fold, as M_m is
       const CellResult sc = run_cell_named(rel, objects[set], set, 5, config, l, co);
       const fs::path mcsv = out / "thresholds" / (set + "_" + rel + "_manual.csv");
       const fs::path scsv = out / "thresholds" / (set + "_" + rel + "_scott.csv");
@@ -339,9 +355,9 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
       write_curve_csv(scsv, sc.curve);
       note_plot(plot_curves(out / "plots" / ("fig29_" + set + "_" + rel + ".png"),
                             "Fig. 29: " + set + ", " + rel + ", sigma 5: manual vs Scott",
-                            {{"manual M=" + fmt(learn.multiplier, 1), mcsv}, {"Scott M=1", scsv}}));
+                            {{"manual", mcsv}, {"Scott", scsv}}));
       threshold_rows.push_back({set, rel, top_point(manual->curve), top_point(sc.curve),
-                                manual->curve.random, sc.thresholds});
+                                manual->curve.random, sc.thresholds, sc.selected});
     }
   });
 
@@ -360,6 +376,19 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
         << '\n';
     }
     write_text(out / "table1_direct.csv", t.str());
+    std::ostringstream sel;
+    sel << "set,relation,sigma,policy,test_fold,multiplier,voting_particles,inner_avg1\n";
+    auto sel_rows = [&](const std::string& set, const std::string& rel, std::size_t sigma,
+                        const char* policy, const std::vector<SelectedParameters>& v) {
+      for (const auto& p : v) {
+        sel << set << ',' << rel << ',' << sigma << ',' << policy << ',' << p.test_fold << ','
+            << csv_number(p.multiplier) << ',' << p.voting_particles << ','
+            << csv_number(p.inner_avg1) << '\n';
+      }
+    };
+    for (const auto& c : cells) sel_rows(c.set, c.relation, c.sigma, "manual", c.selected);
+    for (const auto& row : threshold_rows) sel_rows(row.set, row.relation, 5, "scott", row.scott_selected);
+    write_text(out / "selection.csv", sel.str());
   }
 
   // 6. REPORT.md
@@ -441,6 +470,31 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
     }
   }
 
+  r << "\n## Parameters chosen on the training fold\n\n"
+       "Per outer split, the training objects are split in two (alternating within each "
+       "category); a database learned on each half votes on the other, for every multiplier "
+       "M_m ∈ {";
+  for (std::size_t i = 0; i < grid.multipliers.size(); ++i)
+    r << (i ? ", " : "") << fmt(grid.multipliers[i], 1);
+  r << "} (Scott, Fig. 29: M_s ∈ {";
+  for (std::size_t i = 0; i < scott_grid.multipliers.size(); ++i)
+    r << (i ? ", " : "") << fmt(scott_grid.multipliers[i], 1);
+  r << "}) and voting particles per candidate ∈ {";
+  for (std::size_t i = 0; i < grid.voting_particles.size(); ++i)
+    r << (i ? ", " : "") << grid.voting_particles[i];
+  r << "}; the highest inner top Avg-1 wins (ties: the first value). The test fold is never "
+       "seen. All choices are in `selection.csv`.\n\n"
+       "| set | relation | σ | test fold 0: M, vp (inner Avg-1) | test fold 1: M, vp (inner "
+       "Avg-1) |\n|---|---|---|---|---|\n";
+  for (const auto& c : cells) {
+    r << "| " << c.set << " | " << c.relation << " | " << c.sigma;
+    for (const auto& p : c.selected) {
+      r << " | " << fmt(p.multiplier, 1) << ", " << p.voting_particles << " ("
+        << fmt(p.inner_avg1) << ")";
+    }
+    r << " |\n";
+  }
+
   r << "\n## Parameters (fixed before the run, the same for every set and fold)\n\n";
   r << "- objects per set: "
     << (matrix.objects_per_set == 0 ? std::string("all") : std::to_string(matrix.objects_per_set))
@@ -450,14 +504,14 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
     << ", locality r_loc = " << learn.locality_radius << " m; order-2 pairs per object ≤ "
     << config.relations.max_pairs << ", d_max = " << config.relations.max_distance << " m\n";
   r << "- thresholds: manual (eq. 14), base 1 cm (x, y, z), 0.35 rad (rotation), 0.2 rad "
-       "(α1, α2), 0.35 rad (α3, α4), 1 cm (d1), multiplier M_m = "
+       "(α1, α2), 0.35 rad (α3, α4), 1 cm (d1), multiplier M_m chosen per split (above; the "
+       "support sweep keeps M_m = "
     << fmt(learn.multiplier, 1)
-    << "; per stage (stage 1 per object, stage 2 on the pooled survivors); Fig. 29 uses Scott "
-       "with M_s = 1\n";
+    << "); per stage (stage 1 per object, stage 2 on the pooled survivors)\n";
   r << "- support filter: level " << fmt(learn.support_level, 1)
     << " (keep everything) except in the sweep\n";
-  r << "- voting: " << learn.voting_particles
-    << " particles per candidate (local relations drawn without replacement), P_k = mean E of "
+  r << "- voting: particles per candidate chosen per split (the support sweep keeps "
+    << learn.voting_particles << ") (local relations drawn without replacement), P_k = mean E of "
        "the DB neighbours\n";
   r << "- stage-2 thresholds of the fold-1 tests:\n";
   for (const auto& c : cells) {

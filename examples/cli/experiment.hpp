@@ -6,13 +6,17 @@
 /// `afford reproduce` and `afford evaluate`.
 #pragma once
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <filesystem>
+#include <fstream>
 #include <limits>
+#include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "afford/evaluation/curves.hpp"
@@ -22,6 +26,28 @@
 #include "pipeline.hpp"
 
 namespace afford::cli {
+
+/// The learning and voting parameters an inner cross-validation searches
+/// (select_parameters()). An empty list means "the LearnConfig's value only".
+/// The first value of each list is the one preferred on a tie.
+struct SelectionGrid {
+  std::vector<double> multipliers;            ///< M_m (manual) or M_s (Scott) to try
+  std::vector<std::size_t> voting_particles;  ///< particles per candidate (Alg. 3) to try
+  /// True when there is nothing to choose.
+  [[nodiscard]] bool trivial() const {
+    return multipliers.size() <= 1 && voting_particles.size() <= 1;
+  }
+};
+
+/// What the inner cross-validation of one outer split chose, and why.
+struct SelectedParameters {
+  int test_fold = 0;                       ///< the outer split it was made for
+  double multiplier = 0.0;                 ///< chosen M
+  std::size_t voting_particles = 0;        ///< chosen particles per candidate
+  double inner_avg1 = 0.0;                 ///< top Avg-1 of the choice on the inner folds
+  std::string scores;                      ///< every grid point's inner top Avg-1
+  bool from_cache = false;
+};
 
 /// What one cell produced.
 struct CellResult {
@@ -38,6 +64,7 @@ struct CellResult {
   double direct_pooled = std::numeric_limits<double>::quiet_NaN();  ///< mean E over all proposals
   std::size_t db_particles[2] = {0, 0};  ///< DB size per split (test fold 0, 1)
   std::string thresholds;                ///< stage-2 thresholds of the split testing fold 1
+  std::vector<SelectedParameters> selected;  ///< per outer split, when a grid was searched
   double seconds = 0.0;                  ///< wall time of the cell
   /// Support and probability of the DB learned on fold 0 (tested on fold 1).
   std::vector<double> supports;
@@ -51,6 +78,10 @@ struct CellOptions {
   bool direct = true;          ///< also run the direct proposition
   bool keep_database = false;  ///< fill CellResult::supports/probabilities/relative_actions
   std::size_t max_relative_actions = 20000;  ///< cap on the Fig. 25 scatter
+  /// Parameters chosen per outer split by an inner 2-fold cross-validation
+  /// on that split's training objects only (select_parameters()); trivial =
+  /// use the LearnConfig as given.
+  SelectionGrid grid;
 };
 
 namespace detail {
@@ -67,6 +98,127 @@ std::string format_thresholds(const threshold_vector<R>& t) {
   return s;
 }
 }  // namespace detail
+
+/// Chooses the multiplier and the voting particles for one outer split from
+/// its training objects alone: they are split in two (alternating within
+/// each category), a database is learned on each half for every grid
+/// multiplier and votes on the other half for every grid particle count, and
+/// the grid point with the highest top Avg-1 over both inner test halves
+/// wins (ties: the earlier grid point). The test objects of the outer split
+/// are never seen. The choice is cached under config.cache_dir/select keyed
+/// by the training particles, the learning parameters and the grid.
+/// @param particles per training object, aligned with @p train
+template <FeatureRelation R>
+SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
+                                     const std::vector<std::vector<Particle<R, Grasp>>>& particles,
+                                     std::size_t sigma, const PipelineConfig& config,
+                                     const LearnConfig& learn, const SelectionGrid& grid) {
+  const std::vector<double> ms =
+      grid.multipliers.empty() ? std::vector<double>{learn.multiplier} : grid.multipliers;
+  const std::vector<std::size_t> vps = grid.voting_particles.empty()
+                                           ? std::vector<std::size_t>{learn.voting_particles}
+                                           : grid.voting_particles;
+  SelectedParameters best;
+  best.multiplier = ms.front();
+  best.voting_particles = vps.front();
+  best.inner_avg1 = -1.0;
+  std::filesystem::path cache_file;
+  if (!config.cache_dir.empty()) {
+    detail::Hasher h;
+    h.str("afford-select-v1").str(relation_traits<R>::name).u64(sigma).str(learn.key());
+    h.str(learn.scott ? "scott" : "manual");
+    for (const double m : ms) h.f64(m);
+    for (const auto v : vps) h.u64(v);
+    h.f64(learn.locality_radius).u64(static_cast<std::uint64_t>(learn.aggregation));
+    for (const auto* o : train) h.str(o->name).str(o->category);
+    detail::hash_particles<R>(h, particles);
+    cache_file = config.cache_dir / "select" / (h.hex() + ".txt");
+    std::ifstream in(cache_file);
+    SelectedParameters c;
+    if (in >> c.multiplier >> c.voting_particles >> c.inner_avg1 && std::getline(in >> std::ws, c.scores)) {
+      c.from_cache = true;
+      return c;
+    }
+  }
+  // Inner folds: alternate within each category, in (category, id) order.
+  std::vector<std::size_t> order(train.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    if (train[a]->category != train[b]->category) return train[a]->category < train[b]->category;
+    return train[a]->id < train[b]->id;
+  });
+  std::vector<int> labels(train.size(), 0);
+  {
+    std::map<std::string, int> next;
+    for (const auto i : order) labels[i] = next[train[i]->category]++ % 2;
+  }
+  // A category with one object puts it in inner fold 0; make sure both folds exist.
+  if (std::find(labels.begin(), labels.end(), 1) == labels.end()) {
+    for (std::size_t k = 0; k < order.size(); ++k) labels[order[k]] = static_cast<int>(k % 2);
+  }
+  PipelineConfig inner = config;
+  inner.cache_dir.clear();
+  inner.times = nullptr;
+  ScopedStage stage(config.times, "select");
+  for (const double m : ms) {
+    LearnConfig l = learn;
+    l.multiplier = m;
+    std::vector<std::vector<ObjectPredictions>> predictions(vps.size());
+    for (const FoldSplit& split : fold_splits(labels)) {
+      std::vector<std::vector<Particle<R, Grasp>>> sub;
+      for (const auto i : split.train) sub.push_back(particles[i]);
+      std::optional<LearnedModel<R>> model;
+      try {
+        model = learn_from_particles<R>(sub, inner, l);
+      } catch (const invalid_argument&) {
+        model.reset();  // no particles: the inner test objects get no prediction
+      }
+      for (std::size_t v = 0; v < vps.size(); ++v) {
+        for (const auto i : split.test) {
+          if (!model) {
+            ObjectPredictions o;
+            o.name = train[i]->name;
+            o.predicted.assign(train[i]->grasps.size(), std::nullopt);
+            for (const auto& g : train[i]->grasps) o.evaluated.push_back(g.evaluation());
+            predictions[v].push_back(std::move(o));
+            continue;
+          }
+          const DatabaseVoter<R> voter(model->db, l.database_probability);
+          LearnConfig lv = l;
+          lv.voting_particles = vps[v];
+          predictions[v].push_back(
+              predict_object<R>(voter, *train[i], sigma, inner, lv, config.threads));
+        }
+      }
+    }
+    for (std::size_t v = 0; v < vps.size(); ++v) {
+      const double a = top_point(selection_curve(predictions[v])).avg1;
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "%sM=%g vp=%zu: %.3f", best.scores.empty() ? "" : "; ", m,
+                    vps[v], a);
+      best.scores += buf;
+      if (a > best.inner_avg1) {
+        best.inner_avg1 = a;
+        best.multiplier = m;
+        best.voting_particles = vps[v];
+      }
+    }
+  }
+  if (!cache_file.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(cache_file.parent_path(), ec);
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%.17g %zu %.17g\n", best.multiplier, best.voting_particles,
+                  best.inner_avg1);
+    try {
+      const std::string text = std::string(buf) + best.scores + "\n";
+      write_file_atomically(cache_file, [&](std::ostream& out) { out << text; });
+    } catch (const io_error&) {
+      // Not cached: only costs time next run.
+    }
+  }
+  return best;
+}
 
 /// Runs one cell on prepared @p objects (their folds decide the splits).
 /// Every object is predicted by the DB learned on the other fold. Objects of
@@ -88,13 +240,30 @@ CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set
   double pooled_sum = 0.0;
   std::size_t pooled_n = 0;
   std::size_t direct_objects = 0;
+  // The particles of every object, made once: each object trains one split.
+  std::vector<PipelineObject*> all;
+  for (auto& o : objects) all.push_back(&o);
+  const auto particles = training_particles<R>(all, sigma, config, learn);
   for (const FoldSplit& split : fold_splits(folds)) {
     std::vector<PipelineObject*> train;
-    for (const auto i : split.train) train.push_back(&objects[i]);
+    std::vector<std::vector<Particle<R, Grasp>>> train_particles;
+    for (const auto i : split.train) {
+      train.push_back(&objects[i]);
+      train_particles.push_back(particles[i]);
+    }
     if (train.empty()) continue;
+    LearnConfig chosen = learn;
+    if (!options.grid.trivial()) {
+      SelectedParameters sel =
+          select_parameters<R>(train, train_particles, sigma, config, learn, options.grid);
+      sel.test_fold = split.test_fold;
+      chosen.multiplier = sel.multiplier;
+      chosen.voting_particles = sel.voting_particles;
+      cell.selected.push_back(std::move(sel));
+    }
     LearnedModel<R> model;
     try {
-      model = learn_model<R>(train, sigma, config, learn);
+      model = learn_from_particles<R>(train_particles, config, chosen);
     } catch (const invalid_argument&) {
       // No particle could be made (e.g. no boundary on any training object
       // for a β relation): every test object of this split gets no prediction.
@@ -129,13 +298,13 @@ CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set
         }
       }
     }
-    const DatabaseVoter<R> voter(model.db, learn.database_probability);
+    const DatabaseVoter<R> voter(model.db, chosen.database_probability);
     for (const auto i : split.test) {
       cell.predictions.push_back(
-          predict_object<R>(voter, objects[i], sigma, config, learn, config.threads));
+          predict_object<R>(voter, objects[i], sigma, config, chosen, config.threads));
       if (options.direct) {
         const DirectOutcome d =
-            direct_object<R>(model, objects[i], sigma, config, learn, config.threads);
+            direct_object<R>(model, objects[i], sigma, config, chosen, config.threads);
         ++direct_objects;
         cell.direct_proposals += d.proposals;
         if (d.evaluated > 0) {

@@ -182,6 +182,66 @@ TEST_CASE("voting is deterministic for any thread count and bounded", "[predicti
                   afford::invalid_argument);
 }
 
+namespace {
+// Answers by the query's relation: relation 0 → one neighbour, a success;
+// relation 1 → nine neighbours, all failures; relation 2 → none.
+struct ScriptedDb {
+  afford::Neighbourhood query(const P2& q) const {
+    afford::Neighbourhood n;
+    if (q.relation_index == 0) {
+      n.support = 1;
+      n.probability = 1.0;
+    } else if (q.relation_index == 1) {
+      n.support = 9;
+      n.probability = 0.0;
+    } else {
+      n.probability = std::nan("");
+    }
+    return n;
+  }
+};
+}  // namespace
+
+TEST_CASE("voting: the three ways of combining a candidate's votes", "[prediction]") {
+  const std::vector<afford::U2> relations{relation_at({0, 0, 0}, 0.05),
+                                          relation_at({0.01, 0, 0}, 0.05),
+                                          relation_at({0.02, 0, 0}, 0.05)};
+  const std::vector<afford::PoseAction> candidates{action_at({0, 0, 0.02}, 0, 0)};
+  afford::VotingParams params;
+  params.threads = 1;
+  const ScriptedDb db;
+  auto p_of = [&](afford::VoteAggregation a) {
+    params.aggregation = a;
+    const auto pred = afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params);
+    REQUIRE(pred.size() == 1);
+    CHECK(pred[0].particles == 3);
+    CHECK(pred[0].votes == 2);  // relation 2 found no neighbour
+    CHECK(pred[0].mean_support == Approx(5.0));
+    REQUIRE(pred[0].probability.has_value());
+    return *pred[0].probability;
+  };
+  // Mean of P_k: (1 + 0) / 2.
+  CHECK(p_of(afford::VoteAggregation::mean) == Approx(0.5));
+  // Pooled: 1 success among 10 neighbours.
+  CHECK(p_of(afford::VoteAggregation::pooled) == Approx(0.1));
+  // Log-odds, p0 = 0.5, a = 1: P̃ = 0.75 and 0.05; logit sum ln 3 + ln(0.05/0.95).
+  const double lo = std::log(3.0) + std::log(0.05 / 0.95);
+  CHECK(p_of(afford::VoteAggregation::log_odds) == Approx(1.0 / (1.0 + std::exp(-lo))));
+  // p0 = 0.1: P̃ = (1 + 0.1) / 2 = 0.55 and (0 + 0.1) / 10 = 0.01, each
+  // counted against the prior.
+  params.prior = 0.1;
+  const double lo2 = std::log((1.1 / 2) / (0.9 / 2)) - std::log(0.1 / 0.9) +
+                     std::log((0.1 / 10) / (9.9 / 10)) - std::log(0.1 / 0.9) + std::log(0.1 / 0.9);
+  CHECK(p_of(afford::VoteAggregation::log_odds) == Approx(1.0 / (1.0 + std::exp(-lo2))));
+  params.prior = 1.0;
+  CHECK_THROWS_AS((afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params)),
+                  afford::invalid_argument);
+  params.prior = 0.5;
+  params.prior_weight = 0.0;
+  CHECK_THROWS_AS((afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params)),
+                  afford::invalid_argument);
+}
+
 TEST_CASE("direct proposition carries high-P actions into the novel relation's frame",
           "[prediction]") {
   // Database: three particles; only #1 has high P and enough support.

@@ -40,6 +40,28 @@ concept VotingDatabase = FeatureRelation<R> && Action<A> &&
   { db.query(p) } -> std::convertible_to<Neighbourhood>;
 };
 
+/// How vote() turns the neighbourhoods {s_k, P_k} of a candidate's particles
+/// into the candidate's P.
+enum class VoteAggregation {
+  /// Alg. 3, line 12: the mean of P_k over the particles that found
+  /// neighbours (each particle one vote, whatever its support).
+  mean,
+  /// Σ_k s_k·P_k / Σ_k s_k: every database neighbour of every particle counts
+  /// once, so a particle whose neighbourhood holds one DB particle weighs less
+  /// than one whose neighbourhood holds twenty. With P_k the mean E of the
+  /// neighbours (Alg. 3, line 6) this is the success rate of all neighbours
+  /// pooled.
+  pooled,
+  /// Naive-Bayes combination of the votes: each particle's neighbourhood is
+  /// shrunk towards the prior (P̃_k = (s_k·P_k + a·p0) / (s_k + a), with
+  /// a = VotingParams::prior_weight, p0 = VotingParams::prior) and the
+  /// candidate's log-odds are logit(p0) + Σ_k (logit P̃_k − logit p0). A vote
+  /// that agrees with the prior changes nothing; a confident, well-supported
+  /// one moves the candidate far. The result ranks candidates; it is not a
+  /// calibrated probability (votes of one candidate are not independent).
+  log_odds,
+};
+
 /// Parameters of vote().
 ///
 /// Combination (Alg. 3, line 3): for each candidate, up to
@@ -55,6 +77,9 @@ struct VotingParams {
   std::uint64_t seed = 1;                    ///< base seed
   std::uint64_t object_id = 0;               ///< key of the per-object random stream
   unsigned threads = 0;                      ///< 0 = all cores
+  VoteAggregation aggregation = VoteAggregation::mean;  ///< how the votes combine
+  double prior = 0.5;         ///< p0 of VoteAggregation::log_odds, in (0, 1)
+  double prior_weight = 1.0;  ///< a of VoteAggregation::log_odds (pseudo-count), > 0
 
   /// @throws afford::invalid_argument naming the bad field.
   void validate() const {
@@ -63,6 +88,13 @@ struct VotingParams {
     }
     if (!(locality_radius > 0.0) || !std::isfinite(locality_radius)) {
       throw invalid_argument("VotingParams: field 'locality_radius' must be positive and finite");
+    }
+    if (!(prior > 0.0 && prior < 1.0)) {
+      throw invalid_argument("VotingParams: field 'prior' must be in (0, 1), got " +
+                             std::to_string(prior));
+    }
+    if (!(prior_weight > 0.0) || !std::isfinite(prior_weight)) {
+      throw invalid_argument("VotingParams: field 'prior_weight' must be positive and finite");
     }
   }
 };
@@ -185,6 +217,9 @@ template <FeatureRelation R, Action A, class DB>
       c.particles = static_cast<std::uint32_t>(first[l + 1] - first[l]);
       double sum_p = 0.0;
       double sum_s = 0.0;
+      double sum_sp = 0.0;
+      const double logit_prior = std::log(params.prior / (1.0 - params.prior));
+      double sum_logit = 0.0;
       for (std::size_t k = first[l]; k < first[l + 1]; ++k) {
         const Neighbourhood& n = answers[k];
         if (n.support == 0) continue;
@@ -194,10 +229,25 @@ template <FeatureRelation R, Action A, class DB>
         }
         sum_p += n.probability;
         sum_s += static_cast<double>(n.support);
+        sum_sp += static_cast<double>(n.support) * n.probability;
+        const double s_k = static_cast<double>(n.support);
+        const double shrunk = (s_k * n.probability + params.prior_weight * params.prior) /
+                              (s_k + params.prior_weight);
+        sum_logit += std::log(shrunk / (1.0 - shrunk)) - logit_prior;
         ++c.votes;
       }
       if (c.votes > 0) {
-        c.probability = sum_p / static_cast<double>(c.votes);
+        switch (params.aggregation) {
+          case VoteAggregation::mean:
+            c.probability = sum_p / static_cast<double>(c.votes);
+            break;
+          case VoteAggregation::pooled:
+            c.probability = std::clamp(sum_sp / sum_s, 0.0, 1.0);
+            break;
+          case VoteAggregation::log_odds:
+            c.probability = 1.0 / (1.0 + std::exp(-(logit_prior + sum_logit)));
+            break;
+        }
         c.mean_support = sum_s / static_cast<double>(c.votes);
       }
     }
