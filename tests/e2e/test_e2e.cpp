@@ -3,10 +3,12 @@
 // candidates, ODE simulation, particles, two-stage learning, DB save/load,
 // voting, curves — with checks of real properties of the result.
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
 #include "afford/evaluation/curves.hpp"
+#include "experiment.hpp"
 #include "pipeline.hpp"
 
 namespace {
@@ -133,4 +135,64 @@ TEST_CASE("e2e: the grasp cache returns the simulated outcomes and ignores damag
   }
   CHECK_FALSE(afford::cli::simulate_grasps(object.mesh, again, config, 1));
   std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fold", "[e2e]") {
+  Tiny& t = tiny();
+  afford::cli::CellOptions co;
+  co.direct = false;
+  co.grid.multipliers = {2.0, 3.0};
+  co.grid.voting_particles = {8, 16};
+  auto objects = t.objects;  // a copy: its outcomes are changed below
+  const auto a = afford::cli::run_cell<afford::U1>(objects, "box", 5, t.config, t.learn, co);
+  REQUIRE(a.selected.size() == 2);
+  for (const auto& s : a.selected) {
+    CHECK((s.multiplier == 2.0 || s.multiplier == 3.0));
+    CHECK((s.voting_particles == 8 || s.voting_particles == 16));
+    CHECK(s.inner_avg1 >= 0.0);
+    CHECK(s.inner_avg1 <= 1.0);
+    CHECK(std::count(s.scores.begin(), s.scores.end(), ';') == 3);  // 4 grid points scored
+  }
+  CHECK(a.predictions.size() == objects.size());
+
+  // Turn every outcome of the fold-1 objects upside down: the split that tests
+  // fold 1 must choose exactly as before (it never sees those outcomes); the
+  // split that trains on them may change.
+  for (auto& o : objects) {
+    if (o.fold != 1) continue;
+    for (auto& g : o.grasps) {
+      g.outcome = g.outcome == afford::GraspOutcome::success ? afford::GraspOutcome::missed
+                                                             : afford::GraspOutcome::success;
+    }
+  }
+  const auto b = afford::cli::run_cell<afford::U1>(objects, "box", 5, t.config, t.learn, co);
+  REQUIRE(b.selected.size() == 2);
+  for (std::size_t k = 0; k < 2; ++k) {
+    if (a.selected[k].test_fold != 1) continue;
+    CHECK(b.selected[k].test_fold == 1);
+    CHECK(b.selected[k].multiplier == a.selected[k].multiplier);
+    CHECK(b.selected[k].voting_particles == a.selected[k].voting_particles);
+    CHECK(b.selected[k].scores == a.selected[k].scores);
+  }
+
+  // The choice is cached by its inputs and read back unchanged.
+  auto config = t.config;
+  config.cache_dir = std::filesystem::temp_directory_path() / "afford_e2e_select";
+  std::filesystem::remove_all(config.cache_dir);
+  const auto c1 = afford::cli::run_cell<afford::U1>(t.objects, "box", 5, config, t.learn, co);
+  const auto c2 = afford::cli::run_cell<afford::U1>(t.objects, "box", 5, config, t.learn, co);
+  REQUIRE(c1.selected.size() == 2);
+  REQUIRE(c2.selected.size() == 2);
+  for (std::size_t k = 0; k < 2; ++k) {
+    CHECK_FALSE(c1.selected[k].from_cache);
+    CHECK(c2.selected[k].from_cache);
+    CHECK(c2.selected[k].multiplier == c1.selected[k].multiplier);
+    CHECK(c2.selected[k].voting_particles == c1.selected[k].voting_particles);
+    CHECK(c2.selected[k].scores == a.selected[k].scores);
+  }
+  CHECK(c2.curve.points.size() == c1.curve.points.size());
+  for (std::size_t i = 0; i < c1.curve.points.size(); ++i) {
+    CHECK(c2.curve.points[i].avg1 == c1.curve.points[i].avg1);
+  }
+  std::filesystem::remove_all(config.cache_dir);
 }
