@@ -387,7 +387,8 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
       }
     };
     for (const auto& c : cells) sel_rows(c.set, c.relation, c.sigma, "manual", c.selected);
-    for (const auto& row : threshold_rows) sel_rows(row.set, row.relation, 5, "scott", row.scott_selected);
+    for (const auto& row : threshold_rows)
+      sel_rows(row.set, row.relation, 5, "scott", row.scott_selected);
     write_text(out / "selection.csv", sel.str());
   }
 
@@ -489,8 +490,8 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   for (const auto& c : cells) {
     r << "| " << c.set << " | " << c.relation << " | " << c.sigma;
     for (const auto& p : c.selected) {
-      r << " | " << fmt(p.multiplier, 1) << ", " << p.voting_particles << " ("
-        << fmt(p.inner_avg1) << ")";
+      r << " | " << fmt(p.multiplier, 1) << ", " << p.voting_particles << " (" << fmt(p.inner_avg1)
+        << ")";
     }
     r << " |\n";
   }
@@ -511,7 +512,8 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   r << "- support filter: level " << fmt(learn.support_level, 1)
     << " (keep everything) except in the sweep\n";
   r << "- voting: particles per candidate chosen per split (the support sweep keeps "
-    << learn.voting_particles << ") (local relations drawn without replacement), P_k = mean E of "
+    << learn.voting_particles
+    << ") (local relations drawn without replacement), P_k = mean E of "
        "the DB neighbours\n";
   r << "- stage-2 thresholds of the fold-1 tests:\n";
   for (const auto& c : cells) {

@@ -41,11 +41,11 @@ struct SelectionGrid {
 
 /// What the inner cross-validation of one outer split chose, and why.
 struct SelectedParameters {
-  int test_fold = 0;                       ///< the outer split it was made for
-  double multiplier = 0.0;                 ///< chosen M
-  std::size_t voting_particles = 0;        ///< chosen particles per candidate
-  double inner_avg1 = 0.0;                 ///< top Avg-1 of the choice on the inner folds
-  std::string scores;                      ///< every grid point's inner top Avg-1
+  int test_fold = 0;                 ///< the outer split it was made for
+  double multiplier = 0.0;           ///< chosen M
+  std::size_t voting_particles = 0;  ///< chosen particles per candidate
+  double inner_avg1 = 0.0;           ///< top Avg-1 of the choice on the inner folds
+  std::string scores;                ///< every grid point's inner top Avg-1
   bool from_cache = false;
 };
 
@@ -62,10 +62,10 @@ struct CellResult {
   std::size_t direct_proposals = 0;                               ///< over all objects
   double direct_tau = 0.0;  ///< the P a DB particle needs to propose (DirectParams)
   double direct_pooled = std::numeric_limits<double>::quiet_NaN();  ///< mean E over all proposals
-  std::size_t db_particles[2] = {0, 0};  ///< DB size per split (test fold 0, 1)
-  std::string thresholds;                ///< stage-2 thresholds of the split testing fold 1
+  std::size_t db_particles[2] = {0, 0};      ///< DB size per split (test fold 0, 1)
+  std::string thresholds;                    ///< stage-2 thresholds of the split testing fold 1
   std::vector<SelectedParameters> selected;  ///< per outer split, when a grid was searched
-  double seconds = 0.0;                  ///< wall time of the cell
+  double seconds = 0.0;                      ///< wall time of the cell
   /// Support and probability of the DB learned on fold 0 (tested on fold 1).
   std::vector<double> supports;
   std::vector<double> probabilities;
@@ -135,7 +135,8 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
     cache_file = config.cache_dir / "select" / (h.hex() + ".txt");
     std::ifstream in(cache_file);
     SelectedParameters c;
-    if (in >> c.multiplier >> c.voting_particles >> c.inner_avg1 && std::getline(in >> std::ws, c.scores)) {
+    if (in >> c.multiplier >> c.voting_particles >> c.inner_avg1 &&
+        std::getline(in >> std::ws, c.scores)) {
       c.from_cache = true;
       return c;
     }

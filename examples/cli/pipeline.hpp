@@ -459,7 +459,7 @@ struct LearnConfig {
   std::size_t voting_particles = 16;  ///< particles combined per candidate (Alg. 3)
   VoteAggregation aggregation = VoteAggregation::mean;  ///< how a candidate's votes combine
   double prior_weight = 1.0;  ///< pseudo-count of VoteAggregation::log_odds
-  DirectParams direct{};              ///< direct proposition
+  DirectParams direct{};      ///< direct proposition
 
   /// A short text key of everything that changes a learned database.
   [[nodiscard]] std::string key() const {

@@ -2,8 +2,8 @@
 // End-to-end: a tiny configuration of the whole pipeline — sense, features,
 // candidates, ODE simulation, particles, two-stage learning, DB save/load,
 // voting, curves — with checks of real properties of the result.
-#include <catch2/catch.hpp>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
 

@@ -212,7 +212,8 @@ TEST_CASE("voting: the three ways of combining a candidate's votes", "[predictio
   const ScriptedDb db;
   auto p_of = [&](afford::VoteAggregation a) {
     params.aggregation = a;
-    const auto pred = afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params);
+    const auto pred =
+        afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params);
     REQUIRE(pred.size() == 1);
     CHECK(pred[0].particles == 3);
     CHECK(pred[0].votes == 2);  // relation 2 found no neighbour

@@ -72,11 +72,11 @@ enum class VoteAggregation {
 /// pairs gives every candidate the same number of chances to be voted for,
 /// and makes the draw for candidate l depend on (seed, object, l) only.
 struct VotingParams {
-  std::size_t particles_per_candidate = 16;  ///< particles combined per candidate
-  double locality_radius = 0.12;             ///< r_loc, m (same as learning)
-  std::uint64_t seed = 1;                    ///< base seed
-  std::uint64_t object_id = 0;               ///< key of the per-object random stream
-  unsigned threads = 0;                      ///< 0 = all cores
+  std::size_t particles_per_candidate = 16;             ///< particles combined per candidate
+  double locality_radius = 0.12;                        ///< r_loc, m (same as learning)
+  std::uint64_t seed = 1;                               ///< base seed
+  std::uint64_t object_id = 0;                          ///< key of the per-object random stream
+  unsigned threads = 0;                                 ///< 0 = all cores
   VoteAggregation aggregation = VoteAggregation::mean;  ///< how the votes combine
   double prior = 0.5;         ///< p0 of VoteAggregation::log_odds, in (0, 1)
   double prior_weight = 1.0;  ///< a of VoteAggregation::log_odds (pseudo-count), > 0
