@@ -54,6 +54,8 @@ Outputs, under DIR:
   thresholds/*.csv                       Fig. 29 (Scott vs manual)
   objects.csv                            per object: candidates, random chance
   selection.csv                          M and voting particles chosen per split
+  chosen_on_training.csv                 best relation and sigma per set, chosen
+                                         per split on its training fold
   summary.csv                            set,relation,sigma,method,top_avg1,top_avg2,
                                          tau_at_top,random,coverage_at_top
   REPORT.md                              our numbers next to the paper's
@@ -291,6 +293,20 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
     }
   });
 
+  // 2b. The best relation and σ of each set, chosen per split on its training fold.
+  std::vector<std::pair<std::string, TrainingChoice>> choices;
+  for (const auto& set : matrix.sets) {
+    std::vector<const CellResult*> of_set;
+    for (const auto& c : cells) {
+      if (c.set == set) of_set.push_back(&c);
+    }
+    std::map<std::string, int> fold_of;
+    for (const auto& o : objects[set]) fold_of[o.name] = o.fold;
+    TrainingChoice tc = choose_cells_on_training(of_set, fold_of);
+    write_curve_csv(out / "curves" / (set + "_chosen_on_training.csv"), tc.curve);
+    choices.emplace_back(set, std::move(tc));
+  }
+
   // 3. Support-filter sweep on the open objects (Figs. 27-28).
   std::vector<std::pair<std::string, std::vector<SupportSweepEntry>>> sweeps;
   if (std::find(matrix.sets.begin(), matrix.sets.end(), "open") != matrix.sets.end()) {
@@ -390,6 +406,19 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
     for (const auto& row : threshold_rows)
       sel_rows(row.set, row.relation, 5, "scott", row.scott_selected);
     write_text(out / "selection.csv", sel.str());
+    std::ostringstream ch;
+    ch << "set,test_fold,relation,sigma,inner_avg1,top_avg1,top_avg2,tau_at_top,random,"
+          "coverage_at_top\n";
+    for (const auto& [set, tc] : choices) {
+      const TopPoint top = top_point(tc.curve);
+      for (const auto& c : tc.chosen) {
+        ch << set << ',' << c.test_fold << ',' << c.relation << ',' << c.sigma << ','
+           << csv_number(c.inner_avg1) << ',' << csv_number(top.avg1) << ',' << csv_number(top.avg2)
+           << ',' << csv_number(top.tau) << ',' << csv_number(tc.curve.random) << ','
+           << csv_number(top.coverage) << '\n';
+      }
+    }
+    write_text(out / "chosen_on_training.csv", ch.str());
   }
 
   // 6. REPORT.md
@@ -430,6 +459,24 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
       << fmt(t.avg2) << " | " << fmt(t.tau) << " | " << fmt(t.coverage) << " | " << fmt(t.max_avg2)
       << " (" << fmt(t.tau_max_avg2) << ") | " << fmt(c.curve.random) << " | "
       << fmt(PaperNumbers::top(c.set)) << " |\n";
+  }
+
+  r << "\n## Best relation chosen on the training fold\n\n"
+       "The table above reports every cell; its best row per set is picked by looking at the "
+       "test results. Here, for each outer split, the (relation, σ) with the best inner top "
+       "Avg-1 on that split's training fold is chosen, and its predictions of the split's test "
+       "objects make one curve (`curves/<set>_chosen_on_training.csv`): what a user who must "
+       "pick a relation in advance gets.\n\n"
+       "| set | test fold 0: chosen (inner Avg-1) | test fold 1: chosen (inner Avg-1) | top "
+       "Avg-1 | τ | coverage | random | paper best |\n|---|---|---|---|---|---|---|---|\n";
+  for (const auto& [set, tc] : choices) {
+    const TopPoint t = top_point(tc.curve);
+    r << "| " << set;
+    for (const auto& c : tc.chosen) {
+      r << " | " << c.relation << " σ" << c.sigma << " (" << fmt(c.inner_avg1) << ")";
+    }
+    r << " | " << fmt(t.avg1) << " | " << fmt(t.tau) << " | " << fmt(t.coverage) << " | "
+      << fmt(tc.curve.random) << " | " << fmt(PaperNumbers::top(set)) << " |\n";
   }
 
   r << "\n## Direct action proposition (Table 1)\n\n"

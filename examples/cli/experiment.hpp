@@ -329,6 +329,61 @@ CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set
   return cell;
 }
 
+/// One outer split's choice of relation and σ (choose_cells_on_training()).
+struct ChosenCell {
+  int test_fold = 0;        ///< the outer split
+  std::string relation;     ///< chosen relation
+  std::size_t sigma = 0;    ///< chosen σ
+  double inner_avg1 = 0.0;  ///< its inner top Avg-1 on that split's training fold
+};
+
+/// The "best relation" of a set chosen without looking at the test fold.
+struct TrainingChoice {
+  std::vector<ChosenCell> chosen;  ///< one per outer split
+  SelectionCurve curve;            ///< of the chosen cells' predictions, all test objects
+};
+
+/// For each outer split, picks among the @p cells of one set the cell
+/// (relation, σ) whose inner cross-validation scored best on that split's
+/// training fold (SelectedParameters::inner_avg1; ties: the earlier cell),
+/// and builds one curve from the chosen cells' predictions of that split's
+/// test objects. Unlike taking the best test curve, this is an honest
+/// estimate of what a user who must pick a relation in advance would get.
+/// Cells without a selection (trivial grid) are ignored.
+/// @param fold_of object name → fold, for the objects of the set
+/// @throws afford::invalid_argument when an outer split has no candidate cell.
+inline TrainingChoice choose_cells_on_training(const std::vector<const CellResult*>& cells,
+                                               const std::map<std::string, int>& fold_of) {
+  TrainingChoice out;
+  std::vector<ObjectPredictions> predictions;
+  for (int fold = 0; fold < 2; ++fold) {
+    const CellResult* best = nullptr;
+    double best_score = -1.0;
+    for (const CellResult* c : cells) {
+      for (const auto& sel : c->selected) {
+        if (sel.test_fold == fold && sel.inner_avg1 > best_score) {
+          best = c;
+          best_score = sel.inner_avg1;
+        }
+      }
+    }
+    if (best == nullptr) continue;
+    out.chosen.push_back({fold, best->relation, best->sigma, best_score});
+    for (const auto& o : best->predictions) {
+      const auto it = fold_of.find(o.name);
+      if (it == fold_of.end()) {
+        throw invalid_argument("choose_cells_on_training: object '" + o.name + "' has no fold");
+      }
+      if (it->second == fold) predictions.push_back(o);
+    }
+  }
+  if (out.chosen.empty()) {
+    throw invalid_argument("choose_cells_on_training: no cell carries an inner selection");
+  }
+  out.curve = selection_curve(predictions);
+  return out;
+}
+
 /// run_cell() for a relation named at run time (see with_relation()).
 inline CellResult run_cell_named(const std::string& relation, std::vector<PipelineObject>& objects,
                                  const std::string& set, std::size_t sigma,

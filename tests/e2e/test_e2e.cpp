@@ -196,3 +196,48 @@ TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fo
   }
   std::filesystem::remove_all(config.cache_dir);
 }
+
+TEST_CASE("e2e: the best relation is chosen per split from its training fold", "[e2e]") {
+  using afford::cli::CellResult;
+  auto object = [](const std::string& name, double p, double e) {
+    afford::ObjectPredictions o;
+    o.name = name;
+    o.predicted = {p};
+    o.evaluated = {e};
+    return o;
+  };
+  auto selected = [](int fold, double inner) {
+    afford::cli::SelectedParameters s;
+    s.test_fold = fold;
+    s.inner_avg1 = inner;
+    return s;
+  };
+  // Objects a, b in fold 0; c in fold 1. Cell U1 predicts all perfectly on the
+  // test fold but scores low on the training folds; U2 the other way round.
+  CellResult u1;
+  u1.relation = "U1";
+  u1.sigma = 5;
+  u1.predictions = {object("a", 0.9, 1.0), object("b", 0.9, 1.0), object("c", 0.9, 1.0)};
+  u1.selected = {selected(0, 0.40), selected(1, 0.80)};
+  CellResult u2;
+  u2.relation = "U2";
+  u2.sigma = 15;
+  u2.predictions = {object("a", 0.9, 0.0), object("b", 0.9, 0.0), object("c", 0.9, 0.0)};
+  u2.selected = {selected(0, 0.60), selected(1, 0.80)};  // fold 1: a tie, the earlier cell wins
+  const std::map<std::string, int> folds{{"a", 0}, {"b", 0}, {"c", 1}};
+  const auto tc = afford::cli::choose_cells_on_training({&u1, &u2}, folds);
+  REQUIRE(tc.chosen.size() == 2);
+  CHECK(tc.chosen[0].test_fold == 0);
+  CHECK(tc.chosen[0].relation == "U2");  // best on fold 0's training objects ...
+  CHECK(tc.chosen[0].sigma == 15);
+  CHECK(tc.chosen[0].inner_avg1 == 0.60);
+  CHECK(tc.chosen[1].relation == "U1");
+  // ... so its (bad) test predictions of a and b are what counts, not U1's.
+  CHECK(tc.curve.objects == 3);
+  const auto top = afford::top_point(tc.curve);
+  CHECK(top.avg1 == Approx(1.0 / 3.0));
+  CHECK_THROWS_AS(afford::cli::choose_cells_on_training({&u1}, {{"a", 0}}),
+                  afford::invalid_argument);
+  CellResult none;
+  CHECK_THROWS_AS(afford::cli::choose_cells_on_training({&none}, folds), afford::invalid_argument);
+}
