@@ -153,21 +153,10 @@ inline void hash_mesh(Hasher& h, const TriangleMesh& mesh) {
 }
 
 inline void hash_simulator(Hasher& h, const ode::SimulatorParams& p) {
-  // Every field that changes an outcome. Bump the version string whenever
-  // the simulator's code changes its verdicts.
-  h.str("ode-grasp-sim-v1");
-  for (const GripperTemplate t : all_gripper_templates) {
-    const GripperGeometry& g = p.grippers[t];
-    h.bytes(&g, sizeof g);  // a plain aggregate of doubles
-  }
-  h.f64(p.density).f64(p.shell_thickness).f64(p.friction).f64(p.closing_speed);
-  h.f64(p.gravity_reference).f64(p.pull_factor).f64(p.pull_duration).f64(p.time_step);
-  h.u64(static_cast<std::uint64_t>(p.solver_iterations)).f64(p.erp).f64(p.cfm);
-  h.f64(p.max_correcting_velocity).f64(p.surface_layer);
-  h.u64(static_cast<std::uint64_t>(p.max_contacts)).f64(p.close_time_limit).f64(p.stall_speed);
-  h.u64(static_cast<std::uint64_t>(p.stall_steps)).f64(p.slip_distance_tolerance);
-  h.f64(p.slip_angle_tolerance).u64(static_cast<std::uint64_t>(p.lost_contact_steps));
-  h.f64(p.precheck_tolerance).f64(p.max_speed);
+  // ode::describe() lists every parameter that changes an outcome, prefixed
+  // by ode::simulator_version (bumped when the code changes a verdict): the
+  // same text `afford simulate` keys its cache with and records.
+  h.str(ode::describe(p));
 }
 
 inline void hash_grasps(Hasher& h, std::span<const Grasp> grasps) {

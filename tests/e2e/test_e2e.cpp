@@ -129,6 +129,16 @@ TEST_CASE("e2e: the grasp cache returns the simulated outcomes and ignores damag
     CHECK(again[i].outcome == grasps[i].outcome);
     CHECK(grasps[i].outcome == object.grasps[i].outcome);  // same as the uncached run
   }
+  // Any simulator parameter is part of the key (ode::describe()), including
+  // the contact softness and the mirror drive.
+  for (int field = 0; field < 2; ++field) {
+    auto other = config;
+    if (field == 0) other.simulator.contact_cfm *= 2.0;
+    if (field == 1) other.simulator.mirror_gain *= 0.5;
+    auto fresh = grasps;
+    for (auto& g : fresh) g.outcome = afford::GraspOutcome::unevaluated;
+    CHECK_FALSE(afford::cli::simulate_grasps(object.mesh, fresh, other, 1));
+  }
   // Damage every cache file: the next call recomputes instead of trusting it.
   for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
     if (e.is_regular_file()) std::filesystem::resize_file(e.path(), 10);
