@@ -70,28 +70,7 @@ inline preview::Image render_scene(const PlyScene& scene, double azimuth = 0.6,
     };
     const Rgb colour{sh(c0.r), sh(c0.g), sh(c0.b)};
     const Eigen::Vector3d a = view.project(A), b = view.project(B), c = view.project(C);
-    const double area = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
-    if (std::abs(area) < 1e-12) continue;
-    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
-    const int x1 = std::min(size - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
-    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
-    const int y1 = std::min(size - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
-    for (int y = y0; y <= y1; ++y) {
-      for (int x = x0; x <= x1; ++x) {
-        const double px = x + 0.5, py = y + 0.5;
-        const double w0 = ((b.x() - px) * (c.y() - py) - (b.y() - py) * (c.x() - px)) / area;
-        const double w1 = ((c.x() - px) * (a.y() - py) - (c.y() - py) * (a.x() - px)) / area;
-        const double w2 = 1.0 - w0 - w1;
-        if (w0 < 0 || w1 < 0 || w2 < 0) continue;
-        const double z = w0 * a.z() + w1 * b.z() + w2 * c.z();
-        const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(size) +
-                              static_cast<std::size_t>(x);
-        if (z < zbuf[i]) {
-          zbuf[i] = z;
-          img.pixels[i] = colour;
-        }
-      }
-    }
+    preview::fill_triangle(a, b, c, size, zbuf, img.pixels, colour);
   }
   return img;
 }

@@ -141,6 +141,37 @@ struct View {
   }
 };
 
+/// Fills the projected triangle (a, b, c) (pixel x, y and depth, see
+/// View::project) into a size × size image with a depth test: a pixel whose
+/// centre lies inside takes @p colour when its interpolated depth is nearer
+/// than @p zbuf's. Degenerate (zero-area) triangles draw nothing.
+inline void fill_triangle(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                          const Eigen::Vector3d& c, int size, std::vector<double>& zbuf,
+                          std::vector<Rgb>& pixels, Rgb colour) {
+  const double area = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
+  if (std::abs(area) < 1e-12) return;
+  const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
+  const int x1 = std::min(size - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
+  const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
+  const int y1 = std::min(size - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      const double px = x + 0.5, py = y + 0.5;
+      const double w0 = ((b.x() - px) * (c.y() - py) - (b.y() - py) * (c.x() - px)) / area;
+      const double w1 = ((c.x() - px) * (a.y() - py) - (c.y() - py) * (a.x() - px)) / area;
+      const double w2 = 1.0 - w0 - w1;
+      if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+      const double z = w0 * a.z() + w1 * b.z() + w2 * c.z();
+      const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(size) +
+                            static_cast<std::size_t>(x);
+      if (z < zbuf[i]) {
+        zbuf[i] = z;
+        pixels[i] = colour;
+      }
+    }
+  }
+}
+
 /// Renders @p mesh flat-shaded (headlight plus a key light) in @p colour.
 inline Image render_mesh(const TriangleMesh& mesh, double azimuth = 0.6, double elevation = 0.45,
                          int size = 400, Rgb colour = {200, 170, 120}) {
@@ -168,28 +199,7 @@ inline Image render_mesh(const TriangleMesh& mesh, double azimuth = 0.6, double 
         static_cast<std::uint8_t>(std::min(255.0, colour.r * shade * (front ? 1.0 : 0.6))),
         static_cast<std::uint8_t>(std::min(255.0, colour.g * shade * (front ? 1.0 : 0.6))),
         static_cast<std::uint8_t>(std::min(255.0, colour.b * shade * (front ? 1.0 : 0.6)))};
-    const double area = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
-    if (std::abs(area) < 1e-12) continue;
-    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
-    const int x1 = std::min(size - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
-    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
-    const int y1 = std::min(size - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
-    for (int y = y0; y <= y1; ++y) {
-      for (int x = x0; x <= x1; ++x) {
-        const double px = x + 0.5, py = y + 0.5;
-        const double w0 = ((b.x() - px) * (c.y() - py) - (b.y() - py) * (c.x() - px)) / area;
-        const double w1 = ((c.x() - px) * (a.y() - py) - (c.y() - py) * (a.x() - px)) / area;
-        const double w2 = 1.0 - w0 - w1;
-        if (w0 < 0 || w1 < 0 || w2 < 0) continue;
-        const double z = w0 * a.z() + w1 * b.z() + w2 * c.z();
-        const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(size) +
-                              static_cast<std::size_t>(x);
-        if (z < zbuf[i]) {
-          zbuf[i] = z;
-          base[i] = shaded;
-        }
-      }
-    }
+    fill_triangle(a, b, c, size, zbuf, base, shaded);
   }
   // Depth cue: farther surfaces darker, so a container's far inner wall stands out from
   // the outer wall that faces the same way.
