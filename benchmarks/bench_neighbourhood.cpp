@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // Neighbourhood analysis (Alg. 2): the counting index at 100k, 400k and 2M
 // U2β particles with Scott thresholds sized for a median support of 5–50,
-// the library's brute force at small n, and database batch queries.
+// the library's brute force at small n, database batch queries, and voting
+// (Alg. 3) with each VoteAggregation.
 // Synthetic data come from afford::detail::synthetic_particles (no Python).
 //   bench_neighbourhood --benchmark_filter=Analyse
 // Figures with the machine: docs/learning.md.
@@ -11,11 +12,13 @@
 #include <map>
 #include <vector>
 
+#include "afford/core/random.hpp"
 #include "afford/learning/database.hpp"
 #include "afford/learning/detail/synthetic.hpp"
 #include "afford/learning/neighbourhood.hpp"
 #include "afford/learning/thresholds.hpp"
 #include "afford/perception/relations.hpp"
+#include "afford/prediction/voting.hpp"
 
 namespace {
 
@@ -95,8 +98,50 @@ void BM_DatabaseQueryBatch(benchmark::State& state) {
   }
 }
 
+// Voting (Alg. 3): 2000 candidates with 16 particles each against a 100k U2β
+// database; the "novel object" pairs held-out synthetic particles' relations
+// and actions, scattered in a 20 cm cube. Arg: VoteAggregation (0 mean,
+// 1 pooled, 2 log_odds).
+void BM_Vote(benchmark::State& state) {
+  using R = afford::U2Boundary;
+  const auto& ps = data<R>(200000);
+  const std::vector<afford::Particle<R, PoseAction>> train(ps.begin(), ps.begin() + 100000);
+  const auto t = afford::Scott{1.6}.thresholds<R, PoseAction>(train);
+  const auto ev = afford::analyse<R, PoseAction>(train, t);
+  const afford::ActionPerceptionDB<R, PoseAction> db(train, ev, t);
+  afford::RandomStream rng(5);
+  std::vector<R> relations;
+  std::vector<PoseAction> candidates;
+  for (std::size_t i = 0; i < 2000; ++i) {
+    const auto& p = ps[100000 + i];
+    R r;
+    r.T_world_relation.translation() =
+        Eigen::Vector3d(rng.uniform(0, 0.2), rng.uniform(0, 0.2), rng.uniform(0, 0.2));
+    r.parameters = p.parameters;
+    PoseAction a;
+    a.T_world_action = r.T_world_relation * p.relative_pose();
+    a.template_id = static_cast<int>(p.kind);
+    relations.push_back(r);
+    candidates.push_back(a);
+  }
+  afford::VotingParams vp;
+  vp.threads = 1;
+  vp.aggregation = static_cast<afford::VoteAggregation>(state.range(0));
+  std::size_t voted = 0;
+  for (auto _ : state) {
+    const auto r = afford::vote<R, PoseAction>(db, relations, candidates, vp);
+    voted = 0;
+    for (const auto& c : r) voted += c.probability ? 1U : 0U;
+    benchmark::DoNotOptimize(r.data());
+  }
+  state.counters["voted_fraction"] = static_cast<double>(voted) / 2000.0;
+  state.counters["candidates_per_s"] =
+      benchmark::Counter(2000.0, benchmark::Counter::kIsIterationInvariantRate);
+}
+
 }  // namespace
 
+BENCHMARK(BM_Vote)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_BruteForce, afford::U2Boundary)
     ->Arg(2000)
     ->Arg(5000)

@@ -17,6 +17,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include "afford/core/atomic_file.hpp"
@@ -518,19 +519,25 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
     }
   }
 
+  const auto list = [](const auto& values) {
+    std::ostringstream o;
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      o << (i ? ", " : "");
+      if constexpr (std::is_floating_point_v<std::decay_t<decltype(values[i])>>) {
+        o << fmt(values[i], 1);
+      } else {
+        o << values[i];
+      }
+    }
+    return o.str();
+  };
   r << "\n## Parameters chosen on the training fold\n\n"
        "Per outer split, the training objects are split in two (alternating within each "
        "category); a database learned on each half votes on the other, for every multiplier "
-       "M_m ∈ {";
-  for (std::size_t i = 0; i < grid.multipliers.size(); ++i)
-    r << (i ? ", " : "") << fmt(grid.multipliers[i], 1);
-  r << "} (Scott, Fig. 29: M_s ∈ {";
-  for (std::size_t i = 0; i < scott_grid.multipliers.size(); ++i)
-    r << (i ? ", " : "") << fmt(scott_grid.multipliers[i], 1);
-  r << "}) and voting particles per candidate ∈ {";
-  for (std::size_t i = 0; i < grid.voting_particles.size(); ++i)
-    r << (i ? ", " : "") << grid.voting_particles[i];
-  r << "}; the highest inner top Avg-1 wins (ties: the first value). The test fold is never "
+       "M_m ∈ {"
+    << list(grid.multipliers) << "} (Scott, Fig. 29: M_s ∈ {" << list(scott_grid.multipliers)
+    << "}) and voting particles per candidate ∈ {" << list(grid.voting_particles)
+    << "}; the highest inner top Avg-1 wins (ties: the first value). The test fold is never "
        "seen. All choices are in `selection.csv`.\n\n"
        "| set | relation | σ | test fold 0: M, vp (inner Avg-1) | test fold 1: M, vp (inner "
        "Avg-1) |\n|---|---|---|---|---|\n";

@@ -99,6 +99,15 @@ std::string format_thresholds(const threshold_vector<R>& t) {
 }
 }  // namespace detail
 
+/// @p object with no prediction for any candidate (no database could be learned).
+inline ObjectPredictions unpredicted(const PipelineObject& object) {
+  ObjectPredictions o;
+  o.name = object.name;
+  o.predicted.assign(object.grasps.size(), std::nullopt);
+  for (const auto& g : object.grasps) o.evaluated.push_back(g.evaluation());
+  return o;
+}
+
 /// Chooses the multiplier and the voting particles for one outer split from
 /// its training objects alone: they are split in two (alternating within
 /// each category), a database is learned on each half for every grid
@@ -125,11 +134,12 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
   std::filesystem::path cache_file;
   if (!config.cache_dir.empty()) {
     detail::Hasher h;
+    // learn.key() covers the policy, r_loc and the particle count; the rest
+    // is what changes the inner votes.
     h.str("afford-select-v1").str(relation_traits<R>::name).u64(sigma).str(learn.key());
-    h.str(learn.scott ? "scott" : "manual");
+    h.u64(learn.database_probability ? 1 : 0);
     for (const double m : ms) h.f64(m);
     for (const auto v : vps) h.u64(v);
-    h.f64(learn.locality_radius).u64(static_cast<std::uint64_t>(learn.aggregation));
     for (const auto* o : train) h.str(o->name).str(o->category);
     detail::hash_particles<R>(h, particles);
     cache_file = config.cache_dir / "select" / (h.hex() + ".txt");
@@ -161,34 +171,32 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
   inner.cache_dir.clear();
   inner.times = nullptr;
   ScopedStage stage(config.times, "select");
+  const std::vector<FoldSplit> splits = fold_splits(labels);
+  std::vector<std::vector<std::vector<Particle<R, Grasp>>>> split_particles;
+  for (const FoldSplit& split : splits) {
+    auto& sub = split_particles.emplace_back();
+    for (const auto i : split.train) sub.push_back(particles[i]);
+  }
   for (const double m : ms) {
     LearnConfig l = learn;
     l.multiplier = m;
     std::vector<std::vector<ObjectPredictions>> predictions(vps.size());
-    for (const FoldSplit& split : fold_splits(labels)) {
-      std::vector<std::vector<Particle<R, Grasp>>> sub;
-      for (const auto i : split.train) sub.push_back(particles[i]);
+    for (std::size_t k = 0; k < splits.size(); ++k) {
       std::optional<LearnedModel<R>> model;
       try {
-        model = learn_from_particles<R>(sub, inner, l);
+        model = learn_from_particles<R>(split_particles[k], inner, l);
       } catch (const invalid_argument&) {
         model.reset();  // no particles: the inner test objects get no prediction
       }
+      std::optional<DatabaseVoter<R>> voter;
+      if (model) voter.emplace(model->db, l.database_probability);
       for (std::size_t v = 0; v < vps.size(); ++v) {
-        for (const auto i : split.test) {
-          if (!model) {
-            ObjectPredictions o;
-            o.name = train[i]->name;
-            o.predicted.assign(train[i]->grasps.size(), std::nullopt);
-            for (const auto& g : train[i]->grasps) o.evaluated.push_back(g.evaluation());
-            predictions[v].push_back(std::move(o));
-            continue;
-          }
-          const DatabaseVoter<R> voter(model->db, l.database_probability);
-          LearnConfig lv = l;
-          lv.voting_particles = vps[v];
+        LearnConfig lv = l;
+        lv.voting_particles = vps[v];
+        for (const auto i : splits[k].test) {
           predictions[v].push_back(
-              predict_object<R>(voter, *train[i], sigma, inner, lv, config.threads));
+              voter ? predict_object<R>(*voter, *train[i], sigma, inner, lv, config.threads)
+                    : unpredicted(*train[i]));
         }
       }
     }
@@ -269,11 +277,7 @@ CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set
       // No particle could be made (e.g. no boundary on any training object
       // for a β relation): every test object of this split gets no prediction.
       for (const auto i : split.test) {
-        ObjectPredictions o;
-        o.name = objects[i].name;
-        o.predicted.assign(objects[i].grasps.size(), std::nullopt);
-        for (const auto& g : objects[i].grasps) o.evaluated.push_back(g.evaluation());
-        cell.predictions.push_back(std::move(o));
+        cell.predictions.push_back(unpredicted(objects[i]));
         ++direct_objects;
       }
       continue;

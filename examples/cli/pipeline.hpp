@@ -446,9 +446,7 @@ struct LearnConfig {
   double support_level = 0.0;         ///< stage-1 support filter quantile in [0, 1]
   bool database_probability = false;  ///< voting: P_k = mean stored P instead of mean E
   std::size_t voting_particles = 16;  ///< particles combined per candidate (Alg. 3)
-  VoteAggregation aggregation = VoteAggregation::mean;  ///< how a candidate's votes combine
-  double prior_weight = 1.0;  ///< pseudo-count of VoteAggregation::log_odds
-  DirectParams direct{};      ///< direct proposition
+  DirectParams direct{};              ///< direct proposition
 
   /// A short text key of everything that changes a learned database.
   [[nodiscard]] std::string key() const {
@@ -630,15 +628,6 @@ class DatabaseVoter {
                                                        unsigned threads) const {
     return db_->query_batch(q, threads, value_);
   }
-  /// The mean E of the database's particles, clamped into [0.01, 0.99]: the
-  /// prior of VoteAggregation::log_odds.
-  [[nodiscard]] double prior() const {
-    double s = 0.0;
-    const auto ps = db_->particles();
-    for (const auto& p : ps) s += p.evaluation;
-    const double m = ps.empty() ? 0.5 : s / static_cast<double>(ps.size());
-    return std::clamp(m, 0.01, 0.99);
-  }
 
  private:
   const ActionPerceptionDB<R, Grasp>* db_;
@@ -660,9 +649,6 @@ ObjectPredictions predict_object(const DatabaseVoter<R>& db, PipelineObject& obj
   vp.seed = config.seed;
   vp.object_id = object.key();
   vp.threads = threads;
-  vp.aggregation = learn.aggregation;
-  vp.prior_weight = learn.prior_weight;
-  if (learn.aggregation == VoteAggregation::log_odds) vp.prior = db.prior();
   auto pred =
       vote<R, Grasp>(db, std::span<const R>(rel), std::span<const Grasp>(object.grasps), vp);
   ObjectPredictions o;

@@ -212,13 +212,13 @@ template <FeatureRelation R, Action A, class DB>
     }
     // Lines 10–14: back-project to the origin candidates.
     std::vector<CandidatePrediction> out(candidates.size());
+    const double logit_prior = std::log(params.prior / (1.0 - params.prior));
     for (std::size_t l = 0; l < candidates.size(); ++l) {
       CandidatePrediction& c = out[l];
       c.particles = static_cast<std::uint32_t>(first[l + 1] - first[l]);
       double sum_p = 0.0;
       double sum_s = 0.0;
       double sum_sp = 0.0;
-      const double logit_prior = std::log(params.prior / (1.0 - params.prior));
       double sum_logit = 0.0;
       for (std::size_t k = first[l]; k < first[l + 1]; ++k) {
         const Neighbourhood& n = answers[k];
@@ -227,13 +227,15 @@ template <FeatureRelation R, Action A, class DB>
           throw invalid_argument("vote: database answered P = " + std::to_string(n.probability) +
                                  " for a query with support " + std::to_string(n.support));
         }
-        sum_p += n.probability;
-        sum_s += static_cast<double>(n.support);
-        sum_sp += static_cast<double>(n.support) * n.probability;
         const double s_k = static_cast<double>(n.support);
-        const double shrunk = (s_k * n.probability + params.prior_weight * params.prior) /
-                              (s_k + params.prior_weight);
-        sum_logit += std::log(shrunk / (1.0 - shrunk)) - logit_prior;
+        sum_p += n.probability;
+        sum_s += s_k;
+        sum_sp += s_k * n.probability;
+        if (params.aggregation == VoteAggregation::log_odds) {
+          const double shrunk = (s_k * n.probability + params.prior_weight * params.prior) /
+                                (s_k + params.prior_weight);
+          sum_logit += std::log(shrunk / (1.0 - shrunk)) - logit_prior;
+        }
         ++c.votes;
       }
       if (c.votes > 0) {
