@@ -99,7 +99,13 @@ struct SimulatorParams {
   double contact_cfm = 1e-3;             ///< contact constraint force mixing: ≈ 0.3 mm per 15 N
   double max_correcting_velocity = 0.2;  ///< m/s, dWorldSetContactMaxCorrectingVel
   double surface_layer = 0.0005;         ///< m, allowed penetration depth (stable resting contacts)
-  int max_contacts = 4;                  ///< contact points per finger/palm–object pair per step
+  int max_contacts = 6;                  ///< contact points kept per finger/palm–object pair per step
+  /// Contact points the collider may report per pair and step (>= max_contacts);
+  /// when it reports more than max_contacts, the kept ones are spread over
+  /// the contact patch (deepest first, then farthest-point order), so the
+  /// kept points span the patch instead of clustering on the first triangles
+  /// the collider happens to visit.
+  int collision_contacts = 32;
   double close_time_limit = 0.4;         ///< s, closing gives up after this
   double stall_speed =
       0.02;  ///< m/s, mean finger (and object) speed over the window below which closing has stalled
@@ -150,11 +156,13 @@ struct SimulatorParams {
       throw invalid_argument(
           "SimulatorParams: 'surface_layer' and 'precheck_tolerance' must be >= 0");
     }
-    if (solver_iterations < 1 || max_contacts < 1 || max_contacts > 64 || stall_steps < 1 ||
+    if (solver_iterations < 1 || max_contacts < 1 || max_contacts > 64 ||
+        collision_contacts < max_contacts || collision_contacts > 256 || stall_steps < 1 ||
         stall_steps >= 64 || lost_contact_steps < 1) {
       throw invalid_argument(
           "SimulatorParams: solver_iterations, max_contacts (<= 64), "
-          "stall_steps and lost_contact_steps must be >= 1");
+          "stall_steps and lost_contact_steps must be >= 1, and collision_contacts "
+          "between max_contacts and 256");
     }
     if (erp > 1.0) throw invalid_argument("SimulatorParams: field 'erp' must be <= 1");
   }
@@ -162,7 +170,7 @@ struct SimulatorParams {
 
 /// Version of the simulator's verdicts: bumped whenever a code change can
 /// change an outcome, so caches keyed by it (with describe()) stay valid.
-inline constexpr std::string_view simulator_version = "ode-grasp-sim-2";
+inline constexpr std::string_view simulator_version = "ode-grasp-sim-3";
 
 /// Every parameter as "key=value" lines (17 significant digits), in a fixed
 /// order, prefixed by simulator_version: the text to hash for cache keys
@@ -205,6 +213,7 @@ inline std::string describe(const SimulatorParams& p) {
   put("max_correcting_velocity", p.max_correcting_velocity);
   put("surface_layer", p.surface_layer);
   put("max_contacts", p.max_contacts);
+  put("collision_contacts", p.collision_contacts);
   put("close_time_limit", p.close_time_limit);
   put("stall_speed", p.stall_speed);
   put("stall_steps", p.stall_steps);
@@ -444,7 +453,7 @@ class OdeGraspSimulator {
     contact_group_ = dJointGroupCreate(0);
     palm_geom_ = dCreateBox(nullptr, 0.01, 0.01, 0.01);
     for (auto& g : finger_geom_) g = dCreateBox(nullptr, 0.01, 0.01, 0.01);
-    contacts_.resize(static_cast<std::size_t>(params_.max_contacts));
+    contacts_.resize(static_cast<std::size_t>(params_.collision_contacts));
   }
   void destroy_world() {
     teardown();
@@ -546,12 +555,17 @@ class OdeGraspSimulator {
     if (a[0] > b[1] || b[0] > a[1] || a[2] > b[3] || b[2] > a[3] || a[4] > b[5] || b[4] > a[5]) {
       return 0;
     }
-    const int n = dCollide(g, object_geom_, params_.max_contacts, &contacts_[0].geom,
-                           static_cast<int>(sizeof(dContact)));
+    int n = dCollide(g, object_geom_, params_.collision_contacts, &contacts_[0].geom,
+                     static_cast<int>(sizeof(dContact)));
+    if (max_depth != nullptr) {  // the pre-check sees every reported contact
+      for (int k = 0; k < n; ++k) {
+        *max_depth = std::max(*max_depth, contacts_[static_cast<std::size_t>(k)].geom.depth);
+      }
+    }
+    if (!make_joints) return n;
+    if (n > params_.max_contacts) n = spread_contacts(n);
     for (int k = 0; k < n; ++k) {
       dContact& c = contacts_[static_cast<std::size_t>(k)];
-      if (max_depth != nullptr) *max_depth = std::max(*max_depth, c.geom.depth);
-      if (!make_joints) continue;
       c.surface.mode = dContactApprox1 | dContactSoftERP | dContactSoftCFM;
       c.surface.mu = params_.friction;
       c.surface.soft_erp = params_.contact_erp;
@@ -560,6 +574,34 @@ class OdeGraspSimulator {
       dJointAttach(j, dGeomGetBody(c.geom.g1), dGeomGetBody(c.geom.g2));
     }
     return n;
+  }
+
+  /// Keeps max_contacts of the first @p n contacts, moved to the front: the
+  /// collider's first, then repeatedly the one farthest from those kept
+  /// (ties: the lower index), so the kept points span the contact patch.
+  /// Deterministic. (Starting from the deepest instead picks, on a thin wall,
+  /// a contact of the wall's far side and kicks the object away.)
+  int spread_contacts(int n) {
+    const auto m = static_cast<std::size_t>(params_.max_contacts);
+    const auto count = static_cast<std::size_t>(n);
+    const auto pos = [this](std::size_t k) {
+      const dReal* p = contacts_[k].geom.pos;
+      return Eigen::Vector3d(p[0], p[1], p[2]);
+    };
+    std::array<double, 256> gap{};  // squared distance to the nearest kept point
+    for (std::size_t k = 1; k < count; ++k) gap[k] = (pos(k) - pos(0)).squaredNorm();
+    for (std::size_t kept = 1; kept < m; ++kept) {
+      std::size_t best = kept;
+      for (std::size_t k = kept + 1; k < count; ++k) {
+        if (gap[k] > gap[best]) best = k;
+      }
+      std::swap(contacts_[kept], contacts_[best]);
+      std::swap(gap[kept], gap[best]);
+      for (std::size_t k = kept + 1; k < count; ++k) {
+        gap[k] = std::min(gap[k], (pos(k) - pos(kept)).squaredNorm());
+      }
+    }
+    return params_.max_contacts;
   }
 
   struct StepState {
@@ -850,8 +892,9 @@ class OdeGraspSimulator {
     trace.contacts.clear();
     const std::lock_guard<std::mutex> lock(collision_mutex());
     for (dGeomID hand : {finger_geom_[0], finger_geom_[1], palm_geom_}) {
-      const int n = dCollide(hand, object_geom_, params_.max_contacts, &contacts_[0].geom,
-                             static_cast<int>(sizeof(dContact)));
+      int n = dCollide(hand, object_geom_, params_.collision_contacts, &contacts_[0].geom,
+                       static_cast<int>(sizeof(dContact)));
+      if (n > params_.max_contacts) n = spread_contacts(n);
       for (int k = 0; k < n; ++k) {
         const dReal* p = contacts_[static_cast<std::size_t>(k)].geom.pos;
         trace.contacts.push_back(T * Eigen::Vector3d(p[0], p[1], p[2]));

@@ -276,6 +276,79 @@ TEST_CASE("OdeGraspSimulator: deterministic across reruns and thread counts", "[
   CHECK(once.steps == a[40].steps);
 }
 
+/// Axis-aligned cube of edge @p edge centred at the origin whose faces are
+/// n × n grids of squares (two triangles each), as the object sets make them.
+TriangleMesh make_grid_cube(double edge, int n) {
+  TriangleMesh m;
+  for (int axis = 0; axis < 3; ++axis) {
+    for (const double side : {-1.0, 1.0}) {
+      const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+      const auto base = static_cast<std::uint32_t>(m.vertices.size());
+      for (int i = 0; i <= n; ++i) {
+        for (int j = 0; j <= n; ++j) {
+          Eigen::Vector3d p = Eigen::Vector3d::Zero();
+          p[axis] = 0.5 * side * edge;
+          p[u] = edge * (static_cast<double>(i) / n - 0.5);
+          p[v] = edge * (static_cast<double>(j) / n - 0.5);
+          m.vertices.push_back(p);
+        }
+      }
+      const auto at = [&](int i, int j) { return base + static_cast<std::uint32_t>(i * (n + 1) + j); };
+      for (int i = 0; i < n; ++i) {
+        for (int j = 0; j < n; ++j) {
+          // u × v = axis direction: counter-clockwise seen from +axis.
+          if (side > 0.0) {
+            m.faces.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+            m.faces.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+          } else {
+            m.faces.push_back({at(i, j), at(i + 1, j + 1), at(i + 1, j)});
+            m.faces.push_back({at(i, j), at(i, j + 1), at(i + 1, j + 1)});
+          }
+        }
+      }
+    }
+  }
+  return m;
+}
+
+TEST_CASE("OdeGraspSimulator: square, centred Top grasps on a meshed cube hold", "[ode_sim]") {
+  // A 4 cm cube of 32 g whose faces are 3 × 3 grids, grasped from the top at
+  // its centre with the closing axis within 22.5° of a face normal (the 20
+  // such rotations of the 32): physically each is a stable two-face pinch.
+  // The collider reports contacts triangle by triangle; keeping only the
+  // first max_contacts of them clusters the kept points on one corner of the
+  // patch, the pinch rotates under the pulls and the verdict turns into
+  // noise. Spreading the kept points over the patch (collision_contacts >
+  // max_contacts, the default) makes them hold (docs/simulator.md).
+  const TriangleMesh cube = make_grid_cube(0.04, 3);
+  REQUIRE(cube.volume() > 0.0);
+  const auto holds = [&](const afford::ode::SimulatorParams& p) {
+    afford::ode::OdeGraspSimulator sim(p);
+    const auto object = sim.prepare(cube);
+    int held = 0, tried = 0;
+    for (int k = 0; k < 32; ++k) {
+      const double a = 2.0 * afford::pi * k / 32.0;
+      const Eigen::Vector3d x(std::cos(a), std::sin(a), 0.0);
+      if (x.cwiseAbs().maxCoeff() < 0.9) continue;
+      ++tried;
+      const auto r = sim.evaluate(object, candidate({0.002, -0.001, 0.02}, Z, x, GripperTemplate::top));
+      INFO("rotation " << k << ": " << r.reason);
+      held += r.outcome == GraspOutcome::success ? 1 : 0;
+    }
+    REQUIRE(tried == 20);
+    return held;
+  };
+  const afford::ode::SimulatorParams spread;
+  CHECK(spread.collision_contacts > spread.max_contacts);
+  const int with_spread = holds(spread);
+  afford::ode::SimulatorParams first_found = spread;
+  first_found.collision_contacts = first_found.max_contacts;
+  const int without = holds(first_found);
+  INFO("held with spread contacts " << with_spread << "/20, first-found contacts " << without << "/20");
+  CHECK(with_spread >= 19);
+  CHECK(with_spread > without);
+}
+
 TEST_CASE("OdeGraspSimulator rejects bad input", "[ode_sim]") {
   afford::ode::SimulatorParams p;
   p.time_step = 0.0;
