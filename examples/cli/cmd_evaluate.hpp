@@ -50,7 +50,7 @@ flags:
   --meshes DIR           folder of meshes (required)
   --out DIR2             output folder (required; created)
   --scale S              multiplies mesh coordinates (default 1; mm -> m: 0.001)
-  --sigma S              relation granularity (default: DB.meta, else 5)
+  --sigma S              relation granularity (default: the database's)
   --candidate-frames F   sigma=3 surflings per object that carry candidates (default 24)
   --cache DIR            cache of simulated grasps (default DIR2/.cache)
   --no-cache             neither read nor write the cache

@@ -30,7 +30,8 @@ sensors, sub-features, surflings at sigma, relations of type R; candidate
 grasps on sigma=3 surflings simulated with the ODE simulator (cached);
 particles (Alg. 1, locality 0.12 m); two-stage neighbourhood analysis
 (stage 1 per object, support filter, stage 2 pooled). Saves the database to
-DB (versioned, checksummed) and its learning parameters to DB.meta.
+DB (versioned, checksummed), with sigma, the locality radius and the training
+set in its metadata, so predict and evaluate rebuild relations the same way.
 
 flags:
   --set NAME             box, round, open or all (required)
@@ -151,8 +152,7 @@ inline int cmd_learn(const std::vector<std::string>& words) {
       write_particles_csv<R, Grasp>(args.get("--dump-particles"),
                                     std::span<const Particle<R, Grasp>>(flat));
     }
-    const LearnedModel<R> model = learn_from_particles<R>(particles, config, learn);
-    model.db.save(db_path);
+    LearnedModel<R> model = learn_from_particles<R>(particles, config, learn);
     DatabaseMeta meta;
     meta.relation = relation;
     meta.sigma = sigma;
@@ -160,7 +160,8 @@ inline int cmd_learn(const std::vector<std::string>& words) {
     meta.note = "set=" + set_name + " objects=" + std::to_string(objects.size()) +
                 " threshold=" + (learn.scott ? "scott:" : "manual:") +
                 csv_number(learn.multiplier) + " support_level=" + csv_number(learn.support_level);
-    write_database_meta(db_path, meta);
+    model.db.set_metadata(format_database_meta(meta));
+    model.db.save(db_path);
     std::size_t candidates = 0;
     double random = 0.0;
     for (const auto& o : objects) {

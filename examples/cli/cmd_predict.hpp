@@ -29,7 +29,7 @@ inline constexpr const char* help_text =
 
 Senses the mesh with the four simulated depth sensors, builds its candidate
 grasps (sigma=3 surflings x 2 templates x 32 rotations) and its relations of
-the database's type (at the sigma recorded in DB.meta, or --sigma), and
+the database's type (at the sigma recorded in the database, or --sigma), and
 predicts every candidate by voting (Alg. 3): the mean over its particles of
 the mean E of their database neighbours. Writes PRED.ply: the mesh (grey)
 and each candidate as a 2 cm segment along its approach ending at the grasp
@@ -41,7 +41,7 @@ flags:
   --mesh FILE            OBJ, STL or PLY, metres after --scale (required)
   --out PRED.ply         output PLY (required)
   --scale S              multiplies the mesh coordinates (default 1; mm -> m: 0.001)
-  --sigma S              relation granularity (default: DB.meta, else 5)
+  --sigma S              relation granularity (default: the database's)
   --csv PRED.csv         also write candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes
   --candidate-frames F   sigma=3 surflings that carry candidates (default 24)
   --db-probability       voting: P_k = mean learned P of the DB neighbours

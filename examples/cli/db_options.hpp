@@ -2,8 +2,8 @@
 /// @file
 /// The options shared by the subcommands that apply a saved ActionPerceptionDB
 /// (`predict`, `evaluate`): pipeline settings from the flags, and the
-/// relation, σ and learning settings the DB was learned with (from the DB and
-/// its DB.meta, overridable by --sigma).
+/// relation, σ and learning settings the DB was learned with (from the DB's
+/// metadata, or DB.meta beside a version-1 file; σ overridable by --sigma).
 #pragma once
 
 #include <cstdint>
@@ -19,12 +19,13 @@ namespace afford::cli {
 struct DatabaseRun {
   PipelineConfig config;  ///< --seed, --threads, --candidate-frames
   std::string relation;   ///< the DB's relation name (U1 … U2_beta)
-  std::size_t sigma = 5;  ///< --sigma, else DB.meta's, else 5
-  LearnConfig learn;      ///< locality from DB.meta; --db-probability
+  std::size_t sigma = 5;  ///< --sigma, else the DB's
+  LearnConfig learn;      ///< locality from the DB's metadata; --db-probability
 };
 
 /// Reads the shared flags and the database's own settings.
-/// @throws afford::io_error when @p db_path is not a readable database.
+/// @throws afford::io_error when @p db_path is not a readable database;
+///         usage_error when it records no σ and --sigma is absent.
 inline DatabaseRun read_database_run(const Args& args, const std::filesystem::path& db_path) {
   DatabaseRun run;
   run.config.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
@@ -33,6 +34,11 @@ inline DatabaseRun read_database_run(const Args& args, const std::filesystem::pa
       static_cast<std::size_t>(args.get_int("--candidate-frames", 24, 1, 100000));
   run.relation = database_relation(db_path);
   const auto meta = read_database_meta(db_path);
+  if (!meta && !args.has("--sigma")) {
+    throw usage_error(db_path.string() +
+                      ": the database records no sigma (a version-1 file without its "
+                      "DB.meta): pass --sigma, the granularity it was learned with");
+  }
   run.sigma = static_cast<std::size_t>(
       args.get_int("--sigma", meta ? static_cast<std::int64_t>(meta->sigma) : 5, 1, 1000));
   if (meta) run.learn.locality_radius = meta->locality_radius;

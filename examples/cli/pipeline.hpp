@@ -707,32 +707,16 @@ DirectOutcome direct_object(const LearnedModel<R>& model, PipelineObject& object
 
 // ------------------------------------------------------------- DB files --
 
-/// The relation name recorded in a database file (its header: "AFFORDDB",
-/// u32 version, u32 name length, name; learning/database.hpp).
-/// @throws afford::io_error when the file cannot be read or is no database.
+/// The relation name a database file was saved with (its header).
+/// @throws afford::io_error when @p path is not a readable database.
 inline std::string database_relation(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw io_error(path.string() + ": cannot open database");
-  char head[16];
-  in.read(head, 16);
-  if (!in || std::string_view(head, 8) != "AFFORDDB") {
-    throw io_error(path.string() + ": not an afford database (bad magic)");
-  }
-  auto u32 = [&](int at) {
-    std::uint32_t v = 0;
-    for (int b = 3; b >= 0; --b) v = (v << 8U) | static_cast<unsigned char>(head[at + b]);
-    return v;
-  };
-  const std::uint32_t n = u32(12);
-  if (n == 0 || n > 64) throw io_error(path.string() + ": bad relation name length in header");
-  std::string name(n, '\0');
-  in.read(name.data(), n);
-  if (!in) throw io_error(path.string() + ": truncated database header");
-  return name;
+  return read_database_header(path).relation;
 }
 
-/// What a database was learned with, kept beside it in DB.meta (key=value
-/// lines), so predict and evaluate rebuild relations at the same σ.
+/// What a database was learned with: `learn` stores it in the database's
+/// metadata (ActionPerceptionDB::metadata(), "key=value" lines), so
+/// predict and evaluate rebuild relations at the same σ. Databases of
+/// format version 1 kept it beside them in DB.meta, which is still read.
 struct DatabaseMeta {
   std::string relation;
   std::size_t sigma = 5;
@@ -740,32 +724,29 @@ struct DatabaseMeta {
   std::string note;  ///< free text (sets, objects, thresholds)
 };
 
-inline std::filesystem::path meta_path(const std::filesystem::path& db) {
-  return std::filesystem::path(db.string() + ".meta");
+/// The "key=value" lines of @p m (the metadata text learn saves).
+inline std::string format_database_meta(const DatabaseMeta& m) {
+  std::ostringstream out;
+  out.precision(17);
+  out << "relation=" << m.relation << "\nsigma=" << m.sigma
+      << "\nlocality_radius=" << m.locality_radius << "\nnote=" << m.note << "\n";
+  return out.str();
 }
 
-inline void write_database_meta(const std::filesystem::path& db, const DatabaseMeta& m) {
-  write_file_atomically(meta_path(db), [&](std::ostream& out) {
-    out << "relation=" << m.relation << "\nsigma=" << m.sigma
-        << "\nlocality_radius=" << m.locality_radius << "\nnote=" << m.note << "\n";
-  });
-}
-
-/// Reads DB.meta; std::nullopt when there is none.
-/// @throws afford::io_error naming the line of a malformed entry.
-inline std::optional<DatabaseMeta> read_database_meta(const std::filesystem::path& db) {
-  std::ifstream in(meta_path(db));
-  if (!in) return std::nullopt;
+/// Parses format_database_meta() text; unknown keys are ignored.
+/// @param source names the text in messages (file, line, field).
+/// @throws afford::io_error naming the line of a malformed entry, or a σ
+///         outside [1, 1000].
+inline DatabaseMeta parse_database_meta(const std::string& text, const std::string& source) {
   DatabaseMeta m;
+  std::istringstream in(text);
   std::string line;
   std::size_t n = 0;
   while (std::getline(in, line)) {
     ++n;
     if (line.empty()) continue;
     const auto eq = line.find('=');
-    if (eq == std::string::npos) {
-      throw io_error(where(meta_path(db).string(), n) + ": expected key=value");
-    }
+    if (eq == std::string::npos) throw io_error(where(source, n) + ": expected key=value");
     const std::string key = line.substr(0, eq);
     const std::string value = line.substr(eq + 1);
     try {
@@ -774,13 +755,33 @@ inline std::optional<DatabaseMeta> read_database_meta(const std::filesystem::pat
       if (key == "locality_radius") m.locality_radius = std::stod(value);
       if (key == "note") m.note = value;
     } catch (const std::exception&) {
-      throw io_error(where(meta_path(db).string(), n, key) + ": bad value '" + value + "'");
+      throw io_error(where(source, n, key) + ": bad value '" + value + "'");
     }
   }
   if (m.sigma == 0 || m.sigma > 1000) {
-    throw io_error(meta_path(db).string() + ": field 'sigma' must be in [1, 1000]");
+    throw io_error(source + ": field 'sigma' must be in [1, 1000]");
   }
   return m;
+}
+
+/// The legacy side file of a version-1 database: DB.meta.
+inline std::filesystem::path meta_path(const std::filesystem::path& db) {
+  return std::filesystem::path(db.string() + ".meta");
+}
+
+/// What the database at @p db was learned with: its own metadata, else (a
+/// version-1 file) DB.meta beside it; std::nullopt when neither exists.
+/// @throws afford::io_error for an unreadable database or malformed metadata.
+inline std::optional<DatabaseMeta> read_database_meta(const std::filesystem::path& db) {
+  const DatabaseHeader header = read_database_header(db);
+  if (!header.metadata.empty()) {
+    return parse_database_meta(header.metadata, db.string() + " (metadata)");
+  }
+  std::ifstream in(meta_path(db));
+  if (!in) return std::nullopt;
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parse_database_meta(text.str(), meta_path(db).string());
 }
 
 /// A user mesh as a pipeline object: loaded (OBJ/STL/PLY, × scale) and

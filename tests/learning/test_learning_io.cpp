@@ -94,8 +94,8 @@ TEST_CASE("database refuses wrong type, version, truncation, corruption",
   CHECK_THAT(message_of([&] { (void)DBk::from_bytes(bytes, "f.apdb"); }),
              Catch::Contains("expected 'U2_bhat'"));
   std::string v = bytes;
-  v[8] = 2;
-  CHECK_THAT(message_of([&] { (void)DB::from_bytes(v, "f.apdb"); }), Catch::Contains("version 2"));
+  v[8] = 3;
+  CHECK_THAT(message_of([&] { (void)DB::from_bytes(v, "f.apdb"); }), Catch::Contains("version 3"));
   CHECK_THAT(
       message_of([&] { (void)DB::from_bytes(bytes.substr(0, bytes.size() - 100), "f.apdb"); }),
       Catch::Contains("truncated"));
@@ -114,6 +114,59 @@ TEST_CASE("database refuses wrong type, version, truncation, corruption",
   for (std::size_t n = 0; n < bytes.size(); n += 97) {
     CHECK_THROWS_AS(DB::from_bytes(bytes.substr(0, n), "f"), afford::io_error);
   }
+}
+
+TEST_CASE("database metadata: saved, loaded, read from the header alone; version 1 still loads",
+          "[learning][database][io]") {
+  using R = afford::U2;
+  using DB = afford::ActionPerceptionDB<R, PoseAction>;
+  auto db = small_db<R>(200);
+  CHECK(db.metadata().empty());
+  const std::string text = "relation=U2\nsigma=15\nlocality_radius=0.12\nnote=set=open\n";
+  db.set_metadata(text);
+  const fs::path path = temp_dir() / "meta.apdb";
+  db.save(path);
+  const auto back = DB::load(path);
+  CHECK(back.metadata() == text);
+  CHECK(back.to_bytes() == db.to_bytes());
+  const afford::DatabaseHeader h = afford::read_database_header(path);
+  CHECK(h.version == DB::format_version);
+  CHECK(h.relation == "U2");
+  CHECK(h.parameters == afford::relation_traits<R>::parameter_count);
+  CHECK(h.metadata == text);
+
+  // A version-1 file is the same bytes without the metadata field.
+  const std::string v2 = db.to_bytes();
+  const std::size_t K = afford::relation_traits<R>::parameter_count;
+  const std::size_t at = 8 + 4 + 4 + 2 + 4 + K + 4 + 8 * afford::distance_dimension<R>;
+  std::string v1 = v2.substr(0, at) + v2.substr(at + 4 + text.size());
+  v1[8] = 1;
+  const auto* d = reinterpret_cast<const unsigned char*>(v1.data());
+  const std::uint64_t sum = afford::fnv1a64(d, v1.size() - 8);
+  for (std::size_t i = 0; i < 8; ++i) {
+    v1[v1.size() - 8 + i] = static_cast<char>(static_cast<unsigned char>(sum >> (8 * i)));
+  }
+  const auto old = DB::from_bytes(v1, "v1.apdb");
+  CHECK(old.metadata().empty());
+  REQUIRE(old.size() == db.size());
+  CHECK(old.particles()[7].position == db.particles()[7].position);
+  CHECK(old.evaluations()[7].support == db.evaluations()[7].support);
+  CHECK(afford::parse_database_header(v1, "v1.apdb").metadata.empty());
+  CHECK(afford::parse_database_header(v1, "v1.apdb").relation == "U2");
+
+  // Too much metadata is refused when set and when read.
+  CHECK_THROWS_AS(db.set_metadata(std::string(DB::max_metadata_size + 1, 'x')),
+                  afford::invalid_argument);
+  std::string big = v2;
+  big[at + 3] = 0x7f;  // metadata length ≈ 2 GiB
+  CHECK_THAT(message_of([&] { (void)DB::from_bytes(big, "big.apdb"); }),
+             Catch::Contains("metadata length"));
+  CHECK_THAT(message_of([&] { (void)afford::parse_database_header(big, "big.apdb"); }),
+             Catch::Contains("metadata length"));
+  CHECK_THAT(message_of([&] { (void)afford::parse_database_header(v2.substr(0, at + 6), "t"); }),
+             Catch::Contains("truncated"));
+  CHECK_THAT(message_of([&] { (void)afford::read_database_header(temp_dir() / "none.apdb"); }),
+             Catch::Contains("cannot open"));
 }
 
 TEST_CASE("particle CSV round trip and errors", "[learning][csv]") {

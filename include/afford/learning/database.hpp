@@ -6,13 +6,15 @@
 /// alone (the direct action proposition, §4.3.1), and saved to / loaded from a
 /// versioned, checksummed binary file.
 ///
-/// File format (version 1, all numbers little-endian):
+/// File format (version 2, all numbers little-endian):
 /// @code
 ///   "AFFORDDB"                   8 bytes magic
-///   u32 version                  = 1
+///   u32 version                  = 2 (version 1 files, without metadata, load too)
 ///   u32 name_length, bytes       relation_traits<R>::name, e.g. "U2_beta"
 ///   u32 K, K × u8                parameter kinds (0 length, 1 angle, 2 azimuth)
 ///   u32 D, D × f64               thresholds in distance order (D = 4 + K)
+///   u32 M, M bytes               metadata: free text, e.g. "key=value" lines
+///                                (version 2 only; M ≤ max_metadata_size)
 ///   u64 count                    number of particles
 ///   count × record               K f64 parameters, f64 x y z, f64 qw qx qy qz,
 ///                                i32 kind, f64 E, u32 relation_index,
@@ -127,8 +129,72 @@ struct ByteReader {
 };
 
 inline constexpr std::string_view db_magic = "AFFORDDB";
+/// The largest metadata block a database file may carry.
+inline constexpr std::size_t db_max_metadata = 65536;
 
 }  // namespace detail
+
+/// What a database file says about itself before its records, readable
+/// without knowing its relation type (read_database_header()).
+struct DatabaseHeader {
+  std::uint32_t version = 0;  ///< file format version
+  std::string relation;       ///< relation_traits<R>::name of the file's relation
+  std::uint32_t parameters = 0;  ///< K, the relation's parameter count
+  std::string metadata;          ///< ActionPerceptionDB::metadata() (empty in version 1)
+};
+
+/// Parses the header of a database file's content @p bytes (magic, version,
+/// relation name, parameter kinds, thresholds, metadata); the records and
+/// the checksum are left to ActionPerceptionDB::from_bytes.
+/// @param source names the file in messages.
+/// @throws afford::io_error for a bad magic, an unknown version or a
+///         truncated or corrupted header.
+inline DatabaseHeader parse_database_header(std::string_view bytes,
+                                            const std::string& source = "<memory>") {
+  if (bytes.size() < detail::db_magic.size() ||
+      bytes.substr(0, detail::db_magic.size()) != detail::db_magic) {
+    throw io_error(source + ": not an afford ActionPerceptionDB file (bad magic)");
+  }
+  detail::ByteReader r{bytes, detail::db_magic.size(), &source};
+  DatabaseHeader h;
+  h.version = r.u32("version");
+  if (h.version != 1 && h.version != 2) {
+    throw io_error(source + ": file format version " + std::to_string(h.version) +
+                   ", this build reads versions 1 and 2");
+  }
+  const std::uint32_t name_len = r.u32("relation name length");
+  if (name_len == 0 || name_len > 256) {
+    throw io_error(source + ": corrupted header (relation name length)");
+  }
+  h.relation = std::string(r.bytes(name_len, "relation name"));
+  h.parameters = r.u32("parameter count");
+  if (h.parameters > 64) throw io_error(source + ": corrupted header (parameter count)");
+  (void)r.bytes(h.parameters, "parameter kinds");
+  const std::uint32_t dim = r.u32("threshold count");
+  if (dim > 128) throw io_error(source + ": corrupted header (threshold count)");
+  (void)r.bytes(8 * std::size_t{dim}, "thresholds");
+  if (h.version >= 2) {
+    const std::uint32_t m = r.u32("metadata length");
+    if (m > detail::db_max_metadata) {
+      throw io_error(source + ": corrupted header: metadata length " + std::to_string(m) +
+                     " exceeds " + std::to_string(detail::db_max_metadata));
+    }
+    h.metadata = std::string(r.bytes(m, "metadata"));
+  }
+  return h;
+}
+
+/// parse_database_header() of the file at @p path (reads only the header).
+/// @throws afford::io_error when the file cannot be read or its header is refused.
+inline DatabaseHeader read_database_header(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw io_error(path.string() + ": cannot open for reading");
+  // The header is at most 8 + 4 + 4 + 256 + 4 + 64 + 4 + 1024 + 4 + 65536 bytes.
+  std::string bytes(8 + 4 + 4 + 256 + 4 + 64 + 4 + 8 * 128 + 4 + detail::db_max_metadata, '\0');
+  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  bytes.resize(static_cast<std::size_t>(in.gcount()));
+  return parse_database_header(bytes, path.string());
+}
 
 /// The learned database {ρ_k, P_k, s_k} (eq. 10) of relation R and action A,
 /// with the thresholds t it was analysed with.
@@ -142,8 +208,10 @@ class ActionPerceptionDB {
  public:
   using particle_type = Particle<R, A>;
   using parameter_vector = typename particle_type::parameter_vector;
-  /// Version of the file format written by save().
-  static constexpr std::uint32_t format_version = 1;
+  /// Version of the file format written by save(); from_bytes() also reads 1.
+  static constexpr std::uint32_t format_version = 2;
+  /// The largest metadata() a database may carry (bytes).
+  static constexpr std::size_t max_metadata_size = detail::db_max_metadata;
 
   /// An empty database (queries find nothing).
   ActionPerceptionDB() = default;
@@ -174,6 +242,21 @@ class ActionPerceptionDB {
   /// (s_k, P_k) of each particle, in particles() order.
   [[nodiscard]] std::span<const Neighbourhood> evaluations() const { return evaluations_; }
   [[nodiscard]] const threshold_vector<R>& thresholds() const { return thresholds_; }
+
+  /// Free text saved with the database and never interpreted by it (the
+  /// `afford` tool keeps "key=value" lines there: σ, r_loc, the training set),
+  /// so whoever loads the file can rebuild relations the way they were
+  /// learned. Empty for version-1 files.
+  [[nodiscard]] const std::string& metadata() const { return metadata_; }
+  /// Replaces metadata(); queries are unaffected.
+  /// @throws afford::invalid_argument when @p text exceeds max_metadata_size.
+  void set_metadata(std::string text) {
+    if (text.size() > max_metadata_size) {
+      throw invalid_argument("ActionPerceptionDB::set_metadata: " + std::to_string(text.size()) +
+                             " bytes, at most " + std::to_string(max_metadata_size));
+    }
+    metadata_ = std::move(text);
+  }
 
   /// The DB neighbourhood of a candidate particle @p q (Alg. 3 lines 5–7):
   /// support = the DB particles of q's kind within thresholds() of q, and
@@ -233,6 +316,8 @@ class ActionPerceptionDB {
     }
     w.u32(static_cast<std::uint32_t>(distance_dimension<R>));
     for (Eigen::Index d = 0; d < thresholds_.size(); ++d) w.f64(thresholds_[d]);
+    w.u32(static_cast<std::uint32_t>(metadata_.size()));
+    w.bytes(metadata_);
     w.u64(particles_.size());
     for (std::size_t i = 0; i < particles_.size(); ++i) {
       const particle_type& p = particles_[i];
@@ -271,9 +356,9 @@ class ActionPerceptionDB {
     }
     r.pos = detail::db_magic.size();
     const std::uint32_t version = r.u32("version");
-    if (version != format_version) {
+    if (version != 1 && version != format_version) {
       throw io_error(source + ": file format version " + std::to_string(version) +
-                     ", this build reads version " + std::to_string(format_version));
+                     ", this build reads versions 1 and " + std::to_string(format_version));
     }
     const std::uint32_t name_len = r.u32("relation name length");
     if (name_len > 256) throw io_error(source + ": corrupted header (relation name length)");
@@ -302,6 +387,15 @@ class ActionPerceptionDB {
     threshold_vector<R> t;
     for (std::size_t d = 0; d < distance_dimension<R>; ++d) {
       t[static_cast<Eigen::Index>(d)] = r.f64("threshold");
+    }
+    std::string metadata;
+    if (version >= 2) {
+      const std::uint32_t m = r.u32("metadata length");
+      if (m > max_metadata_size) {
+        throw io_error(source + ": corrupted header: metadata length " + std::to_string(m) +
+                       " exceeds " + std::to_string(max_metadata_size));
+      }
+      metadata = std::string(r.bytes(m, "metadata"));
     }
     // The count must match the bytes that follow exactly, checked before any
     // allocation, so a corrupted count cannot request gigabytes.
@@ -362,7 +456,9 @@ class ActionPerceptionDB {
         throw io_error(source + ": particle " + std::to_string(i) + ": bad probability");
       }
     }
-    return ActionPerceptionDB(std::move(ps), std::move(ev), t);
+    ActionPerceptionDB db(std::move(ps), std::move(ev), t);
+    db.metadata_ = std::move(metadata);
+    return db;
   }
 
   /// Writes the database to @p path atomically (see write_file_atomically).
@@ -392,6 +488,7 @@ class ActionPerceptionDB {
   std::vector<particle_type> particles_;    ///< ρ_k, in the analysed order
   std::vector<Neighbourhood> evaluations_;  ///< (s_k, P_k), same order
   threshold_vector<R> thresholds_ = threshold_vector<R>::Ones();
+  std::string metadata_;                    ///< see metadata()
   /// Counting index over particles_: channel 0 = E, channel 1 = learned P.
   NeighbourhoodIndex<R, A, 2> index_{};
 
