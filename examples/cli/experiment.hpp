@@ -15,6 +15,7 @@
 #include <limits>
 #include <map>
 #include <optional>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -190,14 +191,15 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
       }
       std::optional<DatabaseVoter<R>> voter;
       if (model) voter.emplace(model->db, l.database_probability);
-      for (std::size_t v = 0; v < vps.size(); ++v) {
-        LearnConfig lv = l;
-        lv.voting_particles = vps[v];
-        for (const auto i : splits[k].test) {
-          predictions[v].push_back(
-              voter ? predict_object<R>(*voter, *train[i], sigma, inner, lv, config.threads)
-                    : unpredicted(*train[i]));
+      // Every particle count from one draw (the smaller draws are prefixes).
+      for (const auto i : splits[k].test) {
+        if (!voter) {
+          for (auto& p : predictions) p.push_back(unpredicted(*train[i]));
+          continue;
         }
+        auto per_count = predict_object_counts<R>(*voter, *train[i], sigma, inner, l,
+                                                  config.threads, std::span(vps));
+        for (std::size_t v = 0; v < vps.size(); ++v) predictions[v].push_back(std::move(per_count[v]));
       }
     }
     for (std::size_t v = 0; v < vps.size(); ++v) {

@@ -660,6 +660,35 @@ ObjectPredictions predict_object(const DatabaseVoter<R>& db, PipelineObject& obj
   return o;
 }
 
+/// predict_object() for several voting-particle counts at once (vote_counts:
+/// the same predictions as one predict_object() per count, drawn and
+/// queried once). Result i belongs to @p counts[i].
+template <FeatureRelation R>
+std::vector<ObjectPredictions> predict_object_counts(const DatabaseVoter<R>& db,
+                                                     PipelineObject& object, std::size_t sigma,
+                                                     const PipelineConfig& config,
+                                                     const LearnConfig& learn, unsigned threads,
+                                                     std::span<const std::size_t> counts) {
+  const std::vector<R> rel = relations_of<R>(object, sigma, config);
+  ScopedStage stage(config.times, "vote");
+  VotingParams vp;
+  vp.locality_radius = learn.locality_radius;
+  vp.seed = config.seed;
+  vp.object_id = object.key();
+  vp.threads = threads;
+  const auto per_count = vote_counts<R, Grasp>(db, std::span<const R>(rel),
+                                               std::span<const Grasp>(object.grasps), vp, counts);
+  std::vector<ObjectPredictions> out;
+  for (const auto& pred : per_count) {
+    ObjectPredictions& o = out.emplace_back();
+    o.name = object.name;
+    o.predicted = predicted_probabilities(pred);
+    o.evaluated.reserve(object.grasps.size());
+    for (const auto& g : object.grasps) o.evaluated.push_back(g.evaluation());
+  }
+  return out;
+}
+
 /// Result of the direct proposition on one object.
 struct DirectOutcome {
   std::size_t proposals = 0;  ///< grasps proposed (and simulated)

@@ -180,6 +180,34 @@ TEST_CASE("voting is deterministic for any thread count and bounded", "[predicti
   params.particles_per_candidate = 0;
   CHECK_THROWS_AS((afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params)),
                   afford::invalid_argument);
+
+  // Several particle counts from one draw equal one vote() per count, bit for bit.
+  params.seed = 1;
+  const std::vector<std::size_t> counts{16, 3, 48};
+  const auto nested = afford::vote_counts<afford::U2, afford::PoseAction>(
+      db, relations, candidates, params, std::span<const std::size_t>(counts));
+  REQUIRE(nested.size() == counts.size());
+  for (std::size_t i = 0; i < counts.size(); ++i) {
+    params.particles_per_candidate = counts[i];
+    const auto single =
+        afford::vote<afford::U2, afford::PoseAction>(db, relations, candidates, params);
+    REQUIRE(nested[i].size() == single.size());
+    for (std::size_t l = 0; l < single.size(); ++l) {
+      INFO("count " << counts[i] << " candidate " << l);
+      CHECK(nested[i][l].probability == single[l].probability);
+      CHECK(nested[i][l].votes == single[l].votes);
+      CHECK(nested[i][l].particles == single[l].particles);
+      CHECK(nested[i][l].mean_support == single[l].mean_support);
+    }
+  }
+  CHECK(nested[1][0].particles <= 3);
+  const std::vector<std::size_t> bad{4, 0};
+  CHECK_THROWS_AS((afford::vote_counts<afford::U2, afford::PoseAction>(
+                      db, relations, candidates, params, std::span<const std::size_t>(bad))),
+                  afford::invalid_argument);
+  CHECK_THROWS_AS((afford::vote_counts<afford::U2, afford::PoseAction>(
+                      db, relations, candidates, params, std::span<const std::size_t>())),
+                  afford::invalid_argument);
 }
 
 namespace {

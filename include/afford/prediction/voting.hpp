@@ -157,6 +157,121 @@ concept BatchVotingDatabase = VotingDatabase<DB, R, A> &&
   { db.query_batch(q, threads) } -> std::convertible_to<std::vector<Neighbourhood>>;
 };
 
+namespace detail {
+
+/// Lines 10–14 of Alg. 3 for one candidate: combines the database answers
+/// @p answers (its particles, in draw order) into its prediction.
+inline CandidatePrediction aggregate_votes(std::span<const Neighbourhood> answers,
+                                           const VotingParams& params) {
+  CandidatePrediction c;
+  c.particles = static_cast<std::uint32_t>(answers.size());
+  const double logit_prior = std::log(params.prior / (1.0 - params.prior));
+  double sum_p = 0.0;
+  double sum_s = 0.0;
+  double sum_sp = 0.0;
+  double sum_logit = 0.0;
+  for (const Neighbourhood& n : answers) {
+    if (n.support == 0) continue;
+    if (!(n.probability >= 0.0 && n.probability <= 1.0)) {
+      throw invalid_argument("vote: database answered P = " + std::to_string(n.probability) +
+                             " for a query with support " + std::to_string(n.support));
+    }
+    const double s_k = static_cast<double>(n.support);
+    sum_p += n.probability;
+    sum_s += s_k;
+    sum_sp += s_k * n.probability;
+    if (params.aggregation == VoteAggregation::log_odds) {
+      const double shrunk = (s_k * n.probability + params.prior_weight * params.prior) /
+                            (s_k + params.prior_weight);
+      sum_logit += std::log(shrunk / (1.0 - shrunk)) - logit_prior;
+    }
+    ++c.votes;
+  }
+  if (c.votes > 0) {
+    switch (params.aggregation) {
+      case VoteAggregation::mean:
+        c.probability = sum_p / static_cast<double>(c.votes);
+        break;
+      case VoteAggregation::pooled:
+        c.probability = std::clamp(sum_sp / sum_s, 0.0, 1.0);
+        break;
+      case VoteAggregation::log_odds:
+        c.probability = 1.0 / (1.0 + std::exp(-(logit_prior + sum_logit)));
+        break;
+    }
+    c.mean_support = sum_s / static_cast<double>(c.votes);
+  }
+  return c;
+}
+
+}  // namespace detail
+
+/// vote() for several particle counts at once: result i equals
+/// vote() with particles_per_candidate = @p counts[i], bit for bit, but the
+/// particles are drawn and the database is asked once, for the largest
+/// count. (The draw is a partial Fisher–Yates shuffle, so the first c
+/// particles of a larger draw are the draw of c.) Used to compare voting
+/// particle counts, e.g. in a parameter search. params.particles_per_candidate
+/// is ignored.
+/// @throws afford::invalid_argument on bad params, an empty @p counts or a
+///         zero count, or a database answer outside [0, 1].
+template <FeatureRelation R, Action A, class DB>
+  requires VotingDatabase<DB, R, A> std::vector<std::vector<CandidatePrediction>> vote_counts(
+      const DB& db, std::span<const R> relations, std::span<const A> candidates,
+      const VotingParams& params, std::span<const std::size_t> counts) {
+    if (counts.empty()) throw invalid_argument("vote_counts: no particle count given");
+    VotingParams p = params;
+    p.particles_per_candidate = 0;
+    for (const std::size_t c : counts) {
+      if (c == 0) throw invalid_argument("vote_counts: a particle count must be >= 1");
+      p.particles_per_candidate = std::max(p.particles_per_candidate, c);
+    }
+    p.validate();
+    // Line 3: the particles of every candidate (each candidate's draw is independent).
+    std::vector<std::vector<Particle<R, A>>> per_candidate(candidates.size());
+    parallel_for(
+        candidates.size(),
+        [&](std::size_t l) {
+          per_candidate[l] =
+              voting_particles<R, A>(relations, candidates[l], static_cast<std::uint32_t>(l), p);
+        },
+        p.threads, 16);
+    std::vector<Particle<R, A>> all;
+    std::vector<std::size_t> first(candidates.size() + 1, 0);
+    for (std::size_t l = 0; l < candidates.size(); ++l) {
+      first[l + 1] = first[l] + per_candidate[l].size();
+    }
+    all.reserve(first.back());
+    for (auto& v : per_candidate) {
+      all.insert(all.end(), v.begin(), v.end());
+      std::vector<Particle<R, A>>().swap(v);
+    }
+    // Lines 4–8: the neighbourhood of every particle in the database.
+    std::vector<Neighbourhood> answers;
+    if constexpr (BatchVotingDatabase<DB, R, A>) {
+      answers = db.query_batch(std::span<const Particle<R, A>>(all), p.threads);
+    } else {
+      answers.resize(all.size());
+      parallel_for(
+          all.size(), [&](std::size_t k) { answers[k] = db.query(all[k]); }, p.threads, 64);
+    }
+    if (answers.size() != all.size()) {
+      throw invalid_argument("vote: the database answered " + std::to_string(answers.size()) +
+                             " of " + std::to_string(all.size()) + " queries");
+    }
+    // Lines 10–14: back-project to the origin candidates, per count.
+    std::vector<std::vector<CandidatePrediction>> out(counts.size());
+    for (std::size_t i = 0; i < counts.size(); ++i) {
+      out[i].resize(candidates.size());
+      for (std::size_t l = 0; l < candidates.size(); ++l) {
+        const std::size_t n = std::min(counts[i], first[l + 1] - first[l]);
+        out[i][l] = detail::aggregate_votes(
+            std::span<const Neighbourhood>(answers.data() + first[l], n), p);
+      }
+    }
+    return out;
+  }
+
 /// Alg. 3: predicts the success probability of every candidate of a novel
 /// object from its relations and a learned database.
 ///
@@ -178,82 +293,10 @@ template <FeatureRelation R, Action A, class DB>
       const DB& db, std::span<const R> relations, std::span<const A> candidates,
       const VotingParams& params = {}) {
     params.validate();
-    // Line 3: the particles of every candidate (each candidate's draw is independent).
-    std::vector<std::vector<Particle<R, A>>> per_candidate(candidates.size());
-    parallel_for(
-        candidates.size(),
-        [&](std::size_t l) {
-          per_candidate[l] = voting_particles<R, A>(relations, candidates[l],
-                                                    static_cast<std::uint32_t>(l), params);
-        },
-        params.threads, 16);
-    std::vector<Particle<R, A>> all;
-    std::vector<std::size_t> first(candidates.size() + 1, 0);
-    for (std::size_t l = 0; l < candidates.size(); ++l) {
-      first[l + 1] = first[l] + per_candidate[l].size();
-    }
-    all.reserve(first.back());
-    for (auto& v : per_candidate) {
-      all.insert(all.end(), v.begin(), v.end());
-      std::vector<Particle<R, A>>().swap(v);
-    }
-    // Lines 4–8: the neighbourhood of every particle in the database.
-    std::vector<Neighbourhood> answers;
-    if constexpr (BatchVotingDatabase<DB, R, A>) {
-      answers = db.query_batch(std::span<const Particle<R, A>>(all), params.threads);
-    } else {
-      answers.resize(all.size());
-      parallel_for(
-          all.size(), [&](std::size_t k) { answers[k] = db.query(all[k]); }, params.threads, 64);
-    }
-    if (answers.size() != all.size()) {
-      throw invalid_argument("vote: the database answered " + std::to_string(answers.size()) +
-                             " of " + std::to_string(all.size()) + " queries");
-    }
-    // Lines 10–14: back-project to the origin candidates.
-    std::vector<CandidatePrediction> out(candidates.size());
-    const double logit_prior = std::log(params.prior / (1.0 - params.prior));
-    for (std::size_t l = 0; l < candidates.size(); ++l) {
-      CandidatePrediction& c = out[l];
-      c.particles = static_cast<std::uint32_t>(first[l + 1] - first[l]);
-      double sum_p = 0.0;
-      double sum_s = 0.0;
-      double sum_sp = 0.0;
-      double sum_logit = 0.0;
-      for (std::size_t k = first[l]; k < first[l + 1]; ++k) {
-        const Neighbourhood& n = answers[k];
-        if (n.support == 0) continue;
-        if (!(n.probability >= 0.0 && n.probability <= 1.0)) {
-          throw invalid_argument("vote: database answered P = " + std::to_string(n.probability) +
-                                 " for a query with support " + std::to_string(n.support));
-        }
-        const double s_k = static_cast<double>(n.support);
-        sum_p += n.probability;
-        sum_s += s_k;
-        sum_sp += s_k * n.probability;
-        if (params.aggregation == VoteAggregation::log_odds) {
-          const double shrunk = (s_k * n.probability + params.prior_weight * params.prior) /
-                                (s_k + params.prior_weight);
-          sum_logit += std::log(shrunk / (1.0 - shrunk)) - logit_prior;
-        }
-        ++c.votes;
-      }
-      if (c.votes > 0) {
-        switch (params.aggregation) {
-          case VoteAggregation::mean:
-            c.probability = sum_p / static_cast<double>(c.votes);
-            break;
-          case VoteAggregation::pooled:
-            c.probability = std::clamp(sum_sp / sum_s, 0.0, 1.0);
-            break;
-          case VoteAggregation::log_odds:
-            c.probability = 1.0 / (1.0 + std::exp(-(logit_prior + sum_logit)));
-            break;
-        }
-        c.mean_support = sum_s / static_cast<double>(c.votes);
-      }
-    }
-    return out;
+    const std::size_t count = params.particles_per_candidate;
+    return std::move(vote_counts<R, A>(db, relations, candidates, params,
+                                       std::span<const std::size_t>(&count, 1))
+                         .front());
   }
 
 /// The predictions as the evaluation layer wants them (nullopt = no vote).
