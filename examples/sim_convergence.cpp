@@ -91,8 +91,8 @@ int run(int argc, char** argv) {
       {"spread 32 -> 6, 5 ms (default)", 32, 6, 0.005},
       {"spread 32 -> 8, 5 ms", 32, 8, 0.005},
   };
-  std::printf("set=%s objects=%zu candidates=%zu\n", std::string(afford::format_object_set(set)).c_str(),
-              objects.size(), square.size());
+  std::printf("set=%s objects=%zu candidates=%zu\n",
+              std::string(afford::format_object_set(set)).c_str(), objects.size(), square.size());
   std::printf("%-42s %7s %7s %7s %9s\n", "setting", "agree", "square", "flip", "seconds");
   std::vector<afford::GraspOutcome> reference;
   for (const Setting& s : settings) {

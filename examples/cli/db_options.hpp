@@ -39,8 +39,8 @@ inline DatabaseRun read_database_run(const Args& args, const std::filesystem::pa
                       ": the database records no sigma (a version-1 file without its "
                       "DB.meta): pass --sigma, the granularity it was learned with");
   }
-  run.sigma = static_cast<std::size_t>(
-      args.get_int("--sigma", meta ? static_cast<std::int64_t>(meta->sigma) : 5, 1, 1000));
+  run.sigma = args.has("--sigma") ? static_cast<std::size_t>(args.get_int("--sigma", 5, 1, 1000))
+                                  : meta->sigma;
   if (meta) run.learn.locality_radius = meta->locality_radius;
   run.learn.database_probability = args.has("--db-probability");
   return run;

@@ -199,7 +199,8 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
         }
         auto per_count = predict_object_counts<R>(*voter, *train[i], sigma, inner, l,
                                                   config.threads, std::span(vps));
-        for (std::size_t v = 0; v < vps.size(); ++v) predictions[v].push_back(std::move(per_count[v]));
+        for (std::size_t v = 0; v < vps.size(); ++v)
+          predictions[v].push_back(std::move(per_count[v]));
       }
     }
     for (std::size_t v = 0; v < vps.size(); ++v) {

@@ -634,6 +634,17 @@ class DatabaseVoter {
   QueryValue value_;
 };
 
+/// @p predictions of @p object's candidates next to their simulated outcomes.
+inline ObjectPredictions object_predictions(const PipelineObject& object,
+                                            const std::vector<CandidatePrediction>& predictions) {
+  ObjectPredictions o;
+  o.name = object.name;
+  o.predicted = predicted_probabilities(predictions);
+  o.evaluated.reserve(object.grasps.size());
+  for (const auto& g : object.grasps) o.evaluated.push_back(g.evaluation());
+  return o;
+}
+
 /// Alg. 3 on one (prepared) test object: its predictions next to its
 /// simulated outcomes, ready for the curves.
 template <FeatureRelation R>
@@ -651,11 +662,7 @@ ObjectPredictions predict_object(const DatabaseVoter<R>& db, PipelineObject& obj
   vp.threads = threads;
   auto pred =
       vote<R, Grasp>(db, std::span<const R>(rel), std::span<const Grasp>(object.grasps), vp);
-  ObjectPredictions o;
-  o.name = object.name;
-  o.predicted = predicted_probabilities(pred);
-  o.evaluated.reserve(object.grasps.size());
-  for (const auto& g : object.grasps) o.evaluated.push_back(g.evaluation());
+  ObjectPredictions o = object_predictions(object, pred);
   if (details != nullptr) *details = std::move(pred);
   return o;
 }
@@ -679,13 +686,7 @@ std::vector<ObjectPredictions> predict_object_counts(const DatabaseVoter<R>& db,
   const auto per_count = vote_counts<R, Grasp>(db, std::span<const R>(rel),
                                                std::span<const Grasp>(object.grasps), vp, counts);
   std::vector<ObjectPredictions> out;
-  for (const auto& pred : per_count) {
-    ObjectPredictions& o = out.emplace_back();
-    o.name = object.name;
-    o.predicted = predicted_probabilities(pred);
-    o.evaluated.reserve(object.grasps.size());
-    for (const auto& g : object.grasps) o.evaluated.push_back(g.evaluation());
-  }
+  for (const auto& pred : per_count) out.push_back(object_predictions(object, pred));
   return out;
 }
 

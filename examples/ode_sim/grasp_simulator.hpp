@@ -99,14 +99,14 @@ struct SimulatorParams {
   double contact_cfm = 1e-3;             ///< contact constraint force mixing: ≈ 0.3 mm per 15 N
   double max_correcting_velocity = 0.2;  ///< m/s, dWorldSetContactMaxCorrectingVel
   double surface_layer = 0.0005;         ///< m, allowed penetration depth (stable resting contacts)
-  int max_contacts = 6;                  ///< contact points kept per finger/palm–object pair per step
+  int max_contacts = 6;  ///< contact points kept per finger/palm–object pair per step
   /// Contact points the collider may report per pair and step (>= max_contacts);
   /// when it reports more than max_contacts, the kept ones are spread over
-  /// the contact patch (deepest first, then farthest-point order), so the
+  /// the contact patch (the first, then farthest-point order), so the
   /// kept points span the patch instead of clustering on the first triangles
   /// the collider happens to visit.
   int collision_contacts = 32;
-  double close_time_limit = 0.4;         ///< s, closing gives up after this
+  double close_time_limit = 0.4;  ///< s, closing gives up after this
   double stall_speed =
       0.02;  ///< m/s, mean finger (and object) speed over the window below which closing has stalled
   int stall_steps = 5;                    ///< the stall window, in steps (< 64)
@@ -545,8 +545,10 @@ class OdeGraspSimulator {
     return {q[0], q[1], q[2], q[3]};
   }
 
-  /// Creates contact joints between @p g and the object; returns their count.
-  int collide(dGeomID g, bool make_joints, double* max_depth = nullptr) {
+  /// The contacts between @p g and the object, in contacts_[0, n): the
+  /// collider's points thinned to max_contacts by spread_contacts(); @p
+  /// max_depth (if not null) is raised to the deepest *reported* point.
+  int touching(dGeomID g, double* max_depth) {
     // Cheap AABB rejection first: the palm is usually far from the object.
     dReal a[6];
     dReal b[6];
@@ -562,8 +564,14 @@ class OdeGraspSimulator {
         *max_depth = std::max(*max_depth, contacts_[static_cast<std::size_t>(k)].geom.depth);
       }
     }
+    return n > params_.max_contacts ? spread_contacts(n) : n;
+  }
+
+  /// Creates contact joints between @p g and the object (unless
+  /// @p make_joints is false: the pre-check); returns their count.
+  int collide(dGeomID g, bool make_joints, double* max_depth = nullptr) {
+    const int n = touching(g, max_depth);
     if (!make_joints) return n;
-    if (n > params_.max_contacts) n = spread_contacts(n);
     for (int k = 0; k < n; ++k) {
       dContact& c = contacts_[static_cast<std::size_t>(k)];
       c.surface.mode = dContactApprox1 | dContactSoftERP | dContactSoftCFM;
@@ -892,9 +900,7 @@ class OdeGraspSimulator {
     trace.contacts.clear();
     const std::lock_guard<std::mutex> lock(collision_mutex());
     for (dGeomID hand : {finger_geom_[0], finger_geom_[1], palm_geom_}) {
-      int n = dCollide(hand, object_geom_, params_.collision_contacts, &contacts_[0].geom,
-                       static_cast<int>(sizeof(dContact)));
-      if (n > params_.max_contacts) n = spread_contacts(n);
+      const int n = touching(hand, nullptr);
       for (int k = 0; k < n; ++k) {
         const dReal* p = contacts_[static_cast<std::size_t>(k)].geom.pos;
         trace.contacts.push_back(T * Eigen::Vector3d(p[0], p[1], p[2]));

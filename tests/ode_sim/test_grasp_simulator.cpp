@@ -293,7 +293,9 @@ TriangleMesh make_grid_cube(double edge, int n) {
           m.vertices.push_back(p);
         }
       }
-      const auto at = [&](int i, int j) { return base + static_cast<std::uint32_t>(i * (n + 1) + j); };
+      const auto at = [&](int i, int j) {
+        return base + static_cast<std::uint32_t>(i * (n + 1) + j);
+      };
       for (int i = 0; i < n; ++i) {
         for (int j = 0; j < n; ++j) {
           // u × v = axis direction: counter-clockwise seen from +axis.
@@ -331,7 +333,8 @@ TEST_CASE("OdeGraspSimulator: square, centred Top grasps on a meshed cube hold",
       const Eigen::Vector3d x(std::cos(a), std::sin(a), 0.0);
       if (x.cwiseAbs().maxCoeff() < 0.9) continue;
       ++tried;
-      const auto r = sim.evaluate(object, candidate({0.002, -0.001, 0.02}, Z, x, GripperTemplate::top));
+      const auto r =
+          sim.evaluate(object, candidate({0.002, -0.001, 0.02}, Z, x, GripperTemplate::top));
       INFO("rotation " << k << ": " << r.reason);
       held += r.outcome == GraspOutcome::success ? 1 : 0;
     }
@@ -344,7 +347,8 @@ TEST_CASE("OdeGraspSimulator: square, centred Top grasps on a meshed cube hold",
   afford::ode::SimulatorParams first_found = spread;
   first_found.collision_contacts = first_found.max_contacts;
   const int without = holds(first_found);
-  INFO("held with spread contacts " << with_spread << "/20, first-found contacts " << without << "/20");
+  INFO("held with spread contacts " << with_spread << "/20, first-found contacts " << without
+                                    << "/20");
   CHECK(with_spread >= 19);
   CHECK(with_spread > without);
 }

@@ -129,18 +129,31 @@ struct ByteReader {
 };
 
 inline constexpr std::string_view db_magic = "AFFORDDB";
+/// The file format version save() writes (version 1 files load too).
+inline constexpr std::uint32_t db_format_version = 2;
+/// Header limits: a field beyond them means a corrupted file.
+inline constexpr std::uint32_t db_max_name = 256;
+inline constexpr std::uint32_t db_max_parameters = 64;
+inline constexpr std::uint32_t db_max_thresholds = 128;
 /// The largest metadata block a database file may carry.
 inline constexpr std::size_t db_max_metadata = 65536;
+/// The largest header a database file may have (magic to metadata).
+inline constexpr std::size_t db_max_header = db_magic.size() + 4 + 4 + db_max_name + 4 +
+                                             db_max_parameters + 4 + 8 * db_max_thresholds + 4 +
+                                             db_max_metadata;
 
 }  // namespace detail
 
 /// What a database file says about itself before its records, readable
 /// without knowing its relation type (read_database_header()).
 struct DatabaseHeader {
-  std::uint32_t version = 0;  ///< file format version
-  std::string relation;       ///< relation_traits<R>::name of the file's relation
-  std::uint32_t parameters = 0;  ///< K, the relation's parameter count
-  std::string metadata;          ///< ActionPerceptionDB::metadata() (empty in version 1)
+  std::uint32_t version = 0;        ///< file format version
+  std::string relation;             ///< relation_traits<R>::name of the file's relation
+  std::uint32_t parameters = 0;     ///< K, the relation's parameter count
+  std::vector<std::uint8_t> kinds;  ///< the K parameter kinds, as stored
+  std::vector<double> thresholds;   ///< in distance order, as stored
+  std::string metadata;             ///< ActionPerceptionDB::metadata() (empty in version 1)
+  std::size_t records_offset = 0;   ///< byte offset of the particle count
 };
 
 /// Parses the header of a database file's content @p bytes (magic, version,
@@ -158,21 +171,26 @@ inline DatabaseHeader parse_database_header(std::string_view bytes,
   detail::ByteReader r{bytes, detail::db_magic.size(), &source};
   DatabaseHeader h;
   h.version = r.u32("version");
-  if (h.version != 1 && h.version != 2) {
+  if (h.version != 1 && h.version != detail::db_format_version) {
     throw io_error(source + ": file format version " + std::to_string(h.version) +
-                   ", this build reads versions 1 and 2");
+                   ", this build reads versions 1 and " +
+                   std::to_string(detail::db_format_version));
   }
   const std::uint32_t name_len = r.u32("relation name length");
-  if (name_len == 0 || name_len > 256) {
+  if (name_len == 0 || name_len > detail::db_max_name) {
     throw io_error(source + ": corrupted header (relation name length)");
   }
   h.relation = std::string(r.bytes(name_len, "relation name"));
   h.parameters = r.u32("parameter count");
-  if (h.parameters > 64) throw io_error(source + ": corrupted header (parameter count)");
-  (void)r.bytes(h.parameters, "parameter kinds");
+  if (h.parameters > detail::db_max_parameters) {
+    throw io_error(source + ": corrupted header (parameter count)");
+  }
+  for (std::uint32_t j = 0; j < h.parameters; ++j) h.kinds.push_back(r.u8("parameter kind"));
   const std::uint32_t dim = r.u32("threshold count");
-  if (dim > 128) throw io_error(source + ": corrupted header (threshold count)");
-  (void)r.bytes(8 * std::size_t{dim}, "thresholds");
+  if (dim > detail::db_max_thresholds) {
+    throw io_error(source + ": corrupted header (threshold count)");
+  }
+  for (std::uint32_t d = 0; d < dim; ++d) h.thresholds.push_back(r.f64("threshold"));
   if (h.version >= 2) {
     const std::uint32_t m = r.u32("metadata length");
     if (m > detail::db_max_metadata) {
@@ -181,6 +199,7 @@ inline DatabaseHeader parse_database_header(std::string_view bytes,
     }
     h.metadata = std::string(r.bytes(m, "metadata"));
   }
+  h.records_offset = r.pos;
   return h;
 }
 
@@ -189,8 +208,7 @@ inline DatabaseHeader parse_database_header(std::string_view bytes,
 inline DatabaseHeader read_database_header(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw io_error(path.string() + ": cannot open for reading");
-  // The header is at most 8 + 4 + 4 + 256 + 4 + 64 + 4 + 1024 + 4 + 65536 bytes.
-  std::string bytes(8 + 4 + 4 + 256 + 4 + 64 + 4 + 8 * 128 + 4 + detail::db_max_metadata, '\0');
+  std::string bytes(detail::db_max_header, '\0');
   in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   bytes.resize(static_cast<std::size_t>(in.gcount()));
   return parse_database_header(bytes, path.string());
@@ -209,7 +227,7 @@ class ActionPerceptionDB {
   using particle_type = Particle<R, A>;
   using parameter_vector = typename particle_type::parameter_vector;
   /// Version of the file format written by save(); from_bytes() also reads 1.
-  static constexpr std::uint32_t format_version = 2;
+  static constexpr std::uint32_t format_version = detail::db_format_version;
   /// The largest metadata() a database may carry (bytes).
   static constexpr std::size_t max_metadata_size = detail::db_max_metadata;
 
@@ -349,54 +367,31 @@ class ActionPerceptionDB {
   [[nodiscard]] static ActionPerceptionDB from_bytes(std::string_view bytes,
                                                      const std::string& source = "<memory>") {
     constexpr std::size_t K = relation_traits<R>::parameter_count;
-    detail::ByteReader r{bytes, 0, &source};
-    if (bytes.size() < detail::db_magic.size() ||
-        bytes.substr(0, detail::db_magic.size()) != detail::db_magic) {
-      throw io_error(source + ": not an afford ActionPerceptionDB file (bad magic)");
-    }
-    r.pos = detail::db_magic.size();
-    const std::uint32_t version = r.u32("version");
-    if (version != 1 && version != format_version) {
-      throw io_error(source + ": file format version " + std::to_string(version) +
-                     ", this build reads versions 1 and " + std::to_string(format_version));
-    }
-    const std::uint32_t name_len = r.u32("relation name length");
-    if (name_len > 256) throw io_error(source + ": corrupted header (relation name length)");
-    const std::string_view name = r.bytes(name_len, "relation name");
+    DatabaseHeader header = parse_database_header(bytes, source);
+    const std::string& name = header.relation;
     if (name != relation_traits<R>::name) {
-      throw io_error(source + ": database of relation '" + std::string(name) + "', expected '" +
+      throw io_error(source + ": database of relation '" + name + "', expected '" +
                      std::string(relation_traits<R>::name) + "'");
     }
-    const std::uint32_t k = r.u32("parameter count");
-    if (k != K) {
-      throw io_error(source + ": " + std::to_string(k) + " parameters, relation " +
-                     std::string(name) + " has " + std::to_string(K));
+    if (header.parameters != K) {
+      throw io_error(source + ": " + std::to_string(header.parameters) + " parameters, relation " +
+                     name + " has " + std::to_string(K));
     }
     for (std::size_t j = 0; j < K; ++j) {
-      const std::uint8_t kind = r.u8("parameter kind");
-      if (kind != static_cast<std::uint8_t>(relation_traits<R>::parameter_kinds[j])) {
+      if (header.kinds[j] != static_cast<std::uint8_t>(relation_traits<R>::parameter_kinds[j])) {
         throw io_error(source + ": parameter " + std::to_string(j + 1) +
-                       " kind differs from relation " + std::string(name));
+                       " kind differs from relation " + name);
       }
     }
-    const std::uint32_t dim = r.u32("threshold count");
-    if (dim != distance_dimension<R>) {
-      throw io_error(source + ": " + std::to_string(dim) + " thresholds, expected " +
-                     std::to_string(distance_dimension<R>));
+    if (header.thresholds.size() != distance_dimension<R>) {
+      throw io_error(source + ": " + std::to_string(header.thresholds.size()) +
+                     " thresholds, expected " + std::to_string(distance_dimension<R>));
     }
     threshold_vector<R> t;
     for (std::size_t d = 0; d < distance_dimension<R>; ++d) {
-      t[static_cast<Eigen::Index>(d)] = r.f64("threshold");
+      t[static_cast<Eigen::Index>(d)] = header.thresholds[d];
     }
-    std::string metadata;
-    if (version >= 2) {
-      const std::uint32_t m = r.u32("metadata length");
-      if (m > max_metadata_size) {
-        throw io_error(source + ": corrupted header: metadata length " + std::to_string(m) +
-                       " exceeds " + std::to_string(max_metadata_size));
-      }
-      metadata = std::string(r.bytes(m, "metadata"));
-    }
+    detail::ByteReader r{bytes, header.records_offset, &source};
     // The count must match the bytes that follow exactly, checked before any
     // allocation, so a corrupted count cannot request gigabytes.
     const std::uint64_t count = r.u64("particle count");
@@ -457,7 +452,7 @@ class ActionPerceptionDB {
       }
     }
     ActionPerceptionDB db(std::move(ps), std::move(ev), t);
-    db.metadata_ = std::move(metadata);
+    db.metadata_ = std::move(header.metadata);
     return db;
   }
 
@@ -488,7 +483,7 @@ class ActionPerceptionDB {
   std::vector<particle_type> particles_;    ///< ρ_k, in the analysed order
   std::vector<Neighbourhood> evaluations_;  ///< (s_k, P_k), same order
   threshold_vector<R> thresholds_ = threshold_vector<R>::Ones();
-  std::string metadata_;                    ///< see metadata()
+  std::string metadata_;  ///< see metadata()
   /// Counting index over particles_: channel 0 = E, channel 1 = learned P.
   NeighbourhoodIndex<R, A, 2> index_{};
 

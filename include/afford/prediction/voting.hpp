@@ -181,8 +181,8 @@ inline CandidatePrediction aggregate_votes(std::span<const Neighbourhood> answer
     sum_s += s_k;
     sum_sp += s_k * n.probability;
     if (params.aggregation == VoteAggregation::log_odds) {
-      const double shrunk = (s_k * n.probability + params.prior_weight * params.prior) /
-                            (s_k + params.prior_weight);
+      const double shrunk =
+          (s_k * n.probability + params.prior_weight * params.prior) / (s_k + params.prior_weight);
       sum_logit += std::log(shrunk / (1.0 - shrunk)) - logit_prior;
     }
     ++c.votes;
