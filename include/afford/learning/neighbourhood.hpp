@@ -166,16 +166,7 @@ class NeighbourhoodIndex {
     const double margin = tree_.rotation_margin(qt.quat_norm_error);
     run_blocks(blocks.size(), threads, [&](std::size_t bi, auto& acc, auto& stack) {
       const auto& nd = qt.nodes[blocks[bi]];
-      typename tree_type::Block blk;
-      blk.count = nd.end - nd.begin;
-      for (std::size_t d = 0; d < L; ++d) blk.lin[d] = qt.lin[d].data() + nd.begin;
-      for (std::size_t c = 0; c < 4; ++c) blk.quat[c] = qt.quat[c].data() + nd.begin;
-      blk.lo = nd.lo;
-      blk.hi = nd.hi;
-      blk.qmean = nd.qmean;
-      blk.qradius = nd.qradius;
-      blk.kind = nd.kind;
-      tree_.count_block(blk, search_, margin, acc, stack);
+      tree_.count_block(qt.block_of(nd), search_, margin, acc, stack);
       for (std::uint32_t j = nd.begin; j < nd.end; ++j) {
         out[qt.order[j]] = make_result(acc.count[j - nd.begin], acc.sum[j - nd.begin][channel]);
       }

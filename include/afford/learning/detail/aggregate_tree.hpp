@@ -63,6 +63,20 @@ inline bool rotation_within(double dot, double t) {
 /// near 0, which the callers' margins absorb).
 inline double ball_angle(double abs_dot) { return 2.0 * std::acos(std::fmin(1.0, abs_dot)); }
 
+/// A block of queries: points in SoA (borrowed, not owned) plus their
+/// bounds. @tparam L linear dimensions.
+template <std::size_t L>
+struct QueryBlock {
+  std::size_t count = 0;
+  std::array<const double*, L> lin{};
+  std::array<const double*, 4> quat{};
+  std::array<double, L> lo{};
+  std::array<double, L> hi{};
+  std::array<double, 4> qmean{1.0, 0.0, 0.0, 0.0};
+  double qradius = 0.0;
+  int kind = 0;
+};
+
 /// Counting KD-tree. @tparam R relation type (gives the parameter kinds),
 /// @tparam V number of aggregated values per point (1: E; 2: E and P).
 template <FeatureRelation R, std::size_t V>
@@ -178,17 +192,9 @@ class AggregateTree {
     double gamma = 0.0, gamma_cos = 1.0, gamma_sin = 0.0;
   };
 
-  /// A block of queries: points in SoA plus their bounds.
-  struct Block {
-    std::size_t count = 0;
-    std::array<const double*, L> lin{};
-    std::array<const double*, 4> quat{};
-    std::array<double, L> lo{};
-    std::array<double, L> hi{};
-    std::array<double, 4> qmean{1.0, 0.0, 0.0, 0.0};
-    double qradius = 0.0;
-    int kind = 0;
-  };
+  /// A block of queries (QueryBlock): the same type for every V, so a
+  /// block of one tree can query another.
+  using Block = QueryBlock<L>;
 
   /// Per-query accumulators of a block.
   struct Accumulator {
@@ -206,6 +212,43 @@ class AggregateTree {
                    std::vector<std::uint32_t>& stack) const {
     acc.reset(blk.count);
     if (blk.count == 0) return;
+    walk(
+        blk, t, margin, stack,
+        [&](const Node& nd) {
+          const auto c = nd.end - nd.begin;
+          for (std::size_t q = 0; q < blk.count; ++q) {
+            acc.count[q] += c;
+            for (std::size_t v = 0; v < V; ++v) acc.sum[q][v] += nd.sum[v];
+          }
+        },
+        [&](const Node& nd) { leaf_pairs(blk, nd, t, acc); });
+  }
+
+  /// Calls fn(tree_position) for every point within thresholds of query
+  /// block @p blk (count 1), in tree order per node visit.
+  template <class Fn>
+  void for_each_within(const Block& blk, const SearchThresholds<L>& t, double margin,
+                       Fn&& fn) const {
+    std::vector<std::uint32_t> stack;
+    walk(
+        blk, t, margin, stack,
+        [&](const Node& nd) {
+          for (std::uint32_t i = nd.begin; i < nd.end; ++i) fn(i);
+        },
+        [&](const Node& nd) {
+          for (std::uint32_t i = nd.begin; i < nd.end; ++i) {
+            if (point_within(blk, 0, i, t)) fn(i);
+          }
+        });
+  }
+
+  /// The walk both queries share: depth first, left before right, from the
+  /// roots of the block's kind; a node wholly within thresholds of every
+  /// query of @p blk goes to inside(node), a leaf that is neither wholly in
+  /// nor wholly out goes to leaf(node), a node wholly out is skipped.
+  template <class Inside, class Leaf>
+  void walk(const Block& blk, const SearchThresholds<L>& t, double margin,
+            std::vector<std::uint32_t>& stack, Inside&& inside, Leaf&& leaf) const {
     const RotationBounds rb = rotation_bounds(blk, t, margin);
     stack.clear();
     push_roots(blk.kind, t.match_kind, stack);
@@ -216,46 +259,11 @@ class AggregateTree {
       const int cls = classify(blk, nd, t, rb);
       if (cls < 0) continue;
       if (cls > 0) {
-        const auto c = nd.end - nd.begin;
-        for (std::size_t q = 0; q < blk.count; ++q) {
-          acc.count[q] += c;
-          for (std::size_t v = 0; v < V; ++v) acc.sum[q][v] += nd.sum[v];
-        }
-        continue;
-      }
-      if (nd.left == 0) {
-        leaf_pairs(blk, nd, t, acc);
+        inside(nd);
+      } else if (nd.left == 0) {
+        leaf(nd);
       } else {
         stack.push_back(nd.right);  // left is popped first
-        stack.push_back(nd.left);
-      }
-    }
-  }
-
-  /// Calls fn(tree_position) for every point within thresholds of query
-  /// block @p blk (count 1), in tree order per node visit.
-  template <class Fn>
-  void for_each_within(const Block& blk, const SearchThresholds<L>& t, double margin,
-                       Fn&& fn) const {
-    std::vector<std::uint32_t> stack;
-    const RotationBounds rb = rotation_bounds(blk, t, margin);
-    push_roots(blk.kind, t.match_kind, stack);
-    while (!stack.empty()) {
-      const std::uint32_t ni = stack.back();
-      stack.pop_back();
-      const Node& nd = nodes[ni];
-      const int cls = classify(blk, nd, t, rb);
-      if (cls < 0) continue;
-      if (cls > 0) {
-        for (std::uint32_t i = nd.begin; i < nd.end; ++i) fn(i);
-        continue;
-      }
-      if (nd.left == 0) {
-        for (std::uint32_t i = nd.begin; i < nd.end; ++i) {
-          if (point_within(blk, 0, i, t)) fn(i);
-        }
-      } else {
-        stack.push_back(nd.right);
         stack.push_back(nd.left);
       }
     }
