@@ -7,6 +7,7 @@
 
 #include <charconv>
 #include <cstdint>
+#include <cstdio>
 #include <map>
 #include <set>
 #include <stdexcept>
@@ -20,6 +21,26 @@ class usage_error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+/// Splits "a,b,c" into its fields (empty fields kept, so errors can name them).
+inline std::vector<std::string> split_list(const std::string& s, char sep = ',') {
+  std::vector<std::string> out;
+  std::size_t a = 0;
+  for (;;) {
+    const std::size_t b = s.find(sep, a);
+    out.push_back(s.substr(a, b == std::string::npos ? std::string::npos : b - a));
+    if (b == std::string::npos) break;
+    a = b + 1;
+  }
+  return out;
+}
+
+/// @p v in the shortest of %g's forms ("0.01", "100"), for messages.
+inline std::string short_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
 
 /// Parsed flags of one subcommand.
 /// Declare what the subcommand accepts (value flags and switches); parse()
@@ -112,6 +133,46 @@ class Args {
     }
     return v;
   }
+  /// A comma-separated list of numbers in [lo, hi]; a usage_error naming the
+  /// flag and the bad field otherwise. @p fallback when the flag is absent.
+  [[nodiscard]] std::vector<double> get_double_list(const std::string& flag,
+                                                    std::vector<double> fallback, double lo,
+                                                    double hi) const {
+    if (!has(flag)) return fallback;
+    std::vector<double> out;
+    for (const std::string& f : split_list(get(flag))) {
+      std::size_t used = 0;
+      double v = 0.0;
+      try {
+        v = std::stod(f, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (f.empty() || used != f.size() || !(v >= lo && v <= hi)) {
+        throw usage_error(command_ + ": " + flag + ": field '" + f + "' is not a number in [" +
+                          short_number(lo) + ", " + short_number(hi) + "]");
+      }
+      out.push_back(v);
+    }
+    return out;
+  }
+  /// A comma-separated list of integers in [lo, hi] (see get_double_list()).
+  [[nodiscard]] std::vector<std::int64_t> get_int_list(const std::string& flag,
+                                                       std::vector<std::int64_t> fallback,
+                                                       std::int64_t lo, std::int64_t hi) const {
+    if (!has(flag)) return fallback;
+    std::vector<std::int64_t> out;
+    for (const std::string& f : split_list(get(flag))) {
+      std::int64_t v = 0;
+      const auto [p, ec] = std::from_chars(f.data(), f.data() + f.size(), v);
+      if (f.empty() || ec != std::errc() || p != f.data() + f.size() || v < lo || v > hi) {
+        throw usage_error(command_ + ": " + flag + ": field '" + f + "' is not an integer in [" +
+                          std::to_string(lo) + ", " + std::to_string(hi) + "]");
+      }
+      out.push_back(v);
+    }
+    return out;
+  }
   [[nodiscard]] const std::string& command() const { return command_; }
 
  private:
@@ -120,18 +181,5 @@ class Args {
   std::set<std::string> switches_;
   std::map<std::string, std::string> values_;
 };
-
-/// Splits "a,b,c" into its fields (empty fields kept, so errors can name them).
-inline std::vector<std::string> split_list(const std::string& s, char sep = ',') {
-  std::vector<std::string> out;
-  std::size_t a = 0;
-  for (;;) {
-    const std::size_t b = s.find(sep, a);
-    out.push_back(s.substr(a, b == std::string::npos ? std::string::npos : b - a));
-    if (b == std::string::npos) break;
-    a = b + 1;
-  }
-  return out;
-}
 
 }  // namespace afford::cli

@@ -37,7 +37,8 @@ namespace detail_reproduce {
 
 inline constexpr const char* help_text =
     R"(usage: afford reproduce --out DIR [--quick] [--cache DIR] [--no-cache]
-                        [--sets box,round,open] [--seed N] [--threads N]
+                        [--sets box,round,open] [--sigmas LIST] [--seed N]
+                        [--threads N] [--multipliers LIST] [--voting-particles LIST]
 
 Runs the paper's experiment matrix on the built-in object sets with 2-fold
 cross-validation (learn on fold 0, test on fold 1, and back; every object is
@@ -70,6 +71,14 @@ flags:
   --out DIR        output directory (required; created)
   --quick          the reduced matrix (default: full)
   --sets LIST      comma-separated subset of box,round,open (default all three)
+  --sigmas LIST    comma-separated subset of 5,15,30 (default all three;
+                   --quick: 5)
+  --multipliers LIST
+                   the M_m grid of the inner selection (default 2,1.5,3;
+                   the first value wins a tie)
+  --voting-particles LIST
+                   the voting-particle grid of the inner selection
+                   (default 16,48,96; --quick: 12,36,72)
   --cache DIR      cache directory (default DIR/.cache)
   --no-cache       neither read nor write the cache
   --seed N         base seed (default 1)
@@ -142,7 +151,9 @@ inline void write_text(const std::filesystem::path& p, const std::string& text) 
 inline int cmd_reproduce(const std::vector<std::string>& words) {
   using namespace detail_reproduce;
   namespace fs = std::filesystem;
-  Args args("reproduce", {"--out", "--cache", "--sets", "--seed", "--threads"},
+  Args args("reproduce",
+            {"--out", "--cache", "--sets", "--sigmas", "--seed", "--threads", "--multipliers",
+             "--voting-particles"},
             {"--quick", "--no-cache"});
   args.parse(words);
   if (args.help()) {
@@ -170,8 +181,16 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   learn.direct.min_support_quantile = 0.5;
   learn.direct.max_proposals = quick ? 32 : 64;
   SelectionGrid grid;
-  grid.multipliers = {2.0, 1.5, 3.0};
-  grid.voting_particles = {learn.voting_particles, 3 * learn.voting_particles};
+  grid.multipliers = args.get_double_list("--multipliers", {2.0, 1.5, 3.0}, 0.01, 100.0);
+  for (const auto v : args.get_int_list("--voting-particles",
+                                        {static_cast<std::int64_t>(learn.voting_particles),
+                                         static_cast<std::int64_t>(3 * learn.voting_particles),
+                                         static_cast<std::int64_t>(6 * learn.voting_particles)},
+                                        1, 100000)) {
+    grid.voting_particles.push_back(static_cast<std::size_t>(v));
+  }
+  learn.multiplier = grid.multipliers.front();
+  learn.voting_particles = grid.voting_particles.front();
   SelectionGrid scott_grid;
   scott_grid.multipliers = {1.0, 0.5, 2.0};
   scott_grid.voting_particles = grid.voting_particles;
@@ -185,6 +204,16 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   } else {
     matrix.sweep_levels = support_levels(0.1);
     matrix.sweep_relations = Matrix::relations("open");
+  }
+  if (args.has("--sigmas")) {
+    matrix.sigmas.clear();
+    for (const auto v : args.get_int_list("--sigmas", {}, 1, 1000)) {
+      if (v != 5 && v != 15 && v != 30) {
+        throw usage_error("reproduce: --sigmas: unknown sigma " + std::to_string(v) +
+                          " (expected 5, 15, 30)");
+      }
+      matrix.sigmas.push_back(static_cast<std::size_t>(v));
+    }
   }
   if (args.has("--sets")) {
     matrix.sets.clear();

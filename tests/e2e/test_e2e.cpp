@@ -5,9 +5,13 @@
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "afford/evaluation/curves.hpp"
+#include "args.hpp"
 #include "db_options.hpp"
 #include "experiment.hpp"
 #include "pipeline.hpp"
@@ -282,4 +286,40 @@ TEST_CASE("e2e: the best relation is chosen per split from its training fold", "
                   afford::invalid_argument);
   CellResult none;
   CHECK_THROWS_AS(afford::cli::choose_cells_on_training({&none}, folds), afford::invalid_argument);
+}
+
+TEST_CASE("e2e: list flags parse every field and name the bad one", "[e2e][cli]") {
+  using afford::cli::Args;
+  Args a("reproduce", {"--multipliers", "--voting-particles"}, {});
+  a.parse({"--multipliers", "2,1.5,3", "--voting-particles", "16,48,96"});
+  CHECK(a.get_double_list("--multipliers", {}, 0.01, 100.0) == std::vector<double>{2.0, 1.5, 3.0});
+  CHECK(a.get_int_list("--voting-particles", {}, 1, 1000) == std::vector<std::int64_t>{16, 48, 96});
+  Args absent("reproduce", {"--multipliers"}, {});
+  absent.parse({});
+  CHECK(absent.get_double_list("--multipliers", {4.0}, 0.01, 100.0) == std::vector<double>{4.0});
+
+  auto message = [](const std::vector<std::string>& words, bool integers) -> std::string {
+    Args b("reproduce", {"--list"}, {});
+    b.parse(words);
+    try {
+      if (integers) {
+        (void)b.get_int_list("--list", {}, 1, 1000);
+      } else {
+        (void)b.get_double_list("--list", {}, 0.01, 100.0);
+      }
+    } catch (const afford::cli::usage_error& e) {
+      return e.what();
+    }
+    return "no error";
+  };
+  CHECK(message({"--list", "2,x"}, false) ==
+        "reproduce: --list: field 'x' is not a number in [0.01, 100]");
+  CHECK(message({"--list", "2,,3"}, false) ==
+        "reproduce: --list: field '' is not a number in [0.01, 100]");
+  CHECK(message({"--list", "1e9"}, false) ==
+        "reproduce: --list: field '1e9' is not a number in [0.01, 100]");
+  CHECK(message({"--list", "16,0"}, true) ==
+        "reproduce: --list: field '0' is not an integer in [1, 1000]");
+  CHECK(message({"--list", "16,4.5"}, true) ==
+        "reproduce: --list: field '4.5' is not an integer in [1, 1000]");
 }
