@@ -45,7 +45,8 @@ cross-validation (learn on fold 0, test on fold 1, and back; every object is
 predicted by a database that never saw it):
   box, round: U1 and U2;  open: U1, U1_bhat, U1_beta, U2, U2_bhat, U2_beta;
   sigma in {5, 15, 30} (--quick: sigma = 5, 8 objects per set, fewer
-  candidates and particles; about 80 s on 2 cores).
+  candidates and particles; about 100 s on 2 cores; the full matrix about
+  25 min).
 Outputs, under DIR:
   curves/<set>_<relation>_s<sigma>.csv   voting curves (tau,avg1,avg2,random,coverage,...)
   plots/*.png                            Figs. 20, 22-25, 27-29 (gnuplot)
