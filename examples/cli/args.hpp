@@ -42,6 +42,18 @@ inline std::string short_number(double v) {
   return buf;
 }
 
+/// Parses all of @p s as a finite or infinite double (std::stod); false when
+/// @p s is empty, has trailing characters or is not a number.
+inline bool parse_number(const std::string& s, double& v) {
+  std::size_t used = 0;
+  try {
+    v = std::stod(s, &used);
+  } catch (const std::exception&) {
+    return false;
+  }
+  return !s.empty() && used == s.size();
+}
+
 /// Parsed flags of one subcommand.
 /// Declare what the subcommand accepts (value flags and switches); parse()
 /// rejects anything else.
@@ -120,14 +132,8 @@ class Args {
                                   double hi = 1e300) const {
     if (!has(flag)) return fallback;
     const std::string s = get(flag);
-    std::size_t used = 0;
     double v = 0.0;
-    try {
-      v = std::stod(s, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != s.size() || s.empty() || !(v >= lo && v <= hi)) {
+    if (!parse_number(s, v) || !(v >= lo && v <= hi)) {
       throw usage_error(command_ + ": " + flag + " expects a number in [" + std::to_string(lo) +
                         ", " + std::to_string(hi) + "], got '" + s + "'");
     }
@@ -141,14 +147,8 @@ class Args {
     if (!has(flag)) return fallback;
     std::vector<double> out;
     for (const std::string& f : split_list(get(flag))) {
-      std::size_t used = 0;
       double v = 0.0;
-      try {
-        v = std::stod(f, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (f.empty() || used != f.size() || !(v >= lo && v <= hi)) {
+      if (!parse_number(f, v) || !(v >= lo && v <= hi)) {
         throw usage_error(command_ + ": " + flag + ": field '" + f + "' is not a number in [" +
                           short_number(lo) + ", " + short_number(hi) + "]");
       }

@@ -60,14 +60,8 @@ example:
 inline std::vector<double> parse_list(const std::string& flag, const std::string& s) {
   std::vector<double> out;
   for (const std::string& f : split_list(s)) {
-    std::size_t used = 0;
     double v = 0.0;
-    try {
-      v = std::stod(f, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (f.empty() || used != f.size()) {
+    if (!parse_number(f, v)) {
       throw usage_error("neighbourhood: " + flag + ": bad number '" + f + "'");
     }
     out.push_back(v);
