@@ -54,6 +54,13 @@ inline bool parse_number(const std::string& s, double& v) {
   return !s.empty() && used == s.size();
 }
 
+/// Parses all of @p s as a decimal integer; false when @p s is empty, has
+/// trailing characters or overflows.
+inline bool parse_integer(const std::string& s, std::int64_t& v) {
+  const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  return !s.empty() && ec == std::errc() && p == s.data() + s.size();
+}
+
 /// Parsed flags of one subcommand.
 /// Declare what the subcommand accepts (value flags and switches); parse()
 /// rejects anything else.
@@ -117,8 +124,7 @@ class Args {
     if (!has(flag)) return fallback;
     const std::string s = get(flag);
     std::int64_t v = 0;
-    const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (ec != std::errc() || p != s.data() + s.size()) {
+    if (!parse_integer(s, v)) {
       throw usage_error(command_ + ": " + flag + " expects an integer, got '" + s + "'");
     }
     if (v < lo || v > hi) {
@@ -164,8 +170,7 @@ class Args {
     std::vector<std::int64_t> out;
     for (const std::string& f : split_list(get(flag))) {
       std::int64_t v = 0;
-      const auto [p, ec] = std::from_chars(f.data(), f.data() + f.size(), v);
-      if (f.empty() || ec != std::errc() || p != f.data() + f.size() || v < lo || v > hi) {
+      if (!parse_integer(f, v) || v < lo || v > hi) {
         throw usage_error(command_ + ": " + flag + ": field '" + f + "' is not an integer in [" +
                           std::to_string(lo) + ", " + std::to_string(hi) + "]");
       }

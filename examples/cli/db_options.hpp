@@ -32,8 +32,9 @@ inline DatabaseRun read_database_run(const Args& args, const std::filesystem::pa
   run.config.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
   run.config.candidate_frames =
       static_cast<std::size_t>(args.get_int("--candidate-frames", 24, 1, 100000));
-  run.relation = database_relation(db_path);
-  const auto meta = read_database_meta(db_path);
+  const DatabaseHeader header = read_database_header(db_path);
+  run.relation = header.relation;
+  const auto meta = read_database_meta(db_path, header);
   if (!meta && !args.has("--sigma")) {
     throw usage_error(db_path.string() +
                       ": the database records no sigma (a version-1 file without its "

@@ -645,6 +645,19 @@ inline ObjectPredictions object_predictions(const PipelineObject& object,
   return o;
 }
 
+/// The VotingParams of @p object under @p config and @p learn (locality,
+/// seed, the object's random stream, learn.voting_particles per candidate).
+inline VotingParams voting_params(const PipelineObject& object, const PipelineConfig& config,
+                                  const LearnConfig& learn, unsigned threads) {
+  VotingParams vp;
+  vp.particles_per_candidate = learn.voting_particles;
+  vp.locality_radius = learn.locality_radius;
+  vp.seed = config.seed;
+  vp.object_id = object.key();
+  vp.threads = threads;
+  return vp;
+}
+
 /// Alg. 3 on one (prepared) test object: its predictions next to its
 /// simulated outcomes, ready for the curves.
 template <FeatureRelation R>
@@ -654,14 +667,8 @@ ObjectPredictions predict_object(const DatabaseVoter<R>& db, PipelineObject& obj
                                  std::vector<CandidatePrediction>* details = nullptr) {
   const std::vector<R> rel = relations_of<R>(object, sigma, config);
   ScopedStage stage(config.times, "vote");
-  VotingParams vp;
-  vp.particles_per_candidate = learn.voting_particles;
-  vp.locality_radius = learn.locality_radius;
-  vp.seed = config.seed;
-  vp.object_id = object.key();
-  vp.threads = threads;
-  auto pred =
-      vote<R, Grasp>(db, std::span<const R>(rel), std::span<const Grasp>(object.grasps), vp);
+  auto pred = vote<R, Grasp>(db, std::span<const R>(rel), std::span<const Grasp>(object.grasps),
+                             voting_params(object, config, learn, threads));
   ObjectPredictions o = object_predictions(object, pred);
   if (details != nullptr) *details = std::move(pred);
   return o;
@@ -678,13 +685,9 @@ std::vector<ObjectPredictions> predict_object_counts(const DatabaseVoter<R>& db,
                                                      std::span<const std::size_t> counts) {
   const std::vector<R> rel = relations_of<R>(object, sigma, config);
   ScopedStage stage(config.times, "vote");
-  VotingParams vp;
-  vp.locality_radius = learn.locality_radius;
-  vp.seed = config.seed;
-  vp.object_id = object.key();
-  vp.threads = threads;
-  const auto per_count = vote_counts<R, Grasp>(db, std::span<const R>(rel),
-                                               std::span<const Grasp>(object.grasps), vp, counts);
+  const auto per_count =
+      vote_counts<R, Grasp>(db, std::span<const R>(rel), std::span<const Grasp>(object.grasps),
+                            voting_params(object, config, learn, threads), counts);
   std::vector<ObjectPredictions> out;
   for (const auto& pred : per_count) out.push_back(object_predictions(object, pred));
   return out;
@@ -799,11 +802,12 @@ inline std::filesystem::path meta_path(const std::filesystem::path& db) {
   return std::filesystem::path(db.string() + ".meta");
 }
 
-/// What the database at @p db was learned with: its own metadata, else (a
-/// version-1 file) DB.meta beside it; std::nullopt when neither exists.
-/// @throws afford::io_error for an unreadable database or malformed metadata.
-inline std::optional<DatabaseMeta> read_database_meta(const std::filesystem::path& db) {
-  const DatabaseHeader header = read_database_header(db);
+/// What the database at @p db, whose header is @p header, was learned with:
+/// its own metadata, else (a version-1 file) DB.meta beside it; std::nullopt
+/// when neither exists.
+/// @throws afford::io_error for malformed metadata.
+inline std::optional<DatabaseMeta> read_database_meta(const std::filesystem::path& db,
+                                                      const DatabaseHeader& header) {
   if (!header.metadata.empty()) {
     return parse_database_meta(header.metadata, db.string() + " (metadata)");
   }
@@ -812,6 +816,12 @@ inline std::optional<DatabaseMeta> read_database_meta(const std::filesystem::pat
   std::ostringstream text;
   text << in.rdbuf();
   return parse_database_meta(text.str(), meta_path(db).string());
+}
+
+/// read_database_meta() reading the header of @p db itself.
+/// @throws afford::io_error for an unreadable database or malformed metadata.
+inline std::optional<DatabaseMeta> read_database_meta(const std::filesystem::path& db) {
+  return read_database_meta(db, read_database_header(db));
 }
 
 /// A user mesh as a pipeline object: loaded (OBJ/STL/PLY, × scale) and
