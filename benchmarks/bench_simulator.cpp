@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // Grasp simulator throughput: single-grasp evaluation per object class and
-// batch throughput over candidate sets (examples/ode_sim/grasp_simulator.hpp).
+// batch throughput over candidate sets (examples/ode/grasp_simulator.hpp).
 // Run: build/bin/bench_simulator  (figures in docs/simulator.md)
 #include <benchmark/benchmark.h>
 
@@ -11,7 +11,7 @@
 #include "afford/geometry/object_sets.hpp"
 #include "afford/geometry/sampling.hpp"
 #include "afford/simulation/grasp_simulator.hpp"
-#include "ode_sim/grasp_simulator.hpp"
+#include "ode/grasp_simulator.hpp"
 
 namespace {
 

@@ -9,7 +9,7 @@
 #include "afford/core/random.hpp"
 #include "afford/geometry/bvh.hpp"
 #include "afford/geometry/object_sets.hpp"
-#include "ode_sim/depth_camera.hpp"
+#include "scene/depth_camera.hpp"
 
 namespace {
 
@@ -59,9 +59,9 @@ BENCHMARK(bm_raycast)->Arg(0)->Arg(3)->Arg(7)->Arg(9);
 void bm_sense_object(benchmark::State& state) {
   const auto objects = afford::make_object_set(set_of(state.range(0)));
   const afford::Object& obj = objects[static_cast<std::size_t>(state.range(1))];
-  afford::ode::RigOptions opt;
+  afford::scene::RigOptions opt;
   opt.noise_sigma = 0.0005;
-  const auto rig = afford::ode::make_fig16_rig(opt);
+  const auto rig = afford::scene::make_fig16_rig(opt);
   std::size_t points = 0;
   for (auto _ : state) {
     afford::RandomStream rng(1);

@@ -6,7 +6,7 @@
 //   features MESH_OR_CLOUD --sigma N --out FEATURES.ply [options]
 //
 // MESH_OR_CLOUD is a point-cloud PLY (no faces), a mesh file (OBJ, STL, PLY
-// with faces, OFF; loaded with examples/ode_sim/mesh_loader.hpp), or an
+// with faces, OFF; loaded with examples/scene/mesh_loader.hpp), or an
 // object of the procedural sets written SET:NAME (e.g. open:mug_0, box:cube_0).
 // A mesh is seen by the four simulated depth cameras of Fig. 16 (default) or
 // sampled uniformly (--sample N).
@@ -28,8 +28,8 @@
 #include "afford/perception/surflings.hpp"
 #include "afford/perception/visualise.hpp"
 #include "cli/args.hpp"
-#include "ode_sim/depth_camera.hpp"
-#include "ode_sim/mesh_loader.hpp"
+#include "scene/depth_camera.hpp"
+#include "scene/mesh_loader.hpp"
 
 static_assert(afford::FeatureRelation<afford::U1> && afford::FeatureRelation<afford::U2Boundary>,
               "the relation types must model FeatureRelation");
@@ -108,9 +108,9 @@ int main(int argc, char** argv) {
         const auto set = afford::parse_object_set(input.substr(0, colon));
         mesh = afford::find_object(set, input.substr(colon + 1), seed).mesh;
       } else {
-        afford::ode::MeshLoadOptions opt;
+        afford::scene::MeshLoadOptions opt;
         opt.scale = args.get_double("--scale", 1.0, 1e-9, 1e9);
-        mesh = afford::ode::load_mesh(input, opt);
+        mesh = afford::scene::load_mesh(input, opt);
       }
       afford::RandomStream rng(seed, {0x5E45ULL});
       if (args.has("--sample")) {
@@ -120,15 +120,15 @@ int main(int argc, char** argv) {
           p += noise * Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal());
         }
       } else {
-        afford::ode::RigOptions ro;
+        afford::scene::RigOptions ro;
         ro.noise_sigma = noise;
-        cloud = afford::ode::make_fig16_rig(ro).sense(mesh, rng);
+        cloud = afford::scene::make_fig16_rig(ro).sense(mesh, rng);
       }
     }
     if (args.has("--cloud-out")) {
       // Keep sensor ids and origins (readable by read_point_cloud_ply).
       if (cloud.has_sensor_ids()) {
-        afford::ode::write_sensed_ply(args.get("--cloud-out"), cloud);
+        afford::scene::write_sensed_ply(args.get("--cloud-out"), cloud);
       } else {
         afford::write_ply(args.get("--cloud-out"), cloud);
       }

@@ -5,7 +5,7 @@
 // palm + fingers, contact points, grasp frame) and a PNG rendering of it.
 //
 //   grasp_scene [OUT_DIR]      (default: the current directory)
-#include "ode_sim/grasp_scene.hpp"
+#include "ode/grasp_scene.hpp"
 
 #include <cstdio>
 #include <filesystem>
@@ -17,7 +17,7 @@
 #include "afford/geometry/object_sets.hpp"
 #include "afford/geometry/sampling.hpp"
 #include "afford/simulation/grasp_simulator.hpp"
-#include "ode_sim/grasp_simulator.hpp"
+#include "ode/grasp_simulator.hpp"
 
 static_assert(afford::GraspSimulator<afford::ode::OdeGraspSimulator>);
 static_assert(afford::Action<afford::Grasp>);
@@ -55,7 +55,7 @@ int show(const afford::Object& object, const std::filesystem::path& dir, std::si
         (success ? "_" + std::string(afford::name(g.gripper)) + "_success" : "_failure");
     const auto scene = afford::ode::grasp_scene(object.mesh, g, trace, r.outcome);
     afford::write_ply(dir / (stem + ".ply"), scene);
-    afford::ode::preview::write_png(dir / (stem + ".png"), afford::ode::render_scene(scene));
+    afford::scene::preview::write_png(dir / (stem + ".png"), afford::ode::render_scene(scene));
     std::printf("%s: %s %s (%s), slip %.4f m / %.3f rad, %u steps, contacts %d/%d\n", stem.c_str(),
                 std::string(afford::name(g.gripper)).c_str(),
                 std::string(afford::name(r.outcome)).c_str(), r.reason.c_str(), r.slip_distance,

@@ -20,7 +20,7 @@
 #include "args.hpp"
 #include "db_options.hpp"
 #include "experiment.hpp"
-#include "ode_sim/mesh_loader.hpp"
+#include "scene/mesh_loader.hpp"
 #include "pipeline.hpp"
 #include "plot.hpp"
 
@@ -120,7 +120,7 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
 
   std::vector<PipelineObject> objects;
   for (std::size_t i = 0; i < files.size(); ++i) {
-    const TriangleMesh mesh = ode::load_mesh(files[i], scale);
+    const TriangleMesh mesh = scene::load_mesh(files[i], scale);
     objects.push_back(
         user_object(mesh, files[i].stem().string(), set, static_cast<int>(i), nullptr));
   }

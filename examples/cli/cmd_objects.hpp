@@ -16,7 +16,7 @@
 #include "afford/geometry/io.hpp"
 #include "afford/geometry/object_sets.hpp"
 #include "args.hpp"
-#include "ode_sim/preview.hpp"
+#include "scene/preview.hpp"
 
 namespace afford::cli {
 
@@ -71,7 +71,7 @@ inline int cmd_objects(const std::vector<std::string>& words) {
   std::filesystem::create_directories(out, ec);
   if (ec) throw io_error(out.string() + ": cannot create directory: " + ec.message());
   const std::vector<Object> objects = make_object_set(set, seed);
-  std::vector<ode::preview::Image> thumbs;
+  std::vector<scene::preview::Image> thumbs;
   for (const Object& o : objects) {
     write_obj(out / (o.info.name + ".obj"), o.mesh);
     if (args.has("--ply")) {
@@ -81,20 +81,20 @@ inline int cmd_objects(const std::vector<std::string>& words) {
       write_ply(out / (o.info.name + ".ply"), scene, PlyFormat::ascii);
     }
     if (args.has("--png")) {
-      ode::preview::write_png(out / (o.info.name + ".png"), ode::preview::render_mesh(o.mesh));
-      thumbs.push_back(ode::preview::render_mesh(o.mesh, 0.6, 0.45, 160));
+      scene::preview::write_png(out / (o.info.name + ".png"), scene::preview::render_mesh(o.mesh));
+      thumbs.push_back(scene::preview::render_mesh(o.mesh, 0.6, 0.45, 160));
     }
   }
   if (!thumbs.empty()) {
     // Rows of five thumbnails.
-    std::vector<ode::preview::Image> rows;
+    std::vector<scene::preview::Image> rows;
     for (std::size_t i = 0; i < thumbs.size(); i += 5) {
-      std::vector<ode::preview::Image> row(
+      std::vector<scene::preview::Image> row(
           thumbs.begin() + static_cast<std::ptrdiff_t>(i),
           thumbs.begin() + static_cast<std::ptrdiff_t>(std::min(i + 5, thumbs.size())));
-      rows.push_back(ode::preview::tile(row));
+      rows.push_back(scene::preview::tile(row));
     }
-    ode::preview::Image sheet(5 * 160, static_cast<int>(rows.size()) * 160);
+    scene::preview::Image sheet(5 * 160, static_cast<int>(rows.size()) * 160);
     for (std::size_t r = 0; r < rows.size(); ++r) {
       for (int y = 0; y < rows[r].height; ++y) {
         for (int x = 0; x < rows[r].width; ++x) {
@@ -104,7 +104,7 @@ inline int cmd_objects(const std::vector<std::string>& words) {
         }
       }
     }
-    ode::preview::write_png(out / "overview.png", sheet);
+    scene::preview::write_png(out / "overview.png", sheet);
   }
   write_file_atomically(out / "manifest.csv", [&](std::ostream& csv) {
     csv.precision(6);

@@ -16,7 +16,7 @@
 #include "afford/learning/database.hpp"
 #include "args.hpp"
 #include "db_options.hpp"
-#include "ode_sim/mesh_loader.hpp"
+#include "scene/mesh_loader.hpp"
 #include "pipeline.hpp"
 
 namespace afford::cli {
@@ -78,7 +78,7 @@ inline int cmd_predict(const std::vector<std::string>& words) {
   const std::size_t sigma = run.sigma;
   const LearnConfig& learn = run.learn;
 
-  const TriangleMesh mesh = ode::load_mesh(mesh_path, scale);
+  const TriangleMesh mesh = scene::load_mesh(mesh_path, scale);
   Eigen::Vector3d shift = Eigen::Vector3d::Zero();
   PipelineObject object = user_object(mesh, mesh_path.stem().string(), "user", 0, &shift);
   sense_and_extract(object, config);

@@ -16,9 +16,9 @@
 #include "afford/geometry/bvh.hpp"
 #include "afford/geometry/object_sets.hpp"
 #include "args.hpp"
-#include "ode_sim/depth_camera.hpp"
-#include "ode_sim/mesh_loader.hpp"
-#include "ode_sim/preview.hpp"
+#include "scene/depth_camera.hpp"
+#include "scene/mesh_loader.hpp"
+#include "scene/preview.hpp"
 
 namespace afford::cli {
 
@@ -94,19 +94,19 @@ inline int cmd_sense(const std::vector<std::string>& words) {
     object_key = static_cast<std::uint64_t>(set) * 1000 + static_cast<std::uint64_t>(obj.info.id);
     mesh = std::move(obj.mesh);
   } else {
-    mesh = ode::load_mesh(args.get("--mesh"), args.get_double("--scale", 1.0, 1e-9, 1e9));
+    mesh = scene::load_mesh(args.get("--mesh"), args.get_double("--scale", 1.0, 1e-9, 1e9));
   }
-  ode::RigOptions opt;
+  scene::RigOptions opt;
   opt.noise_sigma = args.get_double("--noise", 0.0, 0.0, 0.1);
   opt.distance = opt.bottom_distance = args.get_double("--distance", 0.5, 0.06, 100.0);
   opt.target = mesh.bounding_box().center();
-  const ode::DepthCameraRig rig = ode::make_fig16_rig(opt);
+  const scene::DepthCameraRig rig = scene::make_fig16_rig(opt);
   const TriangleBvh bvh(mesh);
   RandomStream rng(seed, {object_key, 0x5e45eULL});
   const PointCloud cloud = rig.sense(bvh, rng);
-  ode::write_sensed_ply(out, cloud);
+  scene::write_sensed_ply(out, cloud);
   if (args.has("--png")) {
-    namespace pv = ode::preview;
+    namespace pv = scene::preview;
     RandomStream image_rng(seed, {object_key, 0x5e45eULL});
     std::vector<pv::Image> row{pv::render_cloud(cloud, 0.6, 0.45, 480)};
     std::vector<pv::Image> small;
@@ -118,7 +118,7 @@ inline int cmd_sense(const std::vector<std::string>& words) {
       for (int y = 0; y < 240; ++y) {
         for (int x = 0; x < 320; ++x) {
           Rgb c = small[k].pixels[static_cast<std::size_t>(y) * 320 + static_cast<std::size_t>(x)];
-          if (x < 4 || y < 4) c = ode::sensor_colour(k);  // a frame in the sensor's colour
+          if (x < 4 || y < 4) c = scene::sensor_colour(k);  // a frame in the sensor's colour
           grid.at(x0 + x, y0 + y) = c;
         }
       }

@@ -33,8 +33,8 @@
 #include "afford/geometry/sampling.hpp"
 #include "afford/simulation/grasp_simulator.hpp"
 #include "args.hpp"
-#include "ode_sim/grasp_simulator.hpp"
-#include "ode_sim/mesh_loader.hpp"
+#include "ode/grasp_simulator.hpp"
+#include "scene/mesh_loader.hpp"
 
 namespace afford::cli {
 
@@ -197,7 +197,7 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
     if (args.has("--objects")) throw usage_error("simulate: --objects needs --set");
     const std::filesystem::path file = args.get("--mesh");
     ds::Item it;
-    it.mesh = ode::load_mesh(file, args.get_double("--scale", 1.0, 1e-9, 1e9));
+    it.mesh = scene::load_mesh(file, args.get_double("--scale", 1.0, 1e-9, 1e9));
     it.name = file.stem().string();
     it.key = ds::Fnv().str(it.name).value();
     items.push_back(std::move(it));

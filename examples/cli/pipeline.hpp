@@ -57,8 +57,8 @@
 #include "afford/prediction/direct.hpp"
 #include "afford/prediction/voting.hpp"
 #include "afford/simulation/grasp_simulator.hpp"
-#include "ode_sim/depth_camera.hpp"
-#include "ode_sim/grasp_simulator.hpp"
+#include "scene/depth_camera.hpp"
+#include "ode/grasp_simulator.hpp"
 
 namespace afford::cli {
 
@@ -117,7 +117,7 @@ inline void progress(const std::string& line) {
 /// Every parameter of the perception and simulation stages. The defaults are
 /// the full reproduction's; PipelineConfig::quick() shrinks the expensive ones.
 struct PipelineConfig {
-  ode::RigOptions rig{};              ///< the four depth sensors (Fig. 16)
+  scene::RigOptions rig{};              ///< the four depth sensors (Fig. 16)
   PerceptionParams perception{};      ///< sub-features, boundaries, surflings (σ set per use)
   std::size_t candidate_sigma = 3;    ///< σ of the surflings that carry candidates (§5.4)
   std::size_t candidate_frames = 24;  ///< σ = 3 surflings drawn per object for candidates
@@ -271,7 +271,7 @@ inline const std::vector<Surfling>& surflings_at(PipelineObject& object, std::si
 inline void sense_and_extract(PipelineObject& object, const PipelineConfig& config) {
   {
     ScopedStage stage(config.times, "sense");
-    const ode::DepthCameraRig rig = ode::make_fig16_rig(config.rig);
+    const scene::DepthCameraRig rig = scene::make_fig16_rig(config.rig);
     RandomStream rng(config.seed, {0x73656e7365ULL /* sense */, object.key()});
     object.cloud = rig.sense(object.mesh, rng);
   }

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// Umbrella header: the whole library except the simulator backends
-/// (examples/ode_sim), which need ODE and are included on their own.
+/// (examples/ode, examples/scene), which need ODE or assimp and are included on their own.
 #pragma once
 
 #include "afford/action/candidates.hpp"

@@ -184,7 +184,7 @@ TEST_CASE("read_point_cloud_ply: round trip of binary and ASCII files", "[percep
   REQUIRE(d.size() == 2);
   CHECK(!d.has_normals());
   CHECK(d.points[0].isApprox(Eigen::Vector3d(1.5, -2, 3e-3)));
-  // Sensor ids and origins (the format of examples/ode_sim write_sensed_ply).
+  // Sensor ids and origins (the format of examples/scene write_sensed_ply).
   {
     std::string bin =
         "ply\nformat binary_little_endian 1.0\ncomment sensor_origin 0 0 0 1\n"

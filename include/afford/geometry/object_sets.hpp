@@ -7,7 +7,7 @@
 /// The paper's sets come from the KIT database and archive3D; those meshes are
 /// not redistributable, so these sets are generated from the primitives in
 /// shapes.hpp with the same categories and realistic dimensions. Real scans
-/// (KIT, YCB) load through examples/ode_sim/mesh_loader.hpp.
+/// (KIT, YCB) load through examples/scene/mesh_loader.hpp.
 ///
 /// Usage:
 /// @code

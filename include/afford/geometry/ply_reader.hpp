@@ -34,7 +34,7 @@ namespace afford {
 /// Normals are returned as read (not re-normalised; a zero normal is kept).
 /// An optional integer vertex property `sensor` (or `sensor_id`) gives the
 /// sensor ids, and header comments `comment sensor_origin <id> <x> <y> <z>`
-/// the sensor origins (the format of examples/ode_sim's write_sensed_ply),
+/// the sensor origins (the format of examples/scene/depth_camera.hpp write_sensed_ply),
 /// so normals can later be oriented towards the sensor.
 /// The whole file is read into memory once (its size bounds all memory use);
 /// thread-safe (no shared state).

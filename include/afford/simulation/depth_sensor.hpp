@@ -2,7 +2,7 @@
 /// @file
 /// The DepthSensor concept — the seam between the library's perception stage
 /// and a sensor model (the pinhole ray-cast rig lives in
-/// examples/ode_sim/depth_camera.hpp) — and a helper that senses an object
+/// examples/scene/depth_camera.hpp) — and a helper that senses an object
 /// deterministically from (seed, object id).
 ///
 /// The paper (§5.3, Fig. 16) observes each object with four simulated RGB-D
@@ -38,8 +38,8 @@ namespace afford {
 ///
 /// Example:
 /// @code
-///   const afford::ode::DepthCameraRig rig = afford::ode::make_fig16_rig();  // models DepthSensor
-///   static_assert(afford::DepthSensor<afford::ode::DepthCameraRig>);
+///   const afford::scene::DepthCameraRig rig = afford::scene::make_fig16_rig();  // models DepthSensor
+///   static_assert(afford::DepthSensor<afford::scene::DepthCameraRig>);
 ///   afford::RandomStream rng(seed, {object_id, 0});
 ///   const afford::PointCloud cloud = rig.sense(mesh, rng);
 /// @endcode

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// The GraspSimulator concept — the seam between the library and a physics
-/// backend (the ODE one lives in examples/ode_sim/grasp_simulator.hpp) — its
+/// backend (the ODE one lives in examples/ode/grasp_simulator.hpp) — its
 /// result record, and a deterministic parallel batch evaluation.
 #pragma once
 

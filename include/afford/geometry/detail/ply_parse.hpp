@@ -225,7 +225,7 @@ inline PointCloud read_cloud(const std::filesystem::path& path) {
     ply::tokens(line, tok);
     if (tok.empty()) continue;
     if (tok[0] == "comment" && tok.size() >= 2 && tok[1] == "sensor_origin") {
-      // "comment sensor_origin <id> <x> <y> <z>" (examples/ode_sim write_sensed_ply)
+      // "comment sensor_origin <id> <x> <y> <z>" (examples/scene write_sensed_ply)
       std::uint64_t id = 0;
       Eigen::Vector3d o;
       if (tok.size() != 6 || !ply::parse_u64(tok[2], id) || id > 65535 ||

@@ -2,7 +2,7 @@
 /// @file
 /// Process- and thread-level set-up of the Open Dynamics Engine (0.16):
 /// dInitODE2 once per process, dAllocateODEDataForThread once per thread
-/// (see <ode/odeinit.h>). Every ODE user in examples/ode_sim calls
+/// (see <ode/odeinit.h>). Every ODE user in examples/ode calls
 /// ensure_ode_thread() before touching ODE on a thread; it is cheap after the
 /// first call (a thread_local flag).
 #pragma once
@@ -29,7 +29,7 @@ inline void silent_message_handler(int /*errnum*/, const char* /*msg*/, va_list 
 /// process-wide variables, so dCollide on trimeshes from two threads at once
 /// races (observed as results that change with the thread count). Every
 /// trimesh collision call and every creation or destruction of trimesh
-/// data or geoms in examples/ode_sim holds this mutex. Stepping
+/// data or geoms in examples/ode holds this mutex. Stepping
 /// (dWorldStep) runs unlocked: each world has its own threading context.
 inline std::mutex& collision_mutex() {
   static std::mutex m;

@@ -344,7 +344,7 @@ class OdeObject {
 };
 
 /// The final state of one simulated grasp, in the world, for visualisation
-/// (examples/ode_sim/grasp_scene.hpp).
+/// (examples/ode/grasp_scene.hpp).
 struct GraspTrace {
   Eigen::Isometry3d T_world_palm = Eigen::Isometry3d::Identity();
   std::array<Eigen::Isometry3d, 2> T_world_finger{Eigen::Isometry3d::Identity(),

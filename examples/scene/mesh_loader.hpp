@@ -35,7 +35,7 @@
 ///
 /// Usage:
 /// @code
-///   afford::TriangleMesh m = afford::ode::load_mesh("ycb/003_cracker_box.stl", 0.001);  // mm → m
+///   afford::TriangleMesh m = afford::scene::load_mesh("ycb/003_cracker_box.stl", 0.001);  // mm → m
 /// @endcode
 #pragma once
 
@@ -71,7 +71,7 @@
 #include "afford/core/error.hpp"
 #include "afford/geometry/triangle_mesh.hpp"
 
-namespace afford::ode {
+namespace afford::scene {
 
 /// Limits and behaviour of load_mesh().
 struct MeshLoadOptions {
@@ -582,4 +582,4 @@ inline TriangleMesh load_mesh(const std::filesystem::path& path, double scale = 
   return load_mesh(path, opt);
 }
 
-}  // namespace afford::ode
+}  // namespace afford::scene

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // Tests of the grasp world: gripper templates, candidates, the GraspSimulator
-// concept and the ODE grasp simulator (examples/ode_sim/grasp_simulator.hpp).
+// concept and the ODE grasp simulator (examples/ode/grasp_simulator.hpp).
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <vector>
@@ -10,7 +10,7 @@
 #include "afford/action/gripper.hpp"
 #include "afford/core/pose.hpp"
 #include "afford/simulation/grasp_simulator.hpp"
-#include "ode_sim/grasp_simulator.hpp"
+#include "ode/grasp_simulator.hpp"
 
 namespace {
 
@@ -149,7 +149,7 @@ TEST_CASE("candidates follow the grasp-frame convention", "[action]") {
   CHECK_THROWS_AS(afford::make_candidates(bad, params), afford::invalid_argument);
 }
 
-TEST_CASE("mass properties of a box and a cup", "[ode_sim]") {
+TEST_CASE("mass properties of a box and a cup", "[ode]") {
   const auto box = make_box({0.1, 0.2, 0.3}, {1.0, 2.0, 3.0});
   const auto mp = afford::ode::compute_mass_properties(box, 1000.0, 0.003, true);
   CHECK(mp.mass == Approx(6.0));
@@ -163,7 +163,7 @@ TEST_CASE("mass properties of a box and a cup", "[ode_sim]") {
   CHECK(cup.volume() == Approx(expected).epsilon(0.02));  // 32-gon vs circle
 }
 
-TEST_CASE("OdeGraspSimulator: the reference grasps", "[ode_sim]") {
+TEST_CASE("OdeGraspSimulator: the reference grasps", "[ode]") {
   afford::ode::OdeGraspSimulator sim;
   const auto cube = sim.prepare(make_box({0.06, 0.06, 0.06}));
   const Grasp top = candidate({0, 0, 0.03}, Z, X, GripperTemplate::top);
@@ -209,7 +209,7 @@ TEST_CASE("OdeGraspSimulator: the reference grasps", "[ode_sim]") {
   }
 }
 
-TEST_CASE("OdeGraspSimulator: a SidePinch on a cup's rim holds", "[ode_sim]") {
+TEST_CASE("OdeGraspSimulator: a SidePinch on a cup's rim holds", "[ode]") {
   afford::ode::OdeGraspSimulator sim;
   const double R = 0.04, t = 0.004, H = 0.10;
   const auto cup = sim.prepare(make_cup(R, t, H));
@@ -223,7 +223,7 @@ TEST_CASE("OdeGraspSimulator: a SidePinch on a cup's rim holds", "[ode_sim]") {
   CHECK(sim.evaluate(cup, along).outcome == GraspOutcome::collision);
 }
 
-TEST_CASE("OdeGraspSimulator: deterministic across reruns and thread counts", "[ode_sim]") {
+TEST_CASE("OdeGraspSimulator: deterministic across reruns and thread counts", "[ode]") {
   afford::ode::OdeGraspSimulator sim;
   const auto mesh = make_box({0.06, 0.08, 0.05});
   const auto object = sim.prepare(mesh);
@@ -313,7 +313,7 @@ TriangleMesh make_grid_cube(double edge, int n) {
   return m;
 }
 
-TEST_CASE("OdeGraspSimulator: square, centred Top grasps on a meshed cube hold", "[ode_sim]") {
+TEST_CASE("OdeGraspSimulator: square, centred Top grasps on a meshed cube hold", "[ode]") {
   // A 4 cm cube of 32 g whose faces are 3 × 3 grids, grasped from the top at
   // its centre with the closing axis within 22.5° of a face normal (the 20
   // such rotations of the 32): physically each is a stable two-face pinch.
@@ -353,7 +353,7 @@ TEST_CASE("OdeGraspSimulator: square, centred Top grasps on a meshed cube hold",
   CHECK(with_spread > without);
 }
 
-TEST_CASE("OdeGraspSimulator rejects bad input", "[ode_sim]") {
+TEST_CASE("OdeGraspSimulator rejects bad input", "[ode]") {
   afford::ode::SimulatorParams p;
   p.time_step = 0.0;
   CHECK_THROWS_AS(afford::ode::OdeGraspSimulator(p), afford::invalid_argument);

@@ -15,12 +15,12 @@
 #include "afford/geometry/object_sets.hpp"
 #include "afford/geometry/ply_reader.hpp"
 #include "afford/geometry/shapes.hpp"
-#include "ode_sim/depth_camera.hpp"
-#include "ode_sim/mesh_loader.hpp"
+#include "scene/depth_camera.hpp"
+#include "scene/mesh_loader.hpp"
 
 namespace fs = std::filesystem;
 using afford::TriangleMesh;
-using afford::ode::load_mesh;
+using afford::scene::load_mesh;
 using Eigen::Vector3d;
 
 namespace {
@@ -94,7 +94,7 @@ TEST_CASE("load_mesh reads the formats it supports", "[mesh_loader]") {
     CHECK(m.area() == Approx(2.0));
   }
   SECTION("in-process import gives the same mesh") {
-    afford::ode::MeshLoadOptions opt;
+    afford::scene::MeshLoadOptions opt;
     opt.isolate = false;
     const TriangleMesh a = load_mesh(dir / "cube.obj", opt);
     const TriangleMesh b = load_mesh(dir / "cube.obj");
@@ -300,7 +300,7 @@ TEST_CASE("the isolated importer turns a hang into a timeout", "[mesh_loader]") 
   // exercises the same path (the child is killed, the parent reports it).
   const fs::path dir = scratch("timeout");
   afford::write_obj(dir / "cube.obj", afford::shapes::box({0.04, 0.04, 0.04}));
-  afford::ode::MeshLoadOptions opt;
+  afford::scene::MeshLoadOptions opt;
   opt.timeout_seconds = 0.0;
   CHECK_THROWS_WITH(load_mesh(dir / "cube.obj", opt), Catch::Contains("timed out"));
   fs::remove_all(dir);
@@ -311,7 +311,7 @@ TEST_CASE("the isolated importer turns running out of memory into an io_error", 
   // fail (bad_alloc, or the sanitizer's allocator gives up), the parent reports it.
   const fs::path dir = scratch("memory");
   afford::write_obj(dir / "mug.obj", afford::find_object(afford::ObjectSet::open, "mug_0").mesh);
-  afford::ode::MeshLoadOptions opt;
+  afford::scene::MeshLoadOptions opt;
   opt.memory_limit_bytes = 0;
   std::string message;
   try {
@@ -328,7 +328,7 @@ TEST_CASE("the isolated importer turns running out of memory into an io_error", 
 // ---- depth sensors ------------------------------------------------------------
 
 TEST_CASE("the Fig. 16 rig: four sensors around and below", "[depth_camera]") {
-  const afford::ode::DepthCameraRig rig = afford::ode::make_fig16_rig();
+  const afford::scene::DepthCameraRig rig = afford::scene::make_fig16_rig();
   REQUIRE(rig.sensor_count() == 4);
   for (std::size_t i = 0; i < 4; ++i) {
     const auto& T = rig.cameras[i].T_world_camera;
@@ -358,9 +358,9 @@ TEST_CASE("a sensed cube lies on the cube's surface", "[depth_camera]") {
   };
   for (const double sigma : {0.0, 0.001}) {
     INFO("sigma " << sigma);
-    afford::ode::RigOptions opt;
+    afford::scene::RigOptions opt;
     opt.noise_sigma = sigma;
-    const auto rig = afford::ode::make_fig16_rig(opt);
+    const auto rig = afford::scene::make_fig16_rig(opt);
     afford::RandomStream rng(11);
     const afford::PointCloud cloud = rig.sense(cube, rng);
     REQUIRE_NOTHROW(afford::validate(cloud));
@@ -405,9 +405,9 @@ TEST_CASE("a sensed cube lies on the cube's surface", "[depth_camera]") {
 
 TEST_CASE("sensing is deterministic and the noise follows the stream", "[depth_camera]") {
   const auto mug = afford::find_object(afford::ObjectSet::open, "mug_0");
-  afford::ode::RigOptions opt;
+  afford::scene::RigOptions opt;
   opt.noise_sigma = 0.0005;
-  const auto rig = afford::ode::make_fig16_rig(opt);
+  const auto rig = afford::scene::make_fig16_rig(opt);
   const afford::PointCloud a = afford::sense_object(rig, mug.mesh, 1, 3);
   const afford::PointCloud b = afford::sense_object(rig, mug.mesh, 1, 3);
   const afford::PointCloud c = afford::sense_object(rig, mug.mesh, 2, 3);
@@ -435,7 +435,7 @@ TEST_CASE("sensing is deterministic and the noise follows the stream", "[depth_c
 TEST_CASE("depth images and sensed PLY files", "[depth_camera]") {
   const TriangleMesh sphere = afford::shapes::sphere(0.04);
   const afford::TriangleBvh bvh(sphere);
-  const auto rig = afford::ode::make_fig16_rig();
+  const auto rig = afford::scene::make_fig16_rig();
   afford::RandomStream rng(3);
   const auto images = rig.render(bvh, rng);
   REQUIRE(images.size() == 4);
@@ -449,7 +449,7 @@ TEST_CASE("depth images and sensed PLY files", "[depth_camera]") {
   afford::RandomStream rng2(3);
   const afford::PointCloud cloud = rig.sense(bvh, rng2);
   const fs::path dir = scratch("ply");
-  afford::ode::write_sensed_ply(dir / "cloud.ply", cloud);
+  afford::scene::write_sensed_ply(dir / "cloud.ply", cloud);
   const afford::PointCloud back = afford::read_point_cloud_ply(dir / "cloud.ply");
   REQUIRE(back.size() == cloud.size());
   CHECK((back.points[10] - cloud.points[10]).norm() < 1e-6);
@@ -463,17 +463,17 @@ TEST_CASE("depth images and sensed PLY files", "[depth_camera]") {
 
 TEST_CASE("a camera close to the object and one inside it", "[depth_camera]") {
   const TriangleMesh cube = afford::shapes::box({0.1, 0.1, 0.1});
-  afford::ode::DepthCamera cam;
-  cam.T_world_camera = afford::ode::look_at({0, 0, 0.2}, {0, 0, 0}, Vector3d::UnitY());
+  afford::scene::DepthCamera cam;
+  cam.T_world_camera = afford::scene::look_at({0, 0, 0.2}, {0, 0, 0}, Vector3d::UnitY());
   afford::RandomStream rng(1);
   const afford::PointCloud near = cam.sense(cube, rng);
   CHECK(near.size() > 10000);  // the face fills much of the image
   for (const auto& p : near.points) CHECK(p.z() == Approx(0.05));
   // Inside the cube the box corners are behind the camera: the whole image is scanned.
-  cam.T_world_camera = afford::ode::look_at({0, 0, 0.02}, {0, 0, -1}, Vector3d::UnitY());
+  cam.T_world_camera = afford::scene::look_at({0, 0, 0.02}, {0, 0, -1}, Vector3d::UnitY());
   const afford::PointCloud inside = cam.sense(cube, rng);
   CHECK(inside.size() > 1000);
   for (const auto& p : inside.points) CHECK(p.z() == Approx(-0.05));
-  CHECK_THROWS_AS(afford::ode::look_at({0, 0, 1}, {0, 0, 0}, Vector3d::UnitZ()),
+  CHECK_THROWS_AS(afford::scene::look_at({0, 0, 1}, {0, 0, 0}, Vector3d::UnitZ()),
                   afford::invalid_argument);
 }

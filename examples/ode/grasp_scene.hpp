@@ -17,7 +17,7 @@
 #include "afford/geometry/io.hpp"
 #include "afford/geometry/triangle_mesh.hpp"
 #include "grasp_simulator.hpp"
-#include "preview.hpp"
+#include "scene/preview.hpp"
 
 namespace afford::ode {
 
@@ -47,14 +47,14 @@ inline PlyScene grasp_scene(const TriangleMesh& mesh, const Grasp& grasp, const 
 /// Renders the triangles of @p scene (flat shading, per-vertex colour of each
 /// face's first vertex; edges are not drawn) orthographically from azimuth /
 /// elevation (rad), fitted to the scene.
-inline preview::Image render_scene(const PlyScene& scene, double azimuth = 0.6,
+inline scene::preview::Image render_scene(const PlyScene& scene, double azimuth = 0.6,
                                    double elevation = 0.45, int size = 480) {
-  preview::View view(azimuth, elevation, size);
+  scene::preview::View view(azimuth, elevation, size);
   std::vector<Eigen::Vector3d> points;
   points.reserve(scene.vertices.size());
   for (const auto& v : scene.vertices) points.push_back(v.cast<double>());
   view.fit(points);
-  preview::Image img(size, size);
+  scene::preview::Image img(size, size);
   std::vector<double> zbuf(img.pixels.size(), std::numeric_limits<double>::infinity());
   const Eigen::Vector3d key = (-view.forward + 0.6 * view.up + 0.4 * view.right).normalized();
   for (const auto& t : scene.faces) {
@@ -70,7 +70,7 @@ inline preview::Image render_scene(const PlyScene& scene, double azimuth = 0.6,
     };
     const Rgb colour{sh(c0.r), sh(c0.g), sh(c0.b)};
     const Eigen::Vector3d a = view.project(A), b = view.project(B), c = view.project(C);
-    preview::fill_triangle(a, b, c, size, zbuf, img.pixels, colour);
+    scene::preview::fill_triangle(a, b, c, size, zbuf, img.pixels, colour);
   }
   return img;
 }

@@ -24,7 +24,7 @@
 #include "afford/geometry/triangle_mesh.hpp"
 #include "depth_camera.hpp"
 
-namespace afford::ode::preview {
+namespace afford::scene::preview {
 
 /// An 8-bit RGB image, row-major.
 struct Image {
@@ -283,4 +283,4 @@ inline Image tile(const std::vector<Image>& images) {
   return out;
 }
 
-}  // namespace afford::ode::preview
+}  // namespace afford::scene::preview

@@ -13,7 +13,7 @@
 ///
 /// Usage:
 /// @code
-///   const afford::ode::DepthCameraRig rig = afford::ode::make_fig16_rig({.noise_sigma = 0.001});
+///   const afford::scene::DepthCameraRig rig = afford::scene::make_fig16_rig({.noise_sigma = 0.001});
 ///   afford::RandomStream rng(seed, {object_id});
 ///   const afford::PointCloud cloud = rig.sense(object.mesh, rng);  // world = object frame
 /// @endcode
@@ -39,7 +39,7 @@
 #include "afford/geometry/triangle_mesh.hpp"
 #include "afford/simulation/depth_sensor.hpp"
 
-namespace afford::ode {
+namespace afford::scene {
 
 /// Pinhole intrinsics in pixels; pixel (u, v) has its centre at (u + ½, v + ½).
 struct PinholeIntrinsics {
@@ -304,4 +304,4 @@ inline void write_sensed_ply(const std::filesystem::path& path, const PointCloud
   });
 }
 
-}  // namespace afford::ode
+}  // namespace afford::scene
