@@ -20,9 +20,9 @@
 #include "args.hpp"
 #include "db_options.hpp"
 #include "experiment.hpp"
-#include "scene/mesh_loader.hpp"
 #include "pipeline.hpp"
 #include "plot.hpp"
+#include "scene/mesh_loader.hpp"
 
 namespace afford::cli {
 
@@ -91,7 +91,7 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   const fs::path out = args.required("--out");
   const double scale = args.get_double("--scale", 1.0, 1e-9, 1e9);
   const DatabaseRun run = read_database_run(args, db_path);
-  PipelineConfig config = run.config;
+  CliPipeline config = run.config;
   const std::string& relation = run.relation;
   const std::size_t sigma = run.sigma;
   const LearnConfig& learn = run.learn;
@@ -108,8 +108,8 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   fs::create_directories(out, ec);
   if (ec) throw io_error(out.string() + ": cannot create directory: " + ec.message());
   if (!args.has("--no-cache")) {
-    config.cache_dir = args.has("--cache") ? fs::path(args.get("--cache")) : out / ".cache";
-    fs::create_directories(config.cache_dir, ec);
+    config.cache.directory = args.has("--cache") ? fs::path(args.get("--cache")) : out / ".cache";
+    fs::create_directories(config.cache.directory, ec);
   }
   std::string set = fs::absolute(dir).lexically_normal().filename().string();
   if (set.empty()) set = fs::absolute(dir).lexically_normal().parent_path().filename().string();
@@ -125,14 +125,14 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
         user_object(mesh, files[i].stem().string(), set, static_cast<int>(i), nullptr));
   }
   progress("evaluate: preparing " + std::to_string(objects.size()) + " meshes");
-  prepare_objects(objects, config);
+  config.prepare(objects);
 
   return with_relation(relation, [&]<class R>() {
     const auto db = ActionPerceptionDB<R, Grasp>::load(db_path);
     const DatabaseVoter<R> voter(db, learn.database_probability);
     std::vector<ObjectPredictions> preds;
     for (auto& o : objects) {
-      preds.push_back(predict_object<R>(voter, o, sigma, config, learn, config.threads));
+      preds.push_back(config.predict<R>(voter, o, sigma, learn, config.options.threads));
     }
     const SelectionCurve curve = selection_curve(preds);
     const TopPoint top = top_point(curve);

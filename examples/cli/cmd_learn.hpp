@@ -116,15 +116,15 @@ inline int cmd_learn(const std::vector<std::string>& words) {
         relation + "'");
   }
 
-  PipelineConfig config;
-  config.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
-  config.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
-  config.candidate_frames =
+  CliPipeline config = make_pipeline();
+  config.options.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
+  config.options.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
+  config.options.candidate_frames =
       static_cast<std::size_t>(args.get_int("--candidate-frames", 24, 1, 100000));
   if (!args.has("--no-cache")) {
-    config.cache_dir = args.get("--cache", ".cache/afford");
+    config.cache.directory = args.get("--cache", ".cache/afford");
     std::error_code ec;
-    std::filesystem::create_directories(config.cache_dir, ec);
+    std::filesystem::create_directories(config.cache.directory, ec);
   }
   LearnConfig learn;
   if (args.has("--threshold")) parse_threshold(args.get("--threshold"), learn, "learn");
@@ -135,24 +135,24 @@ inline int cmd_learn(const std::vector<std::string>& words) {
 
   std::vector<PipelineObject> objects;
   for (const ObjectSet s : sets) {
-    auto o = builtin_objects(s, max_objects, config.seed);
+    auto o = builtin_objects(s, max_objects, config.options.seed);
     objects.insert(objects.end(), std::make_move_iterator(o.begin()),
                    std::make_move_iterator(o.end()));
   }
   progress("learn: preparing " + std::to_string(objects.size()) + " objects");
-  prepare_objects(objects, config);
+  config.prepare(objects);
   std::vector<PipelineObject*> training;
   for (auto& o : objects) training.push_back(&o);
 
   return with_relation(relation, [&]<class R>() {
-    auto particles = training_particles<R>(training, sigma, config, learn);
+    auto particles = config.training_particles<R>(training, sigma, learn);
     if (args.has("--dump-particles")) {
       std::vector<Particle<R, Grasp>> flat;
       for (const auto& v : particles) flat.insert(flat.end(), v.begin(), v.end());
       write_particles_csv<R, Grasp>(args.get("--dump-particles"),
                                     std::span<const Particle<R, Grasp>>(flat));
     }
-    LearnedModel<R> model = learn_from_particles<R>(particles, config, learn);
+    LearnedModel<R> model = config.learn_from_particles<R>(particles, learn);
     DatabaseMeta meta;
     meta.relation = relation;
     meta.sigma = sigma;

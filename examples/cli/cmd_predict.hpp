@@ -16,8 +16,8 @@
 #include "afford/learning/database.hpp"
 #include "args.hpp"
 #include "db_options.hpp"
-#include "scene/mesh_loader.hpp"
 #include "pipeline.hpp"
+#include "scene/mesh_loader.hpp"
 
 namespace afford::cli {
 
@@ -73,7 +73,7 @@ inline int cmd_predict(const std::vector<std::string>& words) {
   const std::filesystem::path out = args.required("--out");
   const double scale = args.get_double("--scale", 1.0, 1e-9, 1e9);
   const DatabaseRun run = read_database_run(args, db_path);
-  const PipelineConfig& config = run.config;
+  const CliPipeline& config = run.config;
   const std::string& relation = run.relation;
   const std::size_t sigma = run.sigma;
   const LearnConfig& learn = run.learn;
@@ -81,14 +81,14 @@ inline int cmd_predict(const std::vector<std::string>& words) {
   const TriangleMesh mesh = scene::load_mesh(mesh_path, scale);
   Eigen::Vector3d shift = Eigen::Vector3d::Zero();
   PipelineObject object = user_object(mesh, mesh_path.stem().string(), "user", 0, &shift);
-  sense_and_extract(object, config);
-  object.grasps = candidate_grasps(object, config);
+  config.sense_and_extract(object);
+  object.grasps = config.candidates(object);
 
   return with_relation(relation, [&]<class R>() {
     const auto db = ActionPerceptionDB<R, Grasp>::load(db_path);
     const DatabaseVoter<R> voter(db, learn.database_probability);
     std::vector<CandidatePrediction> details;
-    predict_object<R>(voter, object, sigma, config, learn, config.threads, &details);
+    config.predict<R>(voter, object, sigma, learn, config.options.threads, &details);
     // Back to the mesh's own coordinates.
     Eigen::Isometry3d back = Eigen::Isometry3d::Identity();
     back.translation() = -shift;

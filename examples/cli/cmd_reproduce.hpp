@@ -165,9 +165,9 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   const bool quick = args.has("--quick");
   const auto t_start = std::chrono::steady_clock::now();
 
-  PipelineConfig config = quick ? PipelineConfig::quick() : PipelineConfig{};
-  config.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
-  config.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
+  CliPipeline config = make_pipeline(quick ? PipelineOptions::quick() : PipelineOptions{});
+  config.options.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
+  config.options.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
   StageTimes times;
   config.times = &times;
 
@@ -233,8 +233,8 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
     if (ec) throw io_error(out.string() + ": cannot create directory: " + ec.message());
   }
   if (!args.has("--no-cache")) {
-    config.cache_dir = args.has("--cache") ? fs::path(args.get("--cache")) : out / ".cache";
-    fs::create_directories(config.cache_dir, ec);
+    config.cache.directory = args.has("--cache") ? fs::path(args.get("--cache")) : out / ".cache";
+    fs::create_directories(config.cache.directory, ec);
   }
 
   std::vector<std::pair<std::string, double>> phases;  // wall time per phase
@@ -249,10 +249,11 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   std::map<std::string, std::vector<PipelineObject>> objects;
   for (const auto& set : matrix.sets) {
     phase_time("prepare " + set, [&] {
-      objects[set] = builtin_objects(parse_object_set(set), matrix.objects_per_set, config.seed);
+      objects[set] =
+          builtin_objects(parse_object_set(set), matrix.objects_per_set, config.options.seed);
       progress("reproduce: preparing " + std::to_string(objects[set].size()) + " " + set +
                " objects");
-      prepare_objects(objects[set], config);
+      config.prepare(objects[set]);
     });
   }
   {
@@ -458,7 +459,7 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   std::ostringstream r;
   r << "# afford reproduce" << (quick ? " --quick" : "") << "\n\n";
   r << "Generated " << now_utc() << " by afford " << afford::version_string << " (seed "
-    << config.seed << ", " << resolve_threads(config.threads) << " threads, "
+    << config.options.seed << ", " << resolve_threads(config.options.threads) << " threads, "
     << std::thread::hardware_concurrency() << " hardware threads), total wall time "
     << fmt(total, 1) << " s.\n\n";
   r << "Paper: Thomsen, Kraft, Krüger, *Identifying relevant feature-action associations for "
@@ -583,11 +584,13 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   r << "\n## Parameters (fixed before the run, the same for every set and fold)\n\n";
   r << "- objects per set: "
     << (matrix.objects_per_set == 0 ? std::string("all") : std::to_string(matrix.objects_per_set))
-    << "; candidates: " << config.candidate_frames << " σ=3 surflings per object × 2 templates × "
-    << config.candidates.rotations << " rotations\n";
+    << "; candidates: " << config.options.candidate_frames
+    << " σ=3 surflings per object × 2 templates × " << config.options.candidates.rotations
+    << " rotations\n";
   r << "- particles per training object (Alg. 1): " << learn.particles_per_object
     << ", locality r_loc = " << learn.locality_radius << " m; order-2 pairs per object ≤ "
-    << config.relations.max_pairs << ", d_max = " << config.relations.max_distance << " m\n";
+    << config.options.relations.max_pairs << ", d_max = " << config.options.relations.max_distance
+    << " m\n";
   r << "- thresholds: manual (eq. 14), base 1 cm (x, y, z), 0.35 rad (rotation), 0.2 rad "
        "(α1, α2), 0.35 rad (α3, α4), 1 cm (d1), multiplier M_m chosen per split (above; the "
        "support sweep keeps M_m = "

@@ -17,10 +17,10 @@ namespace afford::cli {
 
 /// What a command needs to predict with a saved database.
 struct DatabaseRun {
-  PipelineConfig config;  ///< --seed, --threads, --candidate-frames
-  std::string relation;   ///< the DB's relation name (U1 … U2_beta)
-  std::size_t sigma = 5;  ///< --sigma, else the DB's
-  LearnConfig learn;      ///< locality from the DB's metadata; --db-probability
+  CliPipeline config = make_pipeline();  ///< --seed, --threads, --candidate-frames
+  std::string relation;                  ///< the DB's relation name (U1 … U2_beta)
+  std::size_t sigma = 5;                 ///< --sigma, else the DB's
+  LearnConfig learn;                     ///< locality from the DB's metadata; --db-probability
 };
 
 /// Reads the shared flags and the database's own settings.
@@ -28,9 +28,9 @@ struct DatabaseRun {
 ///         usage_error when it records no σ and --sigma is absent.
 inline DatabaseRun read_database_run(const Args& args, const std::filesystem::path& db_path) {
   DatabaseRun run;
-  run.config.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
-  run.config.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
-  run.config.candidate_frames =
+  run.config.options.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
+  run.config.options.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
+  run.config.options.candidate_frames =
       static_cast<std::size_t>(args.get_int("--candidate-frames", 24, 1, 100000));
   const DatabaseHeader header = read_database_header(db_path);
   run.relation = header.relation;

@@ -16,6 +16,7 @@
 #include <map>
 #include <optional>
 #include <span>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -115,13 +116,13 @@ inline ObjectPredictions unpredicted(const PipelineObject& object) {
 /// multiplier and votes on the other half for every grid particle count, and
 /// the grid point with the highest top Avg-1 over both inner test halves
 /// wins (ties: the earlier grid point). The test objects of the outer split
-/// are never seen. The choice is cached under config.cache_dir/select keyed
+/// are never seen. The choice is cached under config.cache.directory/select keyed
 /// by the training particles, the learning parameters and the grid.
 /// @param particles per training object, aligned with @p train
 template <FeatureRelation R>
 SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
                                      const std::vector<std::vector<Particle<R, Grasp>>>& particles,
-                                     std::size_t sigma, const PipelineConfig& config,
+                                     std::size_t sigma, const CliPipeline& config,
                                      const LearnConfig& learn, const SelectionGrid& grid) {
   const std::vector<double> ms =
       grid.multipliers.empty() ? std::vector<double>{learn.multiplier} : grid.multipliers;
@@ -132,19 +133,17 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
   best.multiplier = ms.front();
   best.voting_particles = vps.front();
   best.inner_avg1 = -1.0;
-  std::filesystem::path cache_file;
-  if (!config.cache_dir.empty()) {
-    detail::Hasher h;
-    // learn.key() covers the policy, r_loc and the particle count; the rest
-    // is what changes the inner votes.
-    h.str("afford-select-v1").str(relation_traits<R>::name).u64(sigma).str(learn.key());
-    h.u64(learn.database_probability ? 1 : 0);
-    for (const double m : ms) h.f64(m);
-    for (const auto v : vps) h.u64(v);
-    for (const auto* o : train) h.str(o->name).str(o->category);
-    detail::hash_particles<R>(h, particles);
-    cache_file = config.cache_dir / "select" / (h.hex() + ".txt");
-    std::ifstream in(cache_file);
+  Fnv1a h;
+  // learn.key() covers the policy, r_loc and the particle count; the rest
+  // is what changes the inner votes.
+  h.str("afford-select-v1").str(relation_traits<R>::name).u64(sigma).str(learn.key());
+  h.u64(learn.database_probability ? 1 : 0);
+  for (const double m : ms) h.f64(m);
+  for (const auto v : vps) h.u64(v);
+  for (const auto* o : train) h.str(o->name).str(o->category);
+  afford::detail::pipeline::hash_particles<R>(h, particles);
+  if (const auto text = config.cache.load("select", h.value())) {
+    std::istringstream in(*text);
     SelectedParameters c;
     if (in >> c.multiplier >> c.voting_particles >> c.inner_avg1 &&
         std::getline(in >> std::ws, c.scores)) {
@@ -168,9 +167,10 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
   if (std::find(labels.begin(), labels.end(), 1) == labels.end()) {
     for (std::size_t k = 0; k < order.size(); ++k) labels[order[k]] = static_cast<int>(k % 2);
   }
-  PipelineConfig inner = config;
-  inner.cache_dir.clear();
+  CliPipeline inner = config;
+  inner.cache.directory.clear();
   inner.times = nullptr;
+  inner.progress = nullptr;
   ScopedStage stage(config.times, "select");
   const std::vector<FoldSplit> splits = fold_splits(labels);
   std::vector<std::vector<std::vector<Particle<R, Grasp>>>> split_particles;
@@ -185,7 +185,7 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
     for (std::size_t k = 0; k < splits.size(); ++k) {
       std::optional<LearnedModel<R>> model;
       try {
-        model = learn_from_particles<R>(split_particles[k], inner, l);
+        model = inner.learn_from_particles<R>(split_particles[k], l);
       } catch (const invalid_argument&) {
         model.reset();  // no particles: the inner test objects get no prediction
       }
@@ -197,8 +197,8 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
           for (auto& p : predictions) p.push_back(unpredicted(*train[i]));
           continue;
         }
-        auto per_count = predict_object_counts<R>(*voter, *train[i], sigma, inner, l,
-                                                  config.threads, std::span(vps));
+        auto per_count = inner.predict_counts<R>(*voter, *train[i], sigma, l,
+                                                 config.options.threads, std::span(vps));
         for (std::size_t v = 0; v < vps.size(); ++v)
           predictions[v].push_back(std::move(per_count[v]));
       }
@@ -216,19 +216,10 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
       }
     }
   }
-  if (!cache_file.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(cache_file.parent_path(), ec);
-    char buf[96];
-    std::snprintf(buf, sizeof buf, "%.17g %zu %.17g\n", best.multiplier, best.voting_particles,
-                  best.inner_avg1);
-    try {
-      const std::string text = std::string(buf) + best.scores + "\n";
-      write_file_atomically(cache_file, [&](std::ostream& out) { out << text; });
-    } catch (const io_error&) {
-      // Not cached: only costs time next run.
-    }
-  }
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "%.17g %zu %.17g\n", best.multiplier, best.voting_particles,
+                best.inner_avg1);
+  config.cache.store("select", h.value(), std::string(buf) + best.scores + "\n");
   return best;
 }
 
@@ -237,7 +228,7 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
 /// a fold with no training counterpart are skipped.
 template <FeatureRelation R>
 CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set, std::size_t sigma,
-                    const PipelineConfig& config, const LearnConfig& learn,
+                    const CliPipeline& config, const LearnConfig& learn,
                     const CellOptions& options = {}) {
   const auto t0 = std::chrono::steady_clock::now();
   CellResult cell;
@@ -255,7 +246,7 @@ CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set
   // The particles of every object, made once: each object trains one split.
   std::vector<PipelineObject*> all;
   for (auto& o : objects) all.push_back(&o);
-  const auto particles = training_particles<R>(all, sigma, config, learn);
+  const auto particles = config.training_particles<R>(all, sigma, learn);
   for (const FoldSplit& split : fold_splits(folds)) {
     std::vector<PipelineObject*> train;
     std::vector<std::vector<Particle<R, Grasp>>> train_particles;
@@ -275,7 +266,7 @@ CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set
     }
     LearnedModel<R> model;
     try {
-      model = learn_from_particles<R>(train_particles, config, chosen);
+      model = config.learn_from_particles<R>(train_particles, chosen);
     } catch (const invalid_argument&) {
       // No particle could be made (e.g. no boundary on any training object
       // for a β relation): every test object of this split gets no prediction.
@@ -309,10 +300,10 @@ CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set
     const DatabaseVoter<R> voter(model.db, chosen.database_probability);
     for (const auto i : split.test) {
       cell.predictions.push_back(
-          predict_object<R>(voter, objects[i], sigma, config, chosen, config.threads));
+          config.predict<R>(voter, objects[i], sigma, chosen, config.options.threads));
       if (options.direct) {
         const DirectOutcome d =
-            direct_object<R>(model, objects[i], sigma, config, chosen, config.threads);
+            config.direct<R>(model, objects[i], sigma, chosen, config.options.threads);
         ++direct_objects;
         cell.direct_proposals += d.proposals;
         if (d.evaluated > 0) {
@@ -394,7 +385,7 @@ inline TrainingChoice choose_cells_on_training(const std::vector<const CellResul
 /// run_cell() for a relation named at run time (see with_relation()).
 inline CellResult run_cell_named(const std::string& relation, std::vector<PipelineObject>& objects,
                                  const std::string& set, std::size_t sigma,
-                                 const PipelineConfig& config, const LearnConfig& learn,
+                                 const CliPipeline& config, const LearnConfig& learn,
                                  const CellOptions& options = {}) {
   return with_relation(relation, [&]<class R>() {
     return run_cell<R>(objects, set, sigma, config, learn, options);

@@ -19,18 +19,18 @@
 namespace {
 
 struct Tiny {
-  afford::cli::PipelineConfig config;
+  afford::cli::CliPipeline config = afford::cli::make_pipeline();
   afford::cli::LearnConfig learn;
-  std::vector<afford::cli::PipelineObject> objects;
+  std::vector<afford::PipelineObject> objects;
 
   Tiny() {
-    config.candidate_frames = 4;  // 4 frames × 2 templates × 32 rotations per object
-    config.relations.max_pairs = 500;
-    config.threads = 2;
+    config.options.candidate_frames = 4;  // 4 frames × 2 templates × 32 rotations per object
+    config.options.relations.max_pairs = 500;
+    config.options.threads = 2;
     learn.particles_per_object = 3000;
     learn.voting_particles = 8;
-    objects = afford::cli::builtin_objects(afford::ObjectSet::box, 4, 1);
-    afford::cli::prepare_objects(objects, config);
+    objects = afford::builtin_objects(afford::ObjectSet::box, 4, 1);
+    config.prepare(objects);
   }
 };
 
@@ -64,9 +64,9 @@ TEST_CASE("e2e: objects are sensed and their candidates simulated", "[e2e]") {
 
 TEST_CASE("e2e: learn, save/load, vote, curves", "[e2e]") {
   Tiny& t = tiny();
-  std::vector<afford::cli::PipelineObject*> train;
+  std::vector<afford::PipelineObject*> train;
   for (auto& o : t.objects) train.push_back(&o);
-  const auto model = afford::cli::learn_model<afford::U1>(train, 5, t.config, t.learn);
+  const auto model = t.config.learn<afford::U1>(train, 5, t.learn);
   REQUIRE(model.db.size() > 1000);
   CHECK(model.stage1_particles == model.db.size());  // support level 0 keeps everything
 
@@ -113,10 +113,10 @@ TEST_CASE("e2e: learn, save/load, vote, curves", "[e2e]") {
   CHECK(afford::cli::read_database_run(sigma5, path).sigma == 5);
 
   // Vote on the training objects themselves with the loaded DB.
-  const afford::cli::DatabaseVoter<afford::U1> voter(loaded, false);
+  const afford::DatabaseVoter<afford::U1> voter(loaded, false);
   std::vector<afford::ObjectPredictions> preds;
   for (auto& o : t.objects) {
-    preds.push_back(afford::cli::predict_object<afford::U1>(voter, o, 5, t.config, t.learn, 2));
+    preds.push_back(t.config.predict<afford::U1>(voter, o, 5, t.learn, 2));
   }
   std::size_t with = 0;
   for (const auto& o : preds) {
@@ -141,9 +141,8 @@ TEST_CASE("e2e: learn, save/load, vote, curves", "[e2e]") {
 
   // Determinism: the same again with one thread gives the same predictions.
   auto config1 = t.config;
-  config1.threads = 1;
-  const auto again =
-      afford::cli::predict_object<afford::U1>(voter, t.objects[0], 5, config1, t.learn, 1);
+  config1.options.threads = 1;
+  const auto again = config1.predict<afford::U1>(voter, t.objects[0], 5, t.learn, 1);
   CHECK(again.predicted == preds[0].predicted);
   std::filesystem::remove_all(dir);
 }
@@ -153,14 +152,14 @@ TEST_CASE("e2e: the grasp cache returns the simulated outcomes and ignores damag
   auto config = t.config;
   const auto dir = std::filesystem::temp_directory_path() / "afford_e2e_cache";
   std::filesystem::remove_all(dir);
-  config.cache_dir = dir;
+  config.cache.directory = dir;
   auto& object = t.objects[1];
   std::vector<afford::Grasp> grasps(object.grasps.begin(), object.grasps.begin() + 40);
   for (auto& g : grasps) g.outcome = afford::GraspOutcome::unevaluated;
-  CHECK_FALSE(afford::cli::simulate_grasps(object.mesh, grasps, config, 1));  // computed
+  CHECK_FALSE(config.simulate(object.mesh, grasps, 1));  // computed
   auto again = grasps;
   for (auto& g : again) g.outcome = afford::GraspOutcome::unevaluated;
-  CHECK(afford::cli::simulate_grasps(object.mesh, again, config, 1));  // from the cache
+  CHECK(config.simulate(object.mesh, again, 1));  // from the cache
   for (std::size_t i = 0; i < grasps.size(); ++i) {
     CHECK(again[i].outcome == grasps[i].outcome);
     CHECK(grasps[i].outcome == object.grasps[i].outcome);  // same as the uncached run
@@ -169,17 +168,19 @@ TEST_CASE("e2e: the grasp cache returns the simulated outcomes and ignores damag
   // the contact softness and the mirror drive.
   for (int field = 0; field < 2; ++field) {
     auto other = config;
-    if (field == 0) other.simulator.contact_cfm *= 2.0;
-    if (field == 1) other.simulator.mirror_gain *= 0.5;
+    afford::ode::SimulatorParams params = other.simulator.params();
+    if (field == 0) params.contact_cfm *= 2.0;
+    if (field == 1) params.mirror_gain *= 0.5;
+    other.simulator = afford::ode::OdeGraspSimulator(params);
     auto fresh = grasps;
     for (auto& g : fresh) g.outcome = afford::GraspOutcome::unevaluated;
-    CHECK_FALSE(afford::cli::simulate_grasps(object.mesh, fresh, other, 1));
+    CHECK_FALSE(other.simulate(object.mesh, fresh, 1));
   }
   // Damage every cache file: the next call recomputes instead of trusting it.
   for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
     if (e.is_regular_file()) std::filesystem::resize_file(e.path(), 10);
   }
-  CHECK_FALSE(afford::cli::simulate_grasps(object.mesh, again, config, 1));
+  CHECK_FALSE(config.simulate(object.mesh, again, 1));
   std::filesystem::remove_all(dir);
 }
 
@@ -223,8 +224,8 @@ TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fo
 
   // The choice is cached by its inputs and read back unchanged.
   auto config = t.config;
-  config.cache_dir = std::filesystem::temp_directory_path() / "afford_e2e_select";
-  std::filesystem::remove_all(config.cache_dir);
+  config.cache.directory = std::filesystem::temp_directory_path() / "afford_e2e_select";
+  std::filesystem::remove_all(config.cache.directory);
   const auto c1 = afford::cli::run_cell<afford::U1>(t.objects, "box", 5, config, t.learn, co);
   const auto c2 = afford::cli::run_cell<afford::U1>(t.objects, "box", 5, config, t.learn, co);
   REQUIRE(c1.selected.size() == 2);
@@ -240,7 +241,7 @@ TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fo
   for (std::size_t i = 0; i < c1.curve.points.size(); ++i) {
     CHECK(c2.curve.points[i].avg1 == c1.curve.points[i].avg1);
   }
-  std::filesystem::remove_all(config.cache_dir);
+  std::filesystem::remove_all(config.cache.directory);
 }
 
 TEST_CASE("e2e: the best relation is chosen per split from its training fold", "[e2e]") {

@@ -1,0 +1,111 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// One object carried through the pipeline — its mesh, what the sensors saw,
+/// its sub-features and surflings, its candidate grasps with their simulated
+/// outcomes — and the two ways to get one: a built-in object set or a user's
+/// mesh.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "afford/action/grasp.hpp"
+#include "afford/core/hash.hpp"
+#include "afford/geometry/object_sets.hpp"
+#include "afford/geometry/point_cloud.hpp"
+#include "afford/geometry/triangle_mesh.hpp"
+#include "afford/perception/subfeatures.hpp"
+#include "afford/perception/surflings.hpp"
+
+namespace afford {
+
+/// One object in the pipeline.
+///
+/// Invariant (once prepared): every grasp in `grasps` has a verdict that
+/// usable_for_training() accepts, so every E is ground truth; candidates
+/// without one (timeout, simulation failure) are counted in dropped_grasps.
+/// Not thread-safe: one object is worked on by one thread at a time.
+struct PipelineObject {
+  std::string name;           ///< unique within its set
+  std::string set;            ///< "box", "round", "open" or a user folder's name
+  std::string category;       ///< e.g. "mug" (user meshes: the file's stem)
+  int id = 0;                 ///< index within its set (part of its random streams' key)
+  int fold = 0;               ///< 0 or 1
+  TriangleMesh mesh;          ///< in the object frame (centred)
+  PointCloud cloud;           ///< fused cloud of the sensors
+  SubFeatureSet subfeatures;  ///< with boundaries detected
+  std::map<std::size_t, std::vector<Surfling>> surflings;  ///< by σ (built on first use)
+  std::vector<Grasp> grasps;                               ///< candidates with verdicts
+  std::size_t dropped_grasps = 0;                          ///< candidates without a verdict
+  bool grasps_from_cache = false;                          ///< outcomes came from the cache
+
+  /// Stream key of this object (set and id), for every random choice about it.
+  [[nodiscard]] std::uint64_t key() const {
+    return Fnv1a().str(set).u64(static_cast<std::uint64_t>(id)).value();
+  }
+  /// Mean E of the candidates (the object's random chance); 0 without any.
+  [[nodiscard]] double random_chance() const {
+    if (grasps.empty()) return 0.0;
+    double s = 0.0;
+    for (const auto& g : grasps) s += g.evaluation();
+    return s / static_cast<double>(grasps.size());
+  }
+};
+
+/// The objects of a built-in set as pipeline objects (mesh and labels only).
+/// @param max_objects 0 = all; else the first objects of each fold, balanced
+///        (half from fold 0, half from fold 1), so both folds stay populated.
+inline std::vector<PipelineObject> builtin_objects(ObjectSet set, std::size_t max_objects,
+                                                   std::uint64_t seed) {
+  std::vector<Object> all = make_object_set(set, seed);
+  std::vector<PipelineObject> out;
+  std::array<std::size_t, 2> per_fold{0, 0};
+  const std::size_t cap = max_objects == 0 ? all.size() : (max_objects + 1) / 2;
+  std::size_t taken = 0;
+  for (auto& o : all) {
+    const auto f = static_cast<std::size_t>(o.info.fold == 0 ? 0 : 1);
+    if (max_objects != 0 && (per_fold[f] >= cap || taken >= max_objects)) continue;
+    ++per_fold[f];
+    ++taken;
+    PipelineObject p;
+    p.name = o.info.name;
+    p.set = std::string(format_object_set(set));
+    p.category = o.info.category;
+    p.id = o.info.id;
+    p.fold = o.info.fold;
+    p.mesh = std::move(o.mesh);
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+/// A user's mesh as a pipeline object, centred on its volume centroid (or,
+/// for an open or degenerate mesh, its bounding-box centre), since the
+/// sensors look at the origin. Its fold is id % 2.
+/// @param shift receives the translation applied (original = centred − shift).
+/// @throws afford::invalid_argument for a mesh validate() refuses.
+inline PipelineObject user_object(const TriangleMesh& mesh, const std::string& name,
+                                  const std::string& set, int id,
+                                  Eigen::Vector3d* shift = nullptr) {
+  PipelineObject p;
+  p.name = name;
+  p.set = set;
+  p.category = name;
+  p.id = id;
+  p.fold = id % 2;
+  p.mesh = mesh;
+  const MeshReport report = validate(p.mesh, name);
+  Eigen::Vector3d c = report.closed() ? p.mesh.volume_centroid() : Eigen::Vector3d::Zero();
+  if (!report.closed() || !c.allFinite()) c = p.mesh.bounding_box().center();
+  for (auto& v : p.mesh.vertices) v -= c;
+  if (shift != nullptr) *shift = -c;
+  return p;
+}
+
+}  // namespace afford
