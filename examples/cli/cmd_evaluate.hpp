@@ -21,7 +21,9 @@
 #include "db_options.hpp"
 #include "experiment.hpp"
 #include "pipeline.hpp"
+#include "pipeline_flags.hpp"
 #include "plot.hpp"
+#include "progress.hpp"
 #include "scene/mesh_loader.hpp"
 
 namespace afford::cli {
@@ -30,10 +32,10 @@ namespace detail_evaluate {
 
 inline constexpr const char* help_text =
     R"(usage: afford evaluate --db DB --meshes DIR --out DIR2 [--scale S] [--sigma S]
-                       [--candidate-frames F] [--cache DIR] [--no-cache]
-                       [--seed N] [--threads N]
+                       [--candidate-frames F] [--voting-particles K] [--cache DIR]
+                       [--no-cache] [--seed N] [--threads N] [--quiet]
 
-For each mesh in DIR (*.obj, *.stl, *.ply, sorted by name; metres after
+For each mesh in DIR (*.obj, *.stl, *.ply, *.off, sorted by name; metres after
 --scale): the four simulated depth sensors, sub-features, candidate grasps
 on sigma=3 surflings (2 templates x 32 rotations), each simulated with the
 ODE simulator as ground truth (cached), and predicted with the database by
@@ -52,8 +54,11 @@ flags:
   --scale S              multiplies mesh coordinates (default 1; mm -> m: 0.001)
   --sigma S              relation granularity (default: the database's)
   --candidate-frames F   sigma=3 surflings per object that carry candidates (default 24)
-  --cache DIR            cache of simulated grasps (default DIR2/.cache)
+  --voting-particles K   voting particles per candidate (default: the database's)
+  --cache DIR            cache of simulated grasps (default $XDG_CACHE_HOME/afford,
+                         else ~/.cache/afford)
   --no-cache             neither read nor write the cache
+  --quiet                no progress lines on stderr
   --db-probability       voting: P_k = mean learned P of the DB neighbours
                          (default: their mean E, Alg. 3)
   --seed N               base seed (default 1)
@@ -64,13 +69,6 @@ example:
   afford evaluate --db open_u2b.afdb --meshes ycb_containers/ --out eval_ycb --scale 1
 )";
 
-inline bool is_mesh_file(const std::filesystem::path& p) {
-  std::string e = p.extension().string();
-  std::transform(e.begin(), e.end(), e.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return e == ".obj" || e == ".stl" || e == ".ply";
-}
-
 }  // namespace detail_evaluate
 
 /// `afford evaluate` (see the help text).
@@ -79,8 +77,8 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   namespace fs = std::filesystem;
   Args args("evaluate",
             {"--db", "--meshes", "--out", "--scale", "--sigma", "--candidate-frames", "--cache",
-             "--seed", "--threads"},
-            {"--no-cache", "--db-probability"});
+             "--seed", "--threads", "--voting-particles"},
+            {"--no-cache", "--db-probability", "--quiet"});
   args.parse(words);
   if (args.help()) {
     std::fputs(help_text, stdout);
@@ -97,42 +95,22 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   const LearnConfig& learn = run.learn;
 
   std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw io_error(dir.string() + ": not a directory");
-  std::vector<fs::path> files;
-  for (const auto& e : fs::directory_iterator(dir, ec)) {
-    if (e.is_regular_file() && is_mesh_file(e.path())) files.push_back(e.path());
-  }
-  if (ec) throw io_error(dir.string() + ": cannot list: " + ec.message());
-  std::sort(files.begin(), files.end());
-  if (files.empty()) throw io_error(dir.string() + ": no .obj, .stl or .ply mesh in it");
+  const std::string set = folder_set_name(dir);
+  std::vector<PipelineObject> objects = folder_objects(dir, scale, set);
   fs::create_directories(out, ec);
   if (ec) throw io_error(out.string() + ": cannot create directory: " + ec.message());
-  if (!args.has("--no-cache")) {
-    config.cache.directory = args.has("--cache") ? fs::path(args.get("--cache")) : out / ".cache";
-    fs::create_directories(config.cache.directory, ec);
-  }
-  std::string set = fs::absolute(dir).lexically_normal().filename().string();
-  if (set.empty()) set = fs::absolute(dir).lexically_normal().parent_path().filename().string();
-  if (set.empty()) set = "user";
-  for (char& c : set) {
-    if (c == ',' || c == '\n' || c == '\r') c = '_';
-  }
-
-  std::vector<PipelineObject> objects;
-  for (std::size_t i = 0; i < files.size(); ++i) {
-    const TriangleMesh mesh = scene::load_mesh(files[i], scale);
-    objects.push_back(
-        user_object(mesh, files[i].stem().string(), set, static_cast<int>(i), nullptr));
-  }
-  progress("evaluate: preparing " + std::to_string(objects.size()) + " meshes");
+  config.cache.directory = cache_dir_flag(args);
+  Progress progress("evaluate", args.has("--quiet"));
+  report_progress(config, progress);
   config.prepare(objects);
 
   return with_relation(relation, [&]<class R>() {
     const auto db = ActionPerceptionDB<R, Grasp>::load(db_path);
     const DatabaseVoter<R> voter(db, learn.database_probability);
     std::vector<ObjectPredictions> preds;
-    for (auto& o : objects) {
-      preds.push_back(config.predict<R>(voter, o, sigma, learn, config.options.threads));
+    for (std::size_t i = 0; i < objects.size(); ++i) {
+      preds.push_back(config.predict<R>(voter, objects[i], sigma, learn, config.options.threads));
+      progress.update("vote", i + 1, objects.size(), objects[i].name);
     }
     const SelectionCurve curve = selection_curve(preds);
     const TopPoint top = top_point(curve);

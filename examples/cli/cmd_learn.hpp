@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// `afford learn`: learns an ActionPerceptionDB from every object of a
-/// built-in set (or all three): sense → features → candidates → simulated
+/// built-in set (or all three), or from every mesh in a folder: sense → features → candidates → simulated
 /// grasps (cached) → particles (Alg. 1) → two-stage analysis (§4.2.2) → DB.
 #pragma once
 
@@ -13,18 +13,23 @@
 #include "afford/learning/particle_csv.hpp"
 #include "args.hpp"
 #include "pipeline.hpp"
+#include "pipeline_flags.hpp"
+#include "progress.hpp"
 
 namespace afford::cli {
 
 namespace detail_learn {
 
 inline constexpr const char* help_text =
-    R"(usage: afford learn --set box|round|open|all [--objects K] --relation R --sigma S --db DB
+    R"(usage: afford learn (--set box|round|open|all [--objects K] | --meshes DIR [--scale S])
+                    --relation R --sigma S --db DB
                     [--dump-particles P.csv] [--threshold manual:M|scott:M]
                     [--support-level Q] [--particles N] [--candidate-frames F]
-                    [--cache DIR] [--no-cache] [--seed N] [--threads N]
+                    [--voting-particles K] [--cache DIR] [--no-cache] [--seed N]
+                    [--threads N] [--quiet]
 
-Learns from every object of the built-in set(s) (no fold is held out; use
+Learns from every object of the built-in set(s), or from every mesh (OBJ,
+STL, PLY, OFF; metres after --scale) in the folder DIR (no fold is held out; use
 `afford reproduce` or `afford evaluate` for held-out numbers): the four depth
 sensors, sub-features, surflings at sigma, relations of type R; candidate
 grasps on sigma=3 surflings simulated with the ODE simulator (cached);
@@ -34,9 +39,11 @@ DB (versioned, checksummed), with sigma, the locality radius and the training
 set in its metadata, so predict and evaluate rebuild relations the same way.
 
 flags:
-  --set NAME             box, round, open or all (required)
+  --set NAME             box, round, open or all (or --meshes)
   --objects K            only the first K objects of each set, balanced over
                          the folds (default all)
+  --meshes DIR           learn from every mesh file directly in DIR (or --set)
+  --scale S              multiplies mesh coordinates (default 1; mm -> m: 0.001)
   --relation R           U1, U1_bhat, U1_beta, U2, U2_bhat or U2_beta (required)
   --sigma S              surfling granularity of the relations (required; paper: 5, 15, 30)
   --db DB                the database file to write (required)
@@ -47,37 +54,20 @@ flags:
   --particles N          particles per object (default 10000)
   --candidate-frames F   sigma=3 surflings per object that carry candidates (default 24;
                          each gives 2 templates x 32 rotations)
-  --cache DIR            cache of simulated grasps (default .cache/afford)
+  --voting-particles K   voting particles per candidate recorded in the DB as the
+                         default of predict and evaluate (default 16)
+  --cache DIR            cache of simulated grasps and databases (default
+                         $XDG_CACHE_HOME/afford, else ~/.cache/afford)
   --no-cache             neither read nor write the cache
+  --quiet                no progress lines on stderr
   --seed N               base seed (default 1)
   --threads N            worker threads, 0 = all cores (default 0)
   --help                 this text
 
 example:
   afford learn --set open --relation U2_beta --sigma 5 --db open_u2b.afdb
+  afford learn --meshes ycb/ --scale 0.001 --relation U2 --sigma 5 --db ycb_u2.afdb
 )";
-
-/// Parses manual:M / scott:M into @p learn. @throws usage_error.
-inline void parse_threshold(const std::string& spec, LearnConfig& learn,
-                            const std::string& command) {
-  const auto parts = split_list(spec, ':');
-  if (parts.size() != 2 || (parts[0] != "manual" && parts[0] != "scott")) {
-    throw usage_error(command + ": --threshold expects manual:M or scott:M, got '" + spec + "'");
-  }
-  learn.scott = parts[0] == "scott";
-  std::size_t used = 0;
-  double m = 0.0;
-  try {
-    m = std::stod(parts[1], &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != parts[1].size() || !(m > 0.0) || !(m < 1e6)) {
-    throw usage_error(command + ": --threshold multiplier must be a positive number, got '" +
-                      parts[1] + "'");
-  }
-  learn.multiplier = m;
-}
 
 }  // namespace detail_learn
 
@@ -87,20 +77,29 @@ inline int cmd_learn(const std::vector<std::string>& words) {
   Args args(
       "learn",
       {"--set", "--objects", "--relation", "--sigma", "--db", "--dump-particles", "--threshold",
-       "--support-level", "--particles", "--candidate-frames", "--cache", "--seed", "--threads"},
-      {"--no-cache"});
+       "--support-level", "--particles", "--candidate-frames", "--cache", "--seed", "--threads",
+       "--meshes", "--scale", "--voting-particles"},
+      {"--no-cache", "--quiet"});
   args.parse(words);
   if (args.help()) {
     std::fputs(help_text, stdout);
     return 0;
   }
-  const std::string set_name = args.required("--set");
+  if (args.has("--set") == args.has("--meshes")) {
+    throw usage_error("learn: give exactly one of --set and --meshes");
+  }
+  if (args.has("--objects") && !args.has("--set")) throw usage_error("learn: --objects needs --set");
+  if (args.has("--scale") && !args.has("--meshes")) throw usage_error("learn: --scale needs --meshes");
+  const std::string set_name =
+      args.has("--set") ? args.get("--set") : folder_set_name(args.get("--meshes"));
   const std::string relation = args.required("--relation");
   const auto sigma = static_cast<std::size_t>(args.get_int("--sigma", 5, 1, 1000));
   if (!args.has("--sigma")) throw usage_error("learn: --sigma is required");
   const std::filesystem::path db_path = args.required("--db");
   std::vector<ObjectSet> sets;
-  if (set_name == "all") {
+  if (!args.has("--set")) {
+    // --meshes: no built-in set.
+  } else if (set_name == "all") {
     sets = {ObjectSet::box, ObjectSet::round, ObjectSet::open};
   } else if (set_name == "box" || set_name == "round" || set_name == "open") {
     sets = {parse_object_set(set_name)};
@@ -121,17 +120,15 @@ inline int cmd_learn(const std::vector<std::string>& words) {
   config.options.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
   config.options.candidate_frames =
       static_cast<std::size_t>(args.get_int("--candidate-frames", 24, 1, 100000));
-  if (!args.has("--no-cache")) {
-    config.cache.directory = args.get("--cache", ".cache/afford");
-    std::error_code ec;
-    std::filesystem::create_directories(config.cache.directory, ec);
-  }
   LearnConfig learn;
-  if (args.has("--threshold")) parse_threshold(args.get("--threshold"), learn, "learn");
+  if (args.has("--threshold")) parse_threshold_flag(args.get("--threshold"), learn, "learn");
   learn.support_level = args.get_double("--support-level", 0.0, 0.0, 1.0);
   learn.particles_per_object =
       static_cast<std::size_t>(args.get_int("--particles", 10000, 1, 100000000));
+  learn.voting_particles =
+      static_cast<std::size_t>(args.get_int("--voting-particles", 16, 1, 100000));
   const auto max_objects = static_cast<std::size_t>(args.get_int("--objects", 0, 1, 100000));
+  config.cache.directory = cache_dir_flag(args);
 
   std::vector<PipelineObject> objects;
   for (const ObjectSet s : sets) {
@@ -139,7 +136,12 @@ inline int cmd_learn(const std::vector<std::string>& words) {
     objects.insert(objects.end(), std::make_move_iterator(o.begin()),
                    std::make_move_iterator(o.end()));
   }
-  progress("learn: preparing " + std::to_string(objects.size()) + " objects");
+  if (args.has("--meshes")) {
+    objects = folder_objects(args.get("--meshes"), args.get_double("--scale", 1.0, 1e-9, 1e9),
+                             set_name);
+  }
+  Progress progress("learn", args.has("--quiet"));
+  report_progress(config, progress);
   config.prepare(objects);
   std::vector<PipelineObject*> training;
   for (auto& o : objects) training.push_back(&o);
@@ -152,6 +154,7 @@ inline int cmd_learn(const std::vector<std::string>& words) {
       write_particles_csv<R, Grasp>(args.get("--dump-particles"),
                                     std::span<const Particle<R, Grasp>>(flat));
     }
+    progress.note("two-stage analysis of " + std::to_string(objects.size()) + " objects");
     LearnedModel<R> model = config.learn_from_particles<R>(particles, learn);
     DatabaseMeta meta;
     meta.relation = relation;

@@ -25,7 +25,8 @@ namespace detail_predict {
 
 inline constexpr const char* help_text =
     R"(usage: afford predict --db DB --mesh FILE --out PRED.ply [--scale S] [--sigma S]
-                      [--csv PRED.csv] [--candidate-frames F] [--seed N] [--threads N]
+                      [--csv PRED.csv] [--candidate-frames F] [--voting-particles K]
+                      [--seed N] [--threads N]
 
 Senses the mesh with the four simulated depth sensors, builds its candidate
 grasps (sigma=3 surflings x 2 templates x 32 rotations) and its relations of
@@ -44,6 +45,7 @@ flags:
   --sigma S              relation granularity (default: the database's)
   --csv PRED.csv         also write candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes
   --candidate-frames F   sigma=3 surflings that carry candidates (default 24)
+  --voting-particles K   voting particles per candidate (default: the database's)
   --db-probability       voting: P_k = mean learned P of the DB neighbours
                          (default: their mean E, Alg. 3)
   --seed N               base seed (default 1)
@@ -61,7 +63,7 @@ inline int cmd_predict(const std::vector<std::string>& words) {
   using namespace detail_predict;
   Args args("predict",
             {"--db", "--mesh", "--out", "--scale", "--sigma", "--csv", "--candidate-frames",
-             "--seed", "--threads"},
+             "--seed", "--threads", "--voting-particles"},
             {"--db-probability"});
   args.parse(words);
   if (args.help()) {

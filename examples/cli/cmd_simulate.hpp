@@ -1,39 +1,31 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// `afford simulate`: candidate grasps on the objects of a set (or a mesh
-/// file) simulated with the ODE grasp simulator, written as one CSV row per
-/// candidate, with a cache keyed by every input so reruns are instant.
+/// `afford simulate`: the candidate grasps `learn` makes (σ = 3 surflings of
+/// the sensed object × both templates × 32 rotations) simulated with the ODE
+/// grasp simulator, written as one CSV row per candidate. It runs the
+/// pipeline's own stages with the same cache as learn, so simulating first
+/// makes a later `learn` with the same flags reuse every verdict.
 #pragma once
 
-#include <unistd.h>
-
 #include <Eigen/Geometry>
-#include <chrono>
+#include <array>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
-#include <optional>
-#include <span>
 #include <sstream>
 #include <string>
-#include <string_view>
-#include <system_error>
 #include <vector>
 
-#include "afford/action/candidates.hpp"
 #include "afford/action/grasp.hpp"
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/error.hpp"
-#include "afford/core/hash.hpp"
 #include "afford/core/pose.hpp"
-#include "afford/core/random.hpp"
 #include "afford/geometry/object_sets.hpp"
-#include "afford/geometry/sampling.hpp"
-#include "afford/simulation/grasp_simulator.hpp"
 #include "args.hpp"
-#include "ode/grasp_simulator.hpp"
+#include "pipeline.hpp"
+#include "pipeline_flags.hpp"
+#include "progress.hpp"
 #include "scene/mesh_loader.hpp"
 
 namespace afford::cli {
@@ -41,140 +33,83 @@ namespace afford::cli {
 namespace detail_simulate {
 
 inline constexpr const char* help_text =
-    R"(usage: afford simulate (--set box|round|open [--objects K] | --mesh FILE [--scale S])
-                       --out GRASPS.csv [--candidates-per-object N] [--seed S]
-                       [--threads T] [--no-cache] [--cache-dir DIR]
+    R"(usage: afford simulate (--set box|round|open [--objects K] | --mesh FILE | --meshes DIR)
+                       [--scale S] --out GRASPS.csv [--candidate-frames F]
+                       [--candidates-per-object N] [--seed S] [--threads T]
+                       [--cache DIR] [--no-cache] [--quiet]
 
-Makes candidate grasps on every object (paper §5.4: both gripper templates,
-SidePinch and Top, placed along the outward normal of surface frames and
-rotated in 32 steps about it) and simulates each with the ODE grasp
-simulator (free-floating, no gravity; close until the fingers stall, then
-pull the object along ±x, ±y, ±z of the hand; success iff it stays between
-both fingers within 1 cm and 20 degrees). Surface frames are seeded surface
-samples of the mesh (ceil(N / 64) per object).
+Makes the candidate grasps of `afford learn` on every object (paper §5.4):
+the object is sensed by the four depth cameras, and on F of its sigma=3
+surflings (drawn with the seed) both gripper templates, SidePinch and Top,
+are placed along the surfling's normal and rotated in 32 steps about it.
+Each is simulated with the ODE grasp simulator (free-floating, no gravity;
+close until the fingers stall, then the hold test of docs/simulator.md).
+Verdicts go through the same cache as learn (keyed by the mesh, the poses
+and every simulator parameter), so a later `afford learn` with the same
+--seed and --candidate-frames reuses them.
 
 Writes GRASPS.csv with one row per candidate:
   object,template,x,y,z,qw,qx,qy,qz,outcome,reason
-(pose = T_world_gripper in the object's frame, grasp frame of DESIGN.md §2:
+(pose = T_world_gripper in the mesh's own frame, grasp frame of DESIGN.md §2:
 origin between the fingertips, z = approach, x = closing axis; outcome one
 of success, missed, collision, slipped, dropped, timeout,
 simulation_failure; E = 1 iff success) and GRASPS.csv.meta.txt with the
 gripper geometry and every simulator parameter. Prints
   grasps=<n> seconds=<s> grasps_per_second=<r> success_rate=<p>
-(success_rate = mean E over candidates with a verdict).
+  success_rate_SidePinch=<p> success_rate_Top=<p>
+(success rates = mean E over candidates with a verdict; seconds include
+sensing and features).
 
 flags:
-  --set NAME                  box, round or open (or --mesh)
+  --set NAME                  box, round or open (or --mesh, --meshes)
   --objects K                 only the first K objects of the set (default all)
   --mesh FILE                 one mesh (OBJ, STL, PLY, OFF), metres after --scale
+  --meshes DIR                every mesh file directly in DIR
   --scale S                   multiplies mesh coordinates (default 1; mm -> m: 0.001)
   --out FILE                  the CSV to write (required)
-  --candidates-per-object N   candidates per object (default 6400 = 100 frames x 2 x 32)
-  --seed S                    seed of the surface samples (default 1)
+  --candidate-frames F        sigma=3 surflings per object that carry candidates
+                              (default 24, as learn; each gives 2 x 32 grasps)
+  --candidates-per-object N   at most N candidates per object (frames = ceil(N / 64))
+  --seed S                    base seed (default 1, as learn)
   --threads T                 simulation threads, 0 = all cores (default 0)
   --top-depth D               Top: fingertip centre D metres beyond the surface point
-                              (default 0.045)
-  --side-pinch-depth D        SidePinch: the same (default 0.012)
+  --side-pinch-depth D        SidePinch: the same
+  --cache DIR                 cache directory (default $XDG_CACHE_HOME/afford, else
+                              ~/.cache/afford; --cache-dir DIR is the same flag)
   --no-cache                  neither read nor write the cache
-  --cache-dir DIR             cache directory (default $XDG_CACHE_HOME/afford or
-                              ~/.cache/afford)
+  --quiet                     no progress lines on stderr
   --help                      this text
 
 example:
   afford simulate --set open --objects 4 --out open_grasps.csv
 )";
 
-/// The cache key hash (core/hash.hpp).
-using Fnv = afford::Fnv1a;
-
-/// One object to simulate.
-struct Item {
-  std::string name;
-  std::uint64_t key = 0;  ///< stream key (set and id, or the file name)
-  TriangleMesh mesh;
+/// Per-template tallies of verdicts.
+struct Tally {
+  std::size_t usable = 0;
+  std::size_t successes = 0;
+  [[nodiscard]] double rate() const {
+    return usable > 0 ? static_cast<double>(successes) / static_cast<double>(usable) : 0.0;
+  }
 };
 
-}  // namespace detail_simulate
-
-/// Surface frames for candidate grasps: @p count area-uniform surface
-/// samples of @p mesh, z = the face's outward normal, x = any_orthogonal(z)
-/// (rotation 0 is arbitrary: the 32 rotations cover all). Deterministic for
-/// (seed, object_key). This is the seam where σ = 3 surflings replace raw
-/// samples (the full pipeline uses the surflings' poses).
-inline std::vector<Eigen::Isometry3d> surface_sample_frames(const TriangleMesh& mesh,
-                                                            std::size_t count, std::uint64_t seed,
-                                                            std::uint64_t object_key) {
-  RandomStream rng(seed, {0x73616d706c65ULL /* "sample" */, object_key});
-  const PointCloud samples = sample_surface(mesh, count, rng);
-  std::vector<Eigen::Isometry3d> frames;
-  frames.reserve(samples.size());
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    const Eigen::Vector3d& n = samples.normals[i];
-    if (!(n.squaredNorm() > 0.5)) continue;  // degenerate face: no normal
-    frames.push_back(make_pose(samples.points[i], n, any_orthogonal(n)));
-  }
-  return frames;
+/// One CSV row: the grasp in the mesh's own frame (@p back undoes the centring).
+inline void write_row(std::ostream& csv, const std::string& object, const Grasp& g,
+                      const Eigen::Isometry3d& back, const std::string& reason) {
+  const PoseXyzq p = to_xyzq(back * g.T_world_gripper);
+  // "+ 0.0" turns a negative zero into "0".
+  csv << object << ',' << name(g.gripper) << ',' << p.position.x() + 0.0 << ','
+      << p.position.y() + 0.0 << ',' << p.position.z() + 0.0 << ',' << p.rotation.w() + 0.0 << ','
+      << p.rotation.x() + 0.0 << ',' << p.rotation.y() + 0.0 << ',' << p.rotation.z() + 0.0 << ','
+      << name(g.outcome) << ',' << reason << '\n';
 }
 
-/// The default cache directory: $XDG_CACHE_HOME/afford, else ~/.cache/afford,
-/// else empty (no cache).
-inline std::filesystem::path default_cache_dir() {
-  if (const char* x = std::getenv("XDG_CACHE_HOME"); x != nullptr && *x != '\0') {
-    return std::filesystem::path(x) / "afford";
-  }
-  if (const char* h = std::getenv("HOME"); h != nullptr && *h != '\0') {
-    return std::filesystem::path(h) / ".cache" / "afford";
-  }
-  return {};
-}
-
-namespace detail_simulate {
-
-/// Reads a cache file of "outcome,reason" lines; nullopt when absent,
-/// damaged or of another length.
-inline std::optional<std::vector<std::pair<GraspOutcome, std::string>>> read_cache(
-    const std::filesystem::path& path, std::size_t expected) {
-  std::ifstream in(path);
-  if (!in) return std::nullopt;
-  std::string line;
-  if (!std::getline(in, line) || line != "afford-simulate-cache-1") return std::nullopt;
-  std::vector<std::pair<GraspOutcome, std::string>> out;
-  out.reserve(expected);
-  while (std::getline(in, line)) {
-    const auto comma = line.find(',');
-    if (comma == std::string::npos) return std::nullopt;
-    const auto o = grasp_outcome_from_name(std::string_view(line).substr(0, comma));
-    if (!o) return std::nullopt;
-    out.emplace_back(*o, line.substr(comma + 1));
-  }
-  if (out.size() != expected) return std::nullopt;
-  return out;
-}
-
-}  // namespace detail_simulate
-
-/// Entry point of `afford simulate` (see the help text).
-inline int cmd_simulate(const std::vector<std::string>& words) {
-  namespace ds = detail_simulate;
-  Args args("simulate",
-            {"--set", "--objects", "--mesh", "--scale", "--out", "--candidates-per-object",
-             "--seed", "--threads", "--cache-dir", "--top-depth", "--side-pinch-depth"},
-            {"--no-cache"});
-  args.parse(words);
-  if (args.help()) {
-    std::cout << ds::help_text;
-    return 0;
-  }
-  if (args.has("--set") == args.has("--mesh")) {
-    throw usage_error("simulate: give exactly one of --set and --mesh");
-  }
-  const std::filesystem::path out = args.required("--out");
-  const auto per_object =
-      static_cast<std::size_t>(args.get_int("--candidates-per-object", 6400, 1, 10'000'000));
-  const auto seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
-  const auto threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
-
-  std::vector<ds::Item> items;
+/// The objects named by --set/--objects, --mesh or --meshes, with the
+/// translation that takes each back to its mesh's own frame.
+inline std::vector<PipelineObject> simulate_objects(const Args& args, std::uint64_t seed,
+                                                    std::vector<Eigen::Vector3d>& shifts) {
+  std::vector<PipelineObject> objects;
+  const double scale = args.get_double("--scale", 1.0, 1e-9, 1e9);
   if (args.has("--set")) {
     ObjectSet set{};
     try {
@@ -182,125 +117,110 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
     } catch (const invalid_argument& e) {
       throw usage_error(std::string("simulate: --set: ") + e.what());
     }
-    std::vector<Object> objects = make_object_set(set);
+    objects = builtin_objects(set, 0, seed);
     const auto k = static_cast<std::size_t>(
         args.get_int("--objects", static_cast<std::int64_t>(objects.size()), 1,
                      static_cast<std::int64_t>(objects.size())));
-    for (std::size_t i = 0; i < k; ++i) {
-      ds::Item it;
-      it.name = objects[i].info.name;
-      it.key = ds::Fnv().str(format_object_set(set)).u64(static_cast<std::uint64_t>(i)).value();
-      it.mesh = std::move(objects[i].mesh);
-      items.push_back(std::move(it));
-    }
-  } else {
-    if (args.has("--objects")) throw usage_error("simulate: --objects needs --set");
+    objects.resize(k);
+  } else if (args.has("--mesh")) {
     const std::filesystem::path file = args.get("--mesh");
-    ds::Item it;
-    it.mesh = scene::load_mesh(file, args.get_double("--scale", 1.0, 1e-9, 1e9));
-    it.name = file.stem().string();
-    it.key = ds::Fnv().str(it.name).value();
-    items.push_back(std::move(it));
+    Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+    objects.push_back(
+        user_object(scene::load_mesh(file, scale), file.stem().string(), "user", 0, &shift));
+    shifts.push_back(shift);
+  } else {
+    const std::filesystem::path dir = args.get("--meshes");
+    for (const auto& file : mesh_files(dir)) {
+      Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+      objects.push_back(user_object(scene::load_mesh(file, scale), file.stem().string(),
+                                    folder_set_name(dir), static_cast<int>(objects.size()),
+                                    &shift));
+      shifts.push_back(shift);
+    }
   }
-  std::filesystem::path cache_dir;
-  if (!args.has("--no-cache")) {
-    cache_dir = args.has("--cache-dir") ? std::filesystem::path(args.get("--cache-dir"))
-                                        : default_cache_dir();
+  shifts.resize(objects.size(), Eigen::Vector3d::Zero());
+  return objects;
+}
+
+}  // namespace detail_simulate
+
+/// Entry point of `afford simulate` (see the help text).
+inline int cmd_simulate(const std::vector<std::string>& words) {
+  namespace ds = detail_simulate;
+  std::vector<std::string> w = words;
+  for (auto& word : w) {
+    if (word == "--cache-dir") word = "--cache";  // the older spelling of the same flag
+    if (word.rfind("--cache-dir=", 0) == 0) word = "--cache=" + word.substr(12);
   }
+  Args args("simulate",
+            {"--set", "--objects", "--mesh", "--meshes", "--scale", "--out",
+             "--candidates-per-object", "--candidate-frames", "--seed", "--threads", "--cache",
+             "--top-depth", "--side-pinch-depth"},
+            {"--no-cache", "--quiet"});
+  args.parse(w);
+  if (args.help()) {
+    std::cout << ds::help_text;
+    return 0;
+  }
+  const int sources = (args.has("--set") ? 1 : 0) + (args.has("--mesh") ? 1 : 0) +
+                      (args.has("--meshes") ? 1 : 0);
+  if (sources != 1) throw usage_error("simulate: give exactly one of --set, --mesh and --meshes");
+  if (args.has("--objects") && !args.has("--set")) {
+    throw usage_error("simulate: --objects needs --set");
+  }
+  if (args.has("--scale") && args.has("--set")) {
+    throw usage_error("simulate: --scale applies to --mesh and --meshes only");
+  }
+  const std::filesystem::path out = args.required("--out");
+  CliPipeline config = make_pipeline();
+  config.options.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
+  const auto threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
+  config.options.threads = threads;
+  std::size_t cap = 0;
+  config.options.candidate_frames =
+      static_cast<std::size_t>(args.get_int("--candidate-frames", 24, 1, 100000));
+  if (args.has("--candidates-per-object")) {
+    cap = static_cast<std::size_t>(args.get_int("--candidates-per-object", 6400, 1, 10'000'000));
+    const std::size_t per_frame = 2 * config.options.candidates.rotations;
+    if (!args.has("--candidate-frames")) {
+      config.options.candidate_frames = (cap + per_frame - 1) / per_frame;
+    }
+  }
+  CandidateParams& cp = config.options.candidates;
+  cp.top_depth = args.get_double("--top-depth", cp.top_depth, -0.2, 0.2);
+  cp.side_pinch_depth = args.get_double("--side-pinch-depth", cp.side_pinch_depth, -0.2, 0.2);
+  config.cache.directory = cache_dir_flag(args);
+  std::vector<Eigen::Vector3d> shifts;
+  std::vector<PipelineObject> objects = ds::simulate_objects(args, config.options.seed, shifts);
 
-  const ode::SimulatorParams params;
-  CandidateParams candidate_params;
-  candidate_params.top_depth =
-      args.get_double("--top-depth", candidate_params.top_depth, -0.2, 0.2);
-  candidate_params.side_pinch_depth =
-      args.get_double("--side-pinch-depth", candidate_params.side_pinch_depth, -0.2, 0.2);
-  const ode::OdeGraspSimulator sim(params);
-  const std::string description = ode::describe(params);
-  const bool progress = ::isatty(STDERR_FILENO) != 0;
-  const auto t0 = std::chrono::steady_clock::now();
-
+  Progress progress("simulate", args.has("--quiet"));
   std::ostringstream csv;
   csv.precision(9);
   csv << "object,template,x,y,z,qw,qx,qy,qz,outcome,reason\n";
-  std::size_t total = 0, usable = 0, successes = 0, simulated = 0;
-  for (std::size_t oi = 0; oi < items.size(); ++oi) {
-    const ds::Item& item = items[oi];
-    const std::size_t frame_count = (per_object + 63) / 64;
-    const auto frames = surface_sample_frames(item.mesh, frame_count, seed, item.key);
-    std::vector<Grasp> grasps =
-        make_candidates(std::span<const Eigen::Isometry3d>(frames), candidate_params);
-    if (grasps.size() > per_object) grasps.resize(per_object);
-
-    ds::Fnv h;
-    h.str(description).str("candidates-1");
-    h.u64(item.mesh.vertices.size());
-    for (const auto& v : item.mesh.vertices) h.f64(v.x()).f64(v.y()).f64(v.z());
-    h.u64(item.mesh.faces.size());
-    for (const auto& f : item.mesh.faces) h.u64(f[0]).u64(f[1]).u64(f[2]);
-    h.u64(grasps.size());
-    for (const auto& g : grasps) {
-      const Eigen::Matrix4d& m = g.T_world_gripper.matrix();
-      for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 4; ++c) h.f64(m(r, c));
-      }
-      h.u64(static_cast<std::uint64_t>(g.gripper));
-    }
-    const std::filesystem::path cache_file =
-        cache_dir.empty() ? std::filesystem::path{} : cache_dir / "simulate" / (h.hex() + ".csv");
-
-    std::vector<std::pair<GraspOutcome, std::string>> verdicts;
-    if (!cache_file.empty()) {
-      if (auto cached = ds::read_cache(cache_file, grasps.size())) verdicts = std::move(*cached);
-    }
-    if (verdicts.empty() && !grasps.empty()) {
-      const ode::OdeObject object = sim.prepare(item.mesh);
-      verdicts.reserve(grasps.size());
-      const std::size_t chunk = 1024;
-      for (std::size_t begin = 0; begin < grasps.size(); begin += chunk) {
-        const std::size_t n = std::min(chunk, grasps.size() - begin);
-        const auto results =
-            evaluate_batch(sim, object, std::span<const Grasp>(grasps.data() + begin, n), threads);
-        for (const auto& r : results) verdicts.emplace_back(r.outcome, r.reason);
-        simulated += n;
-        if (progress) {
-          const double s =
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-          std::fprintf(stderr, "\rsimulate: object %zu/%zu (%s) %zu/%zu grasps, %.0f grasps/s   ",
-                       oi + 1, items.size(), item.name.c_str(), begin + n, grasps.size(),
-                       s > 0.0 ? static_cast<double>(simulated) / s : 0.0);
-        }
-      }
-      if (!cache_file.empty()) {
-        std::error_code ec;
-        std::filesystem::create_directories(cache_file.parent_path(), ec);
-        try {
-          write_file_atomically(cache_file, [&](std::ostream& o) {
-            o << "afford-simulate-cache-1\n";
-            for (const auto& [outcome, reason] : verdicts)
-              o << name(outcome) << ',' << reason << '\n';
-          });
-        } catch (const io_error&) {
-          // An unwritable cache only costs time on the next run.
-        }
-      }
-    }
+  std::size_t total = 0;
+  ds::Tally all;
+  std::array<ds::Tally, 2> per_template{};
+  for (std::size_t oi = 0; oi < objects.size(); ++oi) {
+    PipelineObject& object = objects[oi];
+    config.sense_and_extract(object);
+    std::vector<Grasp> grasps = config.candidates(object);
+    if (cap > 0 && grasps.size() > cap) grasps.resize(cap);
+    std::vector<std::string> reasons;
+    config.simulate(object.mesh, grasps, threads, &reasons);
+    Eigen::Isometry3d back = Eigen::Isometry3d::Identity();
+    back.translation() = -shifts[oi];
     for (std::size_t i = 0; i < grasps.size(); ++i) {
-      grasps[i].outcome = verdicts[i].first;
-      const PoseXyzq p = to_xyzq(grasps[i].T_world_gripper);
-      // "+ 0.0" turns a negative zero into "0".
-      csv << item.name << ',' << name(grasps[i].gripper) << ',' << p.position.x() + 0.0 << ','
-          << p.position.y() + 0.0 << ',' << p.position.z() + 0.0 << ',' << p.rotation.w() + 0.0
-          << ',' << p.rotation.x() + 0.0 << ',' << p.rotation.y() + 0.0 << ','
-          << p.rotation.z() + 0.0 << ',' << name(verdicts[i].first) << ',' << verdicts[i].second
-          << '\n';
+      ds::write_row(csv, object.name, grasps[i], back, reasons[i]);
       ++total;
-      if (usable_for_training(verdicts[i].first)) {
-        ++usable;
-        successes += verdicts[i].first == GraspOutcome::success ? 1U : 0U;
+      if (!usable_for_training(grasps[i].outcome)) continue;
+      const bool success = grasps[i].outcome == GraspOutcome::success;
+      for (ds::Tally* t : {&all, &per_template[static_cast<std::size_t>(grasps[i].gripper)]}) {
+        ++t->usable;
+        t->successes += success ? 1U : 0U;
       }
     }
+    progress.update("objects", oi + 1, objects.size(), object.name);
   }
-  if (progress) std::fprintf(stderr, "\n");
   const std::string text = csv.str();
   write_file_atomically(out, [&](std::ostream& o) { o << text; });
   std::filesystem::path meta = out;
@@ -308,15 +228,19 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
   write_file_atomically(meta, [&](std::ostream& o) {
     o << "# afford simulate: gripper geometry and simulator parameters of "
       << out.filename().string() << "\n"
-      << description << "candidate_rotations=" << candidate_params.rotations
-      << "\nSidePinch.depth=" << candidate_params.side_pinch_depth
-      << "\nTop.depth=" << candidate_params.top_depth << "\nseed=" << seed << "\n";
+      << ode::describe(config.simulator.params()) << "candidate_rotations=" << cp.rotations
+      << "\ncandidate_sigma=" << config.options.candidate_sigma
+      << "\ncandidate_frames=" << config.options.candidate_frames
+      << "\nSidePinch.depth=" << cp.side_pinch_depth << "\nTop.depth=" << cp.top_depth
+      << "\nseed=" << config.options.seed << "\n";
   });
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("grasps=%zu seconds=%.3f grasps_per_second=%.1f success_rate=%.4f\n", total, seconds,
-              seconds > 0.0 ? static_cast<double>(total) / seconds : 0.0,
-              usable > 0 ? static_cast<double>(successes) / static_cast<double>(usable) : 0.0);
+  const double seconds = progress.elapsed();
+  std::printf(
+      "grasps=%zu seconds=%.3f grasps_per_second=%.1f success_rate=%.4f "
+      "success_rate_SidePinch=%.4f success_rate_Top=%.4f\n",
+      total, seconds, seconds > 0.0 ? static_cast<double>(total) / seconds : 0.0, all.rate(),
+      per_template[static_cast<std::size_t>(GripperTemplate::side_pinch)].rate(),
+      per_template[static_cast<std::size_t>(GripperTemplate::top)].rate());
   return 0;
 }
 

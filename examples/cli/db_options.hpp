@@ -44,6 +44,10 @@ inline DatabaseRun read_database_run(const Args& args, const std::filesystem::pa
                                   : meta->sigma;
   if (meta) run.learn.locality_radius = meta->locality_radius;
   run.learn.database_probability = args.has("--db-probability");
+  if (args.has("--voting-particles")) {
+    run.learn.voting_particles =
+        static_cast<std::size_t>(args.get_int("--voting-particles", 16, 1, 100000));
+  }
   return run;
 }
 

@@ -208,24 +208,39 @@ void hash_particles(Fnv1a& h, const std::vector<std::vector<Particle<R, Grasp>>>
   }
 }
 
-/// Outcomes as cache bytes (one byte each) and back; nullopt for bytes
-/// that are not @p expected valid outcomes.
-inline std::string outcome_bytes(std::span<const Grasp> grasps) {
+/// Verdicts as cache bytes: per grasp, its outcome (one byte) and its
+/// reason (GraspResult::reason) up to a newline.
+inline std::string verdict_bytes(std::span<const Grasp> grasps,
+                                 std::span<const std::string> reasons) {
   std::string out;
-  out.reserve(grasps.size());
-  for (const auto& g : grasps) out.push_back(static_cast<char>(g.outcome));
+  for (std::size_t i = 0; i < grasps.size(); ++i) {
+    out.push_back(static_cast<char>(grasps[i].outcome));
+    out += reasons[i];
+    out.push_back('\n');
+  }
   return out;
 }
-inline bool read_outcomes(const std::string& bytes, std::span<Grasp> grasps) {
-  if (bytes.size() != grasps.size()) return false;
-  for (const char b : bytes) {
-    if (static_cast<unsigned char>(b) > static_cast<unsigned char>(GraspOutcome::unevaluated)) {
+
+/// Reads verdict_bytes() into @p grasps and @p reasons; false (nothing
+/// written) unless the bytes hold exactly one valid verdict per grasp.
+inline bool read_verdicts(std::string_view bytes, std::span<Grasp> grasps,
+                          std::vector<std::string>& reasons) {
+  std::vector<GraspOutcome> outcomes;
+  std::vector<std::string> why;
+  std::size_t at = 0;
+  while (at < bytes.size() && outcomes.size() < grasps.size()) {
+    const auto b = static_cast<unsigned char>(bytes[at]);
+    const std::size_t nl = bytes.find('\n', at + 1);
+    if (b > static_cast<unsigned char>(GraspOutcome::unevaluated) || nl == std::string_view::npos) {
       return false;
     }
+    outcomes.push_back(static_cast<GraspOutcome>(b));
+    why.emplace_back(bytes.substr(at + 1, nl - at - 1));
+    at = nl + 1;
   }
-  for (std::size_t i = 0; i < grasps.size(); ++i) {
-    grasps[i].outcome = static_cast<GraspOutcome>(static_cast<unsigned char>(bytes[i]));
-  }
+  if (outcomes.size() != grasps.size() || at != bytes.size()) return false;
+  for (std::size_t i = 0; i < grasps.size(); ++i) grasps[i].outcome = outcomes[i];
+  reasons = std::move(why);
   return true;
 }
 
@@ -358,20 +373,29 @@ struct Pipeline {
 
   /// Simulates @p grasps on @p mesh (outcomes written in place) over
   /// @p threads threads, through the cache.
+  /// @param reasons when given, receives each grasp's GraspResult::reason
   /// @return true when the outcomes came from the cache.
-  bool simulate(const TriangleMesh& mesh, std::vector<Grasp>& grasps, unsigned threads) const {
+  bool simulate(const TriangleMesh& mesh, std::vector<Grasp>& grasps, unsigned threads,
+                std::vector<std::string>* reasons = nullptr) const {
     const auto key = grasp_key(mesh, grasps);
+    std::vector<std::string> why;
     if (key) {
       if (auto bytes = cache.load("grasps", *key)) {
-        if (detail::pipeline::read_outcomes(*bytes, grasps)) return true;
+        if (detail::pipeline::read_verdicts(*bytes, grasps, why)) {
+          if (reasons != nullptr) *reasons = std::move(why);
+          return true;
+        }
       }
     }
     ScopedStage stage(times, "simulate");
     if (!grasps.empty()) {
       const auto prepared = simulator.prepare(mesh);
-      evaluate_in_place(simulator, prepared, std::span<Grasp>(grasps), threads);
+      const auto results = evaluate_in_place(simulator, prepared, std::span<Grasp>(grasps), threads);
+      why.reserve(results.size());
+      for (const auto& r : results) why.push_back(r.reason);
     }
-    if (key) cache.store("grasps", *key, detail::pipeline::outcome_bytes(grasps));
+    if (key) cache.store("grasps", *key, detail::pipeline::verdict_bytes(grasps, why));
+    if (reasons != nullptr) *reasons = std::move(why);
     return false;
   }
 

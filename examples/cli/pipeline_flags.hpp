@@ -1,0 +1,135 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// The flags every pipeline subcommand shares, parsed once: the cache
+/// (`--cache DIR`, `--no-cache`, one default location), the threshold policy
+/// (`manual:M` / `scott:M`), folders of user meshes (`--meshes DIR
+/// --scale S`), and progress (`--quiet`).
+#pragma once
+
+#include <algorithm>
+#include <cctype>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "afford/core/error.hpp"
+#include "afford/pipeline/object.hpp"
+#include "args.hpp"
+#include "pipeline.hpp"
+#include "progress.hpp"
+#include "scene/mesh_loader.hpp"
+
+namespace afford::cli {
+
+/// The cache directory every subcommand uses by default:
+/// $XDG_CACHE_HOME/afford, else ~/.cache/afford, else ./.cache/afford.
+inline std::filesystem::path default_cache_dir() {
+  if (const char* x = std::getenv("XDG_CACHE_HOME"); x != nullptr && *x != '\0') {
+    return std::filesystem::path(x) / "afford";
+  }
+  if (const char* h = std::getenv("HOME"); h != nullptr && *h != '\0') {
+    return std::filesystem::path(h) / ".cache" / "afford";
+  }
+  return std::filesystem::path(".cache") / "afford";
+}
+
+/// The cache directory named by `--cache DIR` (default default_cache_dir()),
+/// or empty with `--no-cache`. The directory is created; one that cannot be
+/// is reported on stderr and the run goes on without a cache.
+inline std::filesystem::path cache_dir_flag(const Args& args) {
+  if (args.has("--no-cache")) {
+    if (args.has("--cache")) throw usage_error(args.command() + ": --cache and --no-cache conflict");
+    return {};
+  }
+  std::filesystem::path dir = args.has("--cache") ? std::filesystem::path(args.get("--cache"))
+                                                  : default_cache_dir();
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir, ec)) {
+    std::fprintf(stderr, "afford %s: cache directory %s is not usable (%s); running without cache\n",
+                 args.command().c_str(), dir.string().c_str(),
+                 ec ? ec.message().c_str() : "not a directory");
+    return {};
+  }
+  return dir;
+}
+
+/// Parses a threshold policy `manual:M` (eq. 14) or `scott:M` (eqs. 15–16)
+/// into @p learn. @throws usage_error naming the flag.
+inline void parse_threshold_flag(const std::string& spec, LearnOptions& learn,
+                                 const std::string& command) {
+  const auto parts = split_list(spec, ':');
+  if (parts.size() != 2 || (parts[0] != "manual" && parts[0] != "scott")) {
+    throw usage_error(command + ": --threshold expects manual:M or scott:M, got '" + spec + "'");
+  }
+  double m = 0.0;
+  if (!parse_number(parts[1], m) || !(m > 0.0) || !(m < 1e6)) {
+    throw usage_error(command + ": --threshold multiplier must be a positive number, got '" +
+                      parts[1] + "'");
+  }
+  learn.scott = parts[0] == "scott";
+  learn.multiplier = m;
+}
+
+/// Whether @p p names a mesh file the loader reads (OBJ, STL, PLY, OFF).
+inline bool is_mesh_file(const std::filesystem::path& p) {
+  std::string e = p.extension().string();
+  std::transform(e.begin(), e.end(), e.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return e == ".obj" || e == ".stl" || e == ".ply" || e == ".off";
+}
+
+/// The mesh files directly in @p dir, sorted by name.
+/// @throws afford::io_error when it is not a readable folder or holds none.
+inline std::vector<std::filesystem::path> mesh_files(const std::filesystem::path& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw io_error(dir.string() + ": not a directory");
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (e.is_regular_file() && is_mesh_file(e.path())) files.push_back(e.path());
+  }
+  if (ec) throw io_error(dir.string() + ": cannot list: " + ec.message());
+  std::sort(files.begin(), files.end());
+  if (files.empty()) throw io_error(dir.string() + ": no .obj, .stl, .ply or .off mesh in it");
+  return files;
+}
+
+/// The name of a folder of user meshes as an object-set name (its last
+/// component, with CSV-breaking characters replaced).
+inline std::string folder_set_name(const std::filesystem::path& dir) {
+  namespace fs = std::filesystem;
+  const fs::path abs = fs::absolute(dir).lexically_normal();
+  std::string set = abs.filename().string();
+  if (set.empty()) set = abs.parent_path().filename().string();
+  if (set.empty()) set = "user";
+  for (char& c : set) {
+    if (c == ',' || c == '\n' || c == '\r' || c == '"') c = '_';
+  }
+  return set;
+}
+
+/// Every mesh of @p dir (× @p scale, metres after it) as a pipeline object of
+/// set @p set, centred (user_object()); folds alternate in file-name order.
+inline std::vector<PipelineObject> folder_objects(const std::filesystem::path& dir, double scale,
+                                                  const std::string& set) {
+  const auto files = mesh_files(dir);
+  std::vector<PipelineObject> objects;
+  objects.reserve(files.size());
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    const TriangleMesh mesh = scene::load_mesh(files[i], scale);
+    objects.push_back(user_object(mesh, files[i].stem().string(), set, static_cast<int>(i)));
+  }
+  return objects;
+}
+
+/// Routes the pipeline's progress reports to @p progress.
+inline void report_progress(CliPipeline& pipeline, Progress& progress) {
+  pipeline.progress = [&progress](const PipelineProgress& p) {
+    progress.update(p.task, p.done, p.total, p.item);
+  };
+}
+
+}  // namespace afford::cli
