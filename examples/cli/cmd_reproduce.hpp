@@ -29,7 +29,9 @@
 #include "args.hpp"
 #include "experiment.hpp"
 #include "pipeline.hpp"
+#include "pipeline_flags.hpp"
 #include "plot.hpp"
+#include "progress.hpp"
 
 namespace afford::cli {
 
@@ -146,6 +148,490 @@ inline void write_text(const std::filesystem::path& p, const std::string& text) 
   write_file_atomically(p, [&](std::ostream& out) { out << text; });
 }
 
+/// One row of the Scott-vs-manual comparison (Fig. 29).
+struct ThresholdRow {
+  std::string set, relation;
+  TopPoint manual, scott;
+  double random = 0.0;
+  std::string scott_thresholds;
+  std::vector<SelectedParameters> scott_selected;
+};
+
+/// A run of the experiment matrix: its settings (fixed before it starts),
+/// what each phase produced, and the phases themselves.
+struct Reproduction {
+  std::filesystem::path out;
+  bool quick = false;
+  std::chrono::steady_clock::time_point t_start = std::chrono::steady_clock::now();
+  CliPipeline config = make_pipeline();
+  StageTimes times;
+  LearnConfig learn;
+  SelectionGrid grid;        ///< M_m and voting particles searched per outer split
+  SelectionGrid scott_grid;  ///< M_s and voting particles for Fig. 29
+  Matrix matrix;
+  Progress* progress = nullptr;
+
+  std::vector<std::pair<std::string, double>> phases;  ///< wall time per phase
+  std::map<std::string, std::vector<PipelineObject>> objects;
+  std::vector<CellResult> cells;
+  std::vector<std::string> plot_notes;
+  std::vector<std::pair<std::string, TrainingChoice>> choices;
+  std::vector<std::pair<std::string, std::vector<SupportSweepEntry>>> sweeps;
+  std::vector<ThresholdRow> threshold_rows;
+
+  /// Runs @p fn and records its wall time as phase @p name.
+  template <class Fn>
+  void phase_time(const std::string& name, Fn&& fn) {
+    const auto t0 = std::chrono::steady_clock::now();
+    fn();
+    phases.emplace_back(
+        name, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  void note_plot(const PlotResult& r) {
+    if (!r.made) plot_notes.push_back(r.message);
+  }
+  /// Cells of the voting + direct matrix.
+  [[nodiscard]] std::size_t matrix_cells() const {
+    std::size_t n = 0;
+    for (const auto& set : matrix.sets) n += Matrix::relations(set).size() * matrix.sigmas.size();
+    return n;
+  }
+  /// Seconds since the run started.
+  [[nodiscard]] double elapsed() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  }
+
+  /// 1. Objects: sense, features, candidates, simulation; objects.csv.
+  void prepare_objects() {
+    namespace fs = std::filesystem;
+    for (const auto& set : matrix.sets) {
+      phase_time("prepare " + set, [&] {
+        objects[set] =
+            builtin_objects(parse_object_set(set), matrix.objects_per_set, config.options.seed);
+        progress->note("preparing " + std::to_string(objects[set].size()) + " " + set + " objects");
+        config.prepare(objects[set]);
+      });
+    }
+    {
+      std::ostringstream s;
+      s << "set,object,category,fold,candidates,dropped,random,cloud_points,subfeatures,from_"
+           "cache\n";
+      for (const auto& set : matrix.sets) {
+        for (const auto& o : objects[set]) {
+          s << set << ',' << o.name << ',' << o.category << ',' << o.fold << ',' << o.grasps.size()
+            << ',' << o.dropped_grasps << ',' << csv_number(o.random_chance()) << ','
+            << o.cloud.points.size() << ',' << o.subfeatures.size() << ','
+            << (o.grasps_from_cache ? 1 : 0) << '\n';
+        }
+      }
+      write_text(out / "objects.csv", s.str());
+    }
+  }
+
+  /// 2. The matrix: voting curves and direct proposition per cell
+  /// (Figs. 20, 22–25).
+  void run_matrix() {
+    namespace fs = std::filesystem;
+    phase_time("voting + direct matrix", [&] {
+      for (const auto& set : matrix.sets) {
+        for (const std::size_t sigma : matrix.sigmas) {
+          std::vector<CurveSeries> series;
+          for (const auto& rel : Matrix::relations(set)) {
+            progress->update("cells", cells.size(), matrix_cells(),
+                             set + " " + rel + " sigma " + std::to_string(sigma));
+            CellOptions co;
+            co.grid = grid;
+            co.keep_database = set == "open" && sigma == 5;
+            CellResult c = run_cell_named(rel, objects[set], set, sigma, config, learn, co);
+            const fs::path csv =
+                out / "curves" / (set + "_" + rel + "_s" + std::to_string(sigma) + ".csv");
+            write_curve_csv(csv, c.curve);
+            series.push_back({rel, csv});
+            if (co.keep_database) {
+              const auto h = support_probability_histogram(c.supports, c.probabilities);
+              const fs::path hcsv = out / "histograms" / ("open_" + rel + "_s5.csv");
+              write_histogram_csv(hcsv, h);
+              note_plot(plot_histogram(out / "plots" / ("fig20_open_" + rel + "_s5.png"),
+                                       "Fig. 20: open, " + rel + ", sigma 5 (fold-0 DB, " +
+                                           std::to_string(c.supports.size()) + " particles)",
+                                       hcsv));
+              if (rel == "U1" || rel == "U1_bhat" || rel == "U1_beta") {
+                const fs::path rcsv = out / "relative_actions" / ("open_" + rel + "_s5.csv");
+                write_relative_actions_csv(rcsv, c.relative_actions);
+                write_relative_action_map_csv(
+                    out / "relative_actions" / ("open_" + rel + "_s5_grid.csv"),
+                    relative_action_map(c.relative_actions));
+                note_plot(plot_relative_actions(
+                    out / "plots" / ("fig25_open_" + rel + "_s5.png"),
+                    "Fig. 25: open, " + rel + ", sigma 5: DB actions around the feature", rcsv,
+                    0.12));
+              }
+              c.supports.clear();
+              c.probabilities.clear();
+              c.relative_actions.clear();
+            }
+            cells.push_back(std::move(c));
+          }
+          progress->update("cells", cells.size(), matrix_cells(),
+                           set + " sigma " + std::to_string(sigma));
+          const std::string fig = set == "box" ? "22" : set == "round" ? "23" : "24";
+          note_plot(plot_curves(
+              out / "plots" / ("fig" + fig + "_" + set + "_s" + std::to_string(sigma) + ".png"),
+              "Fig. " + fig + ": " + set + " objects, sigma " + std::to_string(sigma) +
+                  " (voting, 2-fold)",
+              series));
+        }
+      }
+    });
+  }
+
+  /// 2b. The best relation and σ of each set, chosen per split on its
+  /// training fold.
+  void choose_on_training() {
+    for (const auto& set : matrix.sets) {
+      std::vector<const CellResult*> of_set;
+      for (const auto& c : cells) {
+        if (c.set == set) of_set.push_back(&c);
+      }
+      std::map<std::string, int> fold_of;
+      for (const auto& o : objects[set]) fold_of[o.name] = o.fold;
+      TrainingChoice tc = choose_cells_on_training(of_set, fold_of);
+      write_curve_csv(out / "curves" / (set + "_chosen_on_training.csv"), tc.curve);
+      choices.emplace_back(set, std::move(tc));
+    }
+  }
+
+  /// 3. Support-filter sweep on the open objects (Figs. 27–28).
+  void support_sweep() {
+    namespace fs = std::filesystem;
+    if (std::find(matrix.sets.begin(), matrix.sets.end(), "open") != matrix.sets.end()) {
+      phase_time("support sweep (open)", [&] {
+        for (const auto& rel : matrix.sweep_relations) {
+          std::vector<SupportSweepEntry> sweep;
+          for (const double level : matrix.sweep_levels) {
+            progress->note("support sweep " + rel + " level " + fmt(level, 1));
+            LearnConfig l = learn;
+            l.support_level = level;
+            CellOptions co;
+            co.direct = false;
+            const CellResult c =
+                run_cell_named(rel, objects["open"], "open", matrix.sweep_sigma, config, l, co);
+            SupportSweepEntry e;
+            e.level = level;
+            e.db_particles = c.db_particles[0] + c.db_particles[1];
+            e.curve = c.curve;
+            sweep.push_back(std::move(e));
+          }
+          const fs::path csv = out / "support_sweep" / ("open_" + rel + "_s5.csv");
+          write_support_sweep_csv(csv, sweep);
+          note_plot(
+              plot_support_sweep(out / "plots" / ("fig27_open_" + rel + "_avg1.png"),
+                                 "Fig. 27: open, " + rel + ", sigma 5, Avg-1 by support level", csv,
+                                 matrix.sweep_levels, 4));
+          note_plot(
+              plot_support_sweep(out / "plots" / ("fig28_open_" + rel + "_avg2.png"),
+                                 "Fig. 28: open, " + rel + ", sigma 5, Avg-2 by support level", csv,
+                                 matrix.sweep_levels, 5));
+          sweeps.emplace_back(rel, std::move(sweep));
+        }
+      });
+    }
+  }
+
+  /// 4. Scott vs manual thresholds (Fig. 29), σ = 5, the best relation per set.
+  void scott_vs_manual() {
+    namespace fs = std::filesystem;
+    phase_time("scott vs manual", [&] {
+      for (const auto& set : matrix.sets) {
+        const std::string rel = Matrix::best_relation(set);
+        const CellResult* manual = nullptr;
+        for (const auto& c : cells) {
+          if (c.set == set && c.relation == rel && c.sigma == 5) manual = &c;
+        }
+        if (manual == nullptr) continue;
+        progress->note("Scott thresholds " + set + " " + rel);
+        LearnConfig l = learn;
+        l.scott = true;
+        l.multiplier = 1.0;
+        CellOptions co;
+        co.direct = false;
+        co.grid = scott_grid;  // M_s chosen on the training fold, as M_m is
+        const CellResult sc = run_cell_named(rel, objects[set], set, 5, config, l, co);
+        const fs::path mcsv = out / "thresholds" / (set + "_" + rel + "_manual.csv");
+        const fs::path scsv = out / "thresholds" / (set + "_" + rel + "_scott.csv");
+        write_curve_csv(mcsv, manual->curve);
+        write_curve_csv(scsv, sc.curve);
+        note_plot(plot_curves(out / "plots" / ("fig29_" + set + "_" + rel + ".png"),
+                              "Fig. 29: " + set + ", " + rel + ", sigma 5: manual vs Scott",
+                              {{"manual", mcsv}, {"Scott", scsv}}));
+        threshold_rows.push_back({set, rel, top_point(manual->curve), top_point(sc.curve),
+                                  manual->curve.random, sc.thresholds, sc.selected});
+      }
+    });
+  }
+
+  /// 5. summary.csv, table1_direct.csv, selection.csv, chosen_on_training.csv.
+  void write_tables() const {
+    {
+      std::string s = std::string(summary_header) + "\n";
+      for (const auto& c : cells) s += summary_rows(c);
+      write_text(out / "summary.csv", s);
+      std::ostringstream t;
+      t << "set,relation,sigma,direct_avg1,direct_avg2,direct_pooled,coverage,proposals,paper\n";
+      for (const auto& c : cells) {
+        t << c.set << ',' << c.relation << ',' << c.sigma << ',' << csv_number(c.direct_avg1) << ','
+          << csv_number(c.direct_avg2) << ',' << csv_number(c.direct_pooled) << ','
+          << csv_number(c.direct_coverage) << ',' << c.direct_proposals << ','
+          << csv_number(c.sigma == 5 ? PaperNumbers::table1(c.set, c.relation) : std::nan(""))
+          << '\n';
+      }
+      write_text(out / "table1_direct.csv", t.str());
+      std::ostringstream sel;
+      sel << "set,relation,sigma,policy,test_fold,multiplier,voting_particles,inner_avg1\n";
+      auto sel_rows = [&](const std::string& set, const std::string& rel, std::size_t sigma,
+                          const char* policy, const std::vector<SelectedParameters>& v) {
+        for (const auto& p : v) {
+          sel << set << ',' << rel << ',' << sigma << ',' << policy << ',' << p.test_fold << ','
+              << csv_number(p.multiplier) << ',' << p.voting_particles << ','
+              << csv_number(p.inner_avg1) << '\n';
+        }
+      };
+      for (const auto& c : cells) sel_rows(c.set, c.relation, c.sigma, "manual", c.selected);
+      for (const auto& row : threshold_rows)
+        sel_rows(row.set, row.relation, 5, "scott", row.scott_selected);
+      write_text(out / "selection.csv", sel.str());
+      std::ostringstream ch;
+      ch << "set,test_fold,relation,sigma,inner_avg1,top_avg1,top_avg2,tau_at_top,random,"
+            "coverage_at_top\n";
+      for (const auto& [set, tc] : choices) {
+        const TopPoint top = top_point(tc.curve);
+        for (const auto& c : tc.chosen) {
+          ch << set << ',' << c.test_fold << ',' << c.relation << ',' << c.sigma << ','
+             << csv_number(c.inner_avg1) << ',' << csv_number(top.avg1) << ','
+             << csv_number(top.avg2) << ',' << csv_number(top.tau) << ','
+             << csv_number(tc.curve.random) << ',' << csv_number(top.coverage) << '\n';
+        }
+      }
+      write_text(out / "chosen_on_training.csv", ch.str());
+    }
+  }
+
+  /// 6. REPORT.md.
+  /// REPORT.md: Objects and random chance.
+  void report_objects(std::ostringstream& r) const {
+    r << "## Objects and random chance\n\n| set | objects (fold 0 / 1) | candidates | random "
+         "chance "
+         "(ours) | paper |\n|---|---|---|---|---|\n";
+    for (const auto& set : matrix.sets) {
+      std::size_t f0 = 0, f1 = 0, cand = 0;
+      for (const auto& o : objects.at(set)) {
+        (o.fold == 0 ? f0 : f1) += 1;
+        cand += o.grasps.size();
+      }
+      r << "| " << set << " | " << objects.at(set).size() << " (" << f0 << " / " << f1 << ") | "
+        << cand << " | " << fmt(set_random_chance(objects.at(set))) << " | 0.10–0.50 |\n";
+    }
+  }
+
+  /// REPORT.md: Voting top points (Figs. 22–24).
+  void report_voting(std::ostringstream& r) const {
+    r << "\n## Voting (Alg. 3): top points (Figs. 22–24)\n\n"
+         "Top point = the selection threshold τ with the highest Avg-1 (objects without a selected "
+         "candidate count 0); Avg-2 and coverage at that τ. max Avg-2 is the highest Avg-2 over "
+         "all τ (often resting on few objects).\n\n"
+         "| set | relation | σ | top Avg-1 | Avg-2 at top | τ | coverage | max Avg-2 (τ) | random "
+         "| "
+         "paper best (set) |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    for (const auto& c : cells) {
+      const TopPoint t = top_point(c.curve);
+      r << "| " << c.set << " | " << c.relation << " | " << c.sigma << " | " << fmt(t.avg1) << " | "
+        << fmt(t.avg2) << " | " << fmt(t.tau) << " | " << fmt(t.coverage) << " | "
+        << fmt(t.max_avg2) << " (" << fmt(t.tau_max_avg2) << ") | " << fmt(c.curve.random) << " | "
+        << fmt(PaperNumbers::top(c.set)) << " |\n";
+    }
+  }
+
+  /// REPORT.md: The best relation chosen on the training fold.
+  void report_training_choice(std::ostringstream& r) const {
+    r << "\n## Best relation chosen on the training fold\n\n"
+         "The table above reports every cell; its best row per set is picked by looking at the "
+         "test results. Here, for each outer split, the (relation, σ) with the best inner top "
+         "Avg-1 on that split's training fold is chosen, and its predictions of the split's test "
+         "objects make one curve (`curves/<set>_chosen_on_training.csv`): what a user who must "
+         "pick a relation in advance gets.\n\n"
+         "| set | test fold 0: chosen (inner Avg-1) | test fold 1: chosen (inner Avg-1) | top "
+         "Avg-1 | τ | coverage | random | paper best |\n|---|---|---|---|---|---|---|---|\n";
+    for (const auto& [set, tc] : choices) {
+      const TopPoint t = top_point(tc.curve);
+      r << "| " << set;
+      for (const auto& c : tc.chosen) {
+        r << " | " << c.relation << " σ" << c.sigma << " (" << fmt(c.inner_avg1) << ")";
+      }
+      r << " | " << fmt(t.avg1) << " | " << fmt(t.tau) << " | " << fmt(t.coverage) << " | "
+        << fmt(tc.curve.random) << " | " << fmt(PaperNumbers::top(set)) << " |\n";
+    }
+  }
+
+  /// REPORT.md: Direct action proposition (Table 1).
+  void report_direct(std::ostringstream& r) const {
+    r << "\n## Direct action proposition (Table 1)\n\n"
+         "Proposals from DB particles with P ≥ "
+      << fmt(learn.direct.min_probability) << " and support ≥ the DB's median, at most "
+      << learn.direct.max_proposals
+      << " per object, each simulated. Avg-2 = mean over objects with proposals of their "
+         "success rate (the paper's single measure); Avg-1 counts objects without proposals as "
+         "0.\n\n"
+         "| set | relation | σ | Avg-2 | Avg-1 | coverage | proposals | paper (σ=5) |\n"
+         "|---|---|---|---|---|---|---|---|\n";
+    for (const auto& c : cells) {
+      r << "| " << c.set << " | " << c.relation << " | " << c.sigma << " | " << fmt(c.direct_avg2)
+        << " | " << fmt(c.direct_avg1) << " | " << fmt(c.direct_coverage) << " | "
+        << c.direct_proposals << " | "
+        << fmt(c.sigma == 5 ? PaperNumbers::table1(c.set, c.relation) : std::nan("")) << " |\n";
+    }
+  }
+
+  /// REPORT.md: Support-filter sweep (Figs. 27–28).
+  void report_sweep(std::ostringstream& r) const {
+    if (sweeps.empty()) return;
+    {
+      r << "\n## Support-filter sweep, open, σ = 5 (Figs. 27–28)\n\n"
+           "| relation | level | DB particles (both folds) | top Avg-1 | τ | max Avg-2 |\n"
+           "|---|---|---|---|---|---|\n";
+      for (const auto& [rel, sweep] : sweeps) {
+        for (const auto& e : sweep) {
+          const TopPoint t = top_point(e.curve);
+          r << "| " << rel << " | " << fmt(e.level, 1) << " | " << e.db_particles << " | "
+            << fmt(t.avg1) << " | " << fmt(t.tau) << " | " << fmt(t.max_avg2) << " |\n";
+        }
+      }
+    }
+  }
+
+  /// REPORT.md: Manual vs Scott thresholds (Fig. 29).
+  void report_thresholds(std::ostringstream& r) const {
+    if (threshold_rows.empty()) return;
+    {
+      r << "\n## Manual vs Scott thresholds, σ = 5 (Fig. 29)\n\n"
+           "| set | relation | manual top Avg-1 (τ) | Scott top Avg-1 (τ) | manual max Avg-2 | "
+           "Scott max Avg-2 |\n|---|---|---|---|---|---|\n";
+      for (const auto& t : threshold_rows) {
+        r << "| " << t.set << " | " << t.relation << " | " << fmt(t.manual.avg1) << " ("
+          << fmt(t.manual.tau) << ") | " << fmt(t.scott.avg1) << " (" << fmt(t.scott.tau) << ") | "
+          << fmt(t.manual.max_avg2) << " | " << fmt(t.scott.max_avg2) << " |\n";
+      }
+    }
+  }
+
+  /// REPORT.md: Parameters chosen on the training fold.
+  void report_selection(std::ostringstream& r) const {
+    const auto list = [](const auto& values) {
+      std::ostringstream o;
+      for (std::size_t i = 0; i < values.size(); ++i) {
+        o << (i ? ", " : "");
+        if constexpr (std::is_floating_point_v<std::decay_t<decltype(values[i])>>) {
+          o << fmt(values[i], 1);
+        } else {
+          o << values[i];
+        }
+      }
+      return o.str();
+    };
+    r << "\n## Parameters chosen on the training fold\n\n"
+         "Per outer split, the training objects are split in two (alternating within each "
+         "category); a database learned on each half votes on the other, for every multiplier "
+         "M_m ∈ {"
+      << list(grid.multipliers) << "} (Scott, Fig. 29: M_s ∈ {" << list(scott_grid.multipliers)
+      << "}) and voting particles per candidate ∈ {" << list(grid.voting_particles)
+      << "}; the highest inner top Avg-1 wins (ties: the first value). The test fold is never "
+         "seen. All choices are in `selection.csv`.\n\n"
+         "| set | relation | σ | test fold 0: M, vp (inner Avg-1) | test fold 1: M, vp (inner "
+         "Avg-1) |\n|---|---|---|---|---|\n";
+    for (const auto& c : cells) {
+      r << "| " << c.set << " | " << c.relation << " | " << c.sigma;
+      for (const auto& p : c.selected) {
+        r << " | " << fmt(p.multiplier, 1) << ", " << p.voting_particles << " ("
+          << fmt(p.inner_avg1) << ")";
+      }
+      r << " |\n";
+    }
+  }
+
+  /// REPORT.md: Parameters fixed before the run.
+  void report_parameters(std::ostringstream& r) const {
+    r << "\n## Parameters (fixed before the run, the same for every set and fold)\n\n";
+    r << "- objects per set: "
+      << (matrix.objects_per_set == 0 ? std::string("all") : std::to_string(matrix.objects_per_set))
+      << "; candidates: " << config.options.candidate_frames
+      << " σ=3 surflings per object × 2 templates × " << config.options.candidates.rotations
+      << " rotations\n";
+    r << "- particles per training object (Alg. 1): " << learn.particles_per_object
+      << ", locality r_loc = " << learn.locality_radius << " m; order-2 pairs per object ≤ "
+      << config.options.relations.max_pairs << ", d_max = " << config.options.relations.max_distance
+      << " m\n";
+    r << "- thresholds: manual (eq. 14), base 1 cm (x, y, z), 0.35 rad (rotation), 0.2 rad "
+         "(α1, α2), 0.35 rad (α3, α4), 1 cm (d1), multiplier M_m chosen per split (above; the "
+         "support sweep keeps M_m = "
+      << fmt(learn.multiplier, 1)
+      << "); per stage (stage 1 per object, stage 2 on the pooled survivors)\n";
+    r << "- support filter: level " << fmt(learn.support_level, 1)
+      << " (keep everything) except in the sweep\n";
+    r << "- voting: particles per candidate chosen per split (the support sweep keeps "
+      << learn.voting_particles
+      << ") (local relations drawn without replacement), P_k = mean E of "
+         "the DB neighbours\n";
+    r << "- stage-2 thresholds of the fold-1 tests:\n";
+    for (const auto& c : cells) {
+      if (c.sigma == 5) r << "  - " << c.set << " " << c.relation << ": " << c.thresholds << "\n";
+    }
+  }
+
+  /// REPORT.md: Wall time per phase and stage, plots not made.
+  void report_wall_time(std::ostringstream& r, double total) const {
+    r << "\n## Wall time\n\n| phase | seconds |\n|---|---|\n";
+    for (const auto& [name, sec] : phases) r << "| " << name << " | " << fmt(sec, 1) << " |\n";
+    r << "| **total** | " << fmt(total, 1) << " |\n\n";
+    r << "Per stage, summed over threads (a stage running on several threads counts each):\n\n"
+         "| stage | seconds | calls |\n|---|---|---|\n";
+    for (const auto& [name, e] : times.entries()) {
+      r << "| " << name << " | " << fmt(e.first, 1) << " | " << e.second << " |\n";
+    }
+    r << "\nCells: ";
+    for (const auto& c : cells)
+      r << c.set << "/" << c.relation << "/σ" << c.sigma << " " << fmt(c.seconds, 1) << " s; ";
+    r << "\n";
+    if (!plot_notes.empty()) {
+      r << "\n## Plots not made\n\n";
+      for (const auto& n : plot_notes) r << "- " << n << "\n";
+    }
+  }
+
+  /// 6. REPORT.md, section by section.
+  void write_report(double total) const {
+    std::ostringstream r;
+    r << "# afford reproduce" << (quick ? " --quick" : "") << "\n\n";
+    r << "Generated " << now_utc() << " by afford " << afford::version_string << " (seed "
+      << config.options.seed << ", " << resolve_threads(config.options.threads) << " threads, "
+      << std::thread::hardware_concurrency() << " hardware threads), total wall time "
+      << fmt(total, 1) << " s.\n\n";
+    r << "Paper: Thomsen, Kraft, Krüger, *Identifying relevant feature-action associations for "
+         "grasping unknown objects*. Every number below is measured on procedural object sets "
+         "and an ODE simulator, not on the paper's KIT/archive3D objects and RobWork, so only "
+         "the trends are comparable.\n\n";
+
+    report_objects(r);
+    report_voting(r);
+    report_training_choice(r);
+    report_direct(r);
+    report_sweep(r);
+    report_thresholds(r);
+    report_selection(r);
+    report_parameters(r);
+    report_wall_time(r, total);
+    write_text(out / "REPORT.md", r.str());
+  }
+};
+
 }  // namespace detail_reproduce
 
 /// `afford reproduce` (see the help text).
@@ -155,33 +641,34 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   Args args("reproduce",
             {"--out", "--cache", "--sets", "--sigmas", "--seed", "--threads", "--multipliers",
              "--voting-particles"},
-            {"--quick", "--no-cache"});
+            {"--quick", "--no-cache", "--quiet"});
   args.parse(words);
   if (args.help()) {
     std::fputs(help_text, stdout);
     return 0;
   }
-  const fs::path out = args.required("--out");
-  const bool quick = args.has("--quick");
-  const auto t_start = std::chrono::steady_clock::now();
-
-  CliPipeline config = make_pipeline(quick ? PipelineOptions::quick() : PipelineOptions{});
+  Reproduction run;
+  run.out = args.required("--out");
+  run.quick = args.has("--quick");
+  const fs::path& out = run.out;
+  const bool quick = run.quick;
+  run.config = make_pipeline(quick ? PipelineOptions::quick() : PipelineOptions{});
+  CliPipeline& config = run.config;
   config.options.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
   config.options.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
-  StageTimes times;
-  config.times = &times;
+  config.times = &run.times;
 
   // Fixed in advance: manual thresholds, the learning and voting sizes below.
   // M_m and the voting particles are chosen per outer split by an inner
   // cross-validation on its training fold (select_parameters()); the first
   // grid value is the one a tie keeps (docs/results.md).
-  LearnConfig learn;
+  LearnConfig& learn = run.learn;
   learn.particles_per_object = quick ? 5000 : 10000;
   learn.voting_particles = quick ? 12 : 16;
   learn.direct.min_probability = 0.7;
   learn.direct.min_support_quantile = 0.5;
   learn.direct.max_proposals = quick ? 32 : 64;
-  SelectionGrid grid;
+  SelectionGrid& grid = run.grid;
   grid.multipliers = args.get_double_list("--multipliers", {2.0, 1.5, 3.0}, 0.01, 100.0);
   for (const auto v : args.get_int_list("--voting-particles",
                                         {static_cast<std::int64_t>(learn.voting_particles),
@@ -192,11 +679,11 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   }
   learn.multiplier = grid.multipliers.front();
   learn.voting_particles = grid.voting_particles.front();
-  SelectionGrid scott_grid;
+  SelectionGrid& scott_grid = run.scott_grid;
   scott_grid.multipliers = {1.0, 0.5, 2.0};
   scott_grid.voting_particles = grid.voting_particles;
 
-  Matrix matrix;
+  Matrix& matrix = run.matrix;
   if (quick) {
     matrix.sigmas = {5};
     matrix.objects_per_set = 8;
@@ -232,402 +719,22 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
     fs::create_directories(out / sub, ec);
     if (ec) throw io_error(out.string() + ": cannot create directory: " + ec.message());
   }
-  if (!args.has("--no-cache")) {
-    config.cache.directory = args.has("--cache") ? fs::path(args.get("--cache")) : out / ".cache";
-    fs::create_directories(config.cache.directory, ec);
-  }
+  config.cache.directory = cache_dir_flag(args);
 
-  std::vector<std::pair<std::string, double>> phases;  // wall time per phase
-  auto phase_time = [&](const std::string& name, auto&& fn) {
-    const auto t0 = std::chrono::steady_clock::now();
-    fn();
-    phases.emplace_back(
-        name, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  };
-
-  // 1. Objects: sense, features, candidates, simulation.
-  std::map<std::string, std::vector<PipelineObject>> objects;
-  for (const auto& set : matrix.sets) {
-    phase_time("prepare " + set, [&] {
-      objects[set] =
-          builtin_objects(parse_object_set(set), matrix.objects_per_set, config.options.seed);
-      progress("reproduce: preparing " + std::to_string(objects[set].size()) + " " + set +
-               " objects");
-      config.prepare(objects[set]);
-    });
-  }
-  {
-    std::ostringstream s;
-    s << "set,object,category,fold,candidates,dropped,random,cloud_points,subfeatures,from_cache\n";
-    for (const auto& set : matrix.sets) {
-      for (const auto& o : objects[set]) {
-        s << set << ',' << o.name << ',' << o.category << ',' << o.fold << ',' << o.grasps.size()
-          << ',' << o.dropped_grasps << ',' << csv_number(o.random_chance()) << ','
-          << o.cloud.points.size() << ',' << o.subfeatures.size() << ','
-          << (o.grasps_from_cache ? 1 : 0) << '\n';
-      }
-    }
-    write_text(out / "objects.csv", s.str());
-  }
-
-  // 2. The matrix: voting curves + direct proposition per cell.
-  std::vector<CellResult> cells;
-  std::vector<std::string> plot_notes;
-  auto note_plot = [&](const PlotResult& r) {
-    if (!r.made) plot_notes.push_back(r.message);
-  };
-  phase_time("voting + direct matrix", [&] {
-    for (const auto& set : matrix.sets) {
-      for (const std::size_t sigma : matrix.sigmas) {
-        std::vector<CurveSeries> series;
-        for (const auto& rel : Matrix::relations(set)) {
-          progress("reproduce: " + set + " " + rel + " sigma " + std::to_string(sigma));
-          CellOptions co;
-          co.grid = grid;
-          co.keep_database = set == "open" && sigma == 5;
-          CellResult c = run_cell_named(rel, objects[set], set, sigma, config, learn, co);
-          const fs::path csv =
-              out / "curves" / (set + "_" + rel + "_s" + std::to_string(sigma) + ".csv");
-          write_curve_csv(csv, c.curve);
-          series.push_back({rel, csv});
-          if (co.keep_database) {
-            const auto h = support_probability_histogram(c.supports, c.probabilities);
-            const fs::path hcsv = out / "histograms" / ("open_" + rel + "_s5.csv");
-            write_histogram_csv(hcsv, h);
-            note_plot(plot_histogram(out / "plots" / ("fig20_open_" + rel + "_s5.png"),
-                                     "Fig. 20: open, " + rel + ", sigma 5 (fold-0 DB, " +
-                                         std::to_string(c.supports.size()) + " particles)",
-                                     hcsv));
-            if (rel == "U1" || rel == "U1_bhat" || rel == "U1_beta") {
-              const fs::path rcsv = out / "relative_actions" / ("open_" + rel + "_s5.csv");
-              write_relative_actions_csv(rcsv, c.relative_actions);
-              write_relative_action_map_csv(
-                  out / "relative_actions" / ("open_" + rel + "_s5_grid.csv"),
-                  relative_action_map(c.relative_actions));
-              note_plot(plot_relative_actions(
-                  out / "plots" / ("fig25_open_" + rel + "_s5.png"),
-                  "Fig. 25: open, " + rel + ", sigma 5: DB actions around the feature", rcsv,
-                  0.12));
-            }
-            c.supports.clear();
-            c.probabilities.clear();
-            c.relative_actions.clear();
-          }
-          cells.push_back(std::move(c));
-        }
-        const std::string fig = set == "box" ? "22" : set == "round" ? "23" : "24";
-        note_plot(plot_curves(
-            out / "plots" / ("fig" + fig + "_" + set + "_s" + std::to_string(sigma) + ".png"),
-            "Fig. " + fig + ": " + set + " objects, sigma " + std::to_string(sigma) +
-                " (voting, 2-fold)",
-            series));
-      }
-    }
-  });
-
-  // 2b. The best relation and σ of each set, chosen per split on its training fold.
-  std::vector<std::pair<std::string, TrainingChoice>> choices;
-  for (const auto& set : matrix.sets) {
-    std::vector<const CellResult*> of_set;
-    for (const auto& c : cells) {
-      if (c.set == set) of_set.push_back(&c);
-    }
-    std::map<std::string, int> fold_of;
-    for (const auto& o : objects[set]) fold_of[o.name] = o.fold;
-    TrainingChoice tc = choose_cells_on_training(of_set, fold_of);
-    write_curve_csv(out / "curves" / (set + "_chosen_on_training.csv"), tc.curve);
-    choices.emplace_back(set, std::move(tc));
-  }
-
-  // 3. Support-filter sweep on the open objects (Figs. 27-28).
-  std::vector<std::pair<std::string, std::vector<SupportSweepEntry>>> sweeps;
-  if (std::find(matrix.sets.begin(), matrix.sets.end(), "open") != matrix.sets.end()) {
-    phase_time("support sweep (open)", [&] {
-      for (const auto& rel : matrix.sweep_relations) {
-        std::vector<SupportSweepEntry> sweep;
-        for (const double level : matrix.sweep_levels) {
-          progress("reproduce: support sweep " + rel + " level " + fmt(level, 1));
-          LearnConfig l = learn;
-          l.support_level = level;
-          CellOptions co;
-          co.direct = false;
-          const CellResult c =
-              run_cell_named(rel, objects["open"], "open", matrix.sweep_sigma, config, l, co);
-          SupportSweepEntry e;
-          e.level = level;
-          e.db_particles = c.db_particles[0] + c.db_particles[1];
-          e.curve = c.curve;
-          sweep.push_back(std::move(e));
-        }
-        const fs::path csv = out / "support_sweep" / ("open_" + rel + "_s5.csv");
-        write_support_sweep_csv(csv, sweep);
-        note_plot(plot_support_sweep(out / "plots" / ("fig27_open_" + rel + "_avg1.png"),
-                                     "Fig. 27: open, " + rel + ", sigma 5, Avg-1 by support level",
-                                     csv, matrix.sweep_levels, 4));
-        note_plot(plot_support_sweep(out / "plots" / ("fig28_open_" + rel + "_avg2.png"),
-                                     "Fig. 28: open, " + rel + ", sigma 5, Avg-2 by support level",
-                                     csv, matrix.sweep_levels, 5));
-        sweeps.emplace_back(rel, std::move(sweep));
-      }
-    });
-  }
-
-  // 4. Scott vs manual thresholds (Fig. 29), sigma 5, the best relation per set.
-  struct ThresholdRow {
-    std::string set, relation;
-    TopPoint manual, scott;
-    double random = 0.0;
-    std::string scott_thresholds;
-    std::vector<SelectedParameters> scott_selected;
-  };
-  std::vector<ThresholdRow> threshold_rows;
-  phase_time("scott vs manual", [&] {
-    for (const auto& set : matrix.sets) {
-      const std::string rel = Matrix::best_relation(set);
-      const CellResult* manual = nullptr;
-      for (const auto& c : cells) {
-        if (c.set == set && c.relation == rel && c.sigma == 5) manual = &c;
-      }
-      if (manual == nullptr) continue;
-      progress("reproduce: Scott thresholds " + set + " " + rel);
-      LearnConfig l = learn;
-      l.scott = true;
-      l.multiplier = 1.0;
-      CellOptions co;
-      co.direct = false;
-      co.grid = scott_grid;  // M_s chosen on the training fold, as M_m is
-      const CellResult sc = run_cell_named(rel, objects[set], set, 5, config, l, co);
-      const fs::path mcsv = out / "thresholds" / (set + "_" + rel + "_manual.csv");
-      const fs::path scsv = out / "thresholds" / (set + "_" + rel + "_scott.csv");
-      write_curve_csv(mcsv, manual->curve);
-      write_curve_csv(scsv, sc.curve);
-      note_plot(plot_curves(out / "plots" / ("fig29_" + set + "_" + rel + ".png"),
-                            "Fig. 29: " + set + ", " + rel + ", sigma 5: manual vs Scott",
-                            {{"manual", mcsv}, {"Scott", scsv}}));
-      threshold_rows.push_back({set, rel, top_point(manual->curve), top_point(sc.curve),
-                                manual->curve.random, sc.thresholds, sc.selected});
-    }
-  });
-
-  // 5. summary.csv, table1_direct.csv
-  {
-    std::string s = std::string(summary_header) + "\n";
-    for (const auto& c : cells) s += summary_rows(c);
-    write_text(out / "summary.csv", s);
-    std::ostringstream t;
-    t << "set,relation,sigma,direct_avg1,direct_avg2,direct_pooled,coverage,proposals,paper\n";
-    for (const auto& c : cells) {
-      t << c.set << ',' << c.relation << ',' << c.sigma << ',' << csv_number(c.direct_avg1) << ','
-        << csv_number(c.direct_avg2) << ',' << csv_number(c.direct_pooled) << ','
-        << csv_number(c.direct_coverage) << ',' << c.direct_proposals << ','
-        << csv_number(c.sigma == 5 ? PaperNumbers::table1(c.set, c.relation) : std::nan(""))
-        << '\n';
-    }
-    write_text(out / "table1_direct.csv", t.str());
-    std::ostringstream sel;
-    sel << "set,relation,sigma,policy,test_fold,multiplier,voting_particles,inner_avg1\n";
-    auto sel_rows = [&](const std::string& set, const std::string& rel, std::size_t sigma,
-                        const char* policy, const std::vector<SelectedParameters>& v) {
-      for (const auto& p : v) {
-        sel << set << ',' << rel << ',' << sigma << ',' << policy << ',' << p.test_fold << ','
-            << csv_number(p.multiplier) << ',' << p.voting_particles << ','
-            << csv_number(p.inner_avg1) << '\n';
-      }
-    };
-    for (const auto& c : cells) sel_rows(c.set, c.relation, c.sigma, "manual", c.selected);
-    for (const auto& row : threshold_rows)
-      sel_rows(row.set, row.relation, 5, "scott", row.scott_selected);
-    write_text(out / "selection.csv", sel.str());
-    std::ostringstream ch;
-    ch << "set,test_fold,relation,sigma,inner_avg1,top_avg1,top_avg2,tau_at_top,random,"
-          "coverage_at_top\n";
-    for (const auto& [set, tc] : choices) {
-      const TopPoint top = top_point(tc.curve);
-      for (const auto& c : tc.chosen) {
-        ch << set << ',' << c.test_fold << ',' << c.relation << ',' << c.sigma << ','
-           << csv_number(c.inner_avg1) << ',' << csv_number(top.avg1) << ',' << csv_number(top.avg2)
-           << ',' << csv_number(top.tau) << ',' << csv_number(tc.curve.random) << ','
-           << csv_number(top.coverage) << '\n';
-      }
-    }
-    write_text(out / "chosen_on_training.csv", ch.str());
-  }
-
-  // 6. REPORT.md
-  const double total =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  std::ostringstream r;
-  r << "# afford reproduce" << (quick ? " --quick" : "") << "\n\n";
-  r << "Generated " << now_utc() << " by afford " << afford::version_string << " (seed "
-    << config.options.seed << ", " << resolve_threads(config.options.threads) << " threads, "
-    << std::thread::hardware_concurrency() << " hardware threads), total wall time "
-    << fmt(total, 1) << " s.\n\n";
-  r << "Paper: Thomsen, Kraft, Krüger, *Identifying relevant feature-action associations for "
-       "grasping unknown objects*. Every number below is measured on procedural object sets "
-       "and an ODE simulator, not on the paper's KIT/archive3D objects and RobWork, so only "
-       "the trends are comparable.\n\n";
-
-  r << "## Objects and random chance\n\n| set | objects (fold 0 / 1) | candidates | random chance "
-       "(ours) | paper |\n|---|---|---|---|---|\n";
-  for (const auto& set : matrix.sets) {
-    std::size_t f0 = 0, f1 = 0, cand = 0;
-    for (const auto& o : objects[set]) {
-      (o.fold == 0 ? f0 : f1) += 1;
-      cand += o.grasps.size();
-    }
-    r << "| " << set << " | " << objects[set].size() << " (" << f0 << " / " << f1 << ") | " << cand
-      << " | " << fmt(set_random_chance(objects[set])) << " | 0.10–0.50 |\n";
-  }
-
-  r << "\n## Voting (Alg. 3): top points (Figs. 22–24)\n\n"
-       "Top point = the selection threshold τ with the highest Avg-1 (objects without a selected "
-       "candidate count 0); Avg-2 and coverage at that τ. max Avg-2 is the highest Avg-2 over "
-       "all τ (often resting on few objects).\n\n"
-       "| set | relation | σ | top Avg-1 | Avg-2 at top | τ | coverage | max Avg-2 (τ) | random | "
-       "paper best (set) |\n|---|---|---|---|---|---|---|---|---|---|\n";
-  for (const auto& c : cells) {
-    const TopPoint t = top_point(c.curve);
-    r << "| " << c.set << " | " << c.relation << " | " << c.sigma << " | " << fmt(t.avg1) << " | "
-      << fmt(t.avg2) << " | " << fmt(t.tau) << " | " << fmt(t.coverage) << " | " << fmt(t.max_avg2)
-      << " (" << fmt(t.tau_max_avg2) << ") | " << fmt(c.curve.random) << " | "
-      << fmt(PaperNumbers::top(c.set)) << " |\n";
-  }
-
-  r << "\n## Best relation chosen on the training fold\n\n"
-       "The table above reports every cell; its best row per set is picked by looking at the "
-       "test results. Here, for each outer split, the (relation, σ) with the best inner top "
-       "Avg-1 on that split's training fold is chosen, and its predictions of the split's test "
-       "objects make one curve (`curves/<set>_chosen_on_training.csv`): what a user who must "
-       "pick a relation in advance gets.\n\n"
-       "| set | test fold 0: chosen (inner Avg-1) | test fold 1: chosen (inner Avg-1) | top "
-       "Avg-1 | τ | coverage | random | paper best |\n|---|---|---|---|---|---|---|---|\n";
-  for (const auto& [set, tc] : choices) {
-    const TopPoint t = top_point(tc.curve);
-    r << "| " << set;
-    for (const auto& c : tc.chosen) {
-      r << " | " << c.relation << " σ" << c.sigma << " (" << fmt(c.inner_avg1) << ")";
-    }
-    r << " | " << fmt(t.avg1) << " | " << fmt(t.tau) << " | " << fmt(t.coverage) << " | "
-      << fmt(tc.curve.random) << " | " << fmt(PaperNumbers::top(set)) << " |\n";
-  }
-
-  r << "\n## Direct action proposition (Table 1)\n\n"
-       "Proposals from DB particles with P ≥ "
-    << fmt(learn.direct.min_probability) << " and support ≥ the DB's median, at most "
-    << learn.direct.max_proposals
-    << " per object, each simulated. Avg-2 = mean over objects with proposals of their "
-       "success rate (the paper's single measure); Avg-1 counts objects without proposals as 0.\n\n"
-       "| set | relation | σ | Avg-2 | Avg-1 | coverage | proposals | paper (σ=5) |\n"
-       "|---|---|---|---|---|---|---|---|\n";
-  for (const auto& c : cells) {
-    r << "| " << c.set << " | " << c.relation << " | " << c.sigma << " | " << fmt(c.direct_avg2)
-      << " | " << fmt(c.direct_avg1) << " | " << fmt(c.direct_coverage) << " | "
-      << c.direct_proposals << " | "
-      << fmt(c.sigma == 5 ? PaperNumbers::table1(c.set, c.relation) : std::nan("")) << " |\n";
-  }
-
-  if (!sweeps.empty()) {
-    r << "\n## Support-filter sweep, open, σ = 5 (Figs. 27–28)\n\n"
-         "| relation | level | DB particles (both folds) | top Avg-1 | τ | max Avg-2 |\n"
-         "|---|---|---|---|---|---|\n";
-    for (const auto& [rel, sweep] : sweeps) {
-      for (const auto& e : sweep) {
-        const TopPoint t = top_point(e.curve);
-        r << "| " << rel << " | " << fmt(e.level, 1) << " | " << e.db_particles << " | "
-          << fmt(t.avg1) << " | " << fmt(t.tau) << " | " << fmt(t.max_avg2) << " |\n";
-      }
-    }
-  }
-
-  if (!threshold_rows.empty()) {
-    r << "\n## Manual vs Scott thresholds, σ = 5 (Fig. 29)\n\n"
-         "| set | relation | manual top Avg-1 (τ) | Scott top Avg-1 (τ) | manual max Avg-2 | "
-         "Scott max Avg-2 |\n|---|---|---|---|---|---|\n";
-    for (const auto& t : threshold_rows) {
-      r << "| " << t.set << " | " << t.relation << " | " << fmt(t.manual.avg1) << " ("
-        << fmt(t.manual.tau) << ") | " << fmt(t.scott.avg1) << " (" << fmt(t.scott.tau) << ") | "
-        << fmt(t.manual.max_avg2) << " | " << fmt(t.scott.max_avg2) << " |\n";
-    }
-  }
-
-  const auto list = [](const auto& values) {
-    std::ostringstream o;
-    for (std::size_t i = 0; i < values.size(); ++i) {
-      o << (i ? ", " : "");
-      if constexpr (std::is_floating_point_v<std::decay_t<decltype(values[i])>>) {
-        o << fmt(values[i], 1);
-      } else {
-        o << values[i];
-      }
-    }
-    return o.str();
-  };
-  r << "\n## Parameters chosen on the training fold\n\n"
-       "Per outer split, the training objects are split in two (alternating within each "
-       "category); a database learned on each half votes on the other, for every multiplier "
-       "M_m ∈ {"
-    << list(grid.multipliers) << "} (Scott, Fig. 29: M_s ∈ {" << list(scott_grid.multipliers)
-    << "}) and voting particles per candidate ∈ {" << list(grid.voting_particles)
-    << "}; the highest inner top Avg-1 wins (ties: the first value). The test fold is never "
-       "seen. All choices are in `selection.csv`.\n\n"
-       "| set | relation | σ | test fold 0: M, vp (inner Avg-1) | test fold 1: M, vp (inner "
-       "Avg-1) |\n|---|---|---|---|---|\n";
-  for (const auto& c : cells) {
-    r << "| " << c.set << " | " << c.relation << " | " << c.sigma;
-    for (const auto& p : c.selected) {
-      r << " | " << fmt(p.multiplier, 1) << ", " << p.voting_particles << " (" << fmt(p.inner_avg1)
-        << ")";
-    }
-    r << " |\n";
-  }
-
-  r << "\n## Parameters (fixed before the run, the same for every set and fold)\n\n";
-  r << "- objects per set: "
-    << (matrix.objects_per_set == 0 ? std::string("all") : std::to_string(matrix.objects_per_set))
-    << "; candidates: " << config.options.candidate_frames
-    << " σ=3 surflings per object × 2 templates × " << config.options.candidates.rotations
-    << " rotations\n";
-  r << "- particles per training object (Alg. 1): " << learn.particles_per_object
-    << ", locality r_loc = " << learn.locality_radius << " m; order-2 pairs per object ≤ "
-    << config.options.relations.max_pairs << ", d_max = " << config.options.relations.max_distance
-    << " m\n";
-  r << "- thresholds: manual (eq. 14), base 1 cm (x, y, z), 0.35 rad (rotation), 0.2 rad "
-       "(α1, α2), 0.35 rad (α3, α4), 1 cm (d1), multiplier M_m chosen per split (above; the "
-       "support sweep keeps M_m = "
-    << fmt(learn.multiplier, 1)
-    << "); per stage (stage 1 per object, stage 2 on the pooled survivors)\n";
-  r << "- support filter: level " << fmt(learn.support_level, 1)
-    << " (keep everything) except in the sweep\n";
-  r << "- voting: particles per candidate chosen per split (the support sweep keeps "
-    << learn.voting_particles
-    << ") (local relations drawn without replacement), P_k = mean E of "
-       "the DB neighbours\n";
-  r << "- stage-2 thresholds of the fold-1 tests:\n";
-  for (const auto& c : cells) {
-    if (c.sigma == 5) r << "  - " << c.set << " " << c.relation << ": " << c.thresholds << "\n";
-  }
-
-  r << "\n## Wall time\n\n| phase | seconds |\n|---|---|\n";
-  for (const auto& [name, sec] : phases) r << "| " << name << " | " << fmt(sec, 1) << " |\n";
-  r << "| **total** | " << fmt(total, 1) << " |\n\n";
-  r << "Per stage, summed over threads (a stage running on several threads counts each):\n\n"
-       "| stage | seconds | calls |\n|---|---|---|\n";
-  for (const auto& [name, e] : times.entries()) {
-    r << "| " << name << " | " << fmt(e.first, 1) << " | " << e.second << " |\n";
-  }
-  r << "\nCells: ";
-  for (const auto& c : cells)
-    r << c.set << "/" << c.relation << "/σ" << c.sigma << " " << fmt(c.seconds, 1) << " s; ";
-  r << "\n";
-  if (!plot_notes.empty()) {
-    r << "\n## Plots not made\n\n";
-    for (const auto& n : plot_notes) r << "- " << n << "\n";
-  }
-  write_text(out / "REPORT.md", r.str());
-
-  std::printf("reproduce: %zu cells, %.1f s; wrote %s and %s\n", cells.size(), total,
-              (out / "REPORT.md").string().c_str(), (out / "summary.csv").string().c_str());
-  for (const auto& n : plot_notes) std::fprintf(stderr, "reproduce: %s\n", n.c_str());
+  Progress progress("reproduce", args.has("--quiet"));
+  run.progress = &progress;
+  report_progress(run.config, progress);
+  run.prepare_objects();
+  run.run_matrix();
+  run.choose_on_training();
+  run.support_sweep();
+  run.scott_vs_manual();
+  run.write_tables();
+  const double total = run.elapsed();
+  run.write_report(total);
+  std::printf("reproduce: %zu cells, %.1f s; wrote %s and %s\n", run.cells.size(), total,
+              (run.out / "REPORT.md").string().c_str(), (run.out / "summary.csv").string().c_str());
+  for (const auto& n : run.plot_notes) std::fprintf(stderr, "reproduce: %s\n", n.c_str());
   return 0;
 }
 
