@@ -1,22 +1,33 @@
 // SPDX-License-Identifier: MIT
-// quickstart: the smallest tour of the library. Builds a mesh, samples its
-// surface and writes it as PLY.
+// quickstart: the library's whole job through the pipeline facade. Learns an
+// ActionPerceptionDB (relation U2, sigma 5) from six built-in box-like
+// objects, then predicts which candidate grasps on an unseen one will hold
+// and checks the prediction against the simulator.
 #include <cstdio>
 
 #include "afford/afford.hpp"
+#include "ode/describe.hpp"          // the ODE simulator, cacheable by the pipeline
+#include "scene/depth_camera.hpp"    // the four-camera rig of the paper's Fig. 16
 
 int main() {
-  afford::TriangleMesh cube;
-  for (int i = 0; i < 8; ++i) {
-    cube.vertices.emplace_back((i & 1) ? 0.03 : -0.03, (i & 2) ? 0.03 : -0.03,
-                               (i & 4) ? 0.03 : -0.03);
-  }
-  cube.faces = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
-                {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
-  const afford::MeshReport report = afford::validate(cube, "cube");
-  afford::RandomStream rng(42);
-  const afford::PointCloud cloud = afford::sample_surface(cube, 2000, rng);
-  std::printf("cube: area=%.5f m^2 volume=%.6f m^3 closed=%s, %zu surface samples\n", cube.area(),
-              cube.volume(), report.closed() ? "yes" : "no", cloud.size());
-  return 0;
+  afford::Pipeline<afford::scene::DepthCameraRig, afford::ode::OdeGraspSimulator> pipeline(
+      afford::scene::make_fig16_rig(), afford::ode::OdeGraspSimulator{});
+  pipeline.options.candidate_frames = 6;  // small: 6 surflings x 2 templates x 32 rotations
+  afford::LearnOptions learn;
+  learn.particles_per_object = 3000;
+
+  auto objects = afford::builtin_objects(afford::ObjectSet::box, 7, /*seed=*/1);
+  afford::PipelineObject unseen = std::move(objects.back());
+  objects.pop_back();
+  const auto model = afford::learn_database<afford::U2>(pipeline, objects, /*sigma=*/5, learn);
+  std::printf("learned %zu particles from %zu objects\n", model.db.size(), objects.size());
+
+  pipeline.prepare(unseen);  // sense and simulate the unseen object: ground truth to compare
+  const afford::DatabaseVoter<afford::U2> voter(model.db, false);
+  const auto predictions = pipeline.predict<afford::U2>(voter, unseen, 5, learn, 0);
+  const afford::SelectionCurve curve = afford::selection_curve({predictions});
+  const afford::TopPoint top = afford::top_point(curve);
+  std::printf("%s: random chance %.2f, success of the grasps predicted best %.2f (tau %.2f)\n",
+              unseen.name.c_str(), curve.random, top.avg1, top.tau);
+  return top.avg1 >= curve.random ? 0 : 1;
 }

@@ -84,6 +84,10 @@ struct CellOptions {
   /// on that split's training objects only (select_parameters()); trivial =
   /// use the LearnConfig as given.
   SelectionGrid grid;
+  /// Run the inner cross-validation even when the grid has nothing to
+  /// choose, so that the cell carries an inner score on each training fold
+  /// (choose_cells_on_training() needs one to choose among several cells).
+  bool inner_score = false;
 };
 
 namespace detail {
@@ -256,7 +260,7 @@ CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set
     }
     if (train.empty()) continue;
     LearnConfig chosen = learn;
-    if (!options.grid.trivial()) {
+    if (!options.grid.trivial() || options.inner_score) {
       SelectedParameters sel =
           select_parameters<R>(train, train_particles, sigma, config, learn, options.grid);
       sel.test_fold = split.test_fold;
@@ -347,9 +351,11 @@ struct TrainingChoice {
 /// and builds one curve from the chosen cells' predictions of that split's
 /// test objects. Unlike taking the best test curve, this is an honest
 /// estimate of what a user who must pick a relation in advance would get.
-/// Cells without a selection (trivial grid) are ignored.
+/// Cells without a selection (trivial grid) are ignored, except a single
+/// cell, which is the only choice there is (its inner_avg1 is NaN).
 /// @param fold_of object name → fold, for the objects of the set
-/// @throws afford::invalid_argument when an outer split has no candidate cell.
+/// @throws afford::invalid_argument when several cells exist and none carries
+///         an inner selection (nothing to choose with).
 inline TrainingChoice choose_cells_on_training(const std::vector<const CellResult*>& cells,
                                                const std::map<std::string, int>& fold_of) {
   TrainingChoice out;
@@ -364,6 +370,11 @@ inline TrainingChoice choose_cells_on_training(const std::vector<const CellResul
           best_score = sel.inner_avg1;
         }
       }
+    }
+    if (best == nullptr && cells.size() == 1) {
+      // One fixed cell (no grid, one relation and σ): nothing to choose.
+      best = cells.front();
+      best_score = std::numeric_limits<double>::quiet_NaN();
     }
     if (best == nullptr) continue;
     out.chosen.push_back({fold, best->relation, best->sigma, best_score});

@@ -48,8 +48,7 @@ using LearnConfig = LearnOptions;
 /// no cache); cache notes (an ignored entry, an unwritable one) go to stderr.
 inline CliPipeline make_pipeline(const PipelineOptions& options = {},
                                  const std::filesystem::path& cache_dir = {}) {
-  CliPipeline p{
-      scene::make_fig16_rig(), ode::OdeGraspSimulator{}, DirectoryCache{}, options, nullptr, {}};
+  CliPipeline p(scene::make_fig16_rig(), ode::OdeGraspSimulator{}, DirectoryCache{}, options);
   p.cache.directory = cache_dir;
   p.cache.note = [](const std::string& line) {
     std::fprintf(stderr, "afford: %s\n", line.c_str());

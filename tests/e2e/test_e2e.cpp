@@ -285,8 +285,18 @@ TEST_CASE("e2e: the best relation is chosen per split from its training fold", "
   CHECK(top.avg1 == Approx(1.0 / 3.0));
   CHECK_THROWS_AS(afford::cli::choose_cells_on_training({&u1}, {{"a", 0}}),
                   afford::invalid_argument);
+  // A single fixed cell (no grid searched) is the only choice there is ...
+  CellResult fixed = u1;
+  fixed.selected.clear();
+  const auto only = afford::cli::choose_cells_on_training({&fixed}, folds);
+  REQUIRE(only.chosen.size() == 2);
+  CHECK(only.chosen[0].relation == "U1");
+  CHECK(std::isnan(only.chosen[0].inner_avg1));
+  CHECK(only.curve.objects == 3);
+  // ... but among several cells without inner scores nothing can be chosen.
   CellResult none;
-  CHECK_THROWS_AS(afford::cli::choose_cells_on_training({&none}, folds), afford::invalid_argument);
+  CHECK_THROWS_AS(afford::cli::choose_cells_on_training({&none, &fixed}, folds),
+                  afford::invalid_argument);
 }
 
 TEST_CASE("e2e: list flags parse every field and name the bad one", "[e2e][cli]") {

@@ -262,8 +262,8 @@ inline bool read_verdicts(std::string_view bytes, std::span<Grasp> grasps,
 ///
 /// Example:
 /// @code
-///   afford::Pipeline<afford::scene::DepthCameraRig, afford::ode::OdeGraspSimulator> p{
-///       afford::scene::make_fig16_rig(), afford::ode::OdeGraspSimulator{}};
+///   afford::Pipeline<afford::scene::DepthCameraRig, afford::ode::OdeGraspSimulator> p(
+///       afford::scene::make_fig16_rig(), afford::ode::OdeGraspSimulator{});
 ///   auto objects = afford::builtin_objects(afford::ObjectSet::box, 4, 1);
 ///   p.prepare(objects);                                  // sense, features, simulate
 ///   std::vector<afford::PipelineObject*> training;
@@ -280,6 +280,15 @@ struct Pipeline {
   /// Called after each object of prepare(objects) (from worker threads, one
   /// call at a time); empty = no progress reports.
   std::function<void(const PipelineProgress&)> progress;
+
+  Pipeline() = default;
+  /// A pipeline of these stages (every other member keeps its default).
+  explicit Pipeline(Sensor sensor_, Simulator simulator_, Cache cache_ = Cache{},
+                    PipelineOptions options_ = {})
+      : sensor(std::move(sensor_)),
+        simulator(std::move(simulator_)),
+        cache(std::move(cache_)),
+        options(std::move(options_)) {}
 
   // ----------------------------------------------------------- perception --
 
