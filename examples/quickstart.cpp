@@ -6,8 +6,8 @@
 #include <cstdio>
 
 #include "afford/afford.hpp"
-#include "ode/describe.hpp"          // the ODE simulator, cacheable by the pipeline
-#include "scene/depth_camera.hpp"    // the four-camera rig of the paper's Fig. 16
+#include "ode/describe.hpp"        // the ODE simulator, cacheable by the pipeline
+#include "scene/depth_camera.hpp"  // the four-camera rig of the paper's Fig. 16
 
 int main() {
   afford::Pipeline<afford::scene::DepthCameraRig, afford::ode::OdeGraspSimulator> pipeline(

@@ -33,5 +33,5 @@ afford_add_test(test_learning SOURCES learning/test_learning.cpp learning/test_l
 # End-to-end pipeline test (needs the ODE simulator from examples/).
 find_package(ODE REQUIRED)
 find_package(CCD REQUIRED)
-afford_add_test(test_e2e SOURCES e2e/test_e2e.cpp LIBS ODE::ODE CCD::CCD)
+afford_add_test(test_e2e SOURCES e2e/test_e2e.cpp LIBS ODE::ODE CCD::CCD assimp::assimp)
 target_include_directories(test_e2e PRIVATE ${PROJECT_SOURCE_DIR}/examples ${PROJECT_SOURCE_DIR}/examples/cli)

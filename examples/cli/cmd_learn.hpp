@@ -74,12 +74,11 @@ example:
 /// `afford learn` (see the help text).
 inline int cmd_learn(const std::vector<std::string>& words) {
   using namespace detail_learn;
-  Args args(
-      "learn",
-      {"--set", "--objects", "--relation", "--sigma", "--db", "--dump-particles", "--threshold",
-       "--support-level", "--particles", "--candidate-frames", "--cache", "--seed", "--threads",
-       "--meshes", "--scale", "--voting-particles"},
-      {"--no-cache", "--quiet"});
+  Args args("learn",
+            {"--set", "--objects", "--relation", "--sigma", "--db", "--dump-particles",
+             "--threshold", "--support-level", "--particles", "--candidate-frames", "--cache",
+             "--seed", "--threads", "--meshes", "--scale", "--voting-particles"},
+            {"--no-cache", "--quiet"});
   args.parse(words);
   if (args.help()) {
     std::fputs(help_text, stdout);
@@ -88,8 +87,10 @@ inline int cmd_learn(const std::vector<std::string>& words) {
   if (args.has("--set") == args.has("--meshes")) {
     throw usage_error("learn: give exactly one of --set and --meshes");
   }
-  if (args.has("--objects") && !args.has("--set")) throw usage_error("learn: --objects needs --set");
-  if (args.has("--scale") && !args.has("--meshes")) throw usage_error("learn: --scale needs --meshes");
+  if (args.has("--objects") && !args.has("--set"))
+    throw usage_error("learn: --objects needs --set");
+  if (args.has("--scale") && !args.has("--meshes"))
+    throw usage_error("learn: --scale needs --meshes");
   const std::string set_name =
       args.has("--set") ? args.get("--set") : folder_set_name(args.get("--meshes"));
   const std::string relation = args.required("--relation");
@@ -137,8 +138,8 @@ inline int cmd_learn(const std::vector<std::string>& words) {
                    std::make_move_iterator(o.end()));
   }
   if (args.has("--meshes")) {
-    objects = folder_objects(args.get("--meshes"), args.get_double("--scale", 1.0, 1e-9, 1e9),
-                             set_name);
+    objects =
+        folder_objects(args.get("--meshes"), args.get_double("--scale", 1.0, 1e-9, 1e9), set_name);
   }
   Progress progress("learn", args.has("--quiet"));
   report_progress(config, progress);

@@ -241,7 +241,7 @@ struct Reproduction {
                              set + " " + rel + " sigma " + std::to_string(sigma));
             CellOptions co;
             co.grid = grid;
-          co.inner_score = Matrix::relations(set).size() * matrix.sigmas.size() > 1;
+            co.inner_score = Matrix::relations(set).size() * matrix.sigmas.size() > 1;
             co.keep_database = set == "open" && sigma == 5;
             CellResult c = run_cell_named(rel, objects[set], set, sigma, config, learn, co);
             const fs::path csv =

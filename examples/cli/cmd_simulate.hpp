@@ -152,18 +152,18 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
     if (word == "--cache-dir") word = "--cache";  // the older spelling of the same flag
     if (word.rfind("--cache-dir=", 0) == 0) word = "--cache=" + word.substr(12);
   }
-  Args args("simulate",
-            {"--set", "--objects", "--mesh", "--meshes", "--scale", "--out",
-             "--candidates-per-object", "--candidate-frames", "--seed", "--threads", "--cache",
-             "--top-depth", "--side-pinch-depth"},
-            {"--no-cache", "--quiet"});
+  Args args(
+      "simulate",
+      {"--set", "--objects", "--mesh", "--meshes", "--scale", "--out", "--candidates-per-object",
+       "--candidate-frames", "--seed", "--threads", "--cache", "--top-depth", "--side-pinch-depth"},
+      {"--no-cache", "--quiet"});
   args.parse(w);
   if (args.help()) {
     std::cout << ds::help_text;
     return 0;
   }
-  const int sources = (args.has("--set") ? 1 : 0) + (args.has("--mesh") ? 1 : 0) +
-                      (args.has("--meshes") ? 1 : 0);
+  const int sources =
+      (args.has("--set") ? 1 : 0) + (args.has("--mesh") ? 1 : 0) + (args.has("--meshes") ? 1 : 0);
   if (sources != 1) throw usage_error("simulate: give exactly one of --set, --mesh and --meshes");
   if (args.has("--objects") && !args.has("--set")) {
     throw usage_error("simulate: --objects needs --set");

@@ -40,15 +40,17 @@ inline std::filesystem::path default_cache_dir() {
 /// is reported on stderr and the run goes on without a cache.
 inline std::filesystem::path cache_dir_flag(const Args& args) {
   if (args.has("--no-cache")) {
-    if (args.has("--cache")) throw usage_error(args.command() + ": --cache and --no-cache conflict");
+    if (args.has("--cache"))
+      throw usage_error(args.command() + ": --cache and --no-cache conflict");
     return {};
   }
-  std::filesystem::path dir = args.has("--cache") ? std::filesystem::path(args.get("--cache"))
-                                                  : default_cache_dir();
+  std::filesystem::path dir =
+      args.has("--cache") ? std::filesystem::path(args.get("--cache")) : default_cache_dir();
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec || !std::filesystem::is_directory(dir, ec)) {
-    std::fprintf(stderr, "afford %s: cache directory %s is not usable (%s); running without cache\n",
+    std::fprintf(stderr,
+                 "afford %s: cache directory %s is not usable (%s); running without cache\n",
                  args.command().c_str(), dir.string().c_str(),
                  ec ? ec.message().c_str() : "not a directory");
     return {};

@@ -2,16 +2,25 @@
 // End-to-end: a tiny configuration of the whole pipeline — sense, features,
 // candidates, ODE simulation, particles, two-stage learning, DB save/load,
 // voting, curves — with checks of real properties of the result.
+#include <unistd.h>
+
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "afford/evaluation/curves.hpp"
+#include "afford/geometry/io.hpp"
+#include "afford/geometry/shapes.hpp"
 #include "args.hpp"
+#include "cmd_evaluate.hpp"
+#include "cmd_learn.hpp"
 #include "db_options.hpp"
 #include "experiment.hpp"
 #include "pipeline.hpp"
@@ -333,4 +342,102 @@ TEST_CASE("e2e: list flags parse every field and name the bad one", "[e2e][cli]"
         "reproduce: --list: field '0' is not an integer in [1, 1000]");
   CHECK(message({"--list", "16,4.5"}, true) ==
         "reproduce: --list: field '4.5' is not an integer in [1, 1000]");
+}
+
+namespace {
+
+/// Runs @p fn with stderr sent to a file; returns what it printed there.
+template <class Fn>
+std::string captured_stderr(Fn&& fn) {
+  const auto path = std::filesystem::temp_directory_path() / "afford_e2e_stderr.txt";
+  std::fflush(stderr);
+  const int saved = ::dup(STDERR_FILENO);
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  REQUIRE(f != nullptr);
+  ::dup2(::fileno(f), STDERR_FILENO);
+  fn();
+  std::fflush(stderr);
+  ::dup2(saved, STDERR_FILENO);
+  ::close(saved);
+  std::fclose(f);
+  std::ifstream in(path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+}  // namespace
+
+TEST_CASE("e2e: learn --meshes and evaluate on folders of the user's own meshes (mm)",
+          "[e2e][cli]") {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / "afford_e2e_folders";
+  fs::remove_all(root);
+  fs::create_directories(root / "train");
+  fs::create_directories(root / "test");
+  // Meshes in millimetres, as scanners write them: a carton, a flat box, a can.
+  auto mm = [](afford::TriangleMesh m) {
+    for (auto& v : m.vertices) v *= 1000.0;
+    return m;
+  };
+  afford::write_obj(root / "train" / "carton.obj", mm(afford::shapes::box({0.06, 0.09, 0.14})));
+  afford::write_obj(root / "train" / "flat.obj", mm(afford::shapes::box({0.10, 0.07, 0.03})));
+  afford::write_obj(root / "test" / "can.obj", mm(afford::shapes::cylinder(0.033, 0.12)));
+  const std::string db = (root / "u2.afdb").string();
+  const std::vector<std::string> learn{"--meshes",
+                                       (root / "train").string(),
+                                       "--scale",
+                                       "0.001",
+                                       "--relation",
+                                       "U2",
+                                       "--sigma",
+                                       "5",
+                                       "--db",
+                                       db,
+                                       "--candidate-frames",
+                                       "3",
+                                       "--particles",
+                                       "1500",
+                                       "--no-cache",
+                                       "--threads",
+                                       "2"};
+  std::vector<std::string> quiet = learn;
+  quiet.push_back("--quiet");
+  const std::string silent = captured_stderr([&] { CHECK(afford::cli::cmd_learn(quiet) == 0); });
+  CHECK(silent.empty());
+  const auto loaded = afford::ActionPerceptionDB<afford::U2, afford::Grasp>::load(db);
+  CHECK(loaded.size() > 100);
+  // Not a terminal: plain progress lines, one per finished task at least.
+  const std::string loud = captured_stderr([&] { CHECK(afford::cli::cmd_learn(learn) == 0); });
+  CHECK(loud.find("learn: prepare 2/2") != std::string::npos);
+  CHECK(afford::ActionPerceptionDB<afford::U2, afford::Grasp>::load(db).size() == loaded.size());
+
+  const std::vector<std::string> evaluate{"--db",
+                                          db,
+                                          "--meshes",
+                                          (root / "test").string(),
+                                          "--scale",
+                                          "0.001",
+                                          "--out",
+                                          (root / "eval").string(),
+                                          "--candidate-frames",
+                                          "3",
+                                          "--no-cache",
+                                          "--threads",
+                                          "2"};
+  const std::string eval_log =
+      captured_stderr([&] { CHECK(afford::cli::cmd_evaluate(evaluate) == 0); });
+  CHECK(eval_log.find("evaluate: vote 1/1 (can)") != std::string::npos);
+  std::ifstream summary(root / "eval" / "summary.csv");
+  std::string header, row;
+  std::getline(summary, header);
+  std::getline(summary, row);
+  CHECK(header.rfind("set,relation,sigma,method,top_avg1", 0) == 0);
+  CHECK(row.rfind("test,U2,5,voting,", 0) == 0);
+  // A folder without meshes is refused by name.
+  fs::create_directories(root / "empty");
+  std::vector<std::string> bad = learn;
+  bad[1] = (root / "empty").string();
+  CHECK_THROWS_WITH(afford::cli::cmd_learn(bad), Catch::Contains("no .obj, .stl, .ply or .off"));
+  fs::remove_all(root);
 }

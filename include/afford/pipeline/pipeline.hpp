@@ -399,7 +399,8 @@ struct Pipeline {
     ScopedStage stage(times, "simulate");
     if (!grasps.empty()) {
       const auto prepared = simulator.prepare(mesh);
-      const auto results = evaluate_in_place(simulator, prepared, std::span<Grasp>(grasps), threads);
+      const auto results =
+          evaluate_in_place(simulator, prepared, std::span<Grasp>(grasps), threads);
       why.reserve(results.size());
       for (const auto& r : results) why.push_back(r.reason);
     }
