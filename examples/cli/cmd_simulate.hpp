@@ -13,6 +13,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
+#include <span>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -23,6 +25,7 @@
 #include "afford/core/pose.hpp"
 #include "afford/geometry/object_sets.hpp"
 #include "args.hpp"
+#include "ode/pose_noise.hpp"
 #include "pipeline.hpp"
 #include "pipeline_flags.hpp"
 #include "progress.hpp"
@@ -37,6 +40,7 @@ inline constexpr const char* help_text =
                        [--scale S] --out GRASPS.csv [--candidate-frames F]
                        [--candidates-per-object N] [--seed S] [--threads T]
                        [--cache DIR] [--no-cache] [--quiet]
+                       [--pose-noise T,R [--trials K]]
 
 Makes the candidate grasps of `afford learn` on every object (paper §5.4):
 the object is sensed by the four depth cameras, and on F of its sigma=3
@@ -58,7 +62,14 @@ gripper geometry and every simulator parameter. Prints
   grasps=<n> seconds=<s> grasps_per_second=<r> success_rate=<p>
   success_rate_SidePinch=<p> success_rate_Top=<p>
 (success rates = mean E over candidates with a verdict; seconds include
-sensing and features).
+sensing and features; one line). With --pose-noise, every candidate is
+also simulated at K poses perturbed in the gripper frame by Gaussian noise
+(T metres per axis, R radians per axis of the rotation vector, seeded by
+--seed, the same for any --threads); GRASPS.csv gains the column robust_e
+(mean success over the perturbed poses) and the line gains
+  robust_success_rate=<p> flip_rate=<f> flip_rate_noncolliding=<f>
+(flip_rate: share of perturbed verdicts whose E differs from the
+unperturbed one; _noncolliding: over candidates not rejected as collision).
 
 flags:
   --set NAME                  box, round or open (or --mesh, --meshes)
@@ -78,6 +89,8 @@ flags:
                               ~/.cache/afford; --cache-dir DIR is the same flag)
   --no-cache                  neither read nor write the cache
   --quiet                     no progress lines on stderr
+  --pose-noise T,R            robust E under pose noise (see above; e.g. 1e-6,1e-3)
+  --trials K                  perturbed poses per candidate (default 8; needs --pose-noise)
   --help                      this text
 
 example:
@@ -94,14 +107,18 @@ struct Tally {
 };
 
 /// One CSV row: the grasp in the mesh's own frame (@p back undoes the centring).
+/// @p robust_e (if not null) is appended as the robust_e column.
 inline void write_row(std::ostream& csv, const std::string& object, const Grasp& g,
-                      const Eigen::Isometry3d& back, const std::string& reason) {
+                      const Eigen::Isometry3d& back, const std::string& reason,
+                      const double* robust_e = nullptr) {
   const PoseXyzq p = to_xyzq(back * g.T_world_gripper);
   // "+ 0.0" turns a negative zero into "0".
   csv << object << ',' << name(g.gripper) << ',' << p.position.x() + 0.0 << ','
       << p.position.y() + 0.0 << ',' << p.position.z() + 0.0 << ',' << p.rotation.w() + 0.0 << ','
       << p.rotation.x() + 0.0 << ',' << p.rotation.y() + 0.0 << ',' << p.rotation.z() + 0.0 << ','
-      << name(g.outcome) << ',' << reason << '\n';
+      << name(g.outcome) << ',' << reason;
+  if (robust_e != nullptr) csv << ',' << *robust_e;
+  csv << '\n';
 }
 
 /// The objects named by --set/--objects, --mesh or --meshes, with the
@@ -155,15 +172,15 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
   Args args("simulate",
             {"--set", "--objects", "--mesh", "--meshes", "--scale", "--out",
              "--candidates-per-object", "--candidate-frames", "--seed", "--threads", "--cache",
-             "--top-depth", "--side-pinch-depth"},
+             "--top-depth", "--side-pinch-depth", "--pose-noise", "--trials"},
             {"--no-cache", "--quiet"});
   args.parse(w);
   if (args.help()) {
     std::cout << ds::help_text;
     return 0;
   }
-  const int sources = (args.has("--set") ? 1 : 0) + (args.has("--mesh") ? 1 : 0) +
-                      (args.has("--meshes") ? 1 : 0);
+  const int sources =
+      (args.has("--set") ? 1 : 0) + (args.has("--mesh") ? 1 : 0) + (args.has("--meshes") ? 1 : 0);
   if (sources != 1) throw usage_error("simulate: give exactly one of --set, --mesh and --meshes");
   if (args.has("--objects") && !args.has("--set")) {
     throw usage_error("simulate: --objects needs --set");
@@ -190,14 +207,25 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
   cp.top_depth = args.get_double("--top-depth", cp.top_depth, -0.2, 0.2);
   cp.side_pinch_depth = args.get_double("--side-pinch-depth", cp.side_pinch_depth, -0.2, 0.2);
   config.cache.directory = cache_dir_flag(args);
+  std::optional<ode::PoseNoise> noise;
+  if (args.has("--pose-noise")) {
+    const auto tr = args.get_double_list("--pose-noise", {}, 0.0, 10.0);
+    if (tr.size() != 2) throw usage_error("simulate: --pose-noise: expected T,R (two numbers)");
+    noise = ode::PoseNoise{tr[0], tr[1],
+                           static_cast<std::size_t>(args.get_int("--trials", 8, 1, 10000))};
+  } else if (args.has("--trials")) {
+    throw usage_error("simulate: --trials needs --pose-noise");
+  }
   std::vector<Eigen::Vector3d> shifts;
   std::vector<PipelineObject> objects = ds::simulate_objects(args, config.options.seed, shifts);
 
   Progress progress("simulate", args.has("--quiet"));
   std::ostringstream csv;
   csv.precision(9);
-  csv << "object,template,x,y,z,qw,qx,qy,qz,outcome,reason\n";
+  csv << "object,template,x,y,z,qw,qx,qy,qz,outcome,reason" << (noise ? ",robust_e" : "") << '\n';
   std::size_t total = 0;
+  double robust_sum = 0.0;
+  ode::RobustResult flips;
   ds::Tally all;
   std::array<ds::Tally, 2> per_template{};
   for (std::size_t oi = 0; oi < objects.size(); ++oi) {
@@ -207,12 +235,26 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
     if (cap > 0 && grasps.size() > cap) grasps.resize(cap);
     std::vector<std::string> reasons;
     config.simulate(object.mesh, grasps, threads, &reasons);
+    std::vector<double> robust_e;
+    if (noise && !grasps.empty()) {
+      std::vector<GraspOutcome> base(grasps.size());
+      for (std::size_t i = 0; i < grasps.size(); ++i) base[i] = grasps[i].outcome;
+      const ode::RobustResult rr = ode::evaluate_robust(
+          config.simulator, config.simulator.prepare(object.mesh), std::span<const Grasp>(grasps),
+          std::span<const GraspOutcome>(base), *noise, config.options.seed, oi, threads);
+      robust_e = rr.robust_e;
+      flips.compared += rr.compared;
+      flips.flips += rr.flips;
+      flips.compared_noncolliding += rr.compared_noncolliding;
+      flips.flips_noncolliding += rr.flips_noncolliding;
+    }
     Eigen::Isometry3d back = Eigen::Isometry3d::Identity();
     back.translation() = -shifts[oi];
     for (std::size_t i = 0; i < grasps.size(); ++i) {
-      ds::write_row(csv, object.name, grasps[i], back, reasons[i]);
+      ds::write_row(csv, object.name, grasps[i], back, reasons[i], noise ? &robust_e[i] : nullptr);
       ++total;
       if (!usable_for_training(grasps[i].outcome)) continue;
+      if (noise) robust_sum += robust_e[i];
       const bool success = grasps[i].outcome == GraspOutcome::success;
       for (ds::Tally* t : {&all, &per_template[static_cast<std::size_t>(grasps[i].gripper)]}) {
         ++t->usable;
@@ -231,16 +273,32 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
       << ode::describe(config.simulator.params()) << "candidate_rotations=" << cp.rotations
       << "\ncandidate_sigma=" << config.options.candidate_sigma
       << "\ncandidate_frames=" << config.options.candidate_frames
-      << "\nSidePinch.depth=" << cp.side_pinch_depth << "\nTop.depth=" << cp.top_depth
-      << "\nseed=" << config.options.seed << "\n";
+      << "\nSidePinch.depth=" << cp.side_pinch_depth << "\nSidePinch.inset=" << cp.side_pinch_inset
+      << "\nTop.depth=" << cp.top_depth << "\nseed=" << config.options.seed << "\n"
+      << ode::describe_in_words(config.simulator.params());
+    if (noise) {
+      o << "pose_noise_translation=" << noise->translation
+        << "\npose_noise_rotation=" << noise->rotation << "\npose_noise_trials=" << noise->trials
+        << "\n";
+    }
   });
   const double seconds = progress.elapsed();
   std::printf(
       "grasps=%zu seconds=%.3f grasps_per_second=%.1f success_rate=%.4f "
-      "success_rate_SidePinch=%.4f success_rate_Top=%.4f\n",
+      "success_rate_SidePinch=%.4f success_rate_Top=%.4f",
       total, seconds, seconds > 0.0 ? static_cast<double>(total) / seconds : 0.0, all.rate(),
       per_template[static_cast<std::size_t>(GripperTemplate::side_pinch)].rate(),
       per_template[static_cast<std::size_t>(GripperTemplate::top)].rate());
+  if (noise) {
+    const auto rate = [](std::size_t k, std::size_t n) {
+      return n > 0 ? static_cast<double>(k) / static_cast<double>(n) : 0.0;
+    };
+    std::printf(" robust_success_rate=%.4f flip_rate=%.4f flip_rate_noncolliding=%.4f",
+                all.usable > 0 ? robust_sum / static_cast<double>(all.usable) : 0.0,
+                rate(flips.flips, flips.compared),
+                rate(flips.flips_noncolliding, flips.compared_noncolliding));
+  }
+  std::printf("\n");
   return 0;
 }
 

@@ -18,13 +18,21 @@
 ///     `missed`; the time limit with a finger not touching gives `missed`,
 ///     with both touching but the object still moving `timeout`.
 ///  3. Hold test: the hand stays fixed (free-floating world, no gravity,
-///     paper §5.2); a force of pull_factor·m·g pulls the object's centre of
-///     mass along +z, −z, +x, −x, +y, −y of the gripper, each for
-///     pull_duration, while the fingers keep squeezing. The object's pose in
-///     the hand is compared to its pose after closing at every step: beyond
+///     paper §5.2); a load of pull_factor·m·g (m = density · volume) acts at
+///     the object's centre of mass, so an off-centre grasp feels its torque,
+///     along +z, −z, +x, −x, +y, −y of the gripper in turn: ramped up over
+///     pull_ramp, held for pull_duration, cross-faded linearly to the next
+///     direction over pull_ramp, ramped down after the last — the load never
+///     jumps — while the fingers keep squeezing. The object's pose in the
+///     hand is compared to its pose after closing at every step: beyond
 ///     slip_distance_tolerance or slip_angle_tolerance → `slipped` (early
 ///     exit); a finger without contact for lost_contact_steps steps →
-///     `dropped`. Otherwise `success`.
+///     `dropped`. Otherwise `success`. Rest exit (rest_exit): a direction's
+///     hold ends once the object has been at rest in the hand for
+///     rest_steps steps under the full load.
+/// Contacts obey Coulomb's law within an inscribed pyramid (see
+/// SimulatorParams::friction); at a finger's (or the palm's) edges the
+/// contact normal is the object's surface normal (edge_margin).
 /// NaN or a speed above max_speed at any step gives `simulation_failure`.
 ///
 /// Determinism: each evaluate() builds fresh bodies and joints in the
@@ -50,6 +58,7 @@
 #include <memory>
 #include <mutex>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -85,11 +94,18 @@ struct SimulatorParams {
   GripperSet grippers{};
   double density = 500.0;          ///< kg/m³ of the object (mass = density · volume)
   double shell_thickness = 0.003;  ///< m; an open (non-closed) mesh weighs density · area · this
-  double friction = 0.8;           ///< Coulomb μ between fingers/palm and object (pyramid approx.)
-  double closing_speed = 0.4;      ///< m/s of each finger while closing
+  /// Coulomb μ between fingers/palm and object. Each contact's friction is
+  /// limited by a square pyramid *inscribed* in the cone |f_t| ≤ μ·f_n (half
+  /// side μ/√2 per axis, limits from the same step's normal force,
+  /// dContactApprox1); during the hold test the pyramid is turned so that
+  /// its diagonal (where it reaches μ) lies along the tangential part of the
+  /// load direction, elsewhere it holds at least μ/√2.
+  double friction = 0.8;
+  double closing_speed = 0.4;            ///< m/s of each finger while closing
   double gravity_reference = 9.81;       ///< m/s², only to scale the pull force (no gravity acts)
-  double pull_factor = 1.5;              ///< pull force = pull_factor · m · g
-  double pull_duration = 0.035;          ///< s per pull direction (6 directions)
+  double pull_factor = 1.5;              ///< safety factor: load = pull_factor · m · g
+  double pull_ramp = 0.05;               ///< s, linear ramp of the load from 0 up (and back down)
+  double pull_duration = 0.2;            ///< s the full load is held, per direction (6 directions)
   double time_step = 0.005;              ///< s, one dynamics step
   Solver solver = Solver::step;          ///< see Solver (deterministic in parallel: step)
   int solver_iterations = 12;            ///< QuickStep SOR iterations (Solver::quick_step only)
@@ -114,7 +130,31 @@ struct SimulatorParams {
   double slip_angle_tolerance = 20.0 * std::numbers::pi / 180.0;  ///< rad, rotation allowed
   int lost_contact_steps = 3;          ///< consecutive steps without contact that count as dropped
   double precheck_tolerance = 0.0005;  ///< m, start penetration tolerated as touching
-  double max_speed = 20.0;             ///< m/s (or rad/s); faster means the simulation exploded
+  /// m: a contact point within this distance of two or more faces of a
+  /// finger (or palm) box lies on the box's edge; there the contact normal
+  /// is the object's surface normal (its triangle's), not the box's.
+  double edge_margin = 0.001;
+  /// Whether edge contacts take the object's normal (see edge_margin);
+  /// false gives ODE's box–trimesh normal (kept for the tests that show the
+  /// difference).
+  bool object_normals_at_edges = true;
+  /// Rest exit of the hold test: once the object has been at rest in the
+  /// hand under the full load for rest_steps steps (moved less than
+  /// rest_distance and turned less than rest_angle over them), the rest of
+  /// that direction's hold is skipped (a decided grasp; docs/simulator.md
+  /// measures the agreement with the full hold). false: always the full hold.
+  bool rest_exit = true;
+  int rest_steps = 8;           ///< the rest window, in steps (< 64)
+  double rest_distance = 1e-4;  ///< m over the window
+  double rest_angle = 1e-3;     ///< rad over the window
+  /// Start the fingers where their free travel ends: the largest inward
+  /// travel over which neither finger's swept box touches the object
+  /// (bisection to sweep_resolution), less approach_margin. false: start
+  /// from the open pose.
+  bool skip_free_travel = true;
+  double approach_margin = 0.001;    ///< m, gap left before the first contact
+  double sweep_resolution = 0.0002;  ///< m, bisection tolerance of the free travel
+  double max_speed = 20.0;           ///< m/s (or rad/s); faster means the simulation exploded
   /// Force limit of finger 0's mirror drive, as a multiple of max_finger_force
   /// (finger 0 follows finger 1 symmetrically; see the closing step).
   double mirror_force_factor = 3.0;
@@ -136,6 +176,15 @@ struct SimulatorParams {
     pos(gravity_reference, "gravity_reference");
     pos(pull_factor, "pull_factor");
     pos(pull_duration, "pull_duration");
+    pos(pull_ramp, "pull_ramp");
+    pos(edge_margin, "edge_margin");
+    pos(rest_distance, "rest_distance");
+    pos(rest_angle, "rest_angle");
+    pos(approach_margin, "approach_margin");
+    pos(sweep_resolution, "sweep_resolution");
+    if (rest_steps < 1 || rest_steps >= 64) {
+      throw invalid_argument("SimulatorParams: field 'rest_steps' must be in [1, 63]");
+    }
     pos(time_step, "time_step");
     pos(erp, "erp");
     pos(cfm, "cfm");
@@ -170,7 +219,7 @@ struct SimulatorParams {
 
 /// Version of the simulator's verdicts: bumped whenever a code change can
 /// change an outcome, so caches keyed by it (with describe()) stay valid.
-inline constexpr std::string_view simulator_version = "ode-grasp-sim-3";
+inline constexpr std::string_view simulator_version = "ode-grasp-sim-4";
 
 /// Every parameter as "key=value" lines (17 significant digits), in a fixed
 /// order, prefixed by simulator_version: the text to hash for cache keys
@@ -202,6 +251,7 @@ inline std::string describe(const SimulatorParams& p) {
   put("closing_speed", p.closing_speed);
   put("gravity_reference", p.gravity_reference);
   put("pull_factor", p.pull_factor);
+  put("pull_ramp", p.pull_ramp);
   put("pull_duration", p.pull_duration);
   put("time_step", p.time_step);
   put("solver", p.solver == Solver::step ? 0.0 : 1.0);
@@ -224,6 +274,47 @@ inline std::string describe(const SimulatorParams& p) {
   put("max_speed", p.max_speed);
   put("mirror_force_factor", p.mirror_force_factor);
   put("mirror_gain", p.mirror_gain);
+  put("edge_margin", p.edge_margin);
+  put("object_normals_at_edges", p.object_normals_at_edges ? 1.0 : 0.0);
+  put("friction_pyramid_inscribed", 1.0);
+  put("rest_exit", p.rest_exit ? 1.0 : 0.0);
+  put("rest_steps", p.rest_steps);
+  put("rest_distance", p.rest_distance);
+  put("rest_angle", p.rest_angle);
+  put("skip_free_travel", p.skip_free_travel ? 1.0 : 0.0);
+  put("approach_margin", p.approach_margin);
+  put("sweep_resolution", p.sweep_resolution);
+  return out;
+}
+
+/// The hold test and contact model of @p p in words, one "# ..." comment
+/// line each (for GRASPS.csv.meta.txt; docs/simulator.md says the same).
+inline std::string describe_in_words(const SimulatorParams& p) {
+  char buf[1024];
+  std::string out;
+  std::snprintf(buf, sizeof buf,
+                "# mass: density %g kg/m^3 x the mesh volume (closed mesh: solid; open or "
+                "non-manifold mesh: a shell of %g m x its area)\n",
+                p.density, p.shell_thickness);
+  out += buf;
+  std::snprintf(buf, sizeof buf,
+                "# hold test: load %g x m x %g m/s^2 at the centre of mass along +z,-z,+x,-x,+y,-y "
+                "of the hand, each ramped up over %g s, held %g s, ramped down over %g s; no "
+                "gravity\n",
+                p.pull_factor, p.gravity_reference, p.pull_ramp, p.pull_duration, p.pull_ramp);
+  out += buf;
+  std::snprintf(buf, sizeof buf,
+                "# success iff the object moves at most %g m and turns at most %g rad in the hand "
+                "and neither finger loses contact for %d steps of %g s\n",
+                p.slip_distance_tolerance, p.slip_angle_tolerance, p.lost_contact_steps,
+                p.time_step);
+  out += buf;
+  std::snprintf(buf, sizeof buf,
+                "# friction: Coulomb mu %g, square pyramid inscribed in the cone (mu/sqrt2 per "
+                "axis, diagonal along the load), limits from the same step's normal force; "
+                "object surface normals at finger edges (margin %g m)\n",
+                p.friction, p.edge_margin);
+  out += buf;
   return out;
 }
 
@@ -290,12 +381,13 @@ namespace detail {
 
 /// The immutable, shareable part of a prepared object.
 struct ObjectData {
-  std::vector<double> vertices;    ///< x,y,z per vertex, centred on the centroid (ODE layout)
-  std::vector<dTriIndex> indices;  ///< 3 per face
-  TriangleMesh centred;            ///< the same mesh, for the inside test
-  MassProperties mass;             ///< centroid in the caller's (world) frame
-  bool closed = false;             ///< closed mesh: inside test valid
-  Eigen::AlignedBox3d box;         ///< bounds of `centred`
+  std::vector<double> vertices;          ///< x,y,z per vertex, centred on the centroid (ODE layout)
+  std::vector<dTriIndex> indices;        ///< 3 per face
+  std::vector<Eigen::Vector3d> normals;  ///< outward unit normal per face of `indices`
+  TriangleMesh centred;                  ///< the same mesh, for the inside test
+  MassProperties mass;                   ///< centroid in the caller's (world) frame
+  bool closed = false;                   ///< closed mesh: inside test valid
+  Eigen::AlignedBox3d box;               ///< bounds of `centred`
 };
 
 /// Ray-parity inside test (valid for closed meshes): counts crossings of the
@@ -409,6 +501,7 @@ class OdeGraspSimulator {
       if (!(mesh.face_area(fi) > 0.0)) continue;  // degenerate faces only disturb the collider
       const auto& f = mesh.faces[fi];
       data->indices.insert(data->indices.end(), {f[0], f[1], f[2]});
+      data->normals.push_back(mesh.face_normal(fi));
     }
     if (data->indices.empty() || data->indices.size() > 0x7fffffffU) {
       throw invalid_argument("simulated object: no usable (non-degenerate) faces");
@@ -567,17 +660,65 @@ class OdeGraspSimulator {
     return n > params_.max_contacts ? spread_contacts(n) : n;
   }
 
+  /// Whether @p point (gripper frame) lies on an edge or corner of the box
+  /// geom @p g: within edge_margin of two or more of its faces.
+  bool on_box_edge(dGeomID g, const Eigen::Vector3d& point) const {
+    dVector3 half;
+    dGeomBoxGetLengths(g, half);
+    const Eigen::Isometry3d T = geom_pose(g);
+    const Eigen::Vector3d local = T.linear().transpose() * (point - T.translation());
+    int near = 0;
+    for (int k = 0; k < 3; ++k) {
+      near += std::fabs(local[k]) > 0.5 * half[k] - params_.edge_margin ? 1 : 0;
+    }
+    return near >= 2;
+  }
+
+  /// Replaces the normal of contact @p c between the hand box @p g and the
+  /// object by the object's outward surface normal (its triangle's, turned
+  /// with the object) when the point lies on an edge of the box: there the
+  /// collider may report the box's own face normal, which makes a tilted
+  /// face look square to the finger. Kept when the triangle faces away
+  /// from the reported normal (a triangle of a thin wall's far side).
+  void object_normal(dGeomID g, dContactGeom& c) const {
+    const int tri = c.g2 == object_geom_ ? c.side2 : c.side1;
+    if (tri < 0 || static_cast<std::size_t>(tri) >= cached_->normals.size()) return;
+    const Eigen::Vector3d point(c.pos[0], c.pos[1], c.pos[2]);
+    if (!on_box_edge(g, point)) return;
+    const Eigen::Matrix3d R = geom_pose(object_geom_).linear();
+    Eigen::Vector3d n = R * cached_->normals[static_cast<std::size_t>(tri)];
+    // ODE's normal points from g2 into g1 (moving g1 along it separates).
+    if (c.g2 != object_geom_) n = -n;
+    const Eigen::Vector3d reported(c.normal[0], c.normal[1], c.normal[2]);
+    if (!(n.dot(reported) > 0.0)) return;
+    for (int k = 0; k < 3; ++k) c.normal[k] = n[k];
+  }
+
   /// Creates contact joints between @p g and the object (unless
   /// @p make_joints is false: the pre-check); returns their count.
-  int collide(dGeomID g, bool make_joints, double* max_depth = nullptr) {
+  /// @p load is the direction of the hold-test load (zero while closing):
+  /// each contact's inscribed friction pyramid is turned so that its
+  /// diagonal lies along the load's tangential part (see friction).
+  int collide(dGeomID g, bool make_joints, double* max_depth = nullptr,
+              const Eigen::Vector3d& load = Eigen::Vector3d::Zero()) {
     const int n = touching(g, max_depth);
     if (!make_joints) return n;
+    const double mu_axis = params_.friction / std::numbers::sqrt2;
     for (int k = 0; k < n; ++k) {
       dContact& c = contacts_[static_cast<std::size_t>(k)];
+      if (params_.object_normals_at_edges) object_normal(g, c.geom);
       c.surface.mode = dContactApprox1 | dContactSoftERP | dContactSoftCFM;
-      c.surface.mu = params_.friction;
+      c.surface.mu = mu_axis;
       c.surface.soft_erp = params_.contact_erp;
       c.surface.soft_cfm = params_.contact_cfm;
+      const Eigen::Vector3d normal(c.geom.normal[0], c.geom.normal[1], c.geom.normal[2]);
+      const Eigen::Vector3d tangential = load - load.dot(normal) * normal;
+      if (tangential.norm() > 0.2 * load.norm() && load.squaredNorm() > 0.0) {
+        const Eigen::Vector3d t = tangential.normalized();
+        const Eigen::Vector3d f = (t + normal.cross(t)) / std::numbers::sqrt2;
+        c.surface.mode |= dContactFDir1;
+        for (int i = 0; i < 3; ++i) c.fdir1[i] = f[i];
+      }
       const dJointID j = dJointCreateContact(world_, contact_group_, &c);
       dJointAttach(j, dGeomGetBody(c.geom.g1), dGeomGetBody(c.geom.g2));
     }
@@ -612,6 +753,47 @@ class OdeGraspSimulator {
     return params_.max_contacts;
   }
 
+  /// Whether the box geom @p g, set to the volume finger @p i sweeps over
+  /// an inward travel @p t from its open pose at @p centre, touches the
+  /// object (the caller holds collision_mutex()).
+  bool swept_touches(dGeomID g, std::size_t i, const Eigen::Vector3d& centre, double t) {
+    const GripperGeometry& hand = params_.grippers[current_];
+    dGeomBoxSetLengths(g, hand.finger_thickness + t, hand.finger_width, hand.finger_length);
+    const double in = i == 0 ? 0.5 * t : -0.5 * t;
+    dGeomSetPosition(g, centre.x() + in, centre.y(), centre.z());
+    dContactGeom c;
+    return dCollide(g, object_geom_, 1, &c, static_cast<int>(sizeof(dContactGeom))) > 0;
+  }
+
+  /// The largest inward travel t ≤ @p travel − approach_margin (to
+  /// sweep_resolution, by bisection) over which neither finger's swept
+  /// volume touches the object, less approach_margin; 0 when that is
+  /// negative. The finger geoms are restored to their open poses.
+  double free_travel(const std::array<Eigen::Vector3d, 2>& centre, double travel) {
+    const GripperGeometry& hand = params_.grippers[current_];
+    const std::lock_guard<std::mutex> lock(collision_mutex());
+    const auto touches = [&](double t) {
+      return swept_touches(finger_geom_[0], 0, centre[0], t) ||
+             swept_touches(finger_geom_[1], 1, centre[1], t);
+    };
+    double lo = 0.0;
+    double hi = travel - params_.approach_margin;
+    if (hi > 0.0 && touches(hi)) {
+      while (hi - lo > params_.sweep_resolution) {
+        const double mid = 0.5 * (lo + hi);
+        (touches(mid) ? hi : lo) = mid;
+      }
+    } else if (hi > 0.0) {
+      lo = hi;
+    }
+    for (std::size_t i = 0; i < 2; ++i) {
+      dGeomBoxSetLengths(finger_geom_[i], hand.finger_thickness, hand.finger_width,
+                         hand.finger_length);
+      dGeomSetPosition(finger_geom_[i], centre[i].x(), centre[i].y(), centre[i].z());
+    }
+    return std::max(0.0, lo - params_.approach_margin);
+  }
+
   struct StepState {
     std::array<int, 2> finger_contacts{0, 0};
     bool failed = false;
@@ -632,8 +814,13 @@ class OdeGraspSimulator {
     dJointSetSliderParam(slider_[0], dParamVel, feed + correction);
     {
       const std::lock_guard<std::mutex> lock(collision_mutex());
-      for (std::size_t i = 0; i < 2; ++i) s.finger_contacts[i] = collide(finger_geom_[i], true);
-      collide(palm_geom_, true);
+      const Eigen::Vector3d load = pull_force.squaredNorm() > 0.0
+                                       ? Eigen::Vector3d(pull_force.normalized())
+                                       : Eigen::Vector3d::Zero();
+      for (std::size_t i = 0; i < 2; ++i) {
+        s.finger_contacts[i] = collide(finger_geom_[i], true, nullptr, load);
+      }
+      collide(palm_geom_, true, nullptr, load);
     }
     last_contacts_ = s.finger_contacts;
     if (pull_force.squaredNorm() > 0.0) {
@@ -672,6 +859,7 @@ class OdeGraspSimulator {
     steps_ = 0;
     last_contacts_ = {0, 0};
     const GripperGeometry& g = params_.grippers[grasp.gripper];
+    current_ = grasp.gripper;
     const Eigen::Isometry3d T_gripper_world = rigid_inverse(grasp.T_world_gripper);
     if (!grasp.T_world_gripper.matrix().allFinite()) {
       return make_result(GraspOutcome::simulation_failure, "non_finite_pose");
@@ -741,12 +929,17 @@ class OdeGraspSimulator {
     dGeomSetBody(object_geom_, object_body_);
     // Full closure: the fingers stop 0.2 mm short of each other.
     const double travel = 0.5 * g.opening - 0.0001;
+    // The fingers start where their free travel ends (less approach_margin):
+    // moving through free space nothing touches the object, so this only
+    // skips steps in which nothing happens.
+    const double start = params_.skip_free_travel ? free_travel(finger_centre, travel) : 0.0;
     for (std::size_t i = 0; i < 2; ++i) {
       finger_body_[i] = dBodyCreate(world_);
       dMass fm;
       dMassSetBoxTotal(&fm, g.finger_mass, g.finger_thickness, g.finger_width, g.finger_length);
       dBodySetMass(finger_body_[i], &fm);
-      dBodySetPosition(finger_body_[i], finger_centre[i].x(), finger_centre[i].y(),
+      const double in = i == 0 ? start : -start;
+      dBodySetPosition(finger_body_[i], finger_centre[i].x() + in, finger_centre[i].y(),
                        finger_centre[i].z());
       dGeomSetBody(finger_geom_[i], finger_body_[i]);
       slider_[i] = dJointCreateSlider(world_, nullptr);
@@ -777,7 +970,8 @@ class OdeGraspSimulator {
       s = step(Eigen::Vector3d::Zero());
       if (s.failed) return failure();
       for (std::size_t i = 0; i < 2; ++i) {
-        if (s.finger_contacts[i] == 0 && dJointGetSliderPosition(slider_[i]) >= travel - 0.0003) {
+        if (s.finger_contacts[i] == 0 &&
+            start + dJointGetSliderPosition(slider_[i]) >= travel - 0.0003) {
           GraspResult r = make_result(GraspOutcome::missed,
                                       i == 0 ? "no_contact_finger0" : "no_contact_finger1");
           return finish(r, s);
@@ -818,39 +1012,77 @@ class OdeGraspSimulator {
     const Eigen::Vector3d p_ref = position(object_body_);
     const Eigen::Quaterniond q_ref = orientation(object_body_);
     const double force = params_.pull_factor * obj.mass.mass * params_.gravity_reference;
-    const auto pull_steps = static_cast<std::uint32_t>(
+    const auto ramp_steps =
+        static_cast<std::uint32_t>(std::max(1.0, std::ceil(params_.pull_ramp / params_.time_step)));
+    const auto hold_steps = static_cast<std::uint32_t>(
         std::max(1.0, std::ceil(params_.pull_duration / params_.time_step)));
     static constexpr std::array<std::array<double, 3>, 6> directions{
         {{0, 0, 1}, {0, 0, -1}, {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}}};
     double slip_d = 0.0;
     double slip_a = 0.0;
     std::array<int, 2> missing{0, 0};
-    for (const auto& d : directions) {
-      const Eigen::Vector3d f = force * Eigen::Vector3d(d[0], d[1], d[2]);
-      for (std::uint32_t k = 0; k < pull_steps; ++k) {
-        s = step(f);
-        if (s.failed) return failure();
-        slip_d = std::max(slip_d, (position(object_body_) - p_ref).norm());
-        slip_a = std::max(slip_a, orientation(object_body_).angularDistance(q_ref));
-        if (slip_d > params_.slip_distance_tolerance || slip_a > params_.slip_angle_tolerance) {
-          GraspResult r = make_result(
-              GraspOutcome::slipped,
-              slip_d > params_.slip_distance_tolerance ? "slip_distance" : "slip_angle");
+    const auto window = static_cast<std::uint32_t>(params_.rest_steps);
+    std::array<Eigen::Vector3d, 64> rest_p{};
+    std::array<Eigen::Quaterniond, 64> rest_q{};
+    // One load step: simulate, then the verdict checks. Returns a decided
+    // failure, or nothing while the grasp holds.
+    const auto load_step = [&](const Eigen::Vector3d& load) -> std::optional<GraspResult> {
+      s = step(load);
+      if (s.failed) return failure();
+      slip_d = std::max(slip_d, (position(object_body_) - p_ref).norm());
+      slip_a = std::max(slip_a, orientation(object_body_).angularDistance(q_ref));
+      if (slip_d > params_.slip_distance_tolerance || slip_a > params_.slip_angle_tolerance) {
+        GraspResult r =
+            make_result(GraspOutcome::slipped,
+                        slip_d > params_.slip_distance_tolerance ? "slip_distance" : "slip_angle");
+        r.slip_distance = slip_d;
+        r.slip_angle = slip_a;
+        return finish(r, s);
+      }
+      for (std::size_t i = 0; i < 2; ++i) {
+        missing[i] = s.finger_contacts[i] > 0 ? 0 : missing[i] + 1;
+        if (missing[i] >= params_.lost_contact_steps) {
+          GraspResult r = make_result(GraspOutcome::dropped,
+                                      i == 0 ? "lost_contact_finger0" : "lost_contact_finger1");
           r.slip_distance = slip_d;
           r.slip_angle = slip_a;
           return finish(r, s);
         }
-        for (std::size_t i = 0; i < 2; ++i) {
-          missing[i] = s.finger_contacts[i] > 0 ? 0 : missing[i] + 1;
-          if (missing[i] >= params_.lost_contact_steps) {
-            GraspResult r = make_result(GraspOutcome::dropped,
-                                        i == 0 ? "lost_contact_finger0" : "lost_contact_finger1");
-            r.slip_distance = slip_d;
-            r.slip_angle = slip_a;
-            return finish(r, s);
-          }
+      }
+      return std::nullopt;
+    };
+    // Load path: ramp up to the first direction, hold; then per direction a
+    // linear cross-fade from the previous full load to the next (ramp_steps)
+    // and its hold; finally a ramp down. The load never jumps.
+    Eigen::Vector3d previous = Eigen::Vector3d::Zero();
+    for (const auto& d : directions) {
+      const Eigen::Vector3d f = force * Eigen::Vector3d(d[0], d[1], d[2]);
+      for (std::uint32_t k = 0; k < ramp_steps; ++k) {
+        const double a = static_cast<double>(k + 1) / static_cast<double>(ramp_steps);
+        if (auto r = load_step((1.0 - a) * previous + a * f)) return *r;
+      }
+      for (std::uint32_t k = 0; k < hold_steps; ++k) {
+        if (auto r = load_step(f)) return *r;
+        // Rest exit: the object still in the hand for the last rest_steps
+        // steps of full load (moved < rest_distance, turned < rest_angle).
+        if (!params_.rest_exit) continue;
+        const Eigen::Vector3d p_now = position(object_body_);
+        const Eigen::Quaterniond q_now = orientation(object_body_);
+        rest_p[k % 64] = p_now;
+        rest_q[k % 64] = q_now;
+        if (k < window) continue;
+        const std::uint32_t then = (k - window) % 64;
+        if ((p_now - rest_p[then]).norm() < params_.rest_distance &&
+            q_now.angularDistance(rest_q[then]) < params_.rest_angle && s.finger_contacts[0] > 0 &&
+            s.finger_contacts[1] > 0) {
+          break;
         }
       }
+      previous = f;
+    }
+    for (std::uint32_t k = 0; k < ramp_steps; ++k) {
+      const double a = static_cast<double>(k + 1) / static_cast<double>(ramp_steps);
+      if (auto r = load_step((1.0 - a) * previous)) return *r;
     }
     GraspResult r = make_result(GraspOutcome::success, "held");
     if (s.finger_contacts[0] == 0 || s.finger_contacts[1] == 0) {
@@ -923,6 +1155,7 @@ class OdeGraspSimulator {
   std::vector<dContact> contacts_;
   std::uint32_t steps_ = 0;
   std::array<int, 2> last_contacts_{0, 0};
+  GripperTemplate current_ = GripperTemplate::side_pinch;
   std::array<Eigen::Vector3d, 64> history_{};
 };
 

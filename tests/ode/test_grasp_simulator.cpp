@@ -11,6 +11,7 @@
 #include "afford/core/pose.hpp"
 #include "afford/simulation/grasp_simulator.hpp"
 #include "ode/grasp_simulator.hpp"
+#include "ode/pose_noise.hpp"
 
 namespace {
 
@@ -130,15 +131,25 @@ TEST_CASE("candidates follow the grasp-frame convention", "[action]") {
     const Eigen::Matrix3d R = g.T_world_gripper.linear();
     CHECK((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() < 1e-12);
     CHECK(R.determinant() == Approx(1.0));
-    CHECK((g.approach() + Z).norm() < 1e-12);  // approach from outside: z = −normal
-    CHECK(std::abs(g.closing_axis().dot(Z)) < 1e-12);
     const double depth = params.depth(g.gripper);
-    CHECK((g.T_world_gripper.translation() - (frame.translation() - depth * Z)).norm() < 1e-12);
+    if (g.gripper == GripperTemplate::top) {
+      CHECK((g.approach() + Z).norm() < 1e-12);  // approach from outside: z = −normal
+      CHECK(std::abs(g.closing_axis().dot(Z)) < 1e-12);
+      CHECK((g.T_world_gripper.translation() - (frame.translation() - depth * Z)).norm() < 1e-12);
+    } else {
+      // SidePinch: closing through the surface, approach along it.
+      CHECK((g.closing_axis() + Z).norm() < 1e-12);
+      CHECK(std::abs(g.approach().dot(Z)) < 1e-12);
+      const Eigen::Vector3d expected =
+          frame.translation() - params.side_pinch_inset * Z + depth * g.approach();
+      CHECK((g.T_world_gripper.translation() - expected).norm() < 1e-12);
+    }
     CHECK(g.source == i / 64);
     CHECK(g.outcome == GraspOutcome::unevaluated);
   }
-  // Rotation k turns the closing axis by 2πk/32 about the normal.
-  const Eigen::Vector3d x5 = c[5].closing_axis();
+  // Rotation k turns the Top closing axis (the SidePinch approach) by 2πk/32 about the normal.
+  const Eigen::Vector3d x5 = c[32 + 5].closing_axis();
+  CHECK((c[5].approach() - x5).norm() < 1e-12);
   CHECK(x5.dot(X) == Approx(std::cos(2.0 * afford::pi * 5 / 32)));
   CHECK(x5.dot(Y) == Approx(std::sin(2.0 * afford::pi * 5 / 32)));
   CHECK(c[0].gripper == GripperTemplate::side_pinch);
@@ -194,11 +205,15 @@ TEST_CASE("OdeGraspSimulator: the reference grasps", "[ode]") {
     CHECK(r.outcome == GraspOutcome::collision);
     CHECK(r.reason == "hand_inside_object");
     CHECK(r.steps == 0);
-    // A SidePinch pushed into the cube's flat face penetrates it.
-    const auto r2 = sim.evaluate(cube, candidate({0, 0, 0.03}, Z, X, GripperTemplate::side_pinch));
-    CHECK(r2.outcome == GraspOutcome::collision);
-    CHECK(r2.reason == "finger_penetration");
-    CHECK(r2.steps == 0);
+    // A SidePinch on the middle of the cube's flat face: finger 1 would
+    // start inside the cube, whichever way the hand approaches.
+    for (const Eigen::Vector3d& x : {X, Y, Eigen::Vector3d(X + Y).normalized()}) {
+      const auto r2 =
+          sim.evaluate(cube, candidate({0, 0, 0.03}, Z, x, GripperTemplate::side_pinch));
+      INFO(r2.reason);
+      CHECK(r2.outcome == GraspOutcome::collision);
+      CHECK(r2.steps == 0);
+    }
   }
   SECTION("a Top grasp on a box wider than the opening fails") {
     const auto wide = sim.prepare(make_box({0.16, 0.05, 0.05}));
@@ -209,18 +224,29 @@ TEST_CASE("OdeGraspSimulator: the reference grasps", "[ode]") {
   }
 }
 
-TEST_CASE("OdeGraspSimulator: a SidePinch on a cup's rim holds", "[ode]") {
+TEST_CASE("OdeGraspSimulator: a SidePinch across a cup's 4 mm rim holds", "[ode]") {
   afford::ode::OdeGraspSimulator sim;
   const double R = 0.04, t = 0.004, H = 0.10;
   const auto cup = sim.prepare(make_cup(R, t, H));
-  // Rim point in the middle of the wall, normal up, closing axis radial.
-  const Grasp g = candidate({R - 0.5 * t, 0.0, H}, Z, X, GripperTemplate::side_pinch);
-  const auto r = sim.evaluate(cup, g);
-  INFO(r.reason << " slip " << r.slip_distance << " angle " << r.slip_angle);
-  CHECK(r.outcome == GraspOutcome::success);
-  // Turned by 90° the closing axis runs along the wall: a finger enters it.
-  const Grasp along = candidate({R - 0.5 * t, 0.0, H}, Z, Y, GripperTemplate::side_pinch);
+  // From points on the outer and the inner wall near the rim, approaching
+  // down along the wall: the fingers straddle the wall.
+  for (const double below : {0.004, 0.008, 0.015}) {
+    const Grasp outer = candidate({R, 0.0, H - below}, X, -Z, GripperTemplate::side_pinch);
+    const auto r = sim.evaluate(cup, outer);
+    INFO("outer, " << below << " m below the rim: " << r.reason << " slip " << r.slip_distance
+                   << " angle " << r.slip_angle);
+    CHECK(r.outcome == GraspOutcome::success);
+    const Grasp inner = candidate({R - t, 0.0, H - below}, -X, -Z, GripperTemplate::side_pinch);
+    const auto ri = sim.evaluate(cup, inner);
+    INFO("inner: " << ri.reason << " slip " << ri.slip_distance << " angle " << ri.slip_angle);
+    CHECK(ri.outcome == GraspOutcome::success);
+  }
+  // Approaching along the wall (horizontally) the palm runs into it.
+  const Grasp along = candidate({R, 0.0, H - 0.008}, X, Y, GripperTemplate::side_pinch);
   CHECK(sim.evaluate(cup, along).outcome == GraspOutcome::collision);
+  // Approaching up from below the rim, the palm sits in the cup's wall region.
+  const Grasp up = candidate({R, 0.0, H - 0.008}, X, Z, GripperTemplate::side_pinch);
+  CHECK(sim.evaluate(cup, up).outcome != GraspOutcome::success);
 }
 
 TEST_CASE("OdeGraspSimulator: deterministic across reruns and thread counts", "[ode]") {
@@ -351,6 +377,89 @@ TEST_CASE("OdeGraspSimulator: square, centred Top grasps on a meshed cube hold",
                                     << "/20");
   CHECK(with_spread >= 19);
   CHECK(with_spread > without);
+}
+
+TEST_CASE("OdeGraspSimulator: Coulomb contacts and torque", "[ode]") {
+  SECTION("a cube tilted by 45 degrees, pressed by the fingertips' edges, squeezes out at mu 0.8") {
+    // 6 cm cube (faces meshed 6 × 6, as the object sets mesh them) turned
+    // 45° about the grasp's y axis, its centre 2 cm beyond the fingertips:
+    // the inner edges of the fingertips press on two faces inclined at 45°,
+    // steeper than the friction angle atan(0.8) = 38.7°, so the squeeze
+    // pushes the cube out of the hand. (With the collider's normals, the
+    // finger's own, the cube looks square to the fingers.)
+    const Eigen::Vector3d centre(0.0, 0.0, 0.02);
+    TriangleMesh tilted = make_grid_cube(0.06, 6);
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(afford::pi / 4.0, Y).toRotationMatrix();
+    for (auto& v : tilted.vertices) v = R * v + centre;
+    Grasp g;
+    g.gripper = GripperTemplate::top;
+    afford::ode::OdeGraspSimulator sim;
+    const auto r = sim.evaluate(sim.prepare(tilted), g);
+    INFO(r.reason << " slip " << r.slip_distance << " angle " << r.slip_angle);
+    CHECK(r.outcome != GraspOutcome::success);
+    // Control: the same cube, square to the fingers, at the same place holds.
+    TriangleMesh square = make_grid_cube(0.06, 6);
+    for (auto& v : square.vertices) v += centre;
+    const auto rs = sim.evaluate(sim.prepare(square), g);
+    INFO("square: " << rs.reason << " slip " << rs.slip_distance << " angle " << rs.slip_angle);
+    CHECK(rs.outcome == GraspOutcome::success);
+  }
+  SECTION("a long heavy box held at its centre holds, held 7 cm off its centre it turns out") {
+    // 24 × 6 × 6 cm at 1000 kg/m³: 0.86 kg; the load 1.5 · m · g = 12.7 N at
+    // 7 cm is 0.9 N·m, far above the torsional friction of two pads.
+    const auto box = make_box({0.06, 0.24, 0.06});
+    afford::ode::OdeGraspSimulator sim;
+    const auto object = sim.prepare(box, 1000.0);
+    CHECK(object.mass_properties().mass == Approx(0.864).epsilon(1e-6));
+    const auto centred = sim.evaluate(object, candidate({0, 0, 0.03}, Z, X, GripperTemplate::top));
+    INFO("centred: " << centred.reason << " slip " << centred.slip_distance << " angle "
+                     << centred.slip_angle);
+    CHECK(centred.outcome == GraspOutcome::success);
+    const auto off = sim.evaluate(object, candidate({0, 0.07, 0.03}, Z, X, GripperTemplate::top));
+    INFO("off-centre: " << off.reason << " slip " << off.slip_distance << " angle "
+                        << off.slip_angle);
+    CHECK(off.outcome == GraspOutcome::slipped);
+  }
+}
+
+TEST_CASE("robust evaluation under pose noise", "[ode]") {
+  afford::ode::OdeGraspSimulator sim;
+  const auto object = sim.prepare(make_box({0.06, 0.08, 0.05}));
+  const std::vector<Eigen::Isometry3d> frames{afford::make_pose({0, 0, 0.025}, Z, X),
+                                              afford::make_pose({0.03, 0.0, 0.0}, X, Y)};
+  afford::CandidateParams cp;
+  cp.rotations = 4;
+  const auto grasps = afford::make_candidates(frames, cp);
+  const auto base = afford::evaluate_batch(sim, object, std::span<const Grasp>(grasps), 1);
+  std::vector<GraspOutcome> outcomes;
+  for (const auto& r : base) outcomes.push_back(r.outcome);
+  const std::span<const Grasp> gs(grasps);
+  const std::span<const GraspOutcome> os(outcomes);
+  // No noise: every perturbed pose is the pose itself.
+  const auto none = afford::ode::evaluate_robust(sim, object, gs, os, {0.0, 0.0, 2}, 1, 7, 2);
+  REQUIRE(none.robust_e.size() == grasps.size());
+  for (std::size_t i = 0; i < grasps.size(); ++i) {
+    CHECK(none.robust_e[i] == afford::evaluation_of(outcomes[i]));
+  }
+  CHECK(none.flips == 0);
+  CHECK(none.compared == 2 * grasps.size());
+  // With noise: the same for 1 and 2 threads, E in [0, 1].
+  const afford::ode::PoseNoise noise{0.002, 0.02, 3};
+  const auto a = afford::ode::evaluate_robust(sim, object, gs, os, noise, 1, 7, 1);
+  const auto b = afford::ode::evaluate_robust(sim, object, gs, os, noise, 1, 7, 2);
+  CHECK(a.robust_e == b.robust_e);
+  CHECK(a.flips == b.flips);
+  for (const double e : a.robust_e) CHECK((e >= 0.0 && e <= 1.0));
+  // The perturbation is a proper rigid motion of the stated size.
+  afford::RandomStream rng(3);
+  const Eigen::Isometry3d T = grasps[0].T_world_gripper;
+  const Eigen::Isometry3d P = afford::ode::perturb_pose(T, {1e-3, 0.0, 1}, rng);
+  CHECK((P.linear() - T.linear()).norm() < 1e-12);
+  CHECK((P.translation() - T.translation()).norm() < 0.01);
+  CHECK_THROWS_AS(afford::ode::evaluate_robust(sim, object, gs, os, {-1.0, 0.0, 1}, 1, 7, 1),
+                  afford::invalid_argument);
+  CHECK_THROWS_AS(afford::ode::evaluate_robust(sim, object, gs, os.first(1), noise, 1, 7, 1),
+                  afford::invalid_argument);
 }
 
 TEST_CASE("OdeGraspSimulator rejects bad input", "[ode]") {

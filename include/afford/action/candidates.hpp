@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// Visually biased candidate grasps (paper §5.4, DESIGN.md §4): each gripper
-/// template is placed along a surface frame's normal, approaching from
-/// outside, and rotated in (by default) 32 steps about that normal.
+/// template is placed at a surface frame (Top along its normal, approaching
+/// from outside; SidePinch across the surface, approaching along it) and
+/// rotated in (by default) 32 steps about that normal.
 ///
 /// The frames are generic (position + outward normal as z), so the
 /// generator works on σ = 3 surflings as well as on raw surface samples.
@@ -23,25 +24,34 @@
 
 namespace afford {
 
-/// Where the template sits relative to the surface frame it is made from.
+/// Where the template sits relative to the surface frame it is made from
+/// (p = the frame's origin, n = its outward normal, t(a) = its tangent
+/// direction rotated by a about n).
 ///
-/// The grasp origin (the midpoint between the fingertips, DESIGN.md §2) is
-/// put at p − depth·n, i.e. `depth` metres *beyond* the surface point p along
-/// the approach direction z = −n. So the fingertips reach past the sampled
-/// surface and the fingers straddle whatever lies under it:
-///  - SidePinch (default 12 mm): on a container's rim the fingertips end
-///    12 mm below the rim top, one finger inside the wall and one outside;
-///    on the flat face of a solid both fingers would penetrate, so the
-///    pre-check rejects it (collision), as a real pinch there would fail.
-///  - Top (default 45 mm): encompassing; the fingertips reach 4.5 cm past
-///    the surface point so the object's body lies between the opened
-///    fingers (tuned with the 14 cm opening for a random chance of 0.10–0.50
-///    on every object set, docs/simulator.md).
-/// Every depth must be smaller than the template's finger_length, or the
-/// palm would start inside the surface.
+///  - Top (encompassing): approach z = −n, closing axis x = t(a), grasp
+///    origin (the midpoint between the fingertips, DESIGN.md §2) at
+///    p − top_depth·n, i.e. the fingertips reach top_depth beyond the
+///    surface point so the object's body lies between the opened fingers
+///    (default 45 mm, tuned with the 14 cm opening for a random chance of
+///    0.10–0.50 on every object set, docs/simulator.md). top_depth must be
+///    smaller than the Top finger_length, or the palm starts in the surface.
+///  - SidePinch (pinch a wall, rim, handle or thin edge): the closing axis
+///    runs through the surface, x = −n, so finger 0 (at −x) stays outside
+///    the surface and finger 1 goes behind whatever is under it; the hand
+///    approaches along the surface, z = t(a). The origin is at
+///    p − side_pinch_inset·n + side_pinch_depth·t(a): the surface point lies
+///    side_pinch_depth behind the fingertip plane and, with the 3 cm opening
+///    and the default 11 mm inset, 4 mm inside finger 0's pad, so a wall up
+///    to 26 mm thick lies between the open fingers. Where the surface ends
+///    within reach of the fingertips (a rim, a handle, the edge of a flat
+///    box) the pinch closes across it; on the middle of a face of a solid,
+///    finger 1 (or the palm) starts inside the object and the pre-check
+///    rejects it (collision), as a real pinch there would fail.
+///    side_pinch_inset must be below half the SidePinch opening.
 struct CandidateParams {
   std::size_t rotations = 32;       ///< steps of 2π/rotations about the normal (paper: 32)
   double side_pinch_depth = 0.012;  ///< m, see above
+  double side_pinch_inset = 0.011;  ///< m, see above
   double top_depth = 0.045;         ///< m, see above
   /// The depth of template @p t.
   [[nodiscard]] double depth(GripperTemplate t) const {
@@ -53,28 +63,37 @@ struct CandidateParams {
       throw invalid_argument("CandidateParams: field 'rotations' must be in [1, 100000], got " +
                              std::to_string(rotations));
     }
-    if (!std::isfinite(side_pinch_depth) || !std::isfinite(top_depth)) {
-      throw invalid_argument("CandidateParams: depths must be finite");
+    if (!std::isfinite(side_pinch_depth) || !std::isfinite(top_depth) ||
+        !std::isfinite(side_pinch_inset)) {
+      throw invalid_argument("CandidateParams: depths and inset must be finite");
     }
   }
 };
 
 /// The candidate grasp of template @p t for the surface frame @p T_world_surface
-/// (z = outward normal, x any tangent direction) rotated by @p angle about the
-/// normal: approach z_g = −n, closing axis x_g = R_surface·(cos a, sin a, 0),
-/// y_g = z_g × x_g, origin = p − depth·n.
+/// (z = outward normal n, x any tangent direction) rotated by @p angle about
+/// the normal, t(a) = R_surface·(cos a, sin a, 0):
+///  - Top: x_g = t(a), z_g = −n, origin = p − top_depth·n;
+///  - SidePinch: x_g = −n, z_g = t(a), origin = p − side_pinch_inset·n +
+///    side_pinch_depth·t(a);
+/// y_g = z_g × x_g (right-handed).
 inline Grasp make_candidate(const Eigen::Isometry3d& T_world_surface, GripperTemplate t,
                             double angle, const CandidateParams& params = {}) {
   const Eigen::Matrix3d& R = T_world_surface.linear();
   const Eigen::Vector3d n = R.col(2);
-  const Eigen::Vector3d x = std::cos(angle) * R.col(0) + std::sin(angle) * R.col(1);
-  const Eigen::Vector3d z = -n;
+  const Eigen::Vector3d tangent = std::cos(angle) * R.col(0) + std::sin(angle) * R.col(1);
+  const Eigen::Vector3d& p = T_world_surface.translation();
+  const bool pinch = t == GripperTemplate::side_pinch;
+  const Eigen::Vector3d x = pinch ? Eigen::Vector3d(-n) : tangent;
+  const Eigen::Vector3d z = pinch ? tangent : Eigen::Vector3d(-n);
   Grasp g;
   g.gripper = t;
   g.T_world_gripper.linear().col(0) = x;
   g.T_world_gripper.linear().col(1) = z.cross(x);
   g.T_world_gripper.linear().col(2) = z;
-  g.T_world_gripper.translation() = T_world_surface.translation() - params.depth(t) * n;
+  g.T_world_gripper.translation() =
+      pinch ? Eigen::Vector3d(p - params.side_pinch_inset * n + params.side_pinch_depth * tangent)
+            : Eigen::Vector3d(p - params.top_depth * n);
   return g;
 }
 
