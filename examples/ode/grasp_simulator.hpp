@@ -101,7 +101,7 @@ struct SimulatorParams {
   /// its diagonal (where it reaches μ) lies along the tangential part of the
   /// load direction, elsewhere it holds at least μ/√2.
   double friction = 0.8;
-  double closing_speed = 0.4;            ///< m/s of each finger while closing
+  double closing_speed = 0.1;            ///< m/s of each finger while closing
   double gravity_reference = 9.81;       ///< m/s², only to scale the pull force (no gravity acts)
   double pull_factor = 1.5;              ///< safety factor: load = pull_factor · m · g
   double pull_ramp = 0.05;               ///< s, linear ramp of the load from 0 up (and back down)
@@ -122,7 +122,7 @@ struct SimulatorParams {
   /// kept points span the patch instead of clustering on the first triangles
   /// the collider happens to visit.
   int collision_contacts = 32;
-  double close_time_limit = 0.4;  ///< s, closing gives up after this
+  double close_time_limit = 0.8;  ///< s, closing gives up after this
   double stall_speed =
       0.02;  ///< m/s, mean finger (and object) speed over the window below which closing has stalled
   int stall_steps = 5;                    ///< the stall window, in steps (< 64)
