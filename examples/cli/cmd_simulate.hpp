@@ -44,8 +44,9 @@ inline constexpr const char* help_text =
 
 Makes the candidate grasps of `afford learn` on every object (paper §5.4):
 the object is sensed by the four depth cameras, and on F of its sigma=3
-surflings (drawn with the seed) both gripper templates, SidePinch and Top,
-are placed along the surfling's normal and rotated in 32 steps about it.
+surflings (drawn with the seed) both gripper templates are placed (Top
+along the surfling's normal, SidePinch across the surface, approaching
+along it) and rotated in 32 steps about the normal.
 Each is simulated with the ODE grasp simulator (free-floating, no gravity;
 close until the fingers stall, then the hold test of docs/simulator.md).
 Verdicts go through the same cache as learn (keyed by the mesh, the poses
