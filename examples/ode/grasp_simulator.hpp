@@ -299,10 +299,14 @@ inline std::string describe_in_words(const SimulatorParams& p) {
   out += buf;
   std::snprintf(buf, sizeof buf,
                 "# hold test: load %g x m x %g m/s^2 at the centre of mass along +z,-z,+x,-x,+y,-y "
-                "of the hand, each ramped up over %g s, held %g s, ramped down over %g s; no "
-                "gravity\n",
-                p.pull_factor, p.gravity_reference, p.pull_ramp, p.pull_duration, p.pull_ramp);
+                "of the hand in turn: ramped up over %g s, held %g s per direction (ended early "
+                "once the object rested in the hand for %d steps: moved < %g m, turned < %g "
+                "rad), cross-faded linearly to the next direction over %g s, ramped down over "
+                "%g s after the last; no gravity\n",
+                p.pull_factor, p.gravity_reference, p.pull_ramp, p.pull_duration, p.rest_steps,
+                p.rest_distance, p.rest_angle, p.pull_ramp, p.pull_ramp);
   out += buf;
+  if (!p.rest_exit) out += "# (rest exit off: every direction is held in full)\n";
   std::snprintf(buf, sizeof buf,
                 "# success iff the object moves at most %g m and turns at most %g rad in the hand "
                 "and neither finger loses contact for %d steps of %g s\n",
