@@ -16,18 +16,23 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <span>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "afford/core/concepts.hpp"
 #include "afford/core/error.hpp"
 #include "afford/core/parallel.hpp"
 #include "afford/learning/detail/aggregate_tree.hpp"
+#include "afford/learning/detail/factored_index.hpp"
 #include "afford/learning/metric.hpp"
 #include "afford/learning/particle.hpp"
 #include "afford/learning/thresholds.hpp"
@@ -35,7 +40,8 @@
 namespace afford {
 
 /// Tuning of the counting index. The defaults were measured best on the
-/// U2β benchmark (docs/learning.md); results never depend on them.
+/// U2β benchmarks (docs/learning.md, docs/benchmarks.md); supports and
+/// integral sums never depend on them (see query_index for the rest).
 struct IndexOptions {
   /// Most points in a tree leaf.
   std::size_t leaf_size = 16;
@@ -45,6 +51,19 @@ struct IndexOptions {
   /// when every E is an integer (exact int64 sums, so any order gives the same
   /// result); otherwise, or when false, each query block walks the tree.
   bool symmetric = true;
+  /// For relations with parameters, answer count() and count_batch()
+  /// (database queries, Alg. 3 lines 5–7) by the perception-first index
+  /// (detail/factored_index.hpp) instead of the counting tree: faster when
+  /// queries have few neighbours, as voting particles do (~5x on the voting
+  /// benchmark, docs/benchmarks.md). Its sums follow input order, so an
+  /// answer equals brute force over the particles in input order bit for
+  /// bit; the tree adds whole-node sums, so a non-integral channel's mean can
+  /// differ from it in the last bits (supports and integral E never do).
+  /// Costs a second copy of the points; analyse() turns it off (self_counts()
+  /// never uses it). Order-1 relations always use the tree.
+  bool query_index = true;
+  /// Most points in a leaf of the query index's parameter tree.
+  std::size_t query_leaf_size = 64;
 };
 
 /// Options of analyse().
@@ -103,6 +122,16 @@ class NeighbourhoodIndex {
           if constexpr (V >= 2) val[1] = extra[i];
         },
         search_.linear, t[3], options_.leaf_size);
+    if (options_.query_index) {
+      auto get = [&](std::size_t i, auto& l, auto& q, auto& val, int& kind) {
+        fill(particles[i], l, q, kind);
+        val[0] = particles[i].evaluation;
+        if constexpr (V >= 2) val[1] = extra[i];
+      };
+      if constexpr (R_count > 0) {
+        grid_.build(particles.size(), get, search_, options_.query_leaf_size);
+      }
+    }
   }
 
   [[nodiscard]] std::size_t size() const { return tree_.size(); }
@@ -141,6 +170,10 @@ class NeighbourhoodIndex {
     std::array<double, 4> qq{};
     int kind = 0;
     fill(q, l, qq, kind);
+    if (uses_query_index()) {
+      const particle_type* one = &q;
+      return grid_batch(std::span<const particle_type>(one, 1), 1, channel).front();
+    }
     typename tree_type::Block blk = single_block(l, qq, kind);
     typename tree_type::Accumulator acc;
     std::vector<std::uint32_t> stack;
@@ -148,11 +181,15 @@ class NeighbourhoodIndex {
     return make_result(acc.count[0], acc.sum[0][channel]);
   }
 
-  /// count() for many queries at once: the queries get their own tree so that
-  /// nearby queries travel together; parallel, deterministic, input order.
+  /// count() for many queries at once, in input order, parallel and
+  /// deterministic (each answer depends on its query alone). With the query
+  /// grid, queries are answered in an order that keeps consecutive ones in
+  /// nearby cells; otherwise they get their own tree so that nearby queries
+  /// travel together through the counting tree.
   [[nodiscard]] std::vector<Neighbourhood> count_batch(std::span<const particle_type> queries,
                                                        unsigned threads = 0,
                                                        std::size_t channel = 0) const {
+    if (uses_query_index()) return grid_batch(queries, threads, channel);
     detail::AggregateTree<R, 1> qt;
     qt.build(
         queries.size(),
@@ -201,6 +238,82 @@ class NeighbourhoodIndex {
   IndexOptions options_{};
   detail::SearchThresholds<L> search_{};  ///< t in the tree's order (x, y, z, params | rot)
   tree_type tree_{};                      ///< the particles in tree order
+  /// The query index (relations with parameters only; an order-1 relation's
+  /// queries have many neighbours, where the tree's whole-node acceptance pays).
+  struct NoQueryIndex {};
+  using grid_type =
+      std::conditional_t<(R_count > 0), detail::FactoredIndex<R, V>, NoQueryIndex>;
+  grid_type grid_{};  ///< the particles again, for queries (when uses_query_index())
+
+  [[nodiscard]] bool uses_query_index() const { return R_count > 0 && options_.query_index; }
+
+  /// count_batch() by the query index.
+  std::vector<Neighbourhood> grid_batch(std::span<const particle_type> queries, unsigned threads,
+                                        std::size_t channel) const {
+    if constexpr (R_count > 0) {
+      return factored_batch(queries, threads, channel);
+    } else {
+      return {};
+    }
+  }
+
+  /// Groups of bitwise-equal parameters, each group's perception search
+  /// done once; groups answered in parallel chunks (each answer depends on
+  /// its query alone).
+  std::vector<Neighbourhood> factored_batch(std::span<const particle_type> queries,
+                                            unsigned threads, std::size_t channel) const {
+    using Query = typename grid_type::Query;
+    const std::size_t n = queries.size();
+    std::vector<Query> qs(n);
+    for (std::size_t i = 0; i < n; ++i) fill(queries[i], qs[i].lin, qs[i].quat, qs[i].kind);
+    const std::vector<std::uint32_t> idx =
+        detail::group_by_parameters<L, Query>(std::span<const Query>(qs));
+    std::vector<std::uint32_t> first;  // group starts in idx
+    for (std::size_t k = 0; k < n; ++k) {
+      if (k == 0 || !same_parameters(qs[idx[k - 1]], qs[idx[k]])) {
+        first.push_back(static_cast<std::uint32_t>(k));
+      }
+    }
+    first.push_back(static_cast<std::uint32_t>(n));
+    std::vector<Neighbourhood> out(n);
+    const std::size_t groups = first.size() - 1;
+    // Groups in the order of the leaves they descend to (ties by group).
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> by_leaf(groups);
+    for (std::size_t g = 0; g < groups; ++g) {
+      by_leaf[g] = {grid_.locality_key(qs[idx[first[g]]].lin), static_cast<std::uint32_t>(g)};
+    }
+    std::sort(by_leaf.begin(), by_leaf.end());
+    const std::size_t chunk = 64;
+    parallel_for(
+        (groups + chunk - 1) / chunk,
+        [&](std::size_t ci) {
+          typename grid_type::Scratch scratch;
+          std::vector<const Query*> group;
+          std::vector<typename grid_type::Answer> answers;
+          for (std::size_t gk = ci * chunk; gk < std::min(groups, (ci + 1) * chunk); ++gk) {
+            const std::size_t g = by_leaf[gk].second;
+            group.clear();
+            for (std::uint32_t k = first[g]; k < first[g + 1]; ++k) group.push_back(&qs[idx[k]]);
+            answers.resize(group.size());
+            grid_.answer_group(group, answers, scratch);
+            for (std::size_t k = 0; k < group.size(); ++k) {
+              out[idx[first[g] + k]] = make_result(answers[k].count, answers[k].sum[channel]);
+            }
+          }
+        },
+        resolve_threads(threads), 1);
+    return out;
+  }
+
+  template <class Query>
+  static bool same_parameters(const Query& a, const Query& b) {
+    for (std::size_t d = 3; d < L; ++d) {
+      if (std::bit_cast<std::uint64_t>(a.lin[d]) != std::bit_cast<std::uint64_t>(b.lin[d])) {
+        return false;
+      }
+    }
+    return true;
+  }
 
   /// Rearranges t (distance order) into the tree's linear order plus rotation.
   static detail::SearchThresholds<L> make_search(const threshold_vector<R>& t, bool match_kind) {
@@ -285,7 +398,9 @@ template <FeatureRelation R, Action A>
 std::vector<Neighbourhood> analyse(std::span<const Particle<R, A>> particles,
                                    const threshold_vector<R>& t,
                                    const AnalysisOptions& options = {}) {
-  const NeighbourhoodIndex<R, A> index(particles, t, options.index);
+  IndexOptions io = options.index;
+  io.query_index = false;  // self_counts() walks the tree
+  const NeighbourhoodIndex<R, A> index(particles, t, io);
   return index.self_counts(options.threads);
 }
 

@@ -123,6 +123,50 @@ std::vector<std::uint32_t> local_relations(std::span<const R> relations,
   return out;
 }
 
+/// The relations' origins, once per object (local_relations() per candidate
+/// would read every relation's whole frame).
+template <FeatureRelation R>
+std::vector<Eigen::Vector3d> relation_origins(std::span<const R> relations) {
+  std::vector<Eigen::Vector3d> o(relations.size());
+  for (std::size_t i = 0; i < relations.size(); ++i) {
+    o[i] = relation_traits<R>::frame(relations[i]).translation();
+  }
+  return o;
+}
+
+/// local_relations() from precomputed origins into @p out (reused: no
+/// allocation per candidate); the same test, so the same list.
+inline void local_relations_into(std::span<const Eigen::Vector3d> origins,
+                                 const Eigen::Vector3d& position, double radius,
+                                 std::vector<std::uint32_t>& out) {
+  out.resize(origins.size());
+  const double r2 = radius * radius;
+  std::size_t m = 0;
+  for (std::size_t i = 0; i < origins.size(); ++i) {
+    out[m] = static_cast<std::uint32_t>(i);
+    m += (origins[i] - position).squaredNorm() <= r2 ? 1U : 0U;
+  }
+  out.resize(m);
+}
+
+/// voting_particles() with precomputed origins and a reused buffer.
+template <FeatureRelation R, Action A>
+void voting_particles_into(std::span<const R> relations, std::span<const Eigen::Vector3d> origins,
+                           const A& candidate, std::uint32_t l, const VotingParams& params,
+                           std::vector<std::uint32_t>& local, std::vector<Particle<R, A>>& out) {
+  const Eigen::Vector3d position = action_traits<A>::pose(candidate).translation();
+  local_relations_into(origins, position, params.locality_radius, local);
+  RandomStream rng(params.seed, {0x766f7465ULL /* "vote" */, params.object_id, l});
+  const std::size_t take = std::min(params.particles_per_candidate, local.size());
+  for (std::size_t k = 0; k < take; ++k) {
+    const std::size_t j = k + static_cast<std::size_t>(rng.below(local.size() - k));
+    std::swap(local[k], local[j]);
+    // The particle's object field is informational only; the stream key is object_id.
+    out.push_back(make_particle(relations[local[k]], candidate, local[k], l,
+                                static_cast<std::int32_t>(params.object_id & 0x7fffffffU)));
+  }
+}
+
 }  // namespace detail
 
 /// The particles of Alg. 3, line 3, for candidate @p l: up to
@@ -132,20 +176,11 @@ std::vector<std::uint32_t> local_relations(std::span<const R> relations,
 template <FeatureRelation R, Action A>
 std::vector<Particle<R, A>> voting_particles(std::span<const R> relations, const A& candidate,
                                              std::uint32_t l, const VotingParams& params) {
-  const Eigen::Vector3d position = action_traits<A>::pose(candidate).translation();
-  std::vector<std::uint32_t> local =
-      detail::local_relations<R>(relations, position, params.locality_radius);
-  RandomStream rng(params.seed, {0x766f7465ULL /* "vote" */, params.object_id, l});
-  const std::size_t take = std::min(params.particles_per_candidate, local.size());
+  const std::vector<Eigen::Vector3d> origins = detail::relation_origins<R>(relations);
+  std::vector<std::uint32_t> local;
   std::vector<Particle<R, A>> out;
-  out.reserve(take);
-  for (std::size_t k = 0; k < take; ++k) {
-    const std::size_t j = k + static_cast<std::size_t>(rng.below(local.size() - k));
-    std::swap(local[k], local[j]);
-    // The particle's object field is informational only; the stream key is object_id.
-    out.push_back(make_particle(relations[local[k]], candidate, local[k], l,
-                                static_cast<std::int32_t>(params.object_id & 0x7fffffffU)));
-  }
+  out.reserve(params.particles_per_candidate);
+  detail::voting_particles_into<R, A>(relations, origins, candidate, l, params, local, out);
   return out;
 }
 
@@ -227,15 +262,24 @@ template <FeatureRelation R, Action A, class DB>
       p.particles_per_candidate = std::max(p.particles_per_candidate, c);
     }
     p.validate();
-    // Line 3: the particles of every candidate (each candidate's draw is independent).
+    // Line 3: the particles of every candidate (each candidate's draw is
+    // independent), in chunks of candidates sharing a buffer.
+    const std::vector<Eigen::Vector3d> origins = detail::relation_origins<R>(relations);
     std::vector<std::vector<Particle<R, A>>> per_candidate(candidates.size());
+    const std::size_t chunk = 32;
     parallel_for(
-        candidates.size(),
-        [&](std::size_t l) {
-          per_candidate[l] =
-              voting_particles<R, A>(relations, candidates[l], static_cast<std::uint32_t>(l), p);
+        (candidates.size() + chunk - 1) / chunk,
+        [&](std::size_t ci) {
+          std::vector<std::uint32_t> local;
+          for (std::size_t l = ci * chunk; l < std::min(candidates.size(), (ci + 1) * chunk);
+               ++l) {
+            per_candidate[l].reserve(p.particles_per_candidate);
+            detail::voting_particles_into<R, A>(relations, origins, candidates[l],
+                                                static_cast<std::uint32_t>(l), p, local,
+                                                per_candidate[l]);
+          }
         },
-        p.threads, 16);
+        p.threads, 1);
     std::vector<Particle<R, A>> all;
     std::vector<std::size_t> first(candidates.size() + 1, 0);
     for (std::size_t l = 0; l < candidates.size(); ++l) {
