@@ -2,7 +2,8 @@
 // Neighbourhood analysis (Alg. 2): the counting index at 100k, 400k and 2M
 // U2β particles with Scott thresholds sized for a median support of 5–50,
 // the library's brute force at small n, database batch queries, and voting
-// (Alg. 3) with each VoteAggregation.
+// (Alg. 3) with each VoteAggregation, by the query index and by the counting
+// tree, at 100k and at paper scale (300k, 48 voting particles).
 // Synthetic data come from afford::detail::synthetic_particles (no Python).
 //   bench_neighbourhood --benchmark_filter=Analyse
 // Figures with the machine: docs/learning.md.
@@ -10,6 +11,7 @@
 
 #include <algorithm>
 #include <map>
+#include <utility>
 #include <vector>
 
 #include "afford/core/random.hpp"
@@ -98,22 +100,33 @@ void BM_DatabaseQueryBatch(benchmark::State& state) {
   }
 }
 
-// Voting (Alg. 3): 2000 candidates with 16 particles each against a 100k U2β
-// database; the "novel object" pairs held-out synthetic particles' relations
-// and actions, scattered in a 20 cm cube. Arg: VoteAggregation (0 mean,
-// 1 pooled, 2 log_odds).
-void BM_Vote(benchmark::State& state) {
+// The voting workload: a database of the first @p db_size synthetic U2β
+// particles (Scott M_s = 1.6) and a "novel object" of 2000 relations and
+// candidates made from held-out particles, scattered in a 20 cm cube.
+struct VoteWorkload {
   using R = afford::U2Boundary;
-  const auto& ps = data<R>(200000);
-  const std::vector<afford::Particle<R, PoseAction>> train(ps.begin(), ps.begin() + 100000);
-  const auto t = afford::Scott{1.6}.thresholds<R, PoseAction>(train);
-  const auto ev = afford::analyse<R, PoseAction>(train, t);
-  const afford::ActionPerceptionDB<R, PoseAction> db(train, ev, t);
-  afford::RandomStream rng(5);
+  afford::ActionPerceptionDB<R, PoseAction> db;
   std::vector<R> relations;
   std::vector<PoseAction> candidates;
+};
+
+const VoteWorkload& vote_workload(std::size_t db_size, bool query_index) {
+  using R = VoteWorkload::R;
+  static std::map<std::pair<std::size_t, bool>, VoteWorkload> cache;
+  const auto key = std::make_pair(db_size, query_index);
+  auto it = cache.find(key);
+  if (it != cache.end()) return it->second;
+  const auto& ps = data<R>(db_size + 100000);
+  const std::vector<afford::Particle<R, PoseAction>> train(
+      ps.begin(), ps.begin() + static_cast<std::ptrdiff_t>(db_size));
+  const auto t = afford::Scott{1.6}.thresholds<R, PoseAction>(train);
+  const auto ev = afford::analyse<R, PoseAction>(train, t);
+  afford::IndexOptions io;
+  io.query_index = query_index;
+  VoteWorkload w{afford::ActionPerceptionDB<R, PoseAction>(train, ev, t, io), {}, {}};
+  afford::RandomStream rng(5);
   for (std::size_t i = 0; i < 2000; ++i) {
-    const auto& p = ps[100000 + i];
+    const auto& p = ps[db_size + i];
     R r;
     r.T_world_relation.translation() =
         Eigen::Vector3d(rng.uniform(0, 0.2), rng.uniform(0, 0.2), rng.uniform(0, 0.2));
@@ -121,15 +134,23 @@ void BM_Vote(benchmark::State& state) {
     PoseAction a;
     a.T_world_action = r.T_world_relation * p.relative_pose();
     a.template_id = static_cast<int>(p.kind);
-    relations.push_back(r);
-    candidates.push_back(a);
+    w.relations.push_back(r);
+    w.candidates.push_back(a);
   }
+  return cache.emplace(key, std::move(w)).first->second;
+}
+
+// Alg. 3 on one thread: 2000 candidates × @p particles voting particles.
+void run_vote(benchmark::State& state, const VoteWorkload& w, std::size_t particles,
+              afford::VoteAggregation aggregation) {
+  using R = VoteWorkload::R;
   afford::VotingParams vp;
   vp.threads = 1;
-  vp.aggregation = static_cast<afford::VoteAggregation>(state.range(0));
+  vp.particles_per_candidate = particles;
+  vp.aggregation = aggregation;
   std::size_t voted = 0;
   for (auto _ : state) {
-    const auto r = afford::vote<R, PoseAction>(db, relations, candidates, vp);
+    const auto r = afford::vote<R, PoseAction>(w.db, w.relations, w.candidates, vp);
     voted = 0;
     for (const auto& c : r) voted += c.probability ? 1U : 0U;
     benchmark::DoNotOptimize(r.data());
@@ -139,9 +160,31 @@ void BM_Vote(benchmark::State& state) {
       benchmark::Counter(2000.0, benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// Voting (Alg. 3): 2000 candidates with 16 particles each against a 100k U2β
+// database (the query index). Arg: VoteAggregation (0 mean, 1 pooled,
+// 2 log_odds).
+void BM_Vote(benchmark::State& state) {
+  run_vote(state, vote_workload(100000, true), 16,
+           static_cast<afford::VoteAggregation>(state.range(0)));
+}
+
+// BM_Vote/0 with the database answering from the counting tree (the path
+// before the query index; IndexOptions::query_index = false).
+void BM_VoteTree(benchmark::State& state) {
+  run_vote(state, vote_workload(100000, false), 16, afford::VoteAggregation::mean);
+}
+
+// The paper-scale case: 2000 candidates × 48 voting particles against a 300k
+// database. Arg: 1 the query index, 0 the counting tree.
+void BM_VotePaperScale(benchmark::State& state) {
+  run_vote(state, vote_workload(300000, state.range(0) != 0), 48, afford::VoteAggregation::mean);
+}
+
 }  // namespace
 
 BENCHMARK(BM_Vote)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_VoteTree)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_VotePaperScale)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_BruteForce, afford::U2Boundary)
     ->Arg(2000)
     ->Arg(5000)

@@ -2,9 +2,11 @@
 // Learning: particles, metrics, threshold policies, the exact neighbourhood
 // analysis against brute force, combination and the two-stage analysis.
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "afford/core/angles.hpp"
@@ -452,4 +454,223 @@ TEST_CASE("database queries equal brute force", "[learning][database]") {
   }
   const afford::ActionPerceptionDB<R, PoseAction> empty;
   CHECK(empty.query(queries[0]).support == 0);
+}
+
+namespace {
+
+// Particles on a binary lattice, so that component distances hit the
+// thresholds exactly (strict: a tie is not a neighbour): positions and
+// lengths in steps of 0.25, rotations about x, y or z in steps of 0.25 rad
+// (pairs at the rotation threshold up to rounding) with q or −q at random,
+// azimuths near ±π (wrap-around), kinds 0 and 1, E ∈ {0, 1}.
+template <class R>
+std::vector<Particle<R, PoseAction>> lattice_particles(std::size_t n, std::uint64_t seed) {
+  afford::RandomStream rng(seed, {0x6c617474ULL});
+  std::vector<Particle<R, PoseAction>> out(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    auto& p = out[i];
+    auto step = [&](std::uint64_t k) { return 0.25 * static_cast<double>(rng.below(k)); };
+    p.position = Eigen::Vector3d(step(6), step(6), step(6));
+    const Eigen::Vector3d axis =
+        Eigen::Matrix3d::Identity().col(static_cast<Eigen::Index>(rng.below(3)));
+    p.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(step(8), axis));
+    if (rng.below(2) == 1) p.rotation.coeffs() = -p.rotation.coeffs();
+    for (std::size_t j = 0; j < afford::relation_traits<R>::parameter_count; ++j) {
+      const auto jj = static_cast<Eigen::Index>(j);
+      switch (afford::relation_traits<R>::parameter_kinds[j]) {
+        case afford::ParameterKind::length:
+          p.parameters[jj] = step(6);
+          break;
+        case afford::ParameterKind::angle:
+          p.parameters[jj] = std::min(afford::pi, step(14));
+          break;
+        case afford::ParameterKind::azimuth:
+          p.parameters[jj] = rng.below(2) == 0 ? afford::pi - step(4) : -afford::pi + step(4);
+          break;
+      }
+    }
+    p.kind = static_cast<int>(rng.below(2));
+    p.evaluation = static_cast<double>(rng.below(2));
+  }
+  return out;
+}
+
+template <class R>
+afford::threshold_vector<R> lattice_thresholds() {
+  afford::threshold_vector<R> t = afford::threshold_vector<R>::Constant(0.5);
+  return t;
+}
+
+// Queries for a database: its own particles, the same with −q, other lattice
+// or synthetic points, groups sharing one parameter vector (as voting
+// particles of one relation do), a kind the database lacks and a NaN.
+template <class R>
+std::vector<Particle<R, PoseAction>> oracle_queries(const std::vector<Particle<R, PoseAction>>& db,
+                                                    std::vector<Particle<R, PoseAction>> other) {
+  std::vector<Particle<R, PoseAction>> q = std::move(other);
+  for (std::size_t i = 0; i < db.size(); i += 7) {
+    q.push_back(db[i]);
+    auto flipped = db[i];
+    flipped.rotation.coeffs() = -flipped.rotation.coeffs();
+    q.push_back(flipped);
+  }
+  const std::size_t base = q.size();
+  for (std::size_t g = 0; g < 12 && g < base; ++g) {
+    for (std::size_t k = 1; k <= 9; ++k) {
+      auto p = q[(g * 37 + k * 11) % base];
+      p.parameters = q[g].parameters;
+      q.push_back(p);
+    }
+  }
+  auto foreign = q.front();
+  foreign.kind = 7;
+  q.push_back(foreign);
+  auto nan = q.front();
+  nan.position.x() = std::numeric_limits<double>::quiet_NaN();
+  q.push_back(nan);
+  return q;
+}
+
+}  // namespace
+
+TEMPLATE_TEST_CASE("database queries by the query index equal brute force and the counting tree",
+                   "[learning][database][query]", afford::U1, afford::U2, afford::U2Boundary,
+                   CurvatureRelation) {
+  using R = TestType;
+  using P = Particle<R, PoseAction>;
+  for (int scenario = 0; scenario < 2; ++scenario) {
+    std::vector<P> train;
+    std::vector<P> others;
+    afford::threshold_vector<R> t;
+    if (scenario == 0) {
+      train = lattice_particles<R>(900, 3);
+      others = lattice_particles<R>(300, 4);
+      t = lattice_thresholds<R>();
+    } else {
+      auto all = random_particles<R>(2400, 5);
+      others.assign(all.begin() + 2000, all.end());
+      all.resize(2000);
+      train = all;
+      t = test_thresholds<R>(1.0);
+    }
+    const auto queries = oracle_queries<R>(train, others);
+    const auto ev = afford::analyse_brute_force<R, PoseAction>(train, t);
+    const afford::ActionPerceptionDB<R, PoseAction> db(train, ev, t);
+    afford::IndexOptions tree_only;
+    tree_only.query_index = false;
+    const afford::ActionPerceptionDB<R, PoseAction> old(train, ev, t, tree_only);
+    const auto e1 = db.query_batch(queries, 1);
+    const auto e3 = db.query_batch(queries, 3);
+    const auto p2 = db.query_batch(queries, 2, afford::QueryValue::probability);
+    const auto old_e = old.query_batch(queries, 2);
+    const auto old_p = old.query_batch(queries, 2, afford::QueryValue::probability);
+    std::size_t bad = 0;
+    std::size_t bad_old = 0;
+    std::size_t found = 0;
+    std::size_t ties = 0;
+    std::size_t rotation_edge = 0;
+    auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
+    for (std::size_t k = 0; k < queries.size(); ++k) {
+      std::uint32_t s = 0;
+      double e = 0.0;
+      double p = 0.0;
+      for (std::size_t i = 0; i < train.size(); ++i) {
+        if (train[i].kind == queries[k].kind) {
+          const auto d = afford::ParticleMetric<R>::distance(train[i], queries[k]);
+          for (Eigen::Index c = 0; c < d.size(); ++c) ties += d[c] == t[c] ? 1U : 0U;
+          rotation_edge += std::fabs(d[3] - t[3]) < 1e-9 ? 1U : 0U;
+        }
+        if (afford::ParticleMetric<R>::neighbours(train[i], queries[k], t)) {
+          ++s;
+          e += train[i].evaluation;
+          p += ev[i].probability;
+        }
+      }
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      const double mean_e = s > 0 ? e / s : nan;
+      const double mean_p = s > 0 ? p / s : nan;
+      found += s > 0 ? 1U : 0U;
+      const Neighbourhood one = db.query(queries[k]);
+      const Neighbourhood one_p = db.query(queries[k], afford::QueryValue::probability);
+      const bool exact_p = afford::relation_traits<R>::parameter_count > 0;
+      if (one.support != s || !same(one.probability, mean_e) || e1[k].support != s ||
+          !same(e1[k].probability, mean_e) || e3[k].support != s ||
+          !same(e3[k].probability, mean_e) || p2[k].support != s || one_p.support != s ||
+          (exact_p && (!same(p2[k].probability, mean_p) || !same(one_p.probability, mean_p)))) {
+        ++bad;
+      }
+      // The counting tree: same supports and E means; P means up to rounding.
+      if (old_e[k].support != s || !same(old_e[k].probability, mean_e) || old_p[k].support != s ||
+          (s > 0 && !(std::fabs(old_p[k].probability - mean_p) <= 1e-12))) {
+        ++bad_old;
+      }
+    }
+    INFO("scenario " << scenario << ", " << queries.size() << " queries");
+    CHECK(bad == 0);
+    CHECK(bad_old == 0);
+    CHECK(found > queries.size() / 10);
+    if (scenario == 0) {
+      CHECK(ties > 1000);
+      CHECK(rotation_edge > 100);
+    }
+  }
+}
+
+TEST_CASE("rank support filter: every decile a different, strictly smaller DB",
+          "[learning][two_stage]") {
+  using R = afford::U2;
+  // Many ties: supports from a small range.
+  std::vector<Neighbourhood> s(237);
+  for (std::size_t i = 0; i < s.size(); ++i) s[i] = {static_cast<std::uint32_t>(1 + i % 4), 0.5};
+  std::size_t last = s.size() + 1;
+  for (int d = 0; d <= 10; ++d) {
+    const auto f = afford::SupportFilter::decile(d);
+    CHECK(f.kind == afford::SupportFilterKind::rank);
+    const auto keep = f.keep(s);
+    const auto kept = static_cast<std::size_t>(std::count(keep.begin(), keep.end(), 1));
+    const std::size_t want =
+        std::max<std::size_t>(1, s.size() - static_cast<std::size_t>(d) * s.size() / 10);
+    CHECK(kept == want);
+    CHECK(kept < last);
+    last = kept;
+    // The kept set is the top by support, ties by lower index.
+    std::uint32_t lowest_kept = 1U << 30;
+    std::uint32_t highest_dropped = 0;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      if (keep[i] != 0) lowest_kept = std::min(lowest_kept, s[i].support);
+      if (keep[i] == 0) highest_dropped = std::max(highest_dropped, s[i].support);
+    }
+    CHECK(lowest_kept >= highest_dropped);
+    CHECK(f.minimum(s) == static_cast<double>(lowest_kept));
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      for (std::size_t j = i + 1; j < s.size(); ++j) {
+        if (s[i].support == s[j].support && keep[j] != 0) CHECK(keep[i] != 0);
+      }
+    }
+  }
+  // The value quantile keeps ties: levels 0 and 0.1 give the same set here.
+  const afford::SupportFilter q0{afford::SupportFilterKind::quantile, 0.0};
+  const afford::SupportFilter q1{afford::SupportFilterKind::quantile, 0.1};
+  CHECK(q0.keep(s) == q1.keep(s));
+  CHECK_THROWS_AS((afford::SupportFilter{afford::SupportFilterKind::rank, 1.5}.keep(s)),
+                  afford::invalid_argument);
+  // In the two-stage analysis: per object n − ⌊q·n⌋ survivors.
+  std::vector<std::vector<Particle<R, PoseAction>>> objects;
+  for (std::uint64_t o = 0; o < 3; ++o) objects.push_back(random_particles<R>(300 + 40 * o, 7 + o));
+  const std::span<const std::vector<Particle<R, PoseAction>>> span(objects);
+  std::size_t prev = 1U << 30;
+  for (int d = 0; d <= 10; ++d) {
+    afford::TwoStageOptions opt;
+    opt.filter = afford::SupportFilter::decile(d);
+    opt.threads = 2;
+    const auto res = afford::two_stage_analysis<R, PoseAction>(span, afford::Scott{1.5}, opt);
+    std::size_t total = 0;
+    for (std::size_t o = 0; o < objects.size(); ++o) {
+      CHECK(res.survivors[o] == opt.filter.rank_kept(objects[o].size()));
+      total += res.survivors[o];
+    }
+    CHECK(res.database.size() == total);
+    CHECK(total < prev);
+    prev = total;
+  }
 }

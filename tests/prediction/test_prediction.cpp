@@ -2,11 +2,16 @@
 // Tests of the prediction headers: the voting scheme (Alg. 3) against a
 // brute-force database, its determinism across thread counts and its
 // "no prediction" rule.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 #include "afford/core/random.hpp"
+#include "afford/learning/database.hpp"
 #include "afford/learning/metric.hpp"
+#include "afford/learning/neighbourhood.hpp"
 #include "afford/learning/particle.hpp"
 #include "afford/learning/thresholds.hpp"
 #include "afford/perception/relations.hpp"
@@ -310,4 +315,194 @@ TEST_CASE("direct proposition carries high-P actions into the novel relation's f
       (afford::propose_actions<afford::U2, afford::PoseAction>(db, stats, t, relations, params)),
       afford::invalid_argument);
   CHECK(afford::support_quantile(stats, 0.5) == 10);
+}
+
+namespace {
+
+// The draw of VotePairing::fixed_local as first written: the local list from
+// each relation's frame, then a partial Fisher–Yates shuffle.
+std::vector<std::uint32_t> reference_draw(const std::vector<afford::U2>& relations,
+                                          const afford::PoseAction& candidate, std::uint32_t l,
+                                          const afford::VotingParams& params) {
+  std::vector<std::uint32_t> local;
+  const Eigen::Vector3d position = candidate.T_world_action.translation();
+  for (std::size_t i = 0; i < relations.size(); ++i) {
+    const Eigen::Vector3d o = relations[i].T_world_relation.translation();
+    const double r2 = params.locality_radius * params.locality_radius;
+    if ((o - position).squaredNorm() <= r2) local.push_back(static_cast<std::uint32_t>(i));
+  }
+  afford::RandomStream rng(params.seed, {0x766f7465ULL, params.object_id, l});
+  const std::size_t take = std::min(params.particles_per_candidate, local.size());
+  for (std::size_t k = 0; k < take; ++k) {
+    const std::size_t j = k + static_cast<std::size_t>(rng.below(local.size() - k));
+    std::swap(local[k], local[j]);
+  }
+  local.resize(take);
+  return local;
+}
+
+// A novel object: relations and candidates scattered in a 12 cm box, plus a
+// far candidate and an isolated pair (a candidate with one local relation).
+struct NovelObject {
+  std::vector<afford::U2> relations;
+  std::vector<afford::PoseAction> candidates;
+};
+
+NovelObject novel_object(std::uint64_t seed) {
+  afford::RandomStream rng(seed);
+  NovelObject o;
+  for (int i = 0; i < 80; ++i) {
+    afford::U2 r = relation_at({rng.uniform(0, 0.12), rng.uniform(0, 0.12), rng.uniform(0, 0.05)},
+                               rng.uniform(0.01, 0.1));
+    r.parameters[0] = rng.uniform(0, 3.1);
+    r.T_world_relation.linear() =
+        Eigen::AngleAxisd(rng.uniform(-3, 3), Eigen::Vector3d(0.3, 0.2, 1).normalized())
+            .toRotationMatrix();
+    o.relations.push_back(r);
+  }
+  o.relations.push_back(relation_at({3, 3, 3}, 0.05));
+  for (int i = 0; i < 60; ++i) {
+    o.candidates.push_back(action_at({rng.uniform(0, 0.12), rng.uniform(0, 0.12), 0.02},
+                                     static_cast<int>(rng.below(2)), 0));
+  }
+  o.candidates.push_back(action_at({3, 3, 3.01}, 0, 0));  // one local relation
+  o.candidates.push_back(action_at({9, 9, 9}, 0, 0));     // none
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("voting against the ActionPerceptionDB equals brute force and the counting tree",
+          "[prediction][database]") {
+  using R = afford::U2;
+  BruteDb brute;
+  brute.t = afford::default_manual_thresholds<R>() * 3.0;
+  const NovelObject obj = novel_object(21);
+  afford::RandomStream rng(12);
+  for (int i = 0; i < 3000; ++i) {
+    const afford::U2& r = obj.relations[rng.below(obj.relations.size() - 1)];
+    brute.particles.push_back(
+        mp(r, action_at(r.T_world_relation.translation() + Eigen::Vector3d(rng.uniform(-0.03, 0.03),
+                                                                           rng.uniform(-0.03, 0.03),
+                                                                           rng.uniform(0.0, 0.04)),
+                        static_cast<int>(rng.below(2)), rng.uniform() < 0.4 ? 1.0 : 0.0)));
+  }
+  const auto ev = afford::analyse_brute_force<R, afford::PoseAction>(brute.particles, brute.t);
+  const afford::ActionPerceptionDB<R, afford::PoseAction> db(brute.particles, ev, brute.t);
+  afford::IndexOptions tree_only;
+  tree_only.query_index = false;
+  const afford::ActionPerceptionDB<R, afford::PoseAction> old(brute.particles, ev, brute.t,
+                                                              tree_only);
+  for (const auto pairing :
+       {afford::VotePairing::fixed_local, afford::VotePairing::alg1_rejection}) {
+    for (const auto agg : {afford::VoteAggregation::mean, afford::VoteAggregation::pooled,
+                           afford::VoteAggregation::log_odds}) {
+      afford::VotingParams vp;
+      vp.pairing = pairing;
+      vp.aggregation = agg;
+      vp.threads = 2;
+      const auto want =
+          afford::vote<R, afford::PoseAction>(brute, obj.relations, obj.candidates, vp);
+      const auto got = afford::vote<R, afford::PoseAction>(db, obj.relations, obj.candidates, vp);
+      const auto tree = afford::vote<R, afford::PoseAction>(old, obj.relations, obj.candidates, vp);
+      std::size_t with = 0;
+      for (std::size_t l = 0; l < want.size(); ++l) {
+        INFO("candidate " << l);
+        CHECK(got[l].probability == want[l].probability);
+        CHECK(got[l].votes == want[l].votes);
+        CHECK(got[l].mean_support == want[l].mean_support);
+        CHECK(tree[l].probability == want[l].probability);
+        CHECK(tree[l].votes == want[l].votes);
+        with += want[l].probability ? 1U : 0U;
+      }
+      CHECK(with > want.size() / 2);
+    }
+  }
+  // The draw itself equals the reference draw.
+  afford::VotingParams vp;
+  vp.object_id = 5;
+  for (std::uint32_t l = 0; l < obj.candidates.size(); ++l) {
+    const auto ps =
+        afford::voting_particles<R, afford::PoseAction>(obj.relations, obj.candidates[l], l, vp);
+    const auto ref = reference_draw(obj.relations, obj.candidates[l], l, vp);
+    REQUIRE(ps.size() == ref.size());
+    for (std::size_t k = 0; k < ps.size(); ++k) CHECK(ps[k].relation_index == ref[k]);
+  }
+}
+
+TEST_CASE("Alg. 1 pairing: random relations with rejection, local and deterministic",
+          "[prediction]") {
+  using R = afford::U2;
+  const NovelObject obj = novel_object(4);
+  afford::VotingParams vp;
+  vp.pairing = afford::VotePairing::alg1_rejection;
+  vp.locality_radius = 0.05;
+  vp.object_id = 9;
+  std::size_t repeated = 0;
+  std::size_t fewer = 0;
+  for (std::uint32_t l = 0; l < obj.candidates.size(); ++l) {
+    const auto& c = obj.candidates[l];
+    const auto ps = afford::voting_particles<R, afford::PoseAction>(obj.relations, c, l, vp);
+    CHECK(ps.size() <= vp.particles_per_candidate);
+    fewer += ps.size() < vp.particles_per_candidate ? 1U : 0U;
+    std::vector<std::uint32_t> seen;
+    for (const auto& p : ps) {
+      const Eigen::Vector3d o = obj.relations[p.relation_index].T_world_relation.translation();
+      CHECK((o - c.T_world_action.translation()).norm() <= vp.locality_radius * (1 + 1e-12));
+      CHECK(p.action_index == l);
+      repeated += std::count(seen.begin(), seen.end(), p.relation_index) > 0 ? 1U : 0U;
+      seen.push_back(p.relation_index);
+    }
+  }
+  CHECK(repeated > 0);  // with replacement
+  CHECK(fewer > 0);     // rejection gives up on candidates with few local relations
+  const auto far =
+      afford::voting_particles<R, afford::PoseAction>(obj.relations, obj.candidates.back(), 0, vp);
+  CHECK(far.empty());
+  const auto lone = afford::voting_particles<R, afford::PoseAction>(
+      obj.relations, obj.candidates[obj.candidates.size() - 2], 0, vp);
+  REQUIRE_FALSE(lone.empty());
+  for (const auto& p : lone) CHECK(p.relation_index == obj.relations.size() - 1);
+
+  // Deterministic across thread counts, nested counts equal single votes,
+  // different from the fixed scheme.
+  BruteDb db;
+  db.t = afford::default_manual_thresholds<R>() * 3.0;
+  afford::RandomStream rng(8);
+  for (int i = 0; i < 800; ++i) {
+    const afford::U2& r = obj.relations[rng.below(obj.relations.size())];
+    db.particles.push_back(mp(
+        r, action_at(r.T_world_relation.translation() + Eigen::Vector3d(0, 0, rng.uniform(0, 0.03)),
+                     static_cast<int>(rng.below(2)), rng.uniform() < 0.5 ? 1.0 : 0.0)));
+  }
+  vp.threads = 1;
+  const auto a = afford::vote<R, afford::PoseAction>(db, obj.relations, obj.candidates, vp);
+  vp.threads = 3;
+  const auto b = afford::vote<R, afford::PoseAction>(db, obj.relations, obj.candidates, vp);
+  for (std::size_t l = 0; l < a.size(); ++l) {
+    CHECK(a[l].probability == b[l].probability);
+    CHECK(a[l].particles == b[l].particles);
+  }
+  const std::vector<std::size_t> counts{16, 3, 40};
+  const auto nested = afford::vote_counts<R, afford::PoseAction>(
+      db, obj.relations, obj.candidates, vp, std::span<const std::size_t>(counts));
+  for (std::size_t i = 0; i < counts.size(); ++i) {
+    vp.particles_per_candidate = counts[i];
+    const auto single = afford::vote<R, afford::PoseAction>(db, obj.relations, obj.candidates, vp);
+    for (std::size_t l = 0; l < single.size(); ++l) {
+      CHECK(nested[i][l].probability == single[l].probability);
+      CHECK(nested[i][l].particles == single[l].particles);
+    }
+  }
+  vp.particles_per_candidate = 16;
+  vp.pairing = afford::VotePairing::fixed_local;
+  const auto fixed = afford::vote<R, afford::PoseAction>(db, obj.relations, obj.candidates, vp);
+  bool differs = false;
+  for (std::size_t l = 0; l < a.size(); ++l)
+    differs = differs || fixed[l].particles != a[l].particles;
+  CHECK(differs);
+  vp.pairing = afford::VotePairing::alg1_rejection;
+  vp.max_attempts = 0;
+  CHECK_THROWS_AS((afford::vote<R, afford::PoseAction>(db, obj.relations, obj.candidates, vp)),
+                  afford::invalid_argument);
 }

@@ -241,8 +241,7 @@ class NeighbourhoodIndex {
   /// The query index (relations with parameters only; an order-1 relation's
   /// queries have many neighbours, where the tree's whole-node acceptance pays).
   struct NoQueryIndex {};
-  using grid_type =
-      std::conditional_t<(R_count > 0), detail::FactoredIndex<R, V>, NoQueryIndex>;
+  using grid_type = std::conditional_t<(R_count > 0), detail::FactoredIndex<R, V>, NoQueryIndex>;
   grid_type grid_{};  ///< the particles again, for queries (when uses_query_index())
 
   [[nodiscard]] bool uses_query_index() const { return R_count > 0 && options_.query_index; }

@@ -31,7 +31,12 @@ enum class SupportFilterKind : std::uint8_t {
   absolute,  ///< keep s ≥ value
   mean,      ///< keep s ≥ value · mean(s)
   median,    ///< keep s ≥ value · median(s) (lower median)
-  quantile,  ///< keep s ≥ the value-quantile of s, value ∈ [0, 1] (the paper's decile sweep)
+  quantile,  ///< keep s ≥ the value-quantile of s, value ∈ [0, 1] (ties at it all kept)
+  /// Keep the top (1 − value) fraction by rank, value ∈ [0, 1]: the
+  /// n − ⌊value·n⌋ particles of highest support (at least one), ties broken
+  /// by particle order (see SupportFilter::keep). The paper's decile sweep
+  /// (§6.4): every level keeps a different number of particles.
+  rank,
 };
 
 /// The stage-1 support filter, applied per object to that object's supports.
@@ -40,11 +45,42 @@ struct SupportFilter {
   /// Absolute minimum, multiplier of mean / median, or quantile level.
   double value = 1.0;
 
-  /// The filter of decile @p d ∈ 0…10 (level d/10; 0 keeps everything,
-  /// 10 keeps the particles of maximal support).
+  /// The filter of decile @p d ∈ 0…10: rank level d/10 (0 keeps everything,
+  /// each further decile a tenth fewer, 10 the single best-supported particle).
   static SupportFilter decile(int d) {
     if (d < 0 || d > 10) throw invalid_argument("SupportFilter::decile: d must be in 0..10");
-    return {SupportFilterKind::quantile, static_cast<double>(d) / 10.0};
+    return {SupportFilterKind::rank, static_cast<double>(d) / 10.0};
+  }
+
+  /// How many of @p n particles the rank filter keeps: n − ⌊value·n⌋, at
+  /// least 1 when n > 0 (⌊·⌋ with a 1e-9 allowance, so that level 0.3 of 30
+  /// particles drops 9 despite 0.3·30 rounding to 8.999…).
+  [[nodiscard]] std::size_t rank_kept(std::size_t n) const {
+    if (n == 0) return 0;
+    const auto dropped = static_cast<std::size_t>(
+        std::floor(std::clamp(value, 0.0, 1.0) * static_cast<double>(n) + 1e-9));
+    return std::max<std::size_t>(1, n - std::min(dropped, n));
+  }
+
+  /// Which of the particles with neighbourhoods @p n the filter keeps (1) or
+  /// drops (0). Rank: support descending, ties by lower index: particles
+  /// come from combine()'s random draws in draw order, so the index is an
+  /// order independent of E and of support; breaking ties by P instead would
+  /// feed the outcomes into the selection. Other kinds: s ≥ minimum().
+  /// @throws afford::invalid_argument as minimum() does.
+  [[nodiscard]] std::vector<unsigned char> keep(std::span<const Neighbourhood> n) const {
+    std::vector<unsigned char> out(n.size(), 0);
+    if (kind != SupportFilterKind::rank) {
+      const double m = minimum(n);
+      for (std::size_t i = 0; i < n.size(); ++i) {
+        out[i] = static_cast<double>(n[i].support) >= m ? 1 : 0;
+      }
+      return out;
+    }
+    validate_level();
+    const std::vector<std::uint32_t> order = rank_order(n);
+    for (std::size_t k = 0; k < rank_kept(n.size()); ++k) out[order[k]] = 1;
+    return out;
   }
 
   /// The minimum support kept for the supports of @p n (empty: 0).
@@ -65,9 +101,28 @@ struct SupportFilter {
     std::sort(s.begin(), s.end());
     if (kind == SupportFilterKind::median)
       return value * static_cast<double>(s[(s.size() - 1) / 2]);
-    if (value > 1.0) throw invalid_argument("SupportFilter: quantile level must be in [0, 1]");
+    validate_level();
+    if (kind == SupportFilterKind::rank) {
+      return static_cast<double>(s[s.size() - rank_kept(s.size())]);  // lowest kept support
+    }
     const auto k = static_cast<std::size_t>(std::floor(value * static_cast<double>(s.size() - 1)));
     return static_cast<double>(s[std::min(k, s.size() - 1)]);
+  }
+
+ private:
+  void validate_level() const {
+    if (!(value >= 0.0 && value <= 1.0)) {
+      throw invalid_argument("SupportFilter: quantile / rank level must be in [0, 1]");
+    }
+  }
+
+  /// Indices by support descending, ties by index ascending.
+  static std::vector<std::uint32_t> rank_order(std::span<const Neighbourhood> n) {
+    std::vector<std::uint32_t> order(n.size());
+    for (std::size_t i = 0; i < n.size(); ++i) order[i] = static_cast<std::uint32_t>(i);
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::uint32_t a, std::uint32_t b) { return n[a].support > n[b].support; });
+    return order;
   }
 };
 
@@ -98,8 +153,8 @@ struct TwoStageResult {
   ActionPerceptionDB<R, A> database;                      ///< stage 2 over the survivors
   std::vector<threshold_vector<R>> stage_one_thresholds;  ///< per object
   std::vector<std::vector<Neighbourhood>> stage_one;      ///< per object, per particle
-  std::vector<double> minimum_support;                    ///< per object, the filter's minimum
-  std::vector<std::size_t> survivors;                     ///< per object, particles kept
+  std::vector<double> minimum_support;  ///< per object, the filter's minimum (rank: lowest kept s)
+  std::vector<std::size_t> survivors;   ///< per object, particles kept
   threshold_vector<R> stage_two_thresholds;
 };
 
@@ -142,17 +197,10 @@ template <FeatureRelation R, Action A, class Policy>
                                             : policy.template thresholds<R, A>(ps);
           res.stage_one_thresholds[o] = t;
           res.stage_one[o] = analyse<R, A>(ps, t, inner);
-          const double minimum = options.filter.minimum(res.stage_one[o]);
-          res.minimum_support[o] = minimum;
-          keep[o].assign(ps.size(), 0);
-          std::size_t kept = 0;
-          for (std::size_t i = 0; i < ps.size(); ++i) {
-            if (static_cast<double>(res.stage_one[o][i].support) >= minimum) {
-              keep[o][i] = 1;
-              ++kept;
-            }
-          }
-          res.survivors[o] = kept;
+          res.minimum_support[o] = options.filter.minimum(res.stage_one[o]);
+          keep[o] = options.filter.keep(res.stage_one[o]);
+          res.survivors[o] =
+              static_cast<std::size_t>(std::count(keep[o].begin(), keep[o].end(), 1));
         },
         options.threads, 1);
     // Stage 2: the pooled survivors, object by object, in particle order.

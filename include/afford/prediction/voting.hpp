@@ -62,15 +62,30 @@ enum class VoteAggregation {
   log_odds,
 };
 
+/// How vote() pairs a candidate with the novel object's relations (Alg. 3,
+/// line 3: "combine feature relations with candidate actions as in Alg. 1").
+enum class VotePairing {
+  /// K = particles_per_candidate of the candidate's local relations (origin
+  /// within locality_radius), drawn without replacement: every candidate
+  /// gets min(K, #local) distinct relations. The default (existing results
+  /// were made with it).
+  fixed_local,
+  /// Alg. 1's draw: each of the K particles draws a relation uniformly from
+  /// all relations, with replacement, and keeps it when the candidate lies
+  /// within locality_radius of it (the test of combine()), redrawing up to
+  /// max_attempts times; a particle whose draws all miss is given up, so a
+  /// candidate with few local relations gets fewer (and repeated) votes.
+  alg1_rejection,
+};
+
 /// Parameters of vote().
 ///
 /// Combination (Alg. 3, line 3): for each candidate, up to
-/// @ref particles_per_candidate relations are drawn at random (without
-/// replacement) among those whose origin lies within @ref locality_radius of
-/// the candidate's position, the locality rule of Alg. 1 in learning
-/// (DESIGN.md §5). Drawing per candidate rather than N particles over all
-/// pairs gives every candidate the same number of chances to be voted for,
-/// and makes the draw for candidate l depend on (seed, object, l) only.
+/// @ref particles_per_candidate relations, near the candidate by the
+/// locality rule of Alg. 1 (DESIGN.md §5), drawn as @ref pairing says.
+/// Drawing per candidate rather than N particles over all pairs gives every
+/// candidate the same number of chances to be voted for, and makes the draw
+/// for candidate l depend on (seed, object, l) only.
 struct VotingParams {
   std::size_t particles_per_candidate = 16;             ///< particles combined per candidate
   double locality_radius = 0.12;                        ///< r_loc, m (same as learning)
@@ -80,6 +95,8 @@ struct VotingParams {
   VoteAggregation aggregation = VoteAggregation::mean;  ///< how the votes combine
   double prior = 0.5;         ///< p0 of VoteAggregation::log_odds, in (0, 1)
   double prior_weight = 1.0;  ///< a of VoteAggregation::log_odds (pseudo-count), > 0
+  VotePairing pairing = VotePairing::fixed_local;  ///< how relations are drawn
+  std::size_t max_attempts = 64;  ///< draws per particle of VotePairing::alg1_rejection, >= 1
 
   /// @throws afford::invalid_argument naming the bad field.
   void validate() const {
@@ -95,6 +112,12 @@ struct VotingParams {
     }
     if (!(prior_weight > 0.0) || !std::isfinite(prior_weight)) {
       throw invalid_argument("VotingParams: field 'prior_weight' must be positive and finite");
+    }
+    if (pairing != VotePairing::fixed_local && pairing != VotePairing::alg1_rejection) {
+      throw invalid_argument("VotingParams: field 'pairing' is not a VotePairing");
+    }
+    if (max_attempts == 0) {
+      throw invalid_argument("VotingParams: field 'max_attempts' must be >= 1");
     }
   }
 };
@@ -123,15 +146,29 @@ std::vector<std::uint32_t> local_relations(std::span<const R> relations,
   return out;
 }
 
-/// The relations' origins, once per object (local_relations() per candidate
-/// would read every relation's whole frame).
+/// What the draws of one object share: the relations' origins (the fixed
+/// scheme; local_relations() per candidate would read every whole frame) or
+/// their inverse frames (Alg. 1's test), computed once per object.
+struct PairingContext {
+  std::vector<Eigen::Vector3d> origins;
+  std::vector<Eigen::Isometry3d> T_relation_world;
+};
+
 template <FeatureRelation R>
-std::vector<Eigen::Vector3d> relation_origins(std::span<const R> relations) {
-  std::vector<Eigen::Vector3d> o(relations.size());
-  for (std::size_t i = 0; i < relations.size(); ++i) {
-    o[i] = relation_traits<R>::frame(relations[i]).translation();
+PairingContext pairing_context(std::span<const R> relations, VotePairing pairing) {
+  PairingContext c;
+  if (pairing == VotePairing::fixed_local) {
+    c.origins.resize(relations.size());
+    for (std::size_t i = 0; i < relations.size(); ++i) {
+      c.origins[i] = relation_traits<R>::frame(relations[i]).translation();
+    }
+  } else {
+    c.T_relation_world.resize(relations.size());
+    for (std::size_t i = 0; i < relations.size(); ++i) {
+      c.T_relation_world[i] = rigid_inverse(relation_traits<R>::frame(relations[i]));
+    }
   }
-  return o;
+  return c;
 }
 
 /// local_relations() from precomputed origins into @p out (reused: no
@@ -149,38 +186,61 @@ inline void local_relations_into(std::span<const Eigen::Vector3d> origins,
   out.resize(m);
 }
 
-/// voting_particles() with precomputed origins and a reused buffer.
+/// voting_particles() into @p out with the shared @p context and a reused
+/// buffer @p local; @p slots (when not null) receives, per particle, the
+/// draw slot k < particles_per_candidate it filled (vote_counts() needs
+/// them: the draw for K' < K is the particles of slots < K').
 template <FeatureRelation R, Action A>
-void voting_particles_into(std::span<const R> relations, std::span<const Eigen::Vector3d> origins,
+void voting_particles_into(std::span<const R> relations, const PairingContext& context,
                            const A& candidate, std::uint32_t l, const VotingParams& params,
-                           std::vector<std::uint32_t>& local, std::vector<Particle<R, A>>& out) {
+                           std::vector<std::uint32_t>& local, std::vector<Particle<R, A>>& out,
+                           std::vector<std::uint32_t>* slots = nullptr) {
   const Eigen::Vector3d position = action_traits<A>::pose(candidate).translation();
-  local_relations_into(origins, position, params.locality_radius, local);
+  // The particle's object field is informational only; the stream key is object_id.
+  const auto object = static_cast<std::int32_t>(params.object_id & 0x7fffffffU);
+  if (params.pairing == VotePairing::alg1_rejection) {
+    if (relations.empty()) return;
+    RandomStream rng(params.seed, {0x616c6731ULL /* "alg1" */, params.object_id, l});
+    const double r2 = params.locality_radius * params.locality_radius;
+    for (std::size_t k = 0; k < params.particles_per_candidate; ++k) {
+      for (std::size_t attempt = 0; attempt < params.max_attempts; ++attempt) {
+        const auto j = static_cast<std::uint32_t>(rng.below(relations.size()));
+        if (!((context.T_relation_world[j] * position).squaredNorm() <= r2)) continue;
+        out.push_back(make_particle(relations[j], candidate, j, l, object));
+        if (slots != nullptr) slots->push_back(static_cast<std::uint32_t>(k));
+        break;
+      }
+    }
+    return;
+  }
+  local_relations_into(context.origins, position, params.locality_radius, local);
   RandomStream rng(params.seed, {0x766f7465ULL /* "vote" */, params.object_id, l});
   const std::size_t take = std::min(params.particles_per_candidate, local.size());
   for (std::size_t k = 0; k < take; ++k) {
     const std::size_t j = k + static_cast<std::size_t>(rng.below(local.size() - k));
     std::swap(local[k], local[j]);
-    // The particle's object field is informational only; the stream key is object_id.
-    out.push_back(make_particle(relations[local[k]], candidate, local[k], l,
-                                static_cast<std::int32_t>(params.object_id & 0x7fffffffU)));
+    out.push_back(make_particle(relations[local[k]], candidate, local[k], l, object));
+    if (slots != nullptr) slots->push_back(static_cast<std::uint32_t>(k));
   }
 }
 
 }  // namespace detail
 
-/// The particles of Alg. 3, line 3, for candidate @p l: up to
+/// The particles of Alg. 3, line 3, for candidate @p l, each a relation
+/// combined with candidate l (Particle::action_index = l, relation_index =
+/// the relation). VotePairing::fixed_local: up to
 /// params.particles_per_candidate local relations drawn without replacement
-/// (partial Fisher–Yates on the stream (seed, {object_id, l})), each combined
-/// with candidate l. Particle::action_index = l, relation_index = the relation.
+/// (partial Fisher–Yates on the stream (seed, {"vote", object_id, l}));
+/// VotePairing::alg1_rejection: as many particles, each drawn with rejection
+/// on the stream (seed, {"alg1", object_id, l}), in slot order.
 template <FeatureRelation R, Action A>
 std::vector<Particle<R, A>> voting_particles(std::span<const R> relations, const A& candidate,
                                              std::uint32_t l, const VotingParams& params) {
-  const std::vector<Eigen::Vector3d> origins = detail::relation_origins<R>(relations);
+  const detail::PairingContext context = detail::pairing_context<R>(relations, params.pairing);
   std::vector<std::uint32_t> local;
   std::vector<Particle<R, A>> out;
   out.reserve(params.particles_per_candidate);
-  detail::voting_particles_into<R, A>(relations, origins, candidate, l, params, local, out);
+  detail::voting_particles_into<R, A>(relations, context, candidate, l, params, local, out);
   return out;
 }
 
@@ -244,8 +304,8 @@ inline CandidatePrediction aggregate_votes(std::span<const Neighbourhood> answer
 /// vote() for several particle counts at once: result i equals
 /// vote() with particles_per_candidate = @p counts[i], bit for bit, but the
 /// particles are drawn and the database is asked once, for the largest
-/// count. (The draw is a partial Fisher–Yates shuffle, so the first c
-/// particles of a larger draw are the draw of c.) Used to compare voting
+/// count. (Both pairings fill draw slots in order from one stream, so the
+/// particles of the first c slots of a larger draw are the draw of c.) Used to compare voting
 /// particle counts, e.g. in a parameter search. params.particles_per_candidate
 /// is ignored.
 /// @throws afford::invalid_argument on bad params, an empty @p counts or a
@@ -264,22 +324,22 @@ template <FeatureRelation R, Action A, class DB>
     p.validate();
     // Line 3: the particles of every candidate (each candidate's draw is
     // independent), in chunks of candidates sharing a buffer.
-    const std::vector<Eigen::Vector3d> origins = detail::relation_origins<R>(relations);
+    const detail::PairingContext context = detail::pairing_context<R>(relations, p.pairing);
     std::vector<std::vector<Particle<R, A>>> per_candidate(candidates.size());
+    std::vector<std::vector<std::uint32_t>> slots(candidates.size());
     const std::size_t chunk = 32;
-    parallel_for(
-        (candidates.size() + chunk - 1) / chunk,
-        [&](std::size_t ci) {
-          std::vector<std::uint32_t> local;
-          for (std::size_t l = ci * chunk; l < std::min(candidates.size(), (ci + 1) * chunk);
-               ++l) {
-            per_candidate[l].reserve(p.particles_per_candidate);
-            detail::voting_particles_into<R, A>(relations, origins, candidates[l],
-                                                static_cast<std::uint32_t>(l), p, local,
-                                                per_candidate[l]);
-          }
-        },
-        p.threads, 1);
+    parallel_for((candidates.size() + chunk - 1) / chunk,
+                 [&](std::size_t ci) {
+                   std::vector<std::uint32_t> local;
+                   for (std::size_t l = ci * chunk;
+                        l < std::min(candidates.size(), (ci + 1) * chunk); ++l) {
+                     per_candidate[l].reserve(p.particles_per_candidate);
+                     detail::voting_particles_into<R, A>(relations, context, candidates[l],
+                                                         static_cast<std::uint32_t>(l), p, local,
+                                                         per_candidate[l], &slots[l]);
+                   }
+                 },
+                 p.threads, 1);
     std::vector<Particle<R, A>> all;
     std::vector<std::size_t> first(candidates.size() + 1, 0);
     for (std::size_t l = 0; l < candidates.size(); ++l) {
@@ -308,7 +368,9 @@ template <FeatureRelation R, Action A, class DB>
     for (std::size_t i = 0; i < counts.size(); ++i) {
       out[i].resize(candidates.size());
       for (std::size_t l = 0; l < candidates.size(); ++l) {
-        const std::size_t n = std::min(counts[i], first[l + 1] - first[l]);
+        // The particles of the draw for counts[i]: those of slots < counts[i].
+        const std::size_t n = static_cast<std::size_t>(
+            std::lower_bound(slots[l].begin(), slots[l].end(), counts[i]) - slots[l].begin());
         out[i][l] = detail::aggregate_votes(
             std::span<const Neighbourhood>(answers.data() + first[l], n), p);
       }

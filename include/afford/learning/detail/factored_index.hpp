@@ -76,8 +76,8 @@ class FactoredIndex {
   template <class Get>
   void build(std::size_t n, Get&& get, const SearchThresholds<L>& t, std::size_t leaf_size) {
     t_ = t;
-    inv_wx_ = t.linear[0] > 0.0 && std::isfinite(t.linear[0]) ? 1.0 / (width_factor * t.linear[0])
-                                                               : 0.0;
+    inv_wx_ =
+        t.linear[0] > 0.0 && std::isfinite(t.linear[0]) ? 1.0 / (width_factor * t.linear[0]) : 0.0;
     leaf_ = std::max<std::size_t>(leaf_size, 1);
     for (auto& v : par_) v.assign(n, 0.0);
     pose_.assign(n, PoseRecord{});
@@ -142,8 +142,7 @@ class FactoredIndex {
   /// Answers queries @p group (all with the same parameters) into @p out
   /// (same order): the DB points within thresholds of each, exactly as
   /// ParticleMetric::neighbours decides, values summed in original order.
-  void answer_group(std::span<const Query* const> group, std::span<Answer> out,
-                    Scratch& s) const {
+  void answer_group(std::span<const Query* const> group, std::span<Answer> out, Scratch& s) const {
     for (Answer& a : out) a = Answer{};
     if (group.empty() || nodes_.empty()) return;
     perception_matches(group.front()->lin, s);
