@@ -64,9 +64,8 @@ class FactoredIndex {
     std::array<std::vector<double>, 7> pose;  ///< x y z qw qx qy qz, by bucket
     std::vector<std::uint32_t> position;      ///< tree position, by bucket
     std::vector<std::uint32_t> start;         ///< first entry of each bucket (+ end)
-    std::vector<int> kinds;                   ///< the kinds among the matches
-    std::size_t buckets = 0;                  ///< x buckets per kind
-    double x_lo = 0.0;                        ///< lowest x of the matches
+    std::array<std::size_t, 2> buckets{};     ///< x and y buckets per kind
+    std::array<double, 2> lo{};               ///< lowest x and y of the matches
     std::vector<std::uint32_t> hits;          ///< tree positions of one query's hits
     std::vector<std::uint32_t> stack;         ///< tree walk
   };
@@ -76,12 +75,14 @@ class FactoredIndex {
   template <class Get>
   void build(std::size_t n, Get&& get, const SearchThresholds<L>& t, std::size_t leaf_size) {
     t_ = t;
-    inv_wx_ =
-        t.linear[0] > 0.0 && std::isfinite(t.linear[0]) ? 1.0 / (width_factor * t.linear[0]) : 0.0;
+    for (std::size_t d = 0; d < 2; ++d) {
+      inv_w_[d] = t.linear[d] > 0.0 && std::isfinite(t.linear[d])
+                      ? 1.0 / (width_factor * t.linear[d])
+                      : 0.0;
+    }
     leaf_ = std::max<std::size_t>(leaf_size, 1);
     for (auto& v : par_) v.assign(n, 0.0);
     pose_.assign(n, PoseRecord{});
-    for (auto& v : value_) v.assign(n, 0.0);
     {
       std::array<double, L> l{};
       std::array<double, 4> q{};
@@ -91,7 +92,8 @@ class FactoredIndex {
         for (std::size_t j = 0; j < K; ++j) par_[j][i] = l[3 + j];
         for (std::size_t d = 0; d < 3; ++d) pose_[i].c[d] = l[d];
         for (std::size_t c = 0; c < 4; ++c) pose_[i].c[3 + c] = q[c];
-        for (std::size_t c = 0; c < V; ++c) value_[c][i] = val[c];
+        pose_[i].value = val;
+        pose_[i].order = static_cast<std::uint32_t>(i);
       }
     }
     // The tree: the counting tree's splits (gap-seeking, see
@@ -122,9 +124,17 @@ class FactoredIndex {
       nd.right = sn.right;
     }
     apply(shape.order);
+    kinds_.clear();
+    for (const PoseRecord& r : pose_) kinds_.push_back(r.kind);
+    std::sort(kinds_.begin(), kinds_.end());
+    kinds_.erase(std::unique(kinds_.begin(), kinds_.end()), kinds_.end());
+    for (PoseRecord& r : pose_) {
+      r.slot = static_cast<std::uint32_t>(std::lower_bound(kinds_.begin(), kinds_.end(), r.kind) -
+                                          kinds_.begin());
+    }
   }
 
-  [[nodiscard]] std::size_t size() const { return order_.size(); }
+  [[nodiscard]] std::size_t size() const { return pose_.size(); }
 
   /// The leaf a parameter vector descends to (the child nearer in
   /// thresholds at each step): groups answered in this order read
@@ -161,18 +171,23 @@ class FactoredIndex {
   };
 
   SearchThresholds<L> t_{};
-  double inv_wx_ = 0.0;  ///< 1 / (1.01·t_x); 0 when t_x is not finite and positive
+  /// 1 / (1.01·t) for x and y; 0 when t is not finite and positive.
+  std::array<double, 2> inv_w_{};
   std::size_t leaf_ = 32;
   std::array<std::vector<double>, K> par_;
-  /// The action part of a point in one cache line: x y z qw qx qy qz, kind.
+  /// The action part of a point in its first cache line (x y z qw qx qy qz,
+  /// kind, original index), its values in the next: the gather reads one
+  /// line per match, a hit one more.
   struct alignas(64) PoseRecord {
     std::array<double, 7> c{};
     int kind = 0;
+    std::uint32_t order = 0;
+    std::array<double, V> value{};
+    std::uint32_t slot = 0;  ///< index of kind in kinds_
   };
+  std::vector<int> kinds_;  ///< the distinct kinds, sorted
   std::vector<PoseRecord> pose_;
-  std::array<std::vector<double>, V> value_;
-  std::vector<std::uint32_t> order_;  ///< tree position → original index
-  std::vector<Node> nodes_;           ///< node 0 is the root
+  std::vector<Node> nodes_;  ///< node 0 is the root
 
   /// Σ_j gap_j / t_j between @p lin's parameters and node @p nd's box.
   [[nodiscard]] double gap_sum(const std::array<double, L>& lin, const Node& nd) const {
@@ -193,11 +208,9 @@ class FactoredIndex {
       v.swap(tmp);
     };
     for (auto& v : par_) move(v);
-    for (auto& v : value_) move(v);
     std::vector<PoseRecord> p(n);
     for (std::size_t i = 0; i < n; ++i) p[i] = pose_[perm[i]];
     pose_.swap(p);
-    order_ = perm;
   }
 
   /// Lower bound of the computed component distance between @p p and any
@@ -268,52 +281,82 @@ class FactoredIndex {
         s.stack.push_back(nd.left);
         continue;
       }
+      // Branch-free: about a third of the tested points match.
+      std::size_t m = s.match.size();
+      s.match.resize(m + (nd.end - nd.begin));
       for (std::uint32_t i = nd.begin; i < nd.end; ++i) {
         unsigned ok = 1U;
         for_each_parameter([&](auto jc) {
           constexpr std::size_t j = decltype(jc)::value;
           ok &= static_cast<unsigned>(parameter_within<j>(par_[j][i], p[j]));
         });
-        if (ok != 0U) s.match.push_back(i);
+        s.match[m] = i;
+        m += ok;
       }
+      s.match.resize(m);
     }
   }
 
-  /// Slack of the x buckets, in buckets (see bucket_range()).
+  /// Slack of the buckets, in buckets: a neighbour's bucket coordinate
+  /// differs from the query's by < 1/1.01 plus rounding (< 1e-12 buckets:
+  /// at most 64 buckets), so by < reach.
   static constexpr double width_factor = 1.01;
   static constexpr double reach = 0.995;
 
-  /// Copies the action part of the matches into s (SoA), bucketed by kind
-  /// and then by x in buckets 1.01·t_x wide, so a query reads the ≤ 3
-  /// buckets of its kind that can hold a neighbour.
+  /// Buckets along x (d = 0) or y (d = 1) for coordinates in [lo, hi].
+  [[nodiscard]] std::size_t bucket_count(std::size_t d, double lo, double hi) const {
+    const double span = (hi - lo) * inv_w_[d];
+    return span >= 1.0 && span < 64.0 ? static_cast<std::size_t>(span) + 1 : 1;
+  }
+
+  /// Bucket of coordinate @p x along d (clamped).
+  [[nodiscard]] std::size_t bucket_of(const Scratch& s, std::size_t d, double x) const {
+    if (s.buckets[d] == 1) return 0;
+    return std::min(s.buckets[d] - 1,
+                    static_cast<std::size_t>(std::max(0.0, (x - s.lo[d]) * inv_w_[d])));
+  }
+
+  /// Buckets [b0, b1] along d that can hold a neighbour of @p x; false if none.
+  [[nodiscard]] bool bucket_range(const Scratch& s, std::size_t d, double x, std::size_t& b0,
+                                  std::size_t& b1) const {
+    b0 = 0;
+    b1 = 0;
+    if (s.buckets[d] == 1) return true;
+    const double c = (x - s.lo[d]) * inv_w_[d];
+    const auto top = static_cast<double>(s.buckets[d]);
+    if (!(c > -reach) || !(c < top + reach)) return false;
+    b0 = static_cast<std::size_t>(std::max(0.0, c - reach));
+    b1 = static_cast<std::size_t>(std::min(top - 1.0, c + reach));
+    return true;
+  }
+
+  /// Copies the action part of the matches into s (SoA), bucketed by kind,
+  /// then by y, then by x, in buckets 1.01·t wide, so a query reads ≤ 3
+  /// contiguous runs (≤ 3 x buckets each) of its kind that can hold a neighbour.
   void gather(Scratch& s) const {
     const std::size_t m = s.match.size();
-    s.kinds.clear();
-    double lo = std::numeric_limits<double>::infinity();
-    double hi = -lo;
+    std::array<double, 2> lo{std::numeric_limits<double>::infinity(),
+                             std::numeric_limits<double>::infinity()};
+    std::array<double, 2> hi{-lo[0], -lo[1]};
+    for (const std::uint32_t i : s.match) {
+      for (std::size_t d = 0; d < 2; ++d) {
+        lo[d] = std::min(lo[d], pose_[i].c[d]);
+        hi[d] = std::max(hi[d], pose_[i].c[d]);
+      }
+    }
+    for (std::size_t d = 0; d < 2; ++d) {
+      s.buckets[d] = bucket_count(d, lo[d], hi[d]);
+      s.lo[d] = lo[d];
+    }
+    const std::size_t per_kind = s.buckets[0] * s.buckets[1];
+    s.start.assign(kinds_.size() * per_kind + 1, 0);
     s.bucket.resize(m);
     for (std::size_t k = 0; k < m; ++k) {
       const PoseRecord& r = pose_[s.match[k]];
-      std::size_t ks = 0;
-      while (ks < s.kinds.size() && s.kinds[ks] != r.kind) ++ks;
-      if (ks == s.kinds.size()) s.kinds.push_back(r.kind);
-      s.bucket[k] = static_cast<std::uint32_t>(ks);  // the kind slot for now
-      lo = std::min(lo, r.c[0]);
-      hi = std::max(hi, r.c[0]);
-    }
-    const double span = (hi - lo) * inv_wx_;
-    s.buckets = span >= 1.0 && span < 64.0 ? static_cast<std::size_t>(span) + 1 : 1;
-    s.x_lo = lo;
-    s.start.assign(s.kinds.size() * s.buckets + 1, 0);
-    for (std::size_t k = 0; k < m; ++k) {
-      const std::size_t ks = s.bucket[k];
-      std::size_t xb = 0;
-      if (s.buckets > 1) {
-        xb = std::min(s.buckets - 1, static_cast<std::size_t>(
-                                         std::max(0.0, (pose_[s.match[k]].c[0] - lo) * inv_wx_)));
-      }
-      s.bucket[k] = static_cast<std::uint32_t>(ks * s.buckets + xb);
-      ++s.start[s.bucket[k] + 1];
+      const std::size_t b =
+          r.slot * per_kind + bucket_of(s, 1, r.c[1]) * s.buckets[0] + bucket_of(s, 0, r.c[0]);
+      s.bucket[k] = static_cast<std::uint32_t>(b);
+      ++s.start[b + 1];
     }
     for (std::size_t c = 0; c + 1 < s.start.size(); ++c) s.start[c + 1] += s.start[c];
     for (auto& v : s.pose) v.resize(m);
@@ -329,29 +372,38 @@ class FactoredIndex {
 
   /// The action part of eq. 7 for one query against the gathered matches.
   void answer_one(const Query& q, Scratch& s, Answer& a) const {
-    const auto kit = std::find(s.kinds.begin(), s.kinds.end(), q.kind);
-    if (kit == s.kinds.end()) return;
-    const auto ks = static_cast<std::size_t>(kit - s.kinds.begin());
-    std::size_t b0 = 0;
-    std::size_t b1 = 0;
-    if (s.buckets > 1) {
-      // A neighbour's bucket coordinate differs from the query's by < 1/1.01
-      // plus rounding (< 1e-12 buckets here), so by < reach.
-      const double c = (q.lin[0] - s.x_lo) * inv_wx_;
-      const auto top = static_cast<double>(s.buckets);
-      if (!(c > -reach) || !(c < top + reach)) return;
-      b0 = static_cast<std::size_t>(std::max(0.0, c - reach));
-      b1 = static_cast<std::size_t>(std::min(top - 1.0, c + reach));
+    const auto kit = std::lower_bound(kinds_.begin(), kinds_.end(), q.kind);
+    if (kit == kinds_.end() || *kit != q.kind) return;
+    const auto ks = static_cast<std::size_t>(kit - kinds_.begin());
+    std::array<std::size_t, 2> b0{};
+    std::array<std::size_t, 2> b1{};
+    for (std::size_t d = 0; d < 2; ++d) {
+      if (!bucket_range(s, d, q.lin[d], b0[d], b1[d])) return;
     }
-    const std::uint32_t first = s.start[ks * s.buckets + b0];
-    const std::uint32_t last = s.start[ks * s.buckets + b1 + 1];
+    s.hits.clear();
+    const std::size_t per_kind = s.buckets[0] * s.buckets[1];
+    for (std::size_t yb = b0[1]; yb <= b1[1]; ++yb) {
+      const std::size_t row = ks * per_kind + yb * s.buckets[0];
+      test_run(q, s, s.start[row + b0[0]], s.start[row + b1[0] + 1]);
+    }
+    a.count = static_cast<std::uint32_t>(s.hits.size());
+    if (s.hits.size() > 1) {
+      std::sort(s.hits.begin(), s.hits.end(),
+                [&](std::uint32_t x, std::uint32_t y) { return pose_[x].order < pose_[y].order; });
+    }
+    for (const std::uint32_t h : s.hits) {
+      for (std::size_t v = 0; v < V; ++v) a.sum[v] += pose_[h].value[v];
+    }
+  }
+
+  /// The exact action part of eq. 7 for gathered matches [first, last).
+  void test_run(const Query& q, Scratch& s, std::uint32_t first, std::uint32_t last) const {
     const double* px = s.pose[0].data();
     const double* py = s.pose[1].data();
     const double* pz = s.pose[2].data();
     const double tx = t_.linear[0];
     const double ty = t_.linear[1];
     const double tz = t_.linear[2];
-    s.hits.clear();
     for (std::uint32_t k = first; k < last; ++k) {
       const unsigned ok = static_cast<unsigned>(std::fabs(px[k] - q.lin[0]) < tx) &
                           static_cast<unsigned>(std::fabs(py[k] - q.lin[1]) < ty) &
@@ -364,14 +416,6 @@ class FactoredIndex {
         if (!(ad > t_.cos_in) && (ad < t_.cos_out || !rotation_within(dot, t_.rotation))) continue;
       }
       s.hits.push_back(s.position[k]);
-    }
-    a.count = static_cast<std::uint32_t>(s.hits.size());
-    if (s.hits.size() > 1) {
-      std::sort(s.hits.begin(), s.hits.end(),
-                [&](std::uint32_t x, std::uint32_t y) { return order_[x] < order_[y]; });
-    }
-    for (const std::uint32_t h : s.hits) {
-      for (std::size_t v = 0; v < V; ++v) a.sum[v] += value_[v][h];
     }
   }
 
