@@ -20,7 +20,6 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
-#include <numeric>
 #include <span>
 #include <utility>
 #include <vector>
@@ -429,20 +428,26 @@ class FactoredIndex {
   }
 };
 
-/// Orders queries so that those with bitwise-equal parameters are adjacent
-/// (ties by index): the groups FactoredIndex::answer_group() takes.
+/// Orders queries so that those with bitwise-equal parameters are adjacent:
+/// by a 64-bit hash of the parameters' bits, ties by index (one sort of
+/// integer pairs). A collision can interleave two parameter vectors and so
+/// split a group; that costs a repeated perception search, never an answer
+/// (each answer depends on its query alone).
 template <std::size_t L, class Query>
 std::vector<std::uint32_t> group_by_parameters(std::span<const Query> queries) {
-  std::vector<std::uint32_t> idx(queries.size());
-  std::iota(idx.begin(), idx.end(), 0U);
-  std::sort(idx.begin(), idx.end(), [&](std::uint32_t a, std::uint32_t b) {
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> key(queries.size());
+  for (std::size_t i = 0; i < queries.size(); ++i) {
+    std::uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a offset, mixed per word
     for (std::size_t d = 3; d < L; ++d) {
-      const auto x = std::bit_cast<std::uint64_t>(queries[a].lin[d]);
-      const auto y = std::bit_cast<std::uint64_t>(queries[b].lin[d]);
-      if (x != y) return x < y;
+      h ^= std::bit_cast<std::uint64_t>(queries[i].lin[d]);
+      h *= 0x100000001b3ULL;
+      h ^= h >> 29U;
     }
-    return a < b;
-  });
+    key[i] = {h, static_cast<std::uint32_t>(i)};
+  }
+  std::sort(key.begin(), key.end());
+  std::vector<std::uint32_t> idx(queries.size());
+  for (std::size_t i = 0; i < key.size(); ++i) idx[i] = key[i].second;
   return idx;
 }
 
