@@ -2,7 +2,7 @@
 /// @file
 /// `afford neighbourhood`: the neighbourhood analysis (Alg. 2) of a particle
 /// CSV, written as `support,probability` per input row. Same input and output
-/// as the reference peers (../shared/peers), so the outputs can be
+/// as the brute-force reference implementations, so the outputs can be
 /// compared with their compare.py.
 #pragma once
 

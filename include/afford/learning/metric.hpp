@@ -10,7 +10,7 @@
 /// min(|Δ|, 2π − |Δ|) for azimuths. Two particles are neighbours iff they
 /// have the same kind and every component is strictly below its threshold.
 /// The expressions are kept bit-for-bit equal to the reference peers'
-/// `Exact` predicate (../shared/peers/nbhd_common.hpp), so supports agree
+/// `Exact` predicate of the brute-force reference implementations, so supports agree
 /// to the particle.
 #pragma once
 

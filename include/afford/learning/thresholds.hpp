@@ -129,7 +129,7 @@ struct Manual {
 /// x, y, z and plain parameters: sample standard deviation (ddof = 1);
 /// rotation: RMS angle to the chordal mean rotation (the principal
 /// eigenvector of Σ q qᵀ); azimuths: RMS wrapped deviation from the circular
-/// mean. Matches ../shared/peers/thresholds.py.
+/// mean. Matches the reference implementations' threshold script.
 /// @throws afford::invalid_argument for fewer than 2 particles.
 template <FeatureRelation R, Action A>
 threshold_vector<R> scott_spread(std::span<const Particle<R, A>> p) {

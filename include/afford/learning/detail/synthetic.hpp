@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// Internal: structured synthetic particle sets for benchmarks, tests and
-/// examples, loosely after ../shared/peers/gen_particles.py: positions in
+/// examples, loosely after the reference implementations' particle generator: positions in
 /// thin disc clusters at kind-dependent standoffs within 0.12 m, approach
 /// directions with ~6° noise and roll in 32 steps, half of the quaternion
 /// signs flipped, plain angles in modes over [0, π], azimuths in modes at
