@@ -46,6 +46,16 @@ struct BoundaryParams {
   /// they are the far side of a thin wall or plate, not the same sheet, and
   /// are ignored by both criteria (default 0.8 π = 144°).
   double back_side_angle = 0.8 * pi;
+  /// A turning neighbour (normal beyond crease_angle) is the far side too
+  /// when each of the two lies on the same side of the other's tangent
+  /// plane (one faces the back of the other: a cup's inner floor and its
+  /// outer wall; on one sheet a fold puts each behind, or each in front of,
+  /// the other) by more than across_margin × their distance, or by any
+  /// amount when their normals are more than across_angle apart (default
+  /// 0.6 π = 108°: the inner wall bending into the floor). See
+  /// detail::FarSide.
+  double across_angle = 0.6 * pi;
+  double across_margin = 0.25;  ///< ≥ 0, see across_angle
   /// Fewer same-sheet neighbours than this: no evidence, not a boundary.
   std::size_t min_neighbours = 3;
   bool detect_open = true;     ///< use criterion (a)
@@ -81,6 +91,34 @@ inline AngularGap largest_angular_gap(std::vector<double>& theta) {
 }
 
 namespace detail {
+/// The cosines that decide whether a neighbour is the far side of a wall
+/// (see BoundaryParams::back_side_angle, across_angle, across_margin).
+struct FarSide {
+  double cos_back = -1.0;
+  double cos_across = -1.0;
+  double cos_turn = 1.0;  ///< cos(crease_angle): only turning neighbours can be "facing back"
+  double margin = 0.25;
+
+  /// Whether a neighbour at offset @p d from the sub-feature, with normal
+  /// @p nj, is on the far side of a wall from the sub-feature (normal @p ni,
+  /// c = ni·nj): its normal faces the other way (c < cos_back); or it is
+  /// turning (c < cos_turn) and each of the two lies on the same side of the
+  /// other's tangent plane (d·ni and d·nj of one sign) by more than
+  /// margin·|d| — by any amount when turned beyond across_angle — so that one
+  /// faces the back of the other, as a cup's inner floor, or its inner wall
+  /// bending into the floor, faces the back of the outer wall. On one sheet
+  /// the signs differ (a convex fold puts each behind the other, a concave
+  /// one each in front: a box's edges, a rim's top and both its faces).
+  [[nodiscard]] bool operator()(const Eigen::Vector3d& d, const Eigen::Vector3d& ni,
+                                const Eigen::Vector3d& nj, double c) const {
+    if (c < cos_back) return true;
+    if (!(c < cos_turn)) return false;
+    const double a = d.dot(ni), b = d.dot(nj);
+    const double t = c < cos_across ? 0.0 : margin * d.norm();
+    return (a < -t && b < -t) || (a > t && b > t);
+  }
+};
+
 /// Direction of a crease from the unit tangential offsets e_j of the
 /// turning neighbours: their mean when they lie to one side (|mean| ≥ ½);
 /// otherwise (the sub-feature sits on a ridge with folds on both sides, like
@@ -132,13 +170,17 @@ inline void detect_boundaries(SubFeatureSet& set, const BoundaryParams& params =
         "(0, 1]");
   }
   if (!(params.gap_threshold > 0.0) || !(params.crease_angle > 0.0) ||
-      !(params.back_side_angle > params.crease_angle) || !(params.back_side_angle <= pi)) {
+      !(params.back_side_angle > params.crease_angle) || !(params.back_side_angle <= pi) ||
+      !(params.across_angle > params.crease_angle) || !(params.across_angle <= pi) ||
+      !(params.across_margin >= 0.0) || !std::isfinite(params.across_margin)) {
     throw invalid_argument(
-        "detect_boundaries: need 0 < crease_angle < back_side_angle <= pi and gap_threshold > 0");
+        "detect_boundaries: need 0 < crease_angle < back_side_angle, across_angle <= pi, "
+        "gap_threshold > 0 and a finite across_margin >= 0");
   }
   const double radius = params.radius > 0.0 ? params.radius : params.radius_factor * set.spacing;
   const auto& pts = set.tree.points();
-  const double cos_back = std::cos(params.back_side_angle);
+  const detail::FarSide far_side{std::cos(params.back_side_angle), std::cos(params.across_angle),
+                                 std::cos(params.crease_angle), params.across_margin};
   const double cos_crease = std::cos(params.crease_angle);
   const double crease_r2 = std::pow(params.crease_radius_factor * radius, 2);
   parallel_for(
@@ -166,8 +208,8 @@ inline void detect_boundaries(SubFeatureSet& set, const BoundaryParams& params =
           if (b.index == i) continue;
           const SubFeature& g = set.features[b.index];
           const double c = n.dot(g.normal);
-          if (c < cos_back) continue;  // far side of a thin wall
           const Eigen::Vector3d d = pts[b.index] - f.position;
+          if (far_side(d, n, g.normal, c)) continue;  // the other face of a thin wall
           const Eigen::Vector3d t = d - d.dot(n) * n;
           const double tn = t.norm();
           if (tn > 1e-12 * (1.0 + radius)) theta.push_back(std::atan2(t.dot(w), t.dot(u)));

@@ -48,6 +48,10 @@ struct SubFeatureParams {
   std::size_t normal_neighbours = 12;
   /// Minimum neighbourhood size for a radius-based normal (≥ 3).
   std::size_t min_normal_neighbours = 6;
+  /// Sensor clouds without normals: the side of a voxel's points seen by one
+  /// sensor is the normal of that sensor's this many nearest points,
+  /// oriented towards it (see split_voxel_sides). ≥ 3.
+  std::size_t side_neighbours = 12;
   /// Normal orientation rule.
   NormalOrientation orientation = NormalOrientation::automatic;
   /// Split a voxel whose points face opposite sides (input normals, or the
@@ -119,6 +123,159 @@ inline double median_nn_distance(const KdTree3& tree) {
   return *mid;
 }
 
+/// A run of points of one voxel (order[begin, end)) that face the same side
+/// of the surface: one point (input normals), the points one sensor saw
+/// (sensor clouds) or the whole voxel (no side information).
+struct SideRun {
+  std::size_t voxel = 0;
+  std::size_t begin = 0, end = 0;
+  /// Unit reference direction of the run's side (the input normal, or the
+  /// sensor-oriented normal of the surface the sensor saw); zero = unknown.
+  Eigen::Vector3d side = Eigen::Vector3d::Zero();
+};
+
+/// One run per voxel, without side information.
+inline std::vector<SideRun> voxel_runs(const std::vector<std::size_t>& starts) {
+  std::vector<SideRun> runs(starts.size() - 1);
+  for (std::size_t g = 0; g + 1 < starts.size(); ++g)
+    runs[g] = {g, starts[g], starts[g + 1], Eigen::Vector3d::Zero()};
+  return runs;
+}
+
+/// One run per point; the side is its input normal.
+inline std::vector<SideRun> point_runs(const PointCloud& cloud,
+                                       const std::vector<std::uint32_t>& order,
+                                       const std::vector<std::size_t>& starts) {
+  std::vector<SideRun> runs;
+  runs.reserve(order.size());
+  for (std::size_t g = 0; g + 1 < starts.size(); ++g) {
+    for (std::size_t i = starts[g]; i < starts[g + 1]; ++i) {
+      runs.push_back({g, i, i + 1, cloud.normals[order[i]]});
+    }
+  }
+  return runs;
+}
+
+/// The normal of the surface one sensor saw around @p at: the smallest
+/// principal axis of that sensor's @p k nearest points (@p tree), oriented
+/// towards @p origin; the unit direction to the sensor when the points give
+/// no plane (fewer than 3, or collinear).
+inline Eigen::Vector3d view_normal(const KdTree3& tree, const Eigen::Vector3d& at,
+                                   const Eigen::Vector3d& origin, std::size_t k) {
+  thread_local std::vector<Neighbour> nb;
+  const Eigen::Vector3d to_sensor = (origin - at).normalized();
+  tree.knn(at, k, nb);
+  if (nb.size() < 3) return to_sensor;
+  const Pca pc = pca(nb.size(), [&](std::size_t q) -> const Eigen::Vector3d& {
+    return tree.points()[nb[q].index];
+  });
+  const Eigen::Vector3d n = pc.eigenvectors.col(0);
+  if (!(pc.eigenvalues(1) > 1e-4 * pc.eigenvalues(2)) || !n.allFinite()) return to_sensor;
+  return n.dot(to_sensor) < 0.0 ? Eigen::Vector3d(-n) : n;
+}
+
+/// Runs of a sensor cloud: each voxel's points are ordered by (sensor,
+/// index) in @p order and split per sensor. A camera sees only the faces
+/// turned towards it, so one sensor's points in a voxel lie on one side of a
+/// thin wall; the run's side is view_normal() at the run's centroid among
+/// that sensor's points. The normals are computed in parallel (@p threads);
+/// the result does not depend on it.
+inline std::vector<SideRun> sensor_runs(const PointCloud& cloud, std::vector<std::uint32_t>& order,
+                                        const std::vector<std::size_t>& starts, std::size_t k,
+                                        unsigned threads) {
+  const std::size_t sensors = cloud.sensor_origins.size();
+  std::vector<std::vector<Eigen::Vector3d>> seen(sensors);
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    seen[cloud.sensor_ids[i]].push_back(cloud.points[i]);
+  std::vector<KdTree3> trees;
+  trees.reserve(sensors);
+  for (auto& pts : seen) trees.emplace_back(std::move(pts));
+  const auto sensor_of = [&](std::size_t i) { return cloud.sensor_ids[order[i]]; };
+  std::vector<SideRun> runs;
+  for (std::size_t g = 0; g + 1 < starts.size(); ++g) {
+    const auto b = order.begin() + static_cast<std::ptrdiff_t>(starts[g]);
+    const auto e = order.begin() + static_cast<std::ptrdiff_t>(starts[g + 1]);
+    std::sort(b, e, [&](std::uint32_t x, std::uint32_t y) {
+      const auto sx = cloud.sensor_ids[x], sy = cloud.sensor_ids[y];
+      return sx < sy || (sx == sy && x < y);
+    });
+    for (std::size_t i = starts[g]; i < starts[g + 1]; ++i) {
+      if (i == starts[g] || sensor_of(i) != sensor_of(i - 1))
+        runs.push_back({g, i, i, Eigen::Vector3d::Zero()});
+      runs.back().end = i + 1;
+    }
+  }
+  parallel_for(
+      runs.size(),
+      [&](std::size_t r) {
+        SideRun& run = runs[r];
+        Eigen::Vector3d c = Eigen::Vector3d::Zero();
+        for (std::size_t i = run.begin; i < run.end; ++i) c += cloud.points[order[i]];
+        c /= static_cast<double>(run.end - run.begin);
+        const std::uint16_t s = sensor_of(run.begin);
+        run.side = view_normal(trees[s], c, cloud.sensor_origins[s], k);
+      },
+      threads, 64);
+  return runs;
+}
+
+/// The points of one side of a voxel, accumulated.
+struct VoxelCluster {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Vector3d side = Eigen::Vector3d::Zero();  ///< Σ run side × run size
+  Eigen::Vector3d normal_sum = Eigen::Vector3d::Zero();
+  std::uint32_t count = 0;
+  std::vector<std::uint32_t> votes;  ///< points per sensor id
+
+  /// The sensor that saw most points, ties to the lowest id; −1 when unknown.
+  [[nodiscard]] std::int32_t majority_sensor() const {
+    std::int32_t id = -1;
+    std::uint32_t best = 0;
+    for (std::size_t s = 0; s < votes.size(); ++s) {
+      if (votes[s] > best) {
+        best = votes[s];
+        id = static_cast<std::int32_t>(s);
+      }
+    }
+    return id;
+  }
+};
+
+/// Groups the runs [r0, r1) of one voxel into @p clusters: each run joins
+/// the first cluster whose side is less than ~120° from its own (cosine
+/// > −½), else starts a new one; a run or cluster without a side joins the
+/// first cluster. The two faces of a wall (sides ~180° apart) never share a
+/// cluster; a box's edges and corners (90°) stay one.
+inline void cluster_runs(const PointCloud& cloud, const std::vector<std::uint32_t>& order,
+                         const std::vector<SideRun>& runs, std::size_t r0, std::size_t r1,
+                         std::vector<VoxelCluster>& clusters) {
+  clusters.clear();
+  for (std::size_t r = r0; r < r1; ++r) {
+    const SideRun& run = runs[r];
+    const Eigen::Vector3d& d = run.side;
+    const bool known = d.squaredNorm() > 0.0;
+    std::size_t c = 0;
+    while (c < clusters.size() && known && clusters[c].side.squaredNorm() > 0.0 &&
+           !(d.dot(clusters[c].side) > -0.5 * d.norm() * clusters[c].side.norm())) {
+      ++c;
+    }
+    if (c == clusters.size()) clusters.emplace_back();
+    VoxelCluster& cl = clusters[c];
+    cl.side += static_cast<double>(run.end - run.begin) * d;
+    for (std::size_t i = run.begin; i < run.end; ++i) {
+      const std::uint32_t p = order[i];
+      cl.sum += cloud.points[p];
+      ++cl.count;
+      if (cloud.has_normals()) cl.normal_sum += cloud.normals[p];
+      if (cloud.has_sensor_ids()) {
+        const std::uint16_t s = cloud.sensor_ids[p];
+        if (cl.votes.size() <= s) cl.votes.resize(std::size_t{s} + 1, 0);
+        ++cl.votes[s];
+      }
+    }
+  }
+}
+
 }  // namespace detail
 
 /// Extracts sub-features from a point cloud (DESIGN.md §3).
@@ -152,9 +309,11 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
   if (!(params.normal_radius >= 0.0) || !std::isfinite(params.normal_radius)) {
     throw invalid_argument("extract_subfeatures: normal_radius must be finite and >= 0");
   }
-  if (params.normal_neighbours < 3 || params.min_normal_neighbours < 3) {
+  if (params.normal_neighbours < 3 || params.min_normal_neighbours < 3 ||
+      params.side_neighbours < 3) {
     throw invalid_argument(
-        "extract_subfeatures: normal_neighbours and min_normal_neighbours must be >= 3");
+        "extract_subfeatures: normal_neighbours, min_normal_neighbours and side_neighbours must be "
+        ">= 3");
   }
   const bool sensors_known = cloud.has_sensor_ids() && !cloud.sensor_origins.empty();
   NormalOrientation orient = params.orientation;
@@ -231,78 +390,43 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
     if (i == 0 || v <= 0.0 || keys[order[i]] != keys[order[i - 1]]) starts.push_back(i);
   }
   starts.push_back(n);
-  const std::size_t groups = starts.size() - 1;
-  // Reference direction of a point for side splitting: its input normal, or
-  // the direction to the sensor that saw it.
-  const bool has_side_reference = cloud.has_normals() || sensors_known;
-  const bool can_split = params.split_voxel_sides && has_side_reference;
-  auto side_of = [&](std::uint32_t p) -> Eigen::Vector3d {
-    if (cloud.has_normals()) return cloud.normals[p];
-    const std::uint16_t s = cloud.sensor_ids[p];
-    if (s >= cloud.sensor_origins.size()) return Eigen::Vector3d::Zero();
-    return (cloud.sensor_origins[s] - cloud.points[p]).normalized();
-  };
+  // Side references: the input normals, or (sensor clouds) the normal of the
+  // surface each sensor saw, oriented towards it — never the bare direction
+  // to the sensor, which on the two faces of a wall seen by two cameras can
+  // be as little as ~110° apart.
+  const bool split = params.split_voxel_sides && (cloud.has_normals() || sensors_known);
+  std::vector<detail::SideRun> runs;
+  if (split && cloud.has_normals()) {
+    runs = detail::point_runs(cloud, order, starts);
+  } else if (split) {
+    runs = detail::sensor_runs(cloud, order, starts, params.side_neighbours, params.threads);
+  } else {
+    runs = detail::voxel_runs(starts);
+  }
   std::vector<Eigen::Vector3d> input_normal_sum;
   std::vector<Eigen::Vector3d> positions;
-  positions.reserve(groups);
-  struct Cluster {
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    Eigen::Vector3d side = Eigen::Vector3d::Zero();
-    Eigen::Vector3d normal_sum = Eigen::Vector3d::Zero();
-    std::uint32_t count = 0;
-    std::vector<std::uint32_t> votes;
-  };
-  std::vector<Cluster> clusters;
+  positions.reserve(starts.size());
   // Unit side reference per sub-feature (zero when unknown), used to keep the
   // far face of a thin wall out of the normal's neighbourhood.
   std::vector<Eigen::Vector3d> sides;
-  for (std::size_t g = 0; g < groups; ++g) {
-    clusters.clear();
-    for (std::size_t i = starts[g]; i < starts[g + 1]; ++i) {
-      const std::uint32_t p = order[i];
-      std::size_t c = 0;
-      if (can_split) {
-        const Eigen::Vector3d r = side_of(p);
-        // Join the first cluster facing the same side (angle below ~120°).
-        while (c < clusters.size() &&
-               !(r.dot(clusters[c].side) > -0.5 * r.norm() * clusters[c].side.norm())) {
-          ++c;
-        }
-        if (c == clusters.size()) clusters.emplace_back();
-        clusters[c].side += r;
-      } else if (clusters.empty()) {
-        clusters.emplace_back();
-      }
-      if (!can_split && has_side_reference) clusters[c].side += side_of(p);
-      Cluster& cl = clusters[c];
-      cl.sum += cloud.points[p];
-      ++cl.count;
-      if (cloud.has_normals()) cl.normal_sum += cloud.normals[p];
-      if (cloud.has_sensor_ids()) {
-        const std::uint16_t s = cloud.sensor_ids[p];
-        if (cl.votes.size() <= s) cl.votes.resize(std::size_t{s} + 1, 0);
-        ++cl.votes[s];
-      }
-    }
-    for (const Cluster& cl : clusters) {
+  std::vector<detail::VoxelCluster> clusters;
+  for (std::size_t r0 = 0; r0 < runs.size();) {
+    std::size_t r1 = r0 + 1;
+    while (r1 < runs.size() && runs[r1].voxel == runs[r0].voxel) ++r1;
+    detail::cluster_runs(cloud, order, runs, r0, r1, clusters);
+    for (const detail::VoxelCluster& cl : clusters) {
       SubFeature f;
       f.point_count = cl.count;
       f.position = cl.sum / static_cast<double>(cl.count);
-      // Majority sensor, ties to the lowest id.
-      std::uint32_t best = 0;
-      for (std::size_t s = 0; s < cl.votes.size(); ++s) {
-        if (cl.votes[s] > best) {
-          best = cl.votes[s];
-          f.sensor_id = static_cast<std::int32_t>(s);
-        }
-      }
+      f.sensor_id = cl.majority_sensor();
       positions.push_back(f.position);
       set.features.push_back(f);
       const double side_norm = cl.side.norm();
-      sides.push_back(side_norm > 0.0 ? Eigen::Vector3d(cl.side / side_norm)
-                                      : Eigen::Vector3d::Zero());
+      sides.push_back(split && side_norm > 0.0 ? Eigen::Vector3d(cl.side / side_norm)
+                                               : Eigen::Vector3d::Zero());
       if (orient == NormalOrientation::input_normals) input_normal_sum.push_back(cl.normal_sum);
     }
+    r0 = r1;
   }
   const std::size_t m = set.features.size();
   set.tree = KdTree3(std::move(positions));
