@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // Perception tests with known answers: KD-tree against brute force, the PLY
 // reader on good and hostile files, sub-feature normals, boundaries on a
-// plane / cube / cup / sphere (clean, noisy, cut), surflings, the six
+// plane / cube / cup / sphere (clean, noisy, cut), thin walls seen by the
+// Fig. 16 depth-camera rig (2, 4, 8 mm), surflings, the six
 // relation types (hand-built pairs with known α1…α4, d1) and invariance of
 // every parameter under a rigid motion of the input.
 #include <Eigen/Geometry>
@@ -16,6 +17,7 @@
 #include <utility>
 #include <vector>
 
+#include "../../examples/scene/depth_camera.hpp"
 #include "afford/core/angles.hpp"
 #include "afford/core/concepts.hpp"
 #include "afford/core/random.hpp"
@@ -101,6 +103,18 @@ Eigen::Isometry3d some_motion() {
       Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.3, -0.8, 0.5).normalized()).toRotationMatrix();
   T.translation() = Eigen::Vector3d(0.4, -1.3, 0.25);
   return T;
+}
+
+// The mesh seen by the four depth cameras of Fig. 16 (examples/scene), as
+// the pipeline senses an object: the rig looks at the origin, the mesh is
+// shifted down by @p lift (a cup standing on z = 0 is centred with h / 2).
+afford::PointCloud rig_sensed(afford::TriangleMesh m, double lift, double noise,
+                              std::uint64_t seed) {
+  for (auto& v : m.vertices) v.z() -= lift;
+  afford::scene::RigOptions opt;
+  opt.noise_sigma = noise;
+  afford::RandomStream rng(seed);
+  return afford::scene::make_fig16_rig(opt).sense(m, rng);
 }
 
 }  // namespace
@@ -542,6 +556,179 @@ TEST_CASE("Sensor-like cup cloud: no normals, sensor orientation, thin wall kept
   CHECK(wrong_side <= mid_wall / 100);
   CHECK(mid_boundary <= mid_wall / 50);
   for (const int b : bins) CHECK(b > 0);
+}
+
+TEST_CASE("Thin walls seen by the Fig. 16 rig: plain mid-wall, rim boundary pointing up",
+          "[perception][boundary][thin]") {
+  // Cups with 2, 4 and 8 mm walls (a tall one and a wide shallow one, where
+  // two cameras see the outer and the inner face of a wall from only ~110°
+  // apart), sensed by the four cameras with and without 1 mm depth noise.
+  // Sub-features must never mix the faces: no centroid inside the wall, the
+  // outer mid-wall plain, the rim boundary all round, pointing up out of the
+  // wall on both faces and across the rim on its top.
+  for (const auto& [r, height] : {std::pair{0.04, 0.10}, std::pair{0.07, 0.05}}) {
+    for (const double wall : {0.002, 0.004, 0.008}) {
+      for (const double noise : {0.0, 0.001}) {
+        INFO("r " << r << " height " << height << " wall " << wall << " noise " << noise);
+        const double top = height / 2;
+        const afford::PointCloud c = rig_sensed(shapes::cup(r, height, wall, 0.005), top, noise, 7);
+        const auto set = features_of(c);
+        std::vector<int> bins(12, 0);
+        std::size_t mid = 0, mid_boundary = 0, inside = 0;
+        for (const auto& f : set.features) {
+          const Eigen::Vector3d p = f.position;
+          const double rho = std::hypot(p.x(), p.y());
+          const Eigen::Vector3d radial(p.x() / rho, p.y() / rho, 0.0);
+          const bool mid_height = p.z() > -top + 0.015 && p.z() < top - 0.015;
+          if (mid_height && noise == 0.0 && rho > r - wall + 0.001 && rho < r - 0.001) ++inside;
+          if (mid_height && rho > r - std::min(0.0015, wall / 2) && f.normal.dot(radial) > 0.7) {
+            ++mid;
+            mid_boundary += f.boundary ? 1 : 0;
+          }
+          if (!f.boundary || p.z() < top - 0.008) continue;
+          ++bins[static_cast<std::size_t>(
+                     std::floor((std::atan2(p.y(), p.x()) + pi) / afford::two_pi * 12.0)) %
+                 12];
+          if (std::fabs(f.normal.z()) < 0.5 && p.z() < top - 0.003) {
+            CHECK(f.boundary_direction.z() > 0.5);  // a wall face: up, out of the wall
+          } else if (f.normal.z() > 0.8) {
+            CHECK(std::fabs(f.boundary_direction.dot(radial)) > 0.5);  // the rim's top: across
+          }
+        }
+        CHECK(inside == 0);
+        CHECK(mid > 200);
+        CHECK(mid_boundary * 20 <= mid);  // ≥ 95 % of the outer mid-wall sub-features plain
+        for (const int b : bins) CHECK(b > 0);
+        for (const std::size_t sigma : {std::size_t{3}, std::size_t{5}}) {
+          INFO("sigma " << sigma);
+          afford::SurflingParams sp;
+          sp.granularity = sigma;
+          std::size_t plain = 0, outer = 0, rim = 0, up = 0;
+          for (const auto& s : afford::extract_surflings(set, sp)) {
+            const Eigen::Vector3d p = s.centre();
+            const double rho = std::hypot(p.x(), p.y());
+            const Eigen::Vector3d radial(p.x() / rho, p.y() / rho, 0.0);
+            if (p.z() > -top + 0.015 && p.z() < top - 0.015 && s.normal().dot(radial) > 0.7) {
+              ++outer;
+              plain += s.boundary ? 0U : 1U;
+            }
+            if (s.boundary && p.z() > top - 0.006 && std::fabs(s.normal().z()) < 0.5) {
+              ++rim;
+              up += s.boundary_direction.z() > 0.5 ? 1U : 0U;
+            }
+          }
+          CHECK(outer > 15);
+          CHECK(plain * 10 >= outer * 9);  // ≥ 90 % plain on the outer mid-wall
+          if (sigma == 3) CHECK(rim > 0);
+          CHECK(up * 4 >= rim * 3);  // the rim's boundary surflings point up
+        }
+      }
+    }
+  }
+}
+
+TEST_CASE("Thick solids seen by the rig: a ball is never split, a box keeps its edges",
+          "[perception][boundary][thin]") {
+  // A ball seen by two cameras in one voxel has one side: the thin-wall rules
+  // change nothing (the same sub-features as the plain algorithm).
+  const afford::PointCloud ball = rig_sensed(shapes::sphere(0.04), 0.0, 0.0, 8);
+  afford::SubFeatureParams plain;
+  plain.split_voxel_sides = false;
+  const auto a = features_of(ball);
+  const auto b = features_of(ball, plain);
+  REQUIRE(a.size() == b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    CHECK(a.features[i].position == b.features[i].position);
+    CHECK(a.features[i].normal == b.features[i].normal);
+    CHECK_FALSE(a.features[i].boundary);
+  }
+  // Boxes: creases only near the edges, every edge found, no sub-feature in
+  // the material.
+  for (const Eigen::Vector3d& h :
+       {Eigen::Vector3d(0.03, 0.03, 0.03), Eigen::Vector3d(0.06, 0.04, 0.0125)}) {
+    INFO("half extents " << h.transpose());
+    const auto set = features_of(rig_sensed(shapes::box(h), 0.0, 0.0, 9));
+    for (const auto& f : set.features) {
+      const Eigen::Vector3d q = f.position.cwiseAbs();
+      CHECK((h - q).minCoeff() < 0.003);  // on a face (a corner voxel: near it)
+      int face = 0;
+      for (int k = 1; k < 3; ++k) {
+        if (q[k] - h[k] > q[face] - h[face]) face = k;
+      }
+      double edge = 1.0;
+      for (int k = 0; k < 3; ++k) {
+        if (k != face) edge = std::min(edge, h[k] - q[k]);
+      }
+      if (f.boundary) CHECK(edge < 0.011);
+    }
+    std::size_t samples = 0, found = 0;
+    for (int axis = 0; axis < 3; ++axis) {
+      for (const double s1 : {-1.0, 1.0}) {
+        for (const double s2 : {-1.0, 1.0}) {
+          for (double t = -0.8; t <= 0.81; t += 0.2) {
+            Eigen::Vector3d p;
+            p[axis] = t * h[axis];
+            p[(axis + 1) % 3] = s1 * h[(axis + 1) % 3];
+            p[(axis + 2) % 3] = s2 * h[(axis + 2) % 3];
+            ++samples;
+            bool near = false;
+            for (const auto& nb : set.tree.radius(p, 0.008))
+              near |= set.features[nb.index].boundary;
+            found += near ? 1U : 0U;
+          }
+        }
+      }
+    }
+    CHECK(found * 20 >= samples * 19);
+  }
+}
+
+TEST_CASE("Sensor clouds: thin-wall grouping is deterministic and independent of threads",
+          "[perception][subfeatures][thin]") {
+  const afford::PointCloud c = rig_sensed(shapes::cup(0.07, 0.05, 0.003, 0.005), 0.025, 0.001, 10);
+  afford::SubFeatureParams one, many;
+  one.threads = 1;
+  many.threads = 3;
+  const auto a = afford::extract_subfeatures(c, one);
+  const auto b = afford::extract_subfeatures(c, many);
+  REQUIRE(a.size() == b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    CHECK(a.features[i].position == b.features[i].position);
+    CHECK(a.features[i].normal == b.features[i].normal);
+    CHECK(a.features[i].point_count == b.features[i].point_count);
+  }
+  afford::SubFeatureParams bad;
+  bad.split_angle = 0.0;
+  CHECK_THROWS_AS(afford::extract_subfeatures(c, bad), afford::invalid_argument);
+  bad = {};
+  bad.side_neighbours = 2;
+  CHECK_THROWS_AS(afford::extract_subfeatures(c, bad), afford::invalid_argument);
+  afford::SubFeatureSet set = a;
+  afford::BoundaryParams bp;
+  bp.across_margin = -1.0;
+  CHECK_THROWS_AS(afford::detect_boundaries(set, bp), afford::invalid_argument);
+}
+
+TEST_CASE("FarSide: the other face of a wall, not a fold of the same sheet",
+          "[perception][boundary][thin]") {
+  const afford::detail::FarSide far{std::cos(0.8 * pi), std::cos(0.6 * pi), std::cos(pi / 4), 0.25};
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitX(), z = Eigen::Vector3d::UnitZ();
+  auto check = [&](const Eigen::Vector3d& d, const Eigen::Vector3d& ni, const Eigen::Vector3d& nj) {
+    return far(d, ni, nj.normalized(), ni.dot(nj.normalized()));
+  };
+  // Outer wall (normal +x) and the inner face 4 mm behind it (−x): far.
+  CHECK(check(Eigen::Vector3d(-0.004, 0, 0.002), x, -x));
+  // The inner floor (+z) 8 mm behind and below the outer wall: far, both ways.
+  CHECK(check(Eigen::Vector3d(-0.006, 0, -0.007), x, z));
+  CHECK(check(Eigen::Vector3d(0.006, 0, 0.007), z, x));
+  // The inner wall bending into the floor (normal −x + z), below and behind.
+  CHECK(check(Eigen::Vector3d(-0.004, 0, -0.005), x, Eigen::Vector3d(-1, 0, 1)));
+  // A convex box edge (each behind the other), a concave fold (each in
+  // front), a rim's top and its inner face (convex, 123°), a flat neighbour.
+  CHECK_FALSE(check(Eigen::Vector3d(0.004, 0, -0.004), z, x));
+  CHECK_FALSE(check(Eigen::Vector3d(0.004, 0, 0.004), z, -x));
+  CHECK_FALSE(check(Eigen::Vector3d(-0.004, 0, -0.003), Eigen::Vector3d(0.56, 0, 0.82), -x));
+  CHECK_FALSE(check(Eigen::Vector3d(0.005, 0.002, 0.0004), z, Eigen::Vector3d(0.1, 0, 1)));
 }
 
 // --------------------------------------------------------------- surflings

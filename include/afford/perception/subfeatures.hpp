@@ -54,11 +54,20 @@ struct SubFeatureParams {
   std::size_t side_neighbours = 12;
   /// Normal orientation rule.
   NormalOrientation orientation = NormalOrientation::automatic;
-  /// Split a voxel whose points face opposite sides (input normals, or the
-  /// directions to their sensors, more than ~120° apart) into one
-  /// sub-feature per side, so the two faces of a wall thinner than a voxel
-  /// (a cup's wall) are not averaged into one.
+  /// Never mix the two faces of a wall thinner than a voxel (a cup's 2–5 mm
+  /// wall in 5 mm voxels): split a voxel's points into one sub-feature per
+  /// side, and keep each sub-feature's normal neighbourhood on its own side.
+  /// The side of a point is its input normal; in a sensor cloud without
+  /// normals, the points one sensor saw in a voxel share a side (a camera
+  /// sees only faces turned towards it), that of the normal of the surface
+  /// the sensor saw there (side_neighbours), oriented towards it. false:
+  /// one sub-feature per voxel and no side test (the plain algorithm).
   bool split_voxel_sides = true;
+  /// Sides more than this apart are split (default 70°: the faces of a wall,
+  /// ~180°, always; a box edge's two faces, 90°, where different sensors saw
+  /// them, so each sub-feature lies on one face; the curved surface of a
+  /// ball or a can seen by two sensors never).
+  double split_angle = 1.22;
   /// Extra normal passes: each re-fits the normal without the neighbours
   /// whose last normal faces away by more than refine_angle (the far face
   /// of a thin wall that sensor directions alone could not tell apart).
@@ -242,13 +251,13 @@ struct VoxelCluster {
 };
 
 /// Groups the runs [r0, r1) of one voxel into @p clusters: each run joins
-/// the first cluster whose side is less than ~120° from its own (cosine
-/// > −½), else starts a new one; a run or cluster without a side joins the
+/// the first cluster whose side is within the angle of @p cos_split of its
+/// own, else starts a new one; a run or cluster without a side joins the
 /// first cluster. The two faces of a wall (sides ~180° apart) never share a
-/// cluster; a box's edges and corners (90°) stay one.
+/// cluster.
 inline void cluster_runs(const PointCloud& cloud, const std::vector<std::uint32_t>& order,
                          const std::vector<SideRun>& runs, std::size_t r0, std::size_t r1,
-                         std::vector<VoxelCluster>& clusters) {
+                         double cos_split, std::vector<VoxelCluster>& clusters) {
   clusters.clear();
   for (std::size_t r = r0; r < r1; ++r) {
     const SideRun& run = runs[r];
@@ -256,7 +265,7 @@ inline void cluster_runs(const PointCloud& cloud, const std::vector<std::uint32_
     const bool known = d.squaredNorm() > 0.0;
     std::size_t c = 0;
     while (c < clusters.size() && known && clusters[c].side.squaredNorm() > 0.0 &&
-           !(d.dot(clusters[c].side) > -0.5 * d.norm() * clusters[c].side.norm())) {
+           !(d.dot(clusters[c].side) > cos_split * d.norm() * clusters[c].side.norm())) {
       ++c;
     }
     if (c == clusters.size()) clusters.emplace_back();
@@ -308,6 +317,9 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
   }
   if (!(params.normal_radius >= 0.0) || !std::isfinite(params.normal_radius)) {
     throw invalid_argument("extract_subfeatures: normal_radius must be finite and >= 0");
+  }
+  if (!(params.split_angle > 0.0) || !(params.split_angle <= 3.14159265358979323846)) {
+    throw invalid_argument("extract_subfeatures: split_angle must be in (0, pi]");
   }
   if (params.normal_neighbours < 3 || params.min_normal_neighbours < 3 ||
       params.side_neighbours < 3) {
@@ -410,10 +422,11 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
   // far face of a thin wall out of the normal's neighbourhood.
   std::vector<Eigen::Vector3d> sides;
   std::vector<detail::VoxelCluster> clusters;
+  const double cos_split = std::cos(params.split_angle);
   for (std::size_t r0 = 0; r0 < runs.size();) {
     std::size_t r1 = r0 + 1;
     while (r1 < runs.size() && runs[r1].voxel == runs[r0].voxel) ++r1;
-    detail::cluster_runs(cloud, order, runs, r0, r1, clusters);
+    detail::cluster_runs(cloud, order, runs, r0, r1, cos_split, clusters);
     for (const detail::VoxelCluster& cl : clusters) {
       SubFeature f;
       f.point_count = cl.count;
