@@ -1,7 +1,10 @@
 // SPDX-License-Identifier: MIT
 // Perception benchmarks: feature extraction from a 50k-point cloud at the
 // paper's granularities σ = 3, 5, 15, 30 (sub-features + boundaries +
-// surflings, and each stage alone), and building 10k order-2 relations.
+// surflings, and each stage alone), the same cup seen by the Fig. 16
+// depth-camera rig (a sensor cloud without normals, as the pipeline sees
+// objects: the thin-wall grouping by sensor), and building 10k order-2
+// relations.
 // Figures and the machine they came from: docs/perception.md.
 #include <benchmark/benchmark.h>
 
@@ -9,6 +12,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "../examples/scene/depth_camera.hpp"
 #include "afford/core/random.hpp"
 #include "afford/geometry/sampling.hpp"
 #include "afford/geometry/triangle_mesh.hpp"
@@ -60,6 +64,17 @@ const afford::PointCloud& cloud_50k() {
   return cloud;
 }
 
+// The cup seen by the four cameras of Fig. 16 (no noise, as in the pipeline).
+const afford::PointCloud& cloud_sensed() {
+  static const afford::PointCloud cloud = [] {
+    afford::TriangleMesh m = cup();
+    for (auto& v : m.vertices) v.z() -= 0.05;  // centred: the rig looks at the origin
+    afford::RandomStream rng(1);
+    return afford::scene::make_fig16_rig().sense(m, rng);
+  }();
+  return cloud;
+}
+
 afford::PerceptionParams params(std::size_t sigma, unsigned threads) {
   afford::PerceptionParams p;
   p.surflings.granularity = sigma;
@@ -107,6 +122,35 @@ void BM_Boundaries(benchmark::State& state) {
   state.counters["subfeatures"] = static_cast<double>(set.size());
 }
 BENCHMARK(BM_Boundaries)->Unit(benchmark::kMillisecond);
+
+// The sensor cloud: sub-features (per-sensor side normals, splits), then boundaries.
+void BM_SubFeaturesSensed(benchmark::State& state) {
+  afford::SubFeatureParams p;
+  p.threads = 1;
+  std::size_t n = 0;
+  for (auto _ : state) {
+    const afford::SubFeatureSet set = afford::extract_subfeatures(cloud_sensed(), p);
+    n = set.size();
+    benchmark::DoNotOptimize(set.features.data());
+  }
+  state.counters["points"] = static_cast<double>(cloud_sensed().size());
+  state.counters["subfeatures"] = static_cast<double>(n);
+}
+BENCHMARK(BM_SubFeaturesSensed)->Unit(benchmark::kMillisecond);
+
+void BM_BoundariesSensed(benchmark::State& state) {
+  afford::SubFeatureParams sp;
+  sp.threads = 1;
+  afford::SubFeatureSet set = afford::extract_subfeatures(cloud_sensed(), sp);
+  afford::BoundaryParams bp;
+  bp.threads = 1;
+  for (auto _ : state) {
+    afford::detect_boundaries(set, bp);
+    benchmark::DoNotOptimize(set.features.data());
+  }
+  state.counters["subfeatures"] = static_cast<double>(set.size());
+}
+BENCHMARK(BM_BoundariesSensed)->Unit(benchmark::kMillisecond);
 
 void BM_Surflings(benchmark::State& state) {
   afford::SubFeatureParams sp;
