@@ -53,6 +53,11 @@ TEST_CASE("primitives are closed and outward with the expected volume", "[shapes
        // cube minus the edge and corner material a radius-r rounding removes
        std::pow(0.06, 3) - (12 * 0.04 * (1 - pi / 4) + 8 * (1 - pi / 6) * 0.01) * 0.01 * 0.01,
        0.01},
+      {"chamfered_box", sh::chamfered_box({0.08, 0.06, 0.04}, 0.008),
+       // box minus 4 edge prisms c²/2 × 2(h − c) per axis and 8 corners of 5c³/6
+       0.08 * 0.06 * 0.04 - 4 * 0.008 * 0.008 * (0.032 + 0.022 + 0.012) -
+           8 * 5.0 / 6.0 * std::pow(0.008, 3),
+       1e-9},
       {"sphere", sh::sphere(0.05), 4.0 / 3.0 * pi * std::pow(0.05, 3), 0.02},
       {"ellipsoid", sh::ellipsoid({0.03, 0.02, 0.01}), 4.0 / 3.0 * pi * 0.03 * 0.02 * 0.01, 0.02},
       {"cylinder", sh::cylinder(0.03, 0.1), pi * 0.03 * 0.03 * 0.1, 0.01},
@@ -68,6 +73,8 @@ TEST_CASE("primitives are closed and outward with the expected volume", "[shapes
     CHECK(c.mesh.volume() == Approx(c.volume).epsilon(c.tolerance));
   }
   CHECK_THROWS_AS(sh::rounded_box({0.02, 0.02, 0.02}, 0.02), afford::invalid_argument);
+  CHECK_THROWS_AS(sh::chamfered_box({0.02, 0.02, 0.02}, 0.011), afford::invalid_argument);
+  CHECK_THROWS_AS(sh::chamfered_box({0.02, 0.02, 0.02}, 0.0), afford::invalid_argument);
   CHECK_THROWS_AS(sh::revolve({{0.01, 0}, {0.02, 0}, {0, 0.1}}), afford::invalid_argument);
   CHECK_THROWS_AS(sh::open_box({0.02, 0.02, 0.02}, 0.011), afford::invalid_argument);
 }
@@ -128,13 +135,13 @@ TEST_CASE("object sets have the expected categories and dimensions", "[object_se
     for (const auto& o : afford::make_object_set(s)) n += o.info.category == cat ? 1 : 0;
     return n;
   };
-  for (const char* c : {"cube", "carton", "flat_box", "tall_box", "rounded_box"}) {
+  for (const char* c : {"cube", "carton", "flat_box", "tall_box", "rounded_box", "chamfered_box"}) {
     CHECK(count(ObjectSet::box, c) >= 2);
   }
   for (const char* c : {"can", "cylinder", "sphere", "ellipsoid", "bottle", "frustum"}) {
     CHECK(count(ObjectSet::round, c) >= 2);
   }
-  for (const char* c : {"cup", "mug", "bowl", "pitcher", "pot", "open_box"}) {
+  for (const char* c : {"cup", "mug", "bowl", "pitcher", "pot", "open_box", "plate", "tray"}) {
     CHECK(count(ObjectSet::open, c) >= 2);
   }
   // Cubes stay cubes under jitter and span 4–8 cm.
@@ -145,6 +152,85 @@ TEST_CASE("object sets have the expected categories and dimensions", "[object_se
     CHECK(o.info.size.x() > 0.037);
     CHECK(o.info.size.x() < 0.085);
   }
+}
+
+namespace {
+// Wall thickness of a container of revolution at height fraction f: a ray
+// from outside towards the axis enters the outer wall and leaves at the inner
+// one; the distance between (horizontal, so the true thickness / cos tilt).
+double wall_at(const afford::Object& o, double f, double azimuth) {
+  const afford::TriangleBvh bvh(o.mesh);
+  const Eigen::AlignedBox3d box = o.mesh.bounding_box();
+  Vector3d pole = Vector3d::Zero();
+  double lowest = 1e9;
+  for (const auto& v : o.mesh.vertices) {
+    if (v.z() < lowest) {
+      lowest = v.z();
+      pole = v;
+    }
+  }
+  const Vector3d dir(-std::cos(azimuth), -std::sin(azimuth), 0.0);
+  const Vector3d from = Vector3d(pole.x(), pole.y(), lowest + f * box.sizes().z()) - 0.5 * dir;
+  const auto in = bvh.raycast(from, dir);
+  if (!in) return 0.0;
+  const auto out = bvh.raycast(from, dir, in->distance + 1e-7);
+  return out ? out->distance - in->distance : 0.0;
+}
+}  // namespace
+
+TEST_CASE("object sets span the shapes and sizes of real household objects", "[object_sets]") {
+  const auto box_set = afford::make_object_set(ObjectSet::box);
+  const auto round_set = afford::make_object_set(ObjectSet::round);
+  const auto open_set = afford::make_object_set(ObjectSet::open);
+  // Box: flat boxes up to the Top template's 14 cm opening, tall ones, a
+  // cracker-box carton; chamfered boxes have their corners cut.
+  double widest = 0.0, tallest = 0.0;
+  for (const auto& o : box_set) {
+    widest = std::max(widest, std::max(o.info.size.x(), o.info.size.y()));
+    tallest = std::max(tallest, o.info.size.z());
+    if (o.info.category != "chamfered_box") continue;
+    const Eigen::AlignedBox3d b = o.mesh.bounding_box();
+    double nearest = 1.0;
+    for (const auto& v : o.mesh.vertices) nearest = std::min(nearest, (v - b.max()).norm());
+    CHECK(nearest > 0.004);  // the (+,+,+) corner is bevelled away
+  }
+  CHECK(widest > 0.13);
+  CHECK(widest < 0.17);
+  CHECK(tallest > 0.18);
+  // Round: bottles have a neck well under half the body's radius.
+  int bottles = 0;
+  for (const auto& o : round_set) {
+    if (o.info.category != "bottle") continue;
+    ++bottles;
+    const Eigen::AlignedBox3d b = o.mesh.bounding_box();
+    double body = 0.0, neck = 0.0;
+    for (const auto& v : o.mesh.vertices) {
+      const double r = std::hypot(v.x(), v.y());
+      body = std::max(body, r);
+      if (v.z() > b.max().z() - 0.15 * b.sizes().z() && v.z() < b.max().z() - 0.02)
+        neck = std::max(neck, r);
+    }
+    INFO(o.info.name);
+    CHECK(neck < 0.55 * body);
+  }
+  CHECK(bottles >= 3);
+  // Open: thin (2–3 mm) and thick (≥ 6 mm) walls, shallow plates and trays.
+  double thinnest = 1.0, thickest = 0.0;
+  int shallow = 0;
+  for (const auto& o : open_set) {
+    INFO(o.info.name);
+    const double w = o.info.size.x(), h = o.info.size.z();
+    if (h < 0.25 * std::min(w, o.info.size.y())) ++shallow;
+    if (o.info.category == "tray" || o.info.category == "open_box") continue;
+    const double t = wall_at(o, 0.6, 2.0);  // away from handles (+x) and spouts (π)
+    CHECK(t > 0.0015);
+    CHECK(t < 0.02);
+    thinnest = std::min(thinnest, t);
+    thickest = std::max(thickest, t);
+  }
+  CHECK(thinnest < 0.0026);
+  CHECK(thickest > 0.006);
+  CHECK(shallow >= 4);  // two plates, two trays
 }
 
 TEST_CASE("open objects are hollow: a vertical ray through the opening hits the inner bottom",
@@ -178,7 +264,7 @@ TEST_CASE("handles do not poke into the cavity", "[object_sets]") {
   // inner wall at the same distance (the wall is a surface of revolution); a
   // handle whose end came through the wall would give a shorter hit.
   for (const auto& o : afford::make_object_set(ObjectSet::open)) {
-    if (o.info.category == "open_box") continue;
+    if (o.info.category == "open_box" || o.info.category == "tray") continue;
     INFO(o.info.name);
     const afford::TriangleBvh bvh(o.mesh);
     Vector3d pole = Vector3d::Zero();

@@ -37,9 +37,9 @@ namespace afford {
 
 /// The paper's three object categories (§5.1).
 enum class ObjectSet : std::uint8_t {
-  box,    ///< box-like: cubes, cartons, flat and tall boxes, rounded boxes
+  box,    ///< box-like: cubes, cartons, flat and tall boxes, rounded and chamfered boxes
   round,  ///< curved/cylindrical: cans, cylinders, spheres, ellipsoids, bottles, frustums
-  open,   ///< open/container: cups, mugs, bowls, pitchers, pots, open boxes
+  open,   ///< open/container: cups, mugs, bowls, pitchers, pots, open boxes, plates, trays
 };
 
 /// The CLI/CSV name of a set: "box", "round" or "open".
@@ -201,9 +201,12 @@ inline std::vector<ObjectRecipe> recipes(ObjectSet set) {
   switch (set) {
     case ObjectSet::box:
       // Box-like (KIT's packages): cubes of 4, 6 and 8 cm; cartons like a juice or
-      // a milk pack; flat boxes like a tea box or a phone box; tall boxes like a
-      // toothpaste or spaghetti box; rounded boxes like a soap bar or a rounded
-      // cube (edge radii 6–12 mm). Densities are those of filled packages.
+      // a milk pack and a cracker box (16 × 5.5 × 22 cm); flat boxes like a tea
+      // box or a phone box, up to 14 cm across (the Top template's opening);
+      // tall boxes like a toothpaste or spaghetti box; rounded boxes like a soap
+      // bar or a rounded cube (edge radii 6–12 mm); chamfered boxes (bevelled
+      // edges, like a tin or a jewellery box). Densities are those of filled
+      // packages.
       r = {
           {"cube", 250, [](J j) { return shapes::box(V3::Constant(j(0.04))); }},
           {"cube", 250, [](J j) { return shapes::box(V3::Constant(j(0.06))); }},
@@ -223,13 +226,19 @@ inline std::vector<ObjectRecipe> recipes(ObjectSet set) {
           {"rounded_box", 500,
            [](J j) { return shapes::rounded_box(V3(j(0.045), j(0.045), j(0.12)), 0.012); }},
           {"flat_box", 300, [](J j) { return shapes::box(V3(j(0.14), j(0.06), j(0.02))); }},
+          {"carton", 300, [](J j) { return shapes::box(V3(j(0.16), j(0.055), j(0.22))); }},
+          {"chamfered_box", 400,
+           [](J j) { return shapes::chamfered_box(V3(j(0.08), j(0.08), j(0.05)), 0.008); }},
+          {"chamfered_box", 400,
+           [](J j) { return shapes::chamfered_box(V3(j(0.11), j(0.045), j(0.035)), 0.005); }},
       };
       break;
     case ObjectSet::round:
-      // Round (curved/cylindrical): a soda can and a food can with bevelled rims,
-      // a rod and a squat cylinder, balls of 7 and 10 cm, an egg-like and a flat
-      // ellipsoid, three bottles (body, smooth shoulder, neck, cap) and frustums
-      // standing on the wide and on the narrow end. All are closed solids.
+      // Round (curved/cylindrical): a soda can, a food can and a flat tuna can
+      // with bevelled rims, a rod and a squat cylinder, balls of 4.4, 7 and
+      // 10 cm, an egg-like and a flat ellipsoid, four bottles (body, smooth
+      // shoulder, neck, cap; one a slim wine bottle) and frustums standing on the
+      // wide and on the narrow end. All are closed solids.
       r = {
           {"can", 900,
            [](J j) {
@@ -254,22 +263,32 @@ inline std::vector<ObjectRecipe> recipes(ObjectSet set) {
           {"bottle", 600, [](J j) { return bottle(j(0.038), j(0.22), 0.015, 0.05); }},
           {"frustum", 600, [](J j) { return shapes::frustum(j(0.04), j(0.025), j(0.10)); }},
           {"frustum", 600, [](J j) { return shapes::frustum(j(0.024), j(0.04), j(0.08)); }},
+          {"can", 900,
+           [](J j) {
+             const double rr = j(0.043), h = j(0.04);
+             return solid({{rr * 0.93, 0}, {rr, 0.003}, {rr, h - 0.003}, {rr * 0.93, h}});
+           }},
+          {"sphere", 400, [](J j) { return shapes::sphere(j(0.022)); }},
+          {"bottle", 700, [](J j) { return bottle(j(0.037), j(0.23), 0.0125, 0.08); }},
       };
       break;
     case ObjectSet::open:
-      // Open (containers), with walls of 3–6 mm: a paper cup, a tumbler and an
-      // espresso cup; two mugs with D handles; a wide and a deep bowl; two pitchers
-      // with spout and handle; a cooking pot with two ears and a saucepan with a
-      // stick handle; two open boxes. Handles are separate closed shells whose
-      // ends sit inside the wall. Densities are those of ceramic/plastic shells.
+      // Open (containers), with walls of 2–7 mm: a paper cup (2 mm), a tumbler
+      // (2.5 mm) and an espresso cup; two mugs with D handles (one thick-walled,
+      // 7 mm, like a diner mug); a wide, a deep and a shallow bowl; two
+      // pitchers with spout and handle; a cooking pot with two ears and a
+      // saucepan with a stick handle; two open boxes; a dinner and a dessert
+      // plate (shallow, 3–4 mm, 15–20 cm across); two trays (shallow open
+      // boxes, 3 mm walls). Handles are separate closed shells whose ends sit
+      // inside the wall. Densities are those of ceramic/plastic shells.
       r = {
           {"cup", 1000,
            [](J j) {
-             return container({{j(0.028), 0}, {j(0.04), j(0.09)}}, 0.003);
+             return container({{j(0.028), 0}, {j(0.04), j(0.09)}}, 0.002);
            }},
           {"cup", 1000,
            [](J j) {
-             return container({{j(0.033), 0}, {j(0.036), j(0.10)}}, 0.004);
+             return container({{j(0.033), 0}, {j(0.036), j(0.10)}}, 0.0025);
            }},
           {"cup", 1000,
            [](J j) {
@@ -277,8 +296,8 @@ inline std::vector<ObjectRecipe> recipes(ObjectSet set) {
            }},
           {"mug", 1000,
            [](J j) {
-             const Profile outer{{j(0.036), 0}, {j(0.04), 0.003}, {j(0.04), j(0.095)}};
-             const Profile p = shapes::container_profile(outer, 0.005, 0.012);
+             const Profile outer{{j(0.036), 0}, {j(0.04), 0.003}, {j(0.042), j(0.095)}};
+             const Profile p = shapes::container_profile(outer, 0.007, 0.012);
              const double h = outer.back().y();
              TriangleMesh m = shapes::revolve(p, 40, 0.012);
              m.append(side_handle(p, 0.22 * h, 0.8 * h, 0.03, 0.006, 0.005));
@@ -360,6 +379,26 @@ inline std::vector<ObjectRecipe> recipes(ObjectSet set) {
            [](J j) { return shapes::open_box(V3(j(0.10), j(0.08), j(0.06)), 0.004); }},
           {"open_box", 500,
            [](J j) { return shapes::open_box(V3(j(0.07), j(0.07), j(0.05)), 0.005); }},
+          {"bowl", 1000,
+           [](J j) {  // shallow: a soup plate / serving dish
+             const double rr = j(0.08), h = j(0.032);
+             return container({{0.5 * rr, 0}, {0.8 * rr, 0.4 * h}, {0.95 * rr, 0.8 * h}, {rr, h}},
+                              0.004);
+           }},
+          {"plate", 1000,
+           [](J j) {
+             const double rr = j(0.1), h = j(0.022);
+             return container(
+                 {{0.55 * rr, 0}, {0.62 * rr, 0.25 * h}, {0.75 * rr, 0.6 * h}, {rr, h}}, 0.004);
+           }},
+          {"plate", 1000,
+           [](J j) {
+             const double rr = j(0.075), h = j(0.018);
+             return container({{0.55 * rr, 0}, {0.65 * rr, 0.3 * h}, {0.8 * rr, 0.7 * h}, {rr, h}},
+                              0.003);
+           }},
+          {"tray", 700, [](J j) { return shapes::open_box(V3(j(0.2), j(0.14), j(0.025)), 0.003); }},
+          {"tray", 700, [](J j) { return shapes::open_box(V3(j(0.15), j(0.11), j(0.03)), 0.003); }},
       };
       break;
   }

@@ -331,6 +331,32 @@ inline TriangleMesh rounded_box(const Eigen::Vector3d& size, double radius,
   return mesh;
 }
 
+/// Box with every edge bevelled at 45° by @p chamfer (the legs of the cut;
+/// ≤ half the smallest edge) and each corner cut by the plane through the
+/// three bevels' ends, centred at the origin: a lattice box whose outer
+/// cells are projected onto {|d|₁ = chamfer}, d = the offset from the inner
+/// box shrunk by chamfer (rounded_box() projects onto |d|₂ = radius).
+/// Volume = 8·hx·hy·hz − Σ_axes 4·c²·(h_axis − c) − 8·(5/6)·c³.
+inline TriangleMesh chamfered_box(const Eigen::Vector3d& size, double chamfer,
+                                  double max_edge = 0.015) {
+  const Eigen::Vector3d h = size / 2;
+  if (!(size.minCoeff() > 0.0) || !(chamfer > 0.0) || chamfer > h.minCoeff()) {
+    throw invalid_argument("chamfered_box: need 0 < chamfer <= half the smallest edge");
+  }
+  TriangleMesh mesh = detail::lattice_surface(detail::rounded_axis(h.x(), chamfer, 2, max_edge),
+                                              detail::rounded_axis(h.y(), chamfer, 2, max_edge),
+                                              detail::rounded_axis(h.z(), chamfer, 2, max_edge));
+  const Eigen::Vector3d hi = h - Eigen::Vector3d::Constant(chamfer);
+  for (auto& p : mesh.vertices) {
+    const Eigen::Vector3d c = p.cwiseMax(-hi).cwiseMin(hi);
+    const Eigen::Vector3d d = p - c;
+    const double l1 = d.lpNorm<1>();
+    if (l1 > 0.0) p = c + (chamfer / l1) * d;
+  }
+  orient_outward(mesh);
+  return mesh;
+}
+
 /// Ellipsoid with the given semi-axes, centred at the origin: an
 /// equi-angular cube sphere (@p segments cells per cube-face edge), scaled.
 inline TriangleMesh ellipsoid(const Eigen::Vector3d& semi_axes, int segments = 12) {
