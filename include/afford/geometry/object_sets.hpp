@@ -278,8 +278,8 @@ inline std::vector<ObjectRecipe> recipes(ObjectSet set) {
       // 7 mm, like a diner mug); a wide, a deep and a shallow bowl; two
       // pitchers with spout and handle; a cooking pot with two ears and a
       // saucepan with a stick handle; two open boxes; a dinner and a dessert
-      // plate (shallow, 3–4 mm, 15–20 cm across); two trays (shallow open
-      // boxes, 3 mm walls). Handles are separate closed shells whose ends sit
+      // plate (shallow, 3–4 mm, 15–20 cm across); two small trays (shallow
+      // open boxes, 3 mm walls, 12 cm wide or less, within the Top opening). Handles are separate closed shells whose ends sit
       // inside the wall. Densities are those of ceramic/plastic shells.
       r = {
           {"cup", 1000,
@@ -381,7 +381,7 @@ inline std::vector<ObjectRecipe> recipes(ObjectSet set) {
            [](J j) { return shapes::open_box(V3(j(0.07), j(0.07), j(0.05)), 0.005); }},
           {"bowl", 1000,
            [](J j) {  // shallow: a soup plate / serving dish
-             const double rr = j(0.08), h = j(0.032);
+             const double rr = j(0.065), h = j(0.03);
              return container({{0.5 * rr, 0}, {0.8 * rr, 0.4 * h}, {0.95 * rr, 0.8 * h}, {rr, h}},
                               0.004);
            }},
@@ -397,7 +397,7 @@ inline std::vector<ObjectRecipe> recipes(ObjectSet set) {
              return container({{0.55 * rr, 0}, {0.65 * rr, 0.3 * h}, {0.8 * rr, 0.7 * h}, {rr, h}},
                               0.003);
            }},
-          {"tray", 700, [](J j) { return shapes::open_box(V3(j(0.2), j(0.14), j(0.025)), 0.003); }},
+          {"tray", 700, [](J j) { return shapes::open_box(V3(j(0.18), j(0.12), j(0.025)), 0.003); }},
           {"tray", 700, [](J j) { return shapes::open_box(V3(j(0.15), j(0.11), j(0.03)), 0.003); }},
       };
       break;

@@ -290,19 +290,23 @@ inline void cluster_runs(const PointCloud& cloud, const std::vector<std::uint32_
 /// Extracts sub-features from a point cloud (DESIGN.md §3).
 ///
 /// Steps: (1) voxel downsampling — points are grouped by the voxel
-/// floor(p / voxel_size); a voxel whose points face opposite sides (their
-/// input normals, or their directions to their sensors, > ~120° apart) is
-/// split per side (split_voxel_sides), and each group's centroid becomes a
-/// sub-feature (voxels in lexicographic key order, points within a voxel in
-/// input order, so the result does not depend on hash order); (2) the normal
-/// is the smallest principal axis of the same-side sub-feature positions
-/// within normal_radius (k-nearest fallback), re-fitted refine_passes times
-/// without neighbours whose normals face away (thin walls); (3) the sign
-/// follows params.orientation. The boundary fields stay false/zero: call
+/// floor(p / voxel_size); a voxel's points are split by side
+/// (split_voxel_sides: per point by its input normal, or in a sensor cloud
+/// per sensor by the sensor-oriented normal of the surface it saw; sides
+/// more than split_angle apart never share a sub-feature), and each group's
+/// centroid becomes a sub-feature (voxels in lexicographic key order, then
+/// groups in order of their first run; points within a group in input order,
+/// or by (sensor, index) in a sensor cloud — never hash order); (2) the
+/// normal is the smallest principal axis of the same-side (sides < 120°
+/// apart) sub-feature positions within normal_radius (k-nearest fallback),
+/// re-fitted refine_passes times without neighbours whose normals face away
+/// (thin walls); (3) the sign follows params.orientation. The boundary fields stay false/zero: call
 /// detect_boundaries() next.
 ///
 /// Deterministic, and independent of params.threads.
-/// Cost: O(n log n) for n points plus one radius search per sub-feature and pass.
+/// Cost: O(n log n) for n points plus one radius search per sub-feature and
+/// pass; a sensor cloud adds one KD-tree per sensor and one
+/// side_neighbours-nearest search per (voxel, sensor) run.
 /// @param cloud the input cloud (validated: finite points, consistent sizes)
 /// @param params see SubFeatureParams
 /// @return the sub-features with their KD-tree and spacing
