@@ -397,7 +397,8 @@ inline std::vector<ObjectRecipe> recipes(ObjectSet set) {
              return container({{0.55 * rr, 0}, {0.65 * rr, 0.3 * h}, {0.8 * rr, 0.7 * h}, {rr, h}},
                               0.003);
            }},
-          {"tray", 700, [](J j) { return shapes::open_box(V3(j(0.18), j(0.12), j(0.025)), 0.003); }},
+          {"tray", 700,
+           [](J j) { return shapes::open_box(V3(j(0.18), j(0.12), j(0.025)), 0.003); }},
           {"tray", 700, [](J j) { return shapes::open_box(V3(j(0.15), j(0.11), j(0.03)), 0.003); }},
       };
       break;
