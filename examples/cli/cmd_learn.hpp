@@ -50,7 +50,8 @@ flags:
   --dump-particles P.csv also write the particles before the analysis:
                          object,gripper,x,y,z,qw,qx,qy,qz,[a1,a2,a3,[a4,]d1,]E
   --threshold POLICY     manual:M (eq. 14, default manual:2) or scott:M (eq. 15-16)
-  --support-level Q      stage-1 support filter quantile in [0, 1] (default 0 = keep all)
+  --support-level Q      stage-1 support filter by rank: keep the best-supported 1 - Q of
+                         each object's particles, Q in [0, 1] (default 0 = keep all)
   --particles N          particles per object (default 10000)
   --candidate-frames F   sigma=3 surflings per object that carry candidates (default 24;
                          each gives 2 templates x 32 rotations)

@@ -91,7 +91,7 @@ struct LearnOptions {
   double locality_radius = 0.12;             ///< r_loc (m): the action within r_loc of the relation
   bool scott = false;                 ///< threshold policy: Scott (eq. 15–16) or Manual (eq. 14)
   double multiplier = 2.0;            ///< M_m or M_s
-  double support_level = 0.0;         ///< stage-1 support filter quantile in [0, 1]
+  double support_level = 0.0;         ///< stage-1 support filter by rank: keep the top 1 − level
   bool database_probability = false;  ///< voting: P_k = mean stored P instead of mean E
   std::size_t voting_particles = 16;  ///< particles combined per candidate (Alg. 3)
   DirectParams direct{};              ///< direct proposition (§4.3.1)
@@ -496,7 +496,7 @@ struct Pipeline {
     }
     LearnedModel<R> model = stage1_summary<R>(objects, learn);
     Fnv1a h;
-    h.str("afford-db-v1").str(relation_traits<R>::name).str(learn.key());
+    h.str("afford-db-v2-rank").str(relation_traits<R>::name).str(learn.key());
     detail::pipeline::hash_particles<R>(h, objects);
     if (auto bytes = cache.load("db", h.value())) {
       try {
@@ -509,7 +509,7 @@ struct Pipeline {
     }
     ScopedStage stage(times, "learn");
     TwoStageOptions two_stage;
-    two_stage.filter = SupportFilter{SupportFilterKind::quantile, learn.support_level};
+    two_stage.filter = SupportFilter{SupportFilterKind::rank, learn.support_level};
     two_stage.threads = options.threads;
     const auto span = std::span<const std::vector<Particle<R, Grasp>>>(objects);
     model.db = learn.scott
