@@ -36,7 +36,7 @@ grasps on sigma=3 surflings simulated with the ODE simulator (cached);
 particles (Alg. 1, locality 0.12 m); two-stage neighbourhood analysis
 (stage 1 per object, support filter, stage 2 pooled). Saves the database to
 DB (versioned, checksummed), with sigma, the locality radius and the training
-set in its metadata, so predict and evaluate rebuild relations the same way.
+set in its header, so predict and evaluate rebuild relations the same way.
 
 flags:
   --set NAME             box, round, open or all (or --meshes)
@@ -157,14 +157,14 @@ inline int cmd_learn(const std::vector<std::string>& words) {
     }
     progress.note("two-stage analysis of " + std::to_string(objects.size()) + " objects");
     LearnedModel<R> model = config.learn_from_particles<R>(particles, learn);
-    DatabaseMeta meta;
-    meta.relation = relation;
-    meta.sigma = sigma;
-    meta.locality_radius = learn.locality_radius;
-    meta.note = "set=" + set_name + " objects=" + std::to_string(objects.size()) +
-                " threshold=" + (learn.scott ? "scott:" : "manual:") +
-                csv_number(learn.multiplier) + " support_level=" + csv_number(learn.support_level);
-    model.db.set_metadata(format_database_meta(meta));
+    LearningRecord record;
+    record.granularity = static_cast<std::uint32_t>(sigma);
+    record.locality_radius = learn.locality_radius;
+    record.policy = learn.scott ? ThresholdPolicyKind::scott : ThresholdPolicyKind::manual;
+    record.multiplier = learn.multiplier;
+    record.training_objects = "set=" + set_name + " objects=" + std::to_string(objects.size()) +
+                              " support_level=" + csv_number(learn.support_level);
+    model.db.set_record(record);
     model.db.save(db_path);
     std::size_t candidates = 0;
     double random = 0.0;

@@ -64,80 +64,29 @@ inline std::string database_relation(const std::filesystem::path& path) {
   return read_database_header(path).relation;
 }
 
-/// What a database was learned with: `learn` stores it in the database's
-/// metadata (ActionPerceptionDB::metadata(), "key=value" lines), so
-/// predict and evaluate rebuild relations at the same σ. Databases of
-/// format version 1 kept it beside them in DB.meta, which is still read.
+/// What a database was learned with, as the CLI uses it: a view of the
+/// database's LearningRecord (format 3 header fields) plus its relation name.
 struct DatabaseMeta {
   std::string relation;
   std::size_t sigma = 5;
   double locality_radius = 0.12;
-  std::string note;  ///< free text (sets, objects, thresholds)
+  std::string note;  ///< LearningRecord::training_objects
 };
 
-/// The "key=value" lines of @p m (the metadata text learn saves).
-inline std::string format_database_meta(const DatabaseMeta& m) {
-  std::ostringstream out;
-  out.precision(17);
-  out << "relation=" << m.relation << "\nsigma=" << m.sigma
-      << "\nlocality_radius=" << m.locality_radius << "\nnote=" << m.note << "\n";
-  return out.str();
-}
-
-/// Parses format_database_meta() text; unknown keys are ignored.
-/// @param source names the text in messages (file, line, field).
-/// @throws afford::io_error naming the line of a malformed entry, or a σ
-///         outside [1, 1000].
-inline DatabaseMeta parse_database_meta(const std::string& text, const std::string& source) {
+/// What the database at @p db, whose header is @p header, was learned with
+/// (its LearningRecord; every format-3 file has one).
+inline std::optional<DatabaseMeta> read_database_meta(const std::filesystem::path& /*db*/,
+                                                      const DatabaseHeader& header) {
   DatabaseMeta m;
-  std::istringstream in(text);
-  std::string line;
-  std::size_t n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.empty()) continue;
-    const auto eq = line.find('=');
-    if (eq == std::string::npos) throw io_error(where(source, n) + ": expected key=value");
-    const std::string key = line.substr(0, eq);
-    const std::string value = line.substr(eq + 1);
-    try {
-      if (key == "relation") m.relation = value;
-      if (key == "sigma") m.sigma = static_cast<std::size_t>(std::stoul(value));
-      if (key == "locality_radius") m.locality_radius = std::stod(value);
-      if (key == "note") m.note = value;
-    } catch (const std::exception&) {
-      throw io_error(where(source, n, key) + ": bad value '" + value + "'");
-    }
-  }
-  if (m.sigma == 0 || m.sigma > 1000) {
-    throw io_error(source + ": field 'sigma' must be in [1, 1000]");
-  }
+  m.relation = header.relation;
+  m.sigma = header.record.granularity;
+  m.locality_radius = header.record.locality_radius;
+  m.note = header.record.training_objects;
   return m;
 }
 
-/// The legacy side file of a version-1 database: DB.meta.
-inline std::filesystem::path meta_path(const std::filesystem::path& db) {
-  return std::filesystem::path(db.string() + ".meta");
-}
-
-/// What the database at @p db, whose header is @p header, was learned with:
-/// its own metadata, else (a version-1 file) DB.meta beside it; std::nullopt
-/// when neither exists.
-/// @throws afford::io_error for malformed metadata.
-inline std::optional<DatabaseMeta> read_database_meta(const std::filesystem::path& db,
-                                                      const DatabaseHeader& header) {
-  if (!header.metadata.empty()) {
-    return parse_database_meta(header.metadata, db.string() + " (metadata)");
-  }
-  std::ifstream in(meta_path(db));
-  if (!in) return std::nullopt;
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parse_database_meta(text.str(), meta_path(db).string());
-}
-
 /// read_database_meta() reading the header of @p db itself.
-/// @throws afford::io_error for an unreadable database or malformed metadata.
+/// @throws afford::io_error for an unreadable or refused database.
 inline std::optional<DatabaseMeta> read_database_meta(const std::filesystem::path& db) {
   return read_database_meta(db, read_database_header(db));
 }

@@ -90,36 +90,30 @@ TEST_CASE("e2e: learn, save/load, vote, curves", "[e2e]") {
   CHECK_THROWS_AS((afford::ActionPerceptionDB<afford::U2, afford::Grasp>::load(path)),
                   afford::io_error);
 
-  // What it was learned with travels inside the file (no DB.meta needed),
-  // and a database that records nothing needs --sigma instead of a guess.
+  // What it was learned with travels inside the file (format 3 header fields).
   auto with_meta = model.db;
-  afford::cli::DatabaseMeta meta;
-  meta.relation = "U1";
-  meta.sigma = 15;
-  meta.locality_radius = 0.1;
-  meta.note = "set=box objects=4";
-  with_meta.set_metadata(afford::cli::format_database_meta(meta));
+  afford::LearningRecord record;
+  record.granularity = 15;
+  record.locality_radius = 0.1;
+  record.training_objects = "set=box objects=4";
+  with_meta.set_record(record);
   const auto meta_db = dir / "box_u1_meta.afdb";
-  std::filesystem::remove(afford::cli::meta_path(meta_db));
-  std::filesystem::remove(afford::cli::meta_path(path));
   with_meta.save(meta_db);
   const auto read_back = afford::cli::read_database_meta(meta_db);
   REQUIRE(read_back);
   CHECK(read_back->relation == "U1");
   CHECK(read_back->sigma == 15);
   CHECK(read_back->locality_radius == 0.1);
-  CHECK(read_back->note == meta.note);
-  CHECK_FALSE(afford::cli::read_database_meta(path));
+  CHECK(read_back->note == record.training_objects);
   afford::cli::Args no_flags("predict", {"--sigma", "--seed", "--threads", "--candidate-frames"},
                              {"--db-probability"});
   no_flags.parse({});
   CHECK(afford::cli::read_database_run(no_flags, meta_db).sigma == 15);
   CHECK(afford::cli::read_database_run(no_flags, meta_db).learn.locality_radius == 0.1);
-  CHECK_THROWS_AS(afford::cli::read_database_run(no_flags, path), afford::cli::usage_error);
   afford::cli::Args sigma5("predict", {"--sigma", "--seed", "--threads", "--candidate-frames"},
                            {"--db-probability"});
   sigma5.parse({"--sigma", "5"});
-  CHECK(afford::cli::read_database_run(sigma5, path).sigma == 5);
+  CHECK(afford::cli::read_database_run(sigma5, meta_db).sigma == 5);
 
   // Vote on the training objects themselves with the loaded DB.
   const afford::DatabaseVoter<afford::U1> voter(loaded, false);

@@ -1,10 +1,14 @@
 // SPDX-License-Identifier: MIT
 // Learning I/O: the ActionPerceptionDB file (round trip, refusals) and the
 // particle / neighbourhood CSV files.
+#include <bit>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -94,8 +98,8 @@ TEST_CASE("database refuses wrong type, version, truncation, corruption",
   CHECK_THAT(message_of([&] { (void)DBk::from_bytes(bytes, "f.apdb"); }),
              Catch::Contains("expected 'U2_bhat'"));
   std::string v = bytes;
-  v[8] = 3;
-  CHECK_THAT(message_of([&] { (void)DB::from_bytes(v, "f.apdb"); }), Catch::Contains("version 3"));
+  v[8] = 4;
+  CHECK_THAT(message_of([&] { (void)DB::from_bytes(v, "f.apdb"); }), Catch::Contains("version 4"));
   CHECK_THAT(
       message_of([&] { (void)DB::from_bytes(bytes.substr(0, bytes.size() - 100), "f.apdb"); }),
       Catch::Contains("truncated"));
@@ -116,57 +120,222 @@ TEST_CASE("database refuses wrong type, version, truncation, corruption",
   }
 }
 
-TEST_CASE("database metadata: saved, loaded, read from the header alone; version 1 still loads",
+namespace {
+
+// Byte surgery on a database file: a value replaced, the checksum recomputed,
+// so that only the loader's validation can refuse it.
+void put_u32(std::string& b, std::size_t at, std::uint32_t v) {
+  for (std::size_t i = 0; i < 4; ++i) b[at + i] = static_cast<char>((v >> (8 * i)) & 0xffU);
+}
+void put_f64(std::string& b, std::size_t at, double v) {
+  const auto u = std::bit_cast<std::uint64_t>(v);
+  for (std::size_t i = 0; i < 8; ++i) b[at + i] = static_cast<char>((u >> (8 * i)) & 0xffU);
+}
+void fix_checksum(std::string& b) {
+  const auto* d = reinterpret_cast<const unsigned char*>(b.data());
+  const std::uint64_t sum = afford::fnv1a64(d, b.size() - 8);
+  for (std::size_t i = 0; i < 8; ++i) {
+    b[b.size() - 8 + i] = static_cast<char>(static_cast<unsigned char>(sum >> (8 * i)));
+  }
+}
+
+/// Offsets into a format-3 file of relation R whose record has @p training bytes.
+template <class R>
+struct DbLayout {
+  static constexpr std::size_t K = afford::relation_traits<R>::parameter_count;
+  static constexpr std::size_t D = afford::distance_dimension<R>;
+  std::size_t training = 0;
+  [[nodiscard]] std::size_t thresholds() const {
+    return 8 + 4 + 4 + afford::relation_traits<R>::name.size() + 4 + K + 4;
+  }
+  [[nodiscard]] std::size_t record() const { return thresholds() + 8 * D; }
+  [[nodiscard]] std::size_t granularity() const { return record(); }
+  [[nodiscard]] std::size_t locality() const { return record() + 4; }
+  [[nodiscard]] std::size_t policy() const { return record() + 12; }
+  [[nodiscard]] std::size_t multiplier() const { return record() + 13; }
+  [[nodiscard]] std::size_t voting() const { return record() + 21; }
+  [[nodiscard]] std::size_t particles() const { return record() + 29 + training + 8; }
+  static constexpr std::size_t record_size = 8 * (K + 7) + 4 + 8 + 4 * 4 + 8;
+  // Within particle i: parameters, x y z, qw qx qy qz, kind, E, …, support, P.
+  [[nodiscard]] std::size_t x(std::size_t i) const { return particles() + i * record_size + 8 * K; }
+  [[nodiscard]] std::size_t qw(std::size_t i) const { return x(i) + 24; }
+  [[nodiscard]] std::size_t kind(std::size_t i) const { return x(i) + 56; }
+  [[nodiscard]] std::size_t e(std::size_t i) const { return kind(i) + 4; }
+  [[nodiscard]] std::size_t support(std::size_t i) const { return e(i) + 8 + 12; }
+  [[nodiscard]] std::size_t p(std::size_t i) const { return support(i) + 4; }
+};
+
+}  // namespace
+
+TEST_CASE("database format 3: the learning record is saved, loaded and read from the header",
           "[learning][database][io]") {
   using R = afford::U2;
   using DB = afford::ActionPerceptionDB<R, PoseAction>;
   auto db = small_db<R>(200);
-  CHECK(db.metadata().empty());
-  const std::string text = "relation=U2\nsigma=15\nlocality_radius=0.12\nnote=set=open\n";
-  db.set_metadata(text);
-  const fs::path path = temp_dir() / "meta.apdb";
+  CHECK(db.record() == afford::LearningRecord{});
+  afford::LearningRecord rec;
+  rec.granularity = 15;
+  rec.locality_radius = 0.1;
+  rec.policy = afford::ThresholdPolicyKind::scott;
+  rec.multiplier = 1.75;
+  rec.voting_particles = 48;
+  rec.training_objects = "set=open objects=4, \"quoted\"\nsecond line";
+  db.set_record(rec);
+  const fs::path path = temp_dir() / "record.apdb";
   db.save(path);
   const auto back = DB::load(path);
-  CHECK(back.metadata() == text);
+  CHECK(back.record() == rec);
   CHECK(back.to_bytes() == db.to_bytes());
   const afford::DatabaseHeader h = afford::read_database_header(path);
-  CHECK(h.version == DB::format_version);
+  CHECK(h.version == 3);
+  CHECK(DB::format_version == 3);
   CHECK(h.relation == "U2");
   CHECK(h.parameters == afford::relation_traits<R>::parameter_count);
-  CHECK(h.metadata == text);
+  CHECK(h.record == rec);
 
-  // A version-1 file is the same bytes without the metadata field.
-  const std::string v2 = db.to_bytes();
-  const std::size_t K = afford::relation_traits<R>::parameter_count;
-  const std::size_t at = 8 + 4 + 4 + 2 + 4 + K + 4 + 8 * afford::distance_dimension<R>;
-  std::string v1 = v2.substr(0, at) + v2.substr(at + 4 + text.size());
-  v1[8] = 1;
-  const auto* d = reinterpret_cast<const unsigned char*>(v1.data());
-  const std::uint64_t sum = afford::fnv1a64(d, v1.size() - 8);
-  for (std::size_t i = 0; i < 8; ++i) {
-    v1[v1.size() - 8 + i] = static_cast<char>(static_cast<unsigned char>(sum >> (8 * i)));
+  CHECK(afford::format_threshold_policy(afford::ThresholdPolicyKind::manual) == "manual");
+  CHECK(afford::format_threshold_policy(afford::ThresholdPolicyKind::scott) == "scott");
+  CHECK(afford::parse_threshold_policy("scott") == afford::ThresholdPolicyKind::scott);
+  CHECK(afford::parse_threshold_policy("manual") == afford::ThresholdPolicyKind::manual);
+  try {
+    (void)afford::parse_threshold_policy("Scott");
+    FAIL("no exception");
+  } catch (const afford::invalid_argument& e) {
+    CHECK_THAT(e.what(), Catch::Contains("manual, scott"));
   }
-  const auto old = DB::from_bytes(v1, "v1.apdb");
-  CHECK(old.metadata().empty());
-  REQUIRE(old.size() == db.size());
-  CHECK(old.particles()[7].position == db.particles()[7].position);
-  CHECK(old.evaluations()[7].support == db.evaluations()[7].support);
-  CHECK(afford::parse_database_header(v1, "v1.apdb").metadata.empty());
-  CHECK(afford::parse_database_header(v1, "v1.apdb").relation == "U2");
 
-  // Too much metadata is refused when set and when read.
-  CHECK_THROWS_AS(db.set_metadata(std::string(DB::max_metadata_size + 1, 'x')),
-                  afford::invalid_argument);
-  std::string big = v2;
-  big[at + 3] = 0x7f;  // metadata length ≈ 2 GiB
+  // Out-of-range fields are refused when set, naming the field.
+  auto bad = [&](auto change, const char* field) {
+    afford::LearningRecord r = rec;
+    change(r);
+    try {
+      db.set_record(r);
+      FAIL("no exception for " << field);
+    } catch (const afford::invalid_argument& e) {
+      CHECK_THAT(e.what(), Catch::Contains(std::string("field '") + field + "'"));
+    }
+  };
+  bad([](afford::LearningRecord& r) { r.granularity = 0; }, "granularity");
+  bad([](afford::LearningRecord& r) { r.granularity = 1001; }, "granularity");
+  bad([](afford::LearningRecord& r) { r.locality_radius = 0.0; }, "locality_radius");
+  bad([](afford::LearningRecord& r) { r.locality_radius = 10.5; }, "locality_radius");
+  bad([](afford::LearningRecord& r) { r.locality_radius = std::nan(""); }, "locality_radius");
+  bad([](afford::LearningRecord& r) { r.multiplier = -1.0; }, "multiplier");
+  bad([](afford::LearningRecord& r) { r.multiplier = HUGE_VAL; }, "multiplier");
+  bad([](afford::LearningRecord& r) { r.voting_particles = 0; }, "voting_particles");
+  bad([](afford::LearningRecord& r) { r.voting_particles = 100001; }, "voting_particles");
+  bad([](afford::LearningRecord& r) { r.training_objects.assign(65537, 'x'); }, "training_objects");
+  CHECK(db.record() == rec);  // unchanged by the refusals
+
+  // Truncated and oversized headers.
+  const std::string v3 = db.to_bytes();
+  const DbLayout<R> at{rec.training_objects.size()};
+  std::string big = v3;
+  put_u32(big, at.record() + 25, 0x7fffffffU);  // training objects length ≈ 2 GiB
   CHECK_THAT(message_of([&] { (void)DB::from_bytes(big, "big.apdb"); }),
-             Catch::Contains("metadata length"));
+             Catch::Contains("training objects length"));
   CHECK_THAT(message_of([&] { (void)afford::parse_database_header(big, "big.apdb"); }),
-             Catch::Contains("metadata length"));
-  CHECK_THAT(message_of([&] { (void)afford::parse_database_header(v2.substr(0, at + 6), "t"); }),
-             Catch::Contains("truncated"));
+             Catch::Contains("training objects length"));
+  CHECK_THAT(
+      message_of([&] { (void)afford::parse_database_header(v3.substr(0, at.record() + 6), "t"); }),
+      Catch::Contains("truncated"));
   CHECK_THAT(message_of([&] { (void)afford::read_database_header(temp_dir() / "none.apdb"); }),
              Catch::Contains("cannot open"));
+}
+
+TEST_CASE("database formats 1 and 2 are refused with a message saying what to do",
+          "[learning][database][io]") {
+  using R = afford::U2;
+  using DB = afford::ActionPerceptionDB<R, PoseAction>;
+  const std::string v3 = small_db<R>(50).to_bytes();
+  for (const std::uint32_t version : {1U, 2U}) {
+    std::string old = v3;
+    put_u32(old, 8, version);
+    fix_checksum(old);
+    const fs::path path = temp_dir() / ("old" + std::to_string(version) + ".apdb");
+    write_text(path, old);
+    const std::string m = message_of([&] { (void)DB::load(path); });
+    CHECK_THAT(m, Catch::Contains(path.string()));
+    CHECK_THAT(m, Catch::Contains("format " + std::to_string(version)));
+    CHECK_THAT(m, Catch::Contains("re-learn it with `afford learn`"));
+    CHECK_THAT(message_of([&] { (void)afford::read_database_header(path); }),
+               Catch::Contains("re-learn it"));
+  }
+  std::string future = v3;
+  put_u32(future, 8, 4);
+  CHECK_THAT(message_of([&] { (void)DB::from_bytes(future, "f.apdb"); }),
+             Catch::Contains("version 4"));
+}
+
+TEST_CASE("database values that mean nothing are refused even with a valid checksum",
+          "[learning][database][io]") {
+  using R = afford::U2;
+  using DB = afford::ActionPerceptionDB<R, PoseAction>;
+  const auto db = small_db<R>(120);
+  const std::string good = db.to_bytes();
+  REQUIRE_NOTHROW(DB::from_bytes(good, "g"));
+  const DbLayout<R> at{0};
+  auto crafted = [&](auto change) {
+    std::string b = good;
+    change(b);
+    fix_checksum(b);
+    return message_of([&] { (void)DB::from_bytes(b, "c.apdb"); });
+  };
+  // Header fields (eq. 14–16 thresholds, the learning record).
+  CHECK_THAT(crafted([&](std::string& b) { put_f64(b, at.thresholds() + 8, HUGE_VAL); }),
+             Catch::Contains("threshold 2 must be finite and > 0, got inf"));
+  CHECK_THAT(crafted([&](std::string& b) { put_f64(b, at.thresholds(), -0.5); }),
+             Catch::Contains("threshold 1 must be finite and > 0"));
+  CHECK_THAT(crafted([&](std::string& b) { put_u32(b, at.granularity(), 0); }),
+             Catch::Contains("c.apdb: field 'granularity'"));
+  CHECK_THAT(crafted([&](std::string& b) { put_f64(b, at.locality(), std::nan("")); }),
+             Catch::Contains("field 'locality_radius'"));
+  CHECK_THAT(crafted([&](std::string& b) { b[at.policy()] = 5; }),
+             Catch::Contains("unknown threshold policy 5"));
+  CHECK_THAT(crafted([&](std::string& b) { put_f64(b, at.multiplier(), 0.0); }),
+             Catch::Contains("field 'multiplier'"));
+  CHECK_THAT(crafted([&](std::string& b) { put_u32(b, at.voting(), 0); }),
+             Catch::Contains("field 'voting_particles'"));
+  // Per-particle values.
+  CHECK_THAT(crafted([&](std::string& b) { put_f64(b, at.p(7), 2.0); }),
+             Catch::Contains("particle 7: field 'probability' must be in [0, 1], got 2"));
+  CHECK_THAT(crafted([&](std::string& b) { put_f64(b, at.p(3), std::nan("")); }),
+             Catch::Contains("particle 3: field 'probability'"));
+  CHECK_THAT(crafted([&](std::string& b) { put_u32(b, at.support(4), 0); }),
+             Catch::Contains("particle 4: field 'support' must be >= 1"));
+  CHECK_THAT(crafted([&](std::string& b) { put_f64(b, at.e(5), 2.0); }),
+             Catch::Contains("particle 5: field 'E' must be in [0, 1], got 2"));
+  CHECK_THAT(crafted([&](std::string& b) { put_u32(b, at.kind(6), 7); }),
+             Catch::Contains("particle 6: field 'gripper' unknown action kind 7"));
+  CHECK_THAT(crafted([&](std::string& b) { put_u32(b, at.kind(6), 0xffffffffU); }),
+             Catch::Contains("unknown action kind -1"));
+  CHECK_THAT(crafted([&](std::string& b) { put_f64(b, at.x(8), 1e308); }),
+             Catch::Contains("particle 8: field 'x'"));
+  CHECK_THAT(crafted([&](std::string& b) { put_f64(b, at.x(8) + 16, std::nan("")); }),
+             Catch::Contains("particle 8: field 'z'"));
+  CHECK_THAT(crafted([&](std::string& b) {
+               for (std::size_t c = 0; c < 4; ++c) put_f64(b, at.qw(9) + 8 * c, 0.0);
+             }),
+             Catch::Contains("particle 9: field 'qw' quaternion"));
+  CHECK_THAT(crafted([&](std::string& b) { put_f64(b, at.particles() + 8 * 2, 7.0); }),
+             Catch::Contains("particle 0: field 'a3' must be in"));  // an azimuth > π
+  CHECK_THAT(crafted([&](std::string& b) { put_f64(b, at.particles() + 8 * 2, 3.1415926536); }),
+             Catch::Contains("no io_error"));  // π rounded to 10 digits is fine
+  // A corrupted file is still reported as corrupted, not as a bad value.
+  std::string c = good;
+  put_f64(c, at.p(7), 2.0);
+  CHECK_THAT(message_of([&] { (void)DB::from_bytes(c, "c.apdb"); }), Catch::Contains("checksum"));
+  // What load() would refuse, save() refuses (before touching the file).
+  const afford::threshold_vector<R> inf =
+      afford::threshold_vector<R>::Constant(std::numeric_limits<double>::infinity());
+  const DB open(
+      std::vector<Particle<R, PoseAction>>(db.particles().begin(), db.particles().end()),
+      std::vector<afford::Neighbourhood>(db.evaluations().begin(), db.evaluations().end()), inf);
+  const fs::path path = temp_dir() / "inf.apdb";
+  fs::remove(path);
+  CHECK_THAT(message_of([&] { open.save(path); }),
+             Catch::Contains("cannot save " + path.string() + ": threshold 1"));
+  CHECK_FALSE(fs::exists(path));
 }
 
 TEST_CASE("particle CSV round trip and errors", "[learning][csv]") {

@@ -114,4 +114,37 @@ concept Action = requires(const A& a) {
   { action_traits<A>::evaluation(a) } -> std::convertible_to<double>;
 };
 
+/// The values an action type's kind and evaluation may take, checked where
+/// particles enter from files (particle CSV, database file). Optional static
+/// members of A override the defaults: `kind_count` (kinds are
+/// 0 … kind_count − 1; default 2, the paper's two gripper templates, §5.4)
+/// and `min_evaluation` / `max_evaluation` (the range of E and so of the
+/// learned P; default [0, 1], a success indicator).
+template <class A>
+struct action_limits {
+  static constexpr int kind_count = [] {
+    if constexpr (requires { A::kind_count; }) {
+      return static_cast<int>(A::kind_count);
+    } else {
+      return 2;
+    }
+  }();
+  static constexpr double min_evaluation = [] {
+    if constexpr (requires { A::min_evaluation; }) {
+      return static_cast<double>(A::min_evaluation);
+    } else {
+      return 0.0;
+    }
+  }();
+  static constexpr double max_evaluation = [] {
+    if constexpr (requires { A::max_evaluation; }) {
+      return static_cast<double>(A::max_evaluation);
+    } else {
+      return 1.0;
+    }
+  }();
+  static_assert(kind_count >= 1, "action_limits: kind_count must be >= 1");
+  static_assert(min_evaluation <= max_evaluation, "action_limits: empty evaluation range");
+};
+
 }  // namespace afford

@@ -6,15 +6,17 @@
 /// alone (the direct action proposition, §4.3.1), and saved to / loaded from a
 /// versioned, checksummed binary file.
 ///
-/// File format (version 2, all numbers little-endian):
+/// File format (version 3, all numbers little-endian):
 /// @code
 ///   "AFFORDDB"                   8 bytes magic
-///   u32 version                  = 2 (version 1 files, without metadata, load too)
+///   u32 version                  = 3 (versions 1 and 2 are refused: re-learn)
 ///   u32 name_length, bytes       relation_traits<R>::name, e.g. "U2_beta"
 ///   u32 K, K × u8                parameter kinds (0 length, 1 angle, 2 azimuth)
 ///   u32 D, D × f64               thresholds in distance order (D = 4 + K)
-///   u32 M, M bytes               metadata: free text, e.g. "key=value" lines
-///                                (version 2 only; M ≤ max_metadata_size)
+///   LearningRecord               u32 granularity σ, f64 locality radius r_loc,
+///                                u8 threshold policy (0 manual, 1 scott),
+///                                f64 multiplier, u32 voting particles,
+///                                u32 T, T bytes training objects (T ≤ 64 KiB)
 ///   u64 count                    number of particles
 ///   count × record               K f64 parameters, f64 x y z, f64 qw qx qy qz,
 ///                                i32 kind, f64 E, u32 relation_index,
@@ -23,7 +25,11 @@
 ///   u64 FNV-1a 64                over every byte before it
 /// @endcode
 /// A file of another relation type, parameter kinds or version, a truncated
-/// or corrupted one is refused with afford::io_error saying which.
+/// or corrupted one is refused with afford::io_error saying which; so is one
+/// whose checksum holds but whose values mean nothing (validated after the
+/// checksum: thresholds finite and > 0, every particle's values by
+/// particle_defect(), supports ≥ 1, P within the action's E range, the
+/// LearningRecord's fields by LearningRecord::validate()).
 #pragma once
 
 #include <algorithm>
@@ -43,9 +49,11 @@
 #include "afford/core/concepts.hpp"
 #include "afford/core/error.hpp"
 #include "afford/core/hash.hpp"
+#include "afford/learning/learning_record.hpp"
 #include "afford/learning/metric.hpp"
 #include "afford/learning/neighbourhood.hpp"
 #include "afford/learning/particle.hpp"
+#include "afford/learning/particle_checks.hpp"
 #include "afford/learning/thresholds.hpp"
 
 namespace afford {
@@ -129,18 +137,16 @@ struct ByteReader {
 };
 
 inline constexpr std::string_view db_magic = "AFFORDDB";
-/// The file format version save() writes (version 1 files load too).
-inline constexpr std::uint32_t db_format_version = 2;
+/// The file format version save() writes and load() reads.
+inline constexpr std::uint32_t db_format_version = 3;
 /// Header limits: a field beyond them means a corrupted file.
 inline constexpr std::uint32_t db_max_name = 256;
 inline constexpr std::uint32_t db_max_parameters = 64;
 inline constexpr std::uint32_t db_max_thresholds = 128;
-/// The largest metadata block a database file may carry.
-inline constexpr std::size_t db_max_metadata = 65536;
-/// The largest header a database file may have (magic to metadata).
-inline constexpr std::size_t db_max_header = db_magic.size() + 4 + 4 + db_max_name + 4 +
-                                             db_max_parameters + 4 + 8 * db_max_thresholds + 4 +
-                                             db_max_metadata;
+/// The largest header a database file may have (magic to the learning record).
+inline constexpr std::size_t db_max_header =
+    db_magic.size() + 4 + 4 + db_max_name + 4 + db_max_parameters + 4 + 8 * db_max_thresholds +
+    (4 + 8 + 1 + 8 + 4) + 4 + LearningRecord::max_training_objects;
 
 }  // namespace detail
 
@@ -152,54 +158,106 @@ struct DatabaseHeader {
   std::uint32_t parameters = 0;     ///< K, the relation's parameter count
   std::vector<std::uint8_t> kinds;  ///< the K parameter kinds, as stored
   std::vector<double> thresholds;   ///< in distance order, as stored
-  std::string metadata;             ///< ActionPerceptionDB::metadata() (empty in version 1)
+  LearningRecord record;            ///< ActionPerceptionDB::record()
   std::size_t records_offset = 0;   ///< byte offset of the particle count
 };
 
-/// Parses the header of a database file's content @p bytes (magic, version,
-/// relation name, parameter kinds, thresholds, metadata); the records and
-/// the checksum are left to ActionPerceptionDB::from_bytes.
-/// @param source names the file in messages.
-/// @throws afford::io_error for a bad magic, an unknown version or a
-///         truncated or corrupted header.
-inline DatabaseHeader parse_database_header(std::string_view bytes,
-                                            const std::string& source = "<memory>") {
-  if (bytes.size() < detail::db_magic.size() ||
-      bytes.substr(0, detail::db_magic.size()) != detail::db_magic) {
+namespace detail {
+
+/// parse_database_header() without the range checks of the record (from_bytes
+/// checks them after the checksum, so a corrupted file says "checksum").
+inline DatabaseHeader parse_database_header_unchecked(std::string_view bytes,
+                                                      const std::string& source) {
+  if (bytes.size() < db_magic.size() || bytes.substr(0, db_magic.size()) != db_magic) {
     throw io_error(source + ": not an afford ActionPerceptionDB file (bad magic)");
   }
-  detail::ByteReader r{bytes, detail::db_magic.size(), &source};
+  ByteReader r{bytes, db_magic.size(), &source};
   DatabaseHeader h;
   h.version = r.u32("version");
-  if (h.version != 1 && h.version != detail::db_format_version) {
+  if (h.version == 1 || h.version == 2) {
+    throw io_error(source + ": database file format " + std::to_string(h.version) +
+                   " (learning settings as free text) is no longer read; this build reads "
+                   "format " +
+                   std::to_string(db_format_version) + ": re-learn it with `afford learn`");
+  }
+  if (h.version != db_format_version) {
     throw io_error(source + ": file format version " + std::to_string(h.version) +
-                   ", this build reads versions 1 and " +
-                   std::to_string(detail::db_format_version));
+                   ", this build reads version " + std::to_string(db_format_version));
   }
   const std::uint32_t name_len = r.u32("relation name length");
-  if (name_len == 0 || name_len > detail::db_max_name) {
+  if (name_len == 0 || name_len > db_max_name) {
     throw io_error(source + ": corrupted header (relation name length)");
   }
   h.relation = std::string(r.bytes(name_len, "relation name"));
   h.parameters = r.u32("parameter count");
-  if (h.parameters > detail::db_max_parameters) {
+  if (h.parameters > db_max_parameters) {
     throw io_error(source + ": corrupted header (parameter count)");
   }
   for (std::uint32_t j = 0; j < h.parameters; ++j) h.kinds.push_back(r.u8("parameter kind"));
   const std::uint32_t dim = r.u32("threshold count");
-  if (dim > detail::db_max_thresholds) {
+  if (dim > db_max_thresholds) {
     throw io_error(source + ": corrupted header (threshold count)");
   }
   for (std::uint32_t d = 0; d < dim; ++d) h.thresholds.push_back(r.f64("threshold"));
-  if (h.version >= 2) {
-    const std::uint32_t m = r.u32("metadata length");
-    if (m > detail::db_max_metadata) {
-      throw io_error(source + ": corrupted header: metadata length " + std::to_string(m) +
-                     " exceeds " + std::to_string(detail::db_max_metadata));
-    }
-    h.metadata = std::string(r.bytes(m, "metadata"));
+  LearningRecord& rec = h.record;
+  rec.granularity = r.u32("granularity");
+  rec.locality_radius = r.f64("locality radius");
+  const std::uint8_t policy = r.u8("threshold policy");
+  if (policy > 1) {
+    throw io_error(where(source, 0, "policy") + ": unknown threshold policy " +
+                   std::to_string(policy) + " (0 manual, 1 scott)");
   }
+  rec.policy = static_cast<ThresholdPolicyKind>(policy);
+  rec.multiplier = r.f64("multiplier");
+  rec.voting_particles = r.u32("voting particles");
+  const std::uint32_t m = r.u32("training objects length");
+  if (m > LearningRecord::max_training_objects) {
+    throw io_error(source + ": corrupted header: training objects length " + std::to_string(m) +
+                   " exceeds " + std::to_string(LearningRecord::max_training_objects));
+  }
+  rec.training_objects = std::string(r.bytes(m, "training objects"));
   h.records_offset = r.pos;
+  return h;
+}
+
+/// Writes @p rec as the format 3 header fields.
+inline void write_learning_record(ByteWriter& w, const LearningRecord& rec) {
+  w.u32(rec.granularity);
+  w.f64(rec.locality_radius);
+  w.u8(static_cast<std::uint8_t>(rec.policy));
+  w.f64(rec.multiplier);
+  w.u32(rec.voting_particles);
+  w.u32(static_cast<std::uint32_t>(rec.training_objects.size()));
+  w.bytes(rec.training_objects);
+}
+
+/// Checks stored thresholds: every one finite and > 0.
+inline void check_stored_thresholds(const std::vector<double>& t, const std::string& source) {
+  for (std::size_t d = 0; d < t.size(); ++d) {
+    if (!std::isfinite(t[d]) || !(t[d] > 0.0)) {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%g", t[d]);
+      throw io_error(source + ": threshold " + std::to_string(d + 1) +
+                     " must be finite and > 0, got " + buf);
+    }
+  }
+}
+
+}  // namespace detail
+
+/// Parses the header of a database file's content @p bytes (magic, version,
+/// relation name, parameter kinds, thresholds, learning record) and checks
+/// its fields' ranges; the records and the checksum are left to
+/// ActionPerceptionDB::from_bytes.
+/// @param source names the file in messages.
+/// @throws afford::io_error for a bad magic, a format 1 or 2 file (re-learn
+///         it), an unknown version, a truncated or corrupted header, or a
+///         field out of range (naming it).
+inline DatabaseHeader parse_database_header(std::string_view bytes,
+                                            const std::string& source = "<memory>") {
+  DatabaseHeader h = detail::parse_database_header_unchecked(bytes, source);
+  detail::check_stored_thresholds(h.thresholds, source);
+  h.record.validate(source);
   return h;
 }
 
@@ -226,10 +284,8 @@ class ActionPerceptionDB {
  public:
   using particle_type = Particle<R, A>;
   using parameter_vector = typename particle_type::parameter_vector;
-  /// Version of the file format written by save(); from_bytes() also reads 1.
+  /// Version of the file format written by save() and read by from_bytes().
   static constexpr std::uint32_t format_version = detail::db_format_version;
-  /// The largest metadata() a database may carry (bytes).
-  static constexpr std::size_t max_metadata_size = detail::db_max_metadata;
 
   /// An empty database (queries find nothing).
   ActionPerceptionDB() = default;
@@ -261,19 +317,20 @@ class ActionPerceptionDB {
   [[nodiscard]] std::span<const Neighbourhood> evaluations() const { return evaluations_; }
   [[nodiscard]] const threshold_vector<R>& thresholds() const { return thresholds_; }
 
-  /// Free text saved with the database and never interpreted by it (the
-  /// `afford` tool keeps "key=value" lines there: σ, r_loc, the training set),
-  /// so whoever loads the file can rebuild relations the way they were
-  /// learned. Empty for version-1 files.
-  [[nodiscard]] const std::string& metadata() const { return metadata_; }
-  /// Replaces metadata(); queries are unaffected.
-  /// @throws afford::invalid_argument when @p text exceeds max_metadata_size.
-  void set_metadata(std::string text) {
-    if (text.size() > max_metadata_size) {
-      throw invalid_argument("ActionPerceptionDB::set_metadata: " + std::to_string(text.size()) +
-                             " bytes, at most " + std::to_string(max_metadata_size));
+  /// How the database was learned (σ, r_loc, threshold policy and
+  /// multiplier, voting particles, training objects): saved with it, so
+  /// whoever loads the file rebuilds relations and votes the way learning
+  /// did. Default-constructed until set_record().
+  [[nodiscard]] const LearningRecord& record() const { return record_; }
+  /// Replaces record(); queries are unaffected.
+  /// @throws afford::invalid_argument naming a field out of range (LearningRecord::validate).
+  void set_record(LearningRecord record) {
+    try {
+      record.validate("ActionPerceptionDB::set_record");
+    } catch (const io_error& e) {
+      throw invalid_argument(e.what());
     }
-    metadata_ = std::move(text);
+    record_ = std::move(record);
   }
 
   /// The DB neighbourhood of a candidate particle @p q (Alg. 3 lines 5–7):
@@ -334,8 +391,7 @@ class ActionPerceptionDB {
     }
     w.u32(static_cast<std::uint32_t>(distance_dimension<R>));
     for (Eigen::Index d = 0; d < thresholds_.size(); ++d) w.f64(thresholds_[d]);
-    w.u32(static_cast<std::uint32_t>(metadata_.size()));
-    w.bytes(metadata_);
+    detail::write_learning_record(w, record_);
     w.u64(particles_.size());
     for (std::size_t i = 0; i < particles_.size(); ++i) {
       const particle_type& p = particles_[i];
@@ -361,13 +417,14 @@ class ActionPerceptionDB {
   }
 
   /// Parses a file's content. @param source names the file in messages.
-  /// @throws afford::io_error for a wrong magic, version, relation type or
-  /// parameter kinds, a truncated or oversized file, a checksum mismatch or a
-  /// non-finite value.
+  /// @throws afford::io_error for a wrong magic, version (formats 1 and 2:
+  /// re-learn), relation type or parameter kinds, a truncated or oversized
+  /// file, a checksum mismatch, or (after the checksum) a value that means
+  /// nothing (see the file comment), naming the particle and field.
   [[nodiscard]] static ActionPerceptionDB from_bytes(std::string_view bytes,
                                                      const std::string& source = "<memory>") {
     constexpr std::size_t K = relation_traits<R>::parameter_count;
-    DatabaseHeader header = parse_database_header(bytes, source);
+    DatabaseHeader header = detail::parse_database_header_unchecked(bytes, source);
     const std::string& name = header.relation;
     if (name != relation_traits<R>::name) {
       throw io_error(source + ": database of relation '" + name + "', expected '" +
@@ -413,52 +470,47 @@ class ActionPerceptionDB {
     if (tail.u64("checksum") != want) {
       throw io_error(source + ": checksum mismatch: the file is corrupted");
     }
-    try {
-      validate_thresholds<R>(t);
-    } catch (const invalid_argument& e) {
-      throw io_error(source + ": " + e.what());
-    }
+    // What the checksum cannot catch: a crafted file with consistent bytes.
+    detail::check_stored_thresholds(header.thresholds, source);
+    header.record.validate(source);
     std::vector<particle_type> ps(static_cast<std::size_t>(count));
     std::vector<Neighbourhood> ev(static_cast<std::size_t>(count));
-    auto finite = [&](double v, std::size_t i, const char* what) {
-      if (!std::isfinite(v)) {
-        throw io_error(source + ": particle " + std::to_string(i) + ": " + what + " is not finite");
-      }
-      return v;
-    };
     for (std::size_t i = 0; i < ps.size(); ++i) {
       particle_type& p = ps[i];
-      for (std::size_t j = 0; j < K; ++j) {
-        p.parameters[static_cast<Eigen::Index>(j)] = finite(r.f64("parameter"), i, "parameter");
-      }
-      const double x = finite(r.f64("x"), i, "x");
-      const double y = finite(r.f64("y"), i, "y");
-      const double z = finite(r.f64("z"), i, "z");
+      for (std::size_t j = 0; j < K; ++j) p.parameters[static_cast<Eigen::Index>(j)] = r.f64("a");
+      const double x = r.f64("x");
+      const double y = r.f64("y");
+      const double z = r.f64("z");
       p.position = Eigen::Vector3d(x, y, z);
-      const double qw = finite(r.f64("qw"), i, "qw");
-      const double qx = finite(r.f64("qx"), i, "qx");
-      const double qy = finite(r.f64("qy"), i, "qy");
-      const double qz = finite(r.f64("qz"), i, "qz");
+      const double qw = r.f64("qw");
+      const double qx = r.f64("qx");
+      const double qy = r.f64("qy");
+      const double qz = r.f64("qz");
       p.rotation = Eigen::Quaterniond(qw, qx, qy, qz);
       p.kind = r.i32("kind");
-      p.evaluation = finite(r.f64("E"), i, "E");
+      p.evaluation = r.f64("E");
       p.relation_index = r.u32("relation index");
       p.action_index = r.u32("action index");
       p.object = r.i32("object");
       ev[i].support = r.u32("support");
       ev[i].probability = r.f64("probability");
-      if (std::isinf(ev[i].probability) || (std::isnan(ev[i].probability) && ev[i].support != 0)) {
-        throw io_error(source + ": particle " + std::to_string(i) + ": bad probability");
-      }
     }
+    check_records(ps, ev, source);
     ActionPerceptionDB db(std::move(ps), std::move(ev), t);
-    db.metadata_ = std::move(header.metadata);
+    db.record_ = std::move(header.record);
     return db;
   }
 
   /// Writes the database to @p path atomically (see write_file_atomically).
-  /// @throws afford::io_error when it cannot be written.
+  /// @throws afford::io_error when it cannot be written, or when its
+  /// content would be refused by load() (an infinite threshold, a value out
+  /// of range), naming what.
   void save(const std::filesystem::path& path) const {
+    const std::string what = "cannot save " + path.string();
+    detail::check_stored_thresholds(
+        std::vector<double>(thresholds_.data(), thresholds_.data() + thresholds_.size()), what);
+    record_.validate(what);
+    check_records(particles_, evaluations_, what);
     const std::string bytes = to_bytes();
     write_file_atomically(path, [&](std::ostream& os) {
       os.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
@@ -483,9 +535,28 @@ class ActionPerceptionDB {
   std::vector<particle_type> particles_;    ///< ρ_k, in the analysed order
   std::vector<Neighbourhood> evaluations_;  ///< (s_k, P_k), same order
   threshold_vector<R> thresholds_ = threshold_vector<R>::Ones();
-  std::string metadata_;  ///< see metadata()
+  LearningRecord record_;  ///< see record()
   /// Counting index over particles_: channel 0 = E, channel 1 = learned P.
   NeighbourhoodIndex<R, A, 2> index_{};
+
+  /// Checks every particle's values (particle_defect), support ≥ 1 and P
+  /// within the action's E range. @throws afford::io_error naming particle and field.
+  static void check_records(std::span<const particle_type> ps, std::span<const Neighbourhood> ev,
+                            const std::string& source) {
+    constexpr double lo = action_limits<A>::min_evaluation;
+    constexpr double hi = action_limits<A>::max_evaluation;
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      const std::string at = source + ": particle " + std::to_string(i) + ": field '";
+      const ParticleDefect d = particle_defect(ps[i]);
+      if (!d.field.empty()) throw io_error(at + d.field + "' " + d.reason);
+      if (ev[i].support < 1) throw io_error(at + "support' must be >= 1, got 0");
+      const double p = ev[i].probability;
+      if (!(p >= lo && p <= hi)) {
+        throw io_error(at + "probability' must be in [" + detail::format_g(lo) + ", " +
+                       detail::format_g(hi) + "], got " + detail::format_g(p));
+      }
+    }
+  }
 
   /// Index channel of a QueryValue.
   static std::size_t channel(QueryValue v) { return v == QueryValue::probability ? 1 : 0; }
