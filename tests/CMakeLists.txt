@@ -17,6 +17,8 @@ function(afford_add_test name)
 endfunction()
 
 afford_add_test(test_core SOURCES core/test_core.cpp)
+# Issue 15: special files, signals, stale temporaries, bounded and checked inputs.
+afford_add_test(test_reliability SOURCES core/test_reliability.cpp)
 afford_add_test(test_geometry SOURCES geometry/test_geometry.cpp)
 afford_add_test(test_evaluation SOURCES evaluation/test_evaluation.cpp)
 afford_add_test(test_prediction SOURCES prediction/test_prediction.cpp)
@@ -29,6 +31,8 @@ afford_add_test(test_object_sets SOURCES geometry/test_object_sets.cpp)
 find_package(assimp CONFIG REQUIRED)
 afford_add_test(test_world SOURCES ode/test_world.cpp LIBS assimp::assimp)
 target_include_directories(test_world PRIVATE ${PROJECT_SOURCE_DIR}/examples)
+afford_add_test(test_mesh_stl SOURCES scene/test_mesh_stl.cpp LIBS assimp::assimp)
+target_include_directories(test_mesh_stl PRIVATE ${PROJECT_SOURCE_DIR}/examples)
 afford_add_test(test_learning SOURCES learning/test_learning.cpp learning/test_learning_io.cpp)
 # End-to-end pipeline test (needs the ODE simulator from examples/).
 find_package(ODE REQUIRED)

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "afford/core/atomic_file.hpp"
+#include "afford/core/csv.hpp"
 #include "afford/evaluation/curves.hpp"
 #include "afford/learning/database.hpp"
 #include "args.hpp"
@@ -132,7 +133,7 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
           ++n_sel;
         }
       }
-      objs << preds[i].name << ',' << preds[i].predicted.size() << ',' << n_pred << ','
+      objs << csv_field(preds[i].name) << ',' << preds[i].predicted.size() << ',' << n_pred << ','
            << csv_number(random_chance(preds[i])) << ','
            << (n_sel ? csv_number(sel / static_cast<double>(n_sel)) : std::string("nan")) << '\n';
     }

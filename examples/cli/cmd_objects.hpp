@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "afford/core/atomic_file.hpp"
+#include "afford/core/csv.hpp"
 #include "afford/core/error.hpp"
 #include "afford/geometry/io.hpp"
 #include "afford/geometry/object_sets.hpp"
@@ -110,9 +111,9 @@ inline int cmd_objects(const std::vector<std::string>& words) {
     csv.precision(6);
     csv << "name,set,id,fold,category,size_x,size_y,size_z\n";
     for (const Object& o : objects) {
-      csv << o.info.name << ',' << format_object_set(o.info.set) << ',' << o.info.id << ','
-          << o.info.fold << ',' << o.info.category << ',' << o.info.size.x() << ','
-          << o.info.size.y() << ',' << o.info.size.z() << '\n';
+      csv << csv_field(o.info.name) << ',' << format_object_set(o.info.set) << ',' << o.info.id
+          << ',' << o.info.fold << ',' << csv_field(o.info.category) << ',' << o.info.size.x()
+          << ',' << o.info.size.y() << ',' << o.info.size.z() << '\n';
     }
   });
   std::cout << "objects=" << objects.size() << " set=" << format_object_set(set)

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "afford/core/atomic_file.hpp"
+#include "afford/core/csv.hpp"
 #include "afford/evaluation/curves.hpp"
 #include "afford/evaluation/histogram.hpp"
 #include "afford/evaluation/relative_action_map.hpp"
@@ -218,10 +219,10 @@ struct Reproduction {
            "cache\n";
       for (const auto& set : matrix.sets) {
         for (const auto& o : objects[set]) {
-          s << set << ',' << o.name << ',' << o.category << ',' << o.fold << ',' << o.grasps.size()
-            << ',' << o.dropped_grasps << ',' << csv_number(o.random_chance()) << ','
-            << o.cloud.points.size() << ',' << o.subfeatures.size() << ','
-            << (o.grasps_from_cache ? 1 : 0) << '\n';
+          s << set << ',' << csv_field(o.name) << ',' << csv_field(o.category) << ',' << o.fold
+            << ',' << o.grasps.size() << ',' << o.dropped_grasps << ','
+            << csv_number(o.random_chance()) << ',' << o.cloud.points.size() << ','
+            << o.subfeatures.size() << ',' << (o.grasps_from_cache ? 1 : 0) << '\n';
         }
       }
       write_text(out / "objects.csv", s.str());

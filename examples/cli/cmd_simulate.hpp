@@ -21,6 +21,7 @@
 
 #include "afford/action/grasp.hpp"
 #include "afford/core/atomic_file.hpp"
+#include "afford/core/csv.hpp"
 #include "afford/core/error.hpp"
 #include "afford/core/pose.hpp"
 #include "afford/geometry/object_sets.hpp"
@@ -114,10 +115,10 @@ inline void write_row(std::ostream& csv, const std::string& object, const Grasp&
                       const double* robust_e = nullptr) {
   const PoseXyzq p = to_xyzq(back * g.T_world_gripper);
   // "+ 0.0" turns a negative zero into "0".
-  csv << object << ',' << name(g.gripper) << ',' << p.position.x() + 0.0 << ','
+  csv << csv_field(object) << ',' << name(g.gripper) << ',' << p.position.x() + 0.0 << ','
       << p.position.y() + 0.0 << ',' << p.position.z() + 0.0 << ',' << p.rotation.w() + 0.0 << ','
       << p.rotation.x() + 0.0 << ',' << p.rotation.y() + 0.0 << ',' << p.rotation.z() + 0.0 << ','
-      << name(g.outcome) << ',' << reason;
+      << name(g.outcome) << ',' << csv_field(reason);
   if (robust_e != nullptr) csv << ',' << *robust_e;
   csv << '\n';
 }

@@ -57,6 +57,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -81,7 +83,11 @@ struct MeshLoadOptions {
   std::size_t max_faces = 40'000'000;          ///< after import
   double max_coordinate = 1000.0;              ///< m, after scaling
   bool isolate = true;                         ///< import in a forked child (see @file)
-  double timeout_seconds = 60.0;               ///< wall clock, isolated import only
+  /// Read STL with the built-in streaming reader (vertices welded by exact
+  /// position) instead of assimp; an ASCII STL it does not understand (a
+  /// facet of more than three vertices) still goes to assimp.
+  bool native_stl = true;
+  double timeout_seconds = 60.0;  ///< wall clock, isolated import only
   std::uint64_t memory_limit_bytes = 4ULL
                                      << 30;  ///< address space for the child, above the parent's
 };
@@ -90,6 +96,13 @@ namespace detail::mesh_loader {
 
 [[noreturn]] inline void fail(const std::filesystem::path& path, const std::string& what) {
   throw io_error(path.string() + ": " + what);
+}
+
+/// A double for messages (%g: 1e-09, not 0.000000).
+inline std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
 }
 
 inline std::string lower(std::string s) {
@@ -248,14 +261,15 @@ inline void check_ply(const std::filesystem::path& path, std::uintmax_t size,
 
 /// STL: binary files have an 80-byte header, a uint32 count and 50 bytes per
 /// triangle; ASCII files start with "solid" and contain "facet".
-inline void check_stl(const std::filesystem::path& path, std::uintmax_t size,
-                      const MeshLoadOptions& opt) {
+/// @return the binary file's triangle count, 0 for an ASCII file.
+inline std::uint32_t check_stl(const std::filesystem::path& path, std::uintmax_t size,
+                               const MeshLoadOptions& opt) {
   const std::string h = head(path, 1024);
   const std::string lh = lower(h);
   const bool ascii = lh.find("solid") != std::string::npos &&
                      (lh.find("facet") != std::string::npos ||
                       lh.find("endsolid") != std::string::npos || size < 84);
-  if (ascii) return;
+  if (ascii) return 0;
   if (size < 84) fail(path, "binary STL shorter than its 84-byte header");
   std::uint32_t n = 0;
   std::memcpy(&n, h.data() + 80, 4);
@@ -266,6 +280,7 @@ inline void check_stl(const std::filesystem::path& path, std::uintmax_t size,
     fail(path, "binary STL declares " + std::to_string(n) + " triangles, more than the file's " +
                    std::to_string(size) + " bytes can hold");
   }
+  return n;
 }
 
 /// The raw result of an import: triangles (vertex triplets) and any error.
@@ -320,6 +335,155 @@ inline Imported import_in_process(const std::filesystem::path& path) noexcept {
     out.error = "cannot import: unknown exception";
   }
   return out;
+}
+
+/// Welds vertices by their exact float position (bit pattern, +0 and −0
+/// alike) while triangles stream in: an open-addressing table that grows
+/// with the number of distinct vertices, 16 bytes a slot.
+class FloatWelder {
+ public:
+  explicit FloatWelder(Imported& out) : out_(out) { rehash(1U << 16); }
+
+  /// The index of vertex (x, y, z), added when new.
+  std::uint32_t index(float x, float y, float z) {
+    const std::array<std::uint32_t, 3> key{bits(x), bits(y), bits(z)};
+    if (2 * (count_ + 1) > slots_.size()) rehash(2 * slots_.size());
+    std::size_t i = hash(key) & (slots_.size() - 1);
+    for (;;) {
+      Slot& s = slots_[i];
+      if (s.index == empty) {
+        s.key = key;
+        s.index = static_cast<std::uint32_t>(count_++);
+        out_.vertices.push_back(static_cast<double>(x));
+        out_.vertices.push_back(static_cast<double>(y));
+        out_.vertices.push_back(static_cast<double>(z));
+        return s.index;
+      }
+      if (s.key == key) return s.index;
+      i = (i + 1) & (slots_.size() - 1);
+    }
+  }
+
+ private:
+  static constexpr std::uint32_t empty = 0xffffffffU;
+  struct Slot {
+    std::array<std::uint32_t, 3> key{};
+    std::uint32_t index = empty;
+  };
+  static std::uint32_t bits(float v) {
+    if (v == 0.0F) v = 0.0F;  // −0 → +0
+    std::uint32_t b = 0;
+    std::memcpy(&b, &v, 4);
+    return b;
+  }
+  static std::size_t hash(const std::array<std::uint32_t, 3>& k) {
+    std::uint64_t h = 0x9e3779b97f4a7c15ULL;
+    for (const std::uint32_t v : k) {
+      h ^= v;
+      h *= 0xff51afd7ed558ccdULL;
+      h ^= h >> 33U;
+    }
+    return static_cast<std::size_t>(h);
+  }
+  void rehash(std::size_t n) {
+    std::vector<Slot> old(n);
+    old.swap(slots_);
+    for (const Slot& s : old) {
+      if (s.index == empty) continue;
+      std::size_t i = hash(s.key) & (n - 1);
+      while (slots_[i].index != empty) i = (i + 1) & (n - 1);
+      slots_[i] = s;
+    }
+  }
+  Imported& out_;
+  std::vector<Slot> slots_;
+  std::size_t count_ = 0;
+};
+
+/// Reads a binary STL of @p n triangles natively, streamed in blocks (no
+/// per-triangle allocation, unlike assimp's ~1.5 KB a triangle), welding
+/// vertices by exact position. The caller checked that the file holds n.
+inline Imported import_binary_stl(const std::filesystem::path& path, std::uint32_t n) {
+  Imported out;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail(path, std::string("cannot open for reading: ") + std::strerror(errno));
+  in.seekg(84);
+  FloatWelder weld(out);
+  out.faces.reserve(3ULL * n);
+  constexpr std::size_t block = 1U << 16;  // triangles per read
+  std::vector<char> buf(block * 50);
+  for (std::uint64_t done = 0; done < n;) {
+    const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(block, n - done));
+    in.read(buf.data(), static_cast<std::streamsize>(k * 50));
+    if (static_cast<std::size_t>(in.gcount()) != k * 50) {
+      fail(path, "binary STL truncated at triangle " + std::to_string(done));
+    }
+    for (std::size_t t = 0; t < k; ++t) {
+      const char* p = buf.data() + t * 50 + 12;  // after the facet normal
+      for (int v = 0; v < 3; ++v) {
+        float xyz[3];
+        std::memcpy(xyz, p + 12 * v, 12);
+        out.faces.push_back(weld.index(xyz[0], xyz[1], xyz[2]));
+      }
+    }
+    done += k;
+  }
+  return out;
+}
+
+/// Reads an ASCII STL natively ("facet … outer loop, 3 × vertex x y z,
+/// endloop endfacet", any number of solids), welding vertices by exact
+/// float position. @return false (and @p out untouched) on anything else,
+/// e.g. a facet with more than three vertices: the caller then uses assimp.
+inline bool import_ascii_stl(const std::filesystem::path& path, Imported& out) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  Imported r;
+  FloatWelder weld(r);
+  std::string line;
+  std::array<std::uint32_t, 3> tri{};
+  int in_loop = -1;  // vertices seen in the open loop, −1 outside one
+  auto word = [](std::string_view& s) {
+    std::size_t a = 0;
+    while (a < s.size() && std::isspace(static_cast<unsigned char>(s[a]))) ++a;
+    std::size_t b = a;
+    while (b < s.size() && !std::isspace(static_cast<unsigned char>(s[b]))) ++b;
+    const std::string_view w = s.substr(a, b - a);
+    s.remove_prefix(b);
+    return w;
+  };
+  while (std::getline(in, line)) {
+    if (line.size() > 4096) return false;
+    std::string_view s(line);
+    const std::string_view w = word(s);
+    if (w.empty() || w == "solid" || w == "endsolid" || w == "facet" || w == "endfacet") {
+      continue;
+    }
+    if (w == "outer") {
+      if (in_loop != -1) return false;
+      in_loop = 0;
+    } else if (w == "vertex") {
+      if (in_loop < 0 || in_loop >= 3) return false;
+      float xyz[3];
+      for (float& c : xyz) {
+        const std::string tok(word(s));
+        char* end = nullptr;
+        c = std::strtof(tok.c_str(), &end);
+        if (tok.empty() || end != tok.c_str() + tok.size()) return false;
+      }
+      if (!word(s).empty()) return false;
+      tri[static_cast<std::size_t>(in_loop++)] = weld.index(xyz[0], xyz[1], xyz[2]);
+    } else if (w == "endloop") {
+      if (in_loop != 3) return false;
+      r.faces.insert(r.faces.end(), tri.begin(), tri.end());
+      in_loop = -1;
+    } else {
+      return false;
+    }
+  }
+  if (in.bad() || in_loop != -1 || r.faces.empty()) return false;
+  out = std::move(r);
+  return true;
 }
 
 inline bool write_all(int fd, const void* data, std::size_t n) {
@@ -426,7 +590,7 @@ inline Imported import_isolated(const std::filesystem::path& path, const MeshLoa
   while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
   }
   if (timed_out) {
-    fail(path, "import timed out after " + std::to_string(opt.timeout_seconds) + " s (killed)");
+    fail(path, "import timed out after " + num(opt.timeout_seconds) + " s (killed)");
   }
   if (WIFSIGNALED(status)) {
     const int sig = WTERMSIG(status);
@@ -476,7 +640,7 @@ inline TriangleMesh load_mesh(const std::filesystem::path& path, const MeshLoadO
   namespace ml = detail::mesh_loader;
   namespace fs = std::filesystem;
   if (!(opt.scale > 0.0) || !std::isfinite(opt.scale)) {
-    ml::fail(path, "scale must be a positive finite number, got " + std::to_string(opt.scale));
+    ml::fail(path, "scale must be a positive finite number, got " + ml::num(opt.scale));
   }
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
@@ -490,17 +654,27 @@ inline TriangleMesh load_mesh(const std::filesystem::path& path, const MeshLoadO
                        std::to_string(opt.max_file_bytes));
   }
   const std::string ext = ml::lower(path.extension().string());
+  std::uint32_t stl_triangles = 0;
   if (ext == ".off") {
     ml::check_off(path, size, opt);
   } else if (ext == ".ply") {
     ml::check_ply(path, size, opt);
   } else if (ext == ".stl") {
-    ml::check_stl(path, size, opt);
+    stl_triangles = ml::check_stl(path, size, opt);
   } else if (ext != ".obj") {
     ml::fail(path, "unsupported mesh format '" + ext + "' (expected .obj, .stl, .ply or .off)");
   }
-  const ml::Imported imp =
-      opt.isolate ? ml::import_isolated(path, opt) : ml::import_in_process(path);
+  ml::Imported imp;
+  bool native = false;
+  if (ext == ".stl" && opt.native_stl) {
+    if (stl_triangles > 0) {
+      imp = ml::import_binary_stl(path, stl_triangles);
+      native = true;
+    } else {
+      native = ml::import_ascii_stl(path, imp);
+    }
+  }
+  if (!native) imp = opt.isolate ? ml::import_isolated(path, opt) : ml::import_in_process(path);
   if (!imp.error.empty()) ml::fail(path, imp.error);
   const std::size_t nv = imp.vertices.size() / 3;
   if (nv == 0 || imp.faces.empty()) ml::fail(path, "contains no triangles");
@@ -531,10 +705,9 @@ inline TriangleMesh load_mesh(const std::filesystem::path& path, const MeshLoadO
       ml::fail(path, "vertex " + std::to_string(i) + " is not finite (NaN or infinity)");
     v *= opt.scale;
     if (v.cwiseAbs().maxCoeff() > opt.max_coordinate) {
-      ml::fail(path, "vertex " + std::to_string(i) + " lies " +
-                         std::to_string(v.cwiseAbs().maxCoeff()) +
+      ml::fail(path, "vertex " + std::to_string(i) + " lies " + ml::num(v.cwiseAbs().maxCoeff()) +
                          " m from the origin after scaling, beyond the limit of " +
-                         std::to_string(opt.max_coordinate) + " m (wrong units? try --scale)");
+                         ml::num(opt.max_coordinate) + " m (wrong units? try --scale)");
     }
     const auto [it, inserted] =
         seen.try_emplace(v, static_cast<std::uint32_t>(mesh.vertices.size()));

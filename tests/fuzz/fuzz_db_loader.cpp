@@ -28,8 +28,13 @@ std::string valid_file() {
   auto ps = afford::detail::synthetic_particles<Rel, afford::PoseAction>(40, 3);
   const auto t = afford::Scott{2.0}.thresholds<Rel, afford::PoseAction>(ps);
   auto ev = afford::analyse<Rel, afford::PoseAction>(ps, t);
-  return afford::ActionPerceptionDB<Rel, afford::PoseAction>(std::move(ps), std::move(ev), t)
-      .to_bytes();
+  afford::ActionPerceptionDB<Rel, afford::PoseAction> db(std::move(ps), std::move(ev), t);
+  afford::LearningRecord record;
+  record.granularity = 15;
+  record.policy = afford::ThresholdPolicyKind::scott;
+  record.training_objects = "fuzz";
+  db.set_record(record);
+  return db.to_bytes();
 }
 
 void fix_checksum(std::string& s) {
@@ -84,8 +89,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   try {
     const DB db = DB::from_bytes(bytes, "fuzz");
-    // A loaded database must answer queries.
+    // A loaded database must answer queries, and mean something.
     if (!db.empty()) (void)db.query(db.particles()[0]);
+    for (const auto& p : db.particles()) {
+      if (!afford::particle_defect(p).field.empty()) __builtin_trap();
+    }
   } catch (const afford::io_error&) {
   }
   return 0;

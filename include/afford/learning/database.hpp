@@ -49,6 +49,7 @@
 #include "afford/core/concepts.hpp"
 #include "afford/core/error.hpp"
 #include "afford/core/hash.hpp"
+#include "afford/core/input_file.hpp"
 #include "afford/learning/learning_record.hpp"
 #include "afford/learning/metric.hpp"
 #include "afford/learning/neighbourhood.hpp"
@@ -264,8 +265,7 @@ inline DatabaseHeader parse_database_header(std::string_view bytes,
 /// parse_database_header() of the file at @p path (reads only the header).
 /// @throws afford::io_error when the file cannot be read or its header is refused.
 inline DatabaseHeader read_database_header(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw io_error(path.string() + ": cannot open for reading");
+  std::ifstream in = open_input_file(path);
   std::string bytes(detail::db_max_header, '\0');
   in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   bytes.resize(static_cast<std::size_t>(in.gcount()));
@@ -520,15 +520,8 @@ class ActionPerceptionDB {
   /// Reads a database written by save().
   /// @throws afford::io_error if the file cannot be read or is refused (see from_bytes).
   [[nodiscard]] static ActionPerceptionDB load(const std::filesystem::path& path) {
-    std::ifstream in(path, std::ios::binary | std::ios::ate);
-    if (!in) throw io_error(path.string() + ": cannot open for reading");
-    const std::streamoff size = in.tellg();
-    if (size < 0) throw io_error(path.string() + ": cannot determine the file size");
-    std::string bytes(static_cast<std::size_t>(size), '\0');
-    in.seekg(0);
-    in.read(bytes.data(), static_cast<std::streamsize>(size));
-    if (!in) throw io_error(path.string() + ": read error");
-    return from_bytes(bytes, path.string());
+    // A regular file only (a device would be read without end), ≤ 16 GiB.
+    return from_bytes(read_input_file(path), path.string());
   }
 
  private:

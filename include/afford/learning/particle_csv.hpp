@@ -8,9 +8,15 @@
 /// `a1,a2,a3,a4,d1` → U2_beta. Generally the parameter columns must be the
 /// relation's parameter_names in order. `gripper` is the action kind,
 /// (x, y, z, q) the action pose in the relation frame, E the evaluation.
-/// Values are kept as written (the quaternion is not normalised) so that a
-/// file means the same to every tool. Errors name file, line and column.
-/// Also the `support,probability` output of the neighbourhood analysis.
+/// Values are checked for meaning, not just form (particle_defect(): finite
+/// coordinates within ±max_particle_coordinate, parameters within their
+/// kind's range, a known gripper kind, E within the action type's range) and
+/// kept as written, so that a file means the same to every tool; only a
+/// quaternion whose norm is off 1 by more than quaternion_unit_tolerance is
+/// normalised (a zero one is refused). Errors name file, line and column.
+/// Only regular files are read, with bounded line length and size
+/// (core/input_file.hpp). Also the `support,probability` output of the
+/// neighbourhood analysis.
 #pragma once
 
 #include <charconv>
@@ -29,7 +35,9 @@
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/concepts.hpp"
 #include "afford/core/error.hpp"
+#include "afford/core/input_file.hpp"
 #include "afford/learning/particle.hpp"
+#include "afford/learning/particle_checks.hpp"
 
 namespace afford {
 
@@ -81,6 +89,34 @@ inline std::int32_t parse_csv_int(std::string_view f, const std::string& file, s
   return static_cast<std::int32_t>(v);
 }
 
+/// Checks a parsed particle for meaning (particle_defect()), first
+/// normalising a quaternion that is clearly not unit (and refusing a zero one).
+/// @throws afford::io_error naming file, line, field and column.
+template <FeatureRelation R, Action A>
+void check_csv_particle(Particle<R, A>& p, const std::string& file, std::size_t line) {
+  constexpr std::size_t K = relation_traits<R>::parameter_count;
+  auto column_of = [&](std::string_view field) {
+    for (std::size_t c = 0; c < particle_csv_fixed_columns.size(); ++c) {
+      if (particle_csv_fixed_columns[c] == field) return c + 1;
+    }
+    for (std::size_t j = 0; j < K; ++j) {
+      if (relation_traits<R>::parameter_names[j] == field) return 10 + j;
+    }
+    return 10 + K;  // E
+  };
+  const double n = p.rotation.coeffs().norm();
+  if (!(n >= 1e-6)) {
+    throw io_error(where(file, line, "qw") + " (column 6): quaternion (qw, qx, qy, qz) is zero " +
+                   "(norm " + detail::format_g(n) + "), not a rotation");
+  }
+  if (std::fabs(n - 1.0) > quaternion_unit_tolerance) p.rotation.coeffs() /= n;
+  const ParticleDefect d = particle_defect(p);
+  if (!d.field.empty()) {
+    throw io_error(where(file, line, d.field) + " (column " + std::to_string(column_of(d.field)) +
+                   "): " + d.reason);
+  }
+}
+
 }  // namespace detail
 
 /// The parameter column names of a particle CSV (between `qz` and `E`),
@@ -88,11 +124,13 @@ inline std::int32_t parse_csv_int(std::string_view f, const std::string& file, s
 /// U2_bhat, {a1,a2,a3,a4,d1} for U2_beta. Lets a caller pick R at run time.
 /// @throws afford::io_error if the file cannot be read or its header is not a
 /// particle header.
-inline std::vector<std::string> particle_csv_parameter_names(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw io_error(path.string() + ": cannot open for reading");
+inline std::vector<std::string> particle_csv_parameter_names(const std::filesystem::path& path,
+                                                             const InputLimits& limits = {}) {
+  std::ifstream in = open_input_file(path, limits);
   std::string line;
-  if (!std::getline(in, line)) throw io_error(where(path.string(), 1) + ": empty file, no header");
+  if (!read_bounded_line(in, line, limits.max_line, path.string(), 1)) {
+    throw io_error(where(path.string(), 1) + ": empty file, no header");
+  }
   std::vector<std::string_view> f;
   detail::split_csv_line(line, f);
   const auto& fixed = detail::particle_csv_fixed_columns;
@@ -117,16 +155,20 @@ inline std::vector<std::string> particle_csv_parameter_names(const std::filesyst
 
 /// Reads a particle CSV whose parameter columns are R's parameter_names.
 /// Blank lines are skipped; every other line must have exactly the header's
-/// columns, finite numbers, integer object and gripper. relation_index and
+/// columns, finite numbers, integer object and gripper, and values that pass
+/// particle_defect() (see the file comment). relation_index and
 /// action_index are set to the data row number (0-based).
-/// @throws afford::io_error naming file, line and column on any defect.
+/// @throws afford::io_error naming file, line and column on any defect, and
+/// for a non-regular file, a file over @p limits.max_bytes or a line over
+/// @p limits.max_line.
 template <FeatureRelation R, Action A = PoseAction>
-std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path) {
+std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path,
+                                               const InputLimits& limits = {}) {
   constexpr std::size_t K = relation_traits<R>::parameter_count;
   const std::string file = path.string();
   // The header must name exactly R's parameters, in R's order: a U2 file read
   // as U2_beta (or the other way round) is refused rather than misread.
-  const std::vector<std::string> names = particle_csv_parameter_names(path);
+  const std::vector<std::string> names = particle_csv_parameter_names(path, limits);
   bool match = names.size() == K;
   for (std::size_t j = 0; match && j < K; ++j)
     match = names[j] == relation_traits<R>::parameter_names[j];
@@ -141,10 +183,9 @@ std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path
   }
   // object, gripper, x, y, z, qw, qx, qy, qz, K parameters, E.
   constexpr std::size_t ncol = 10 + K;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw io_error(file + ": cannot open for reading");
+  std::ifstream in = open_input_file(path, limits);
   std::string line;
-  std::getline(in, line);  // header, checked above
+  read_bounded_line(in, line, limits.max_line, file, 1);  // header, checked above
   std::vector<Particle<R, A>> out;
   std::vector<std::string_view> f;
   std::size_t lineno = 1;
@@ -156,8 +197,14 @@ std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path
   };
   // Streamed line by line: memory is the particles only, not the file text
   // (a 2M-particle file is ~340 MB of text).
-  while (std::getline(in, line)) {
+  std::uintmax_t bytes = line.size() + 1;
+  while (read_bounded_line(in, line, limits.max_line, file, lineno + 1)) {
     ++lineno;
+    bytes += line.size() + 1;
+    if (bytes > limits.max_bytes + 1) {
+      throw io_error(where(file, lineno) + ": file grew beyond the limit of " +
+                     std::to_string(limits.max_bytes) + " bytes while being read");
+    }
     std::string_view sv(line);
     while (!sv.empty() && (sv.back() == '\r' || sv.back() == ' ')) sv.remove_suffix(1);
     if (sv.empty()) continue;
@@ -182,6 +229,7 @@ std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path
           detail::parse_csv_double(f[9 + j], file, lineno, 10 + j, col_name(9 + j));
     }
     p.evaluation = detail::parse_csv_double(f[ncol - 1], file, lineno, ncol, "E");
+    detail::check_csv_particle(p, file, lineno);
     if (out.size() >= std::numeric_limits<std::uint32_t>::max()) {
       throw io_error(where(file, lineno) + ": too many particles");
     }
@@ -249,17 +297,17 @@ inline void write_neighbourhoods_csv(const std::filesystem::path& path,
 /// @return one row per data line, in order (`nan` → NaN probability)
 inline std::vector<Neighbourhood> read_neighbourhoods_csv(const std::filesystem::path& path) {
   const std::string file = path.string();
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw io_error(file + ": cannot open for reading");
+  const InputLimits limits;
+  std::ifstream in = open_input_file(path, limits);
   std::string line;
-  if (!std::getline(in, line) ||
+  if (!read_bounded_line(in, line, limits.max_line, file, 1) ||
       (line != "support,probability" && line != "support,probability\r")) {
     throw io_error(where(file, 1) + ": header must be 'support,probability'");
   }
   std::vector<Neighbourhood> out;
   std::vector<std::string_view> f;
   std::size_t lineno = 1;
-  while (std::getline(in, line)) {
+  while (read_bounded_line(in, line, limits.max_line, file, lineno + 1)) {
     ++lineno;
     if (line.empty() || line == "\r") continue;
     detail::split_csv_line(line, f);

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "afford/core/error.hpp"
+#include "afford/core/input_file.hpp"
 #include "afford/geometry/point_cloud.hpp"
 
 namespace afford::detail::ply {
@@ -174,20 +175,17 @@ class LineCursor {
   std::size_t line_;
 };
 
+/// The largest PLY file read (the whole file is held in memory once).
+inline constexpr std::uintmax_t max_file_bytes = 8ULL << 30;
+
 /// The reader; see afford::read_point_cloud_ply() for the contract.
 inline PointCloud read_cloud(const std::filesystem::path& path) {
   namespace ply = afford::detail::ply;
 
   const std::string file = path.string();
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw io_error(file + ": cannot open for reading");
-  std::string data;
-  {
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    if (in.bad()) throw io_error(file + ": read error");
-    data = std::move(ss).str();
-  }
+  // A regular file of bounded size only: a device such as /dev/zero would
+  // otherwise be read until memory runs out.
+  const std::string data = read_input_file(path, InputLimits{max_file_bytes, 0});
   const std::string_view all(data);
 
   // ---- header ----------------------------------------------------------
@@ -207,6 +205,9 @@ inline PointCloud read_cloud(const std::filesystem::path& path) {
       pos = e + 1;
     }
     ++line_no;
+    if (line.size() > 65536) {
+      throw io_error(where(file, line_no) + ": header line longer than 65536 bytes (not a PLY?)");
+    }
     return true;
   };
   std::string_view line;
