@@ -63,8 +63,13 @@ void load(benchmark::State& state, bool native) {
   opt.native_stl = native;
   std::size_t faces = 0;
   for (auto _ : state) {
-    const afford::TriangleMesh m = afford::scene::load_mesh(p, opt);
-    faces = m.faces.size();
+    try {
+      const afford::TriangleMesh m = afford::scene::load_mesh(p, opt);
+      faces = m.faces.size();
+    } catch (const afford::io_error& e) {
+      state.SkipWithError(e.what());  // assimp's child out of memory or out of time
+      break;
+    }
     benchmark::DoNotOptimize(faces);
   }
   state.counters["triangles"] = static_cast<double>(faces);
@@ -87,6 +92,7 @@ BENCHMARK(BM_LoadStlAssimp)
     ->Name("stl/assimp")
     ->Arg(100000)
     ->Arg(1000000)
+    ->Arg(4000000)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 

@@ -99,11 +99,7 @@ namespace detail::mesh_loader {
 }
 
 /// A double for messages (%g: 1e-09, not 0.000000).
-inline std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
+inline std::string num(double v) { return format_number(v); }
 
 inline std::string lower(std::string s) {
   for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -698,7 +694,7 @@ inline TriangleMesh load_mesh(const std::filesystem::path& path, const MeshLoadO
     }
   };
   std::unordered_map<Eigen::Vector3d, std::uint32_t, KeyHash> seen;
-  seen.reserve(nv);
+  if (!native) seen.reserve(nv);
   for (std::size_t i = 0; i < nv; ++i) {
     Eigen::Vector3d v(imp.vertices[3 * i], imp.vertices[3 * i + 1], imp.vertices[3 * i + 2]);
     if (!v.allFinite())
@@ -708,6 +704,13 @@ inline TriangleMesh load_mesh(const std::filesystem::path& path, const MeshLoadO
       ml::fail(path, "vertex " + std::to_string(i) + " lies " + ml::num(v.cwiseAbs().maxCoeff()) +
                          " m from the origin after scaling, beyond the limit of " +
                          ml::num(opt.max_coordinate) + " m (wrong units? try --scale)");
+    }
+    if (native) {
+      // Welded by exact position already; scaling keeps distinct floats
+      // distinct (24-bit mantissas scaled in 53 bits), so this is the identity.
+      remap[i] = static_cast<std::uint32_t>(mesh.vertices.size());
+      mesh.vertices.push_back(v);
+      continue;
     }
     const auto [it, inserted] =
         seen.try_emplace(v, static_cast<std::uint32_t>(mesh.vertices.size()));

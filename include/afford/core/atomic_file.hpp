@@ -9,7 +9,8 @@
 /// What is at the output path decides how it is written:
 ///  - a symbolic link: the file it points to is written (the link stays);
 ///  - a character or block device or a FIFO: written directly, never replaced
-///    (so `--out /dev/null` as root leaves /dev/null a device);
+///    (so `--out /dev/null` as root leaves /dev/null a device); opening a
+///    FIFO waits for its reader, as any writer does;
 ///  - an existing regular file: its permission bits are given to the new
 ///    file and its owner and group where the process may (fchown); a file
 ///    with several hard links, or whose owner cannot be given, is rewritten

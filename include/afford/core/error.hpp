@@ -48,6 +48,14 @@ inline std::string where(const std::string& file, std::size_t line = 0,
   return s;
 }
 
+/// A number for messages, printed with %g: 1e-09 stays 1e-09 (std::to_string
+/// would print 0.000000), 0.12 stays 0.12, and NaN and infinity read "nan" and "inf".
+inline std::string format_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
 /// Signature of the handler AFFORD_ASSERT calls on a broken precondition.
 using assert_handler = void (*)(const char* expr, const char* file, int line, const char* msg);
 

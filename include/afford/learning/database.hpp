@@ -236,10 +236,8 @@ inline void write_learning_record(ByteWriter& w, const LearningRecord& rec) {
 inline void check_stored_thresholds(const std::vector<double>& t, const std::string& source) {
   for (std::size_t d = 0; d < t.size(); ++d) {
     if (!std::isfinite(t[d]) || !(t[d] > 0.0)) {
-      char buf[32];
-      std::snprintf(buf, sizeof buf, "%g", t[d]);
       throw io_error(source + ": threshold " + std::to_string(d + 1) +
-                     " must be finite and > 0, got " + buf);
+                     " must be finite and > 0, got " + format_number(t[d]));
     }
   }
 }

@@ -58,11 +58,7 @@ struct LearningRecord {
     auto fail = [&](const char* field, const std::string& want, const std::string& got) {
       throw io_error(where(source, 0, field) + ": must be " + want + ", got " + got);
     };
-    auto num = [](double v) {
-      char buf[32];
-      std::snprintf(buf, sizeof buf, "%g", v);
-      return std::string(buf);
-    };
+    auto num = [](double v) { return format_number(v); };
     if (granularity < 1 || granularity > 1000) {
       fail("granularity", "in 1..1000", std::to_string(granularity));
     }

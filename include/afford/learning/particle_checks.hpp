@@ -13,6 +13,7 @@
 
 #include "afford/core/angles.hpp"
 #include "afford/core/concepts.hpp"
+#include "afford/core/error.hpp"
 #include "afford/learning/particle.hpp"
 
 namespace afford {
@@ -34,11 +35,7 @@ struct ParticleDefect {
 };
 
 namespace detail {
-inline std::string format_g(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
+inline std::string format_g(double v) { return format_number(v); }
 }  // namespace detail
 
 /// The first defect of @p p's values, or an empty field when there is none.
