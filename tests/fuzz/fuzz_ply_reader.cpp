@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
-// libFuzzer target for the point-cloud PLY reader (read_point_cloud_ply):
+// libFuzzer target for the point-cloud PLY reader (read_point_cloud_ply's
+// parser, detail::ply::parse_cloud, on the bytes as a file's content):
 // any input must either load or throw afford::io_error, never crash, hang or
 // allocate beyond what the file's size allows.
 // Build and run: tests/fuzz/run_fuzz.sh SECONDS
@@ -8,20 +9,13 @@
 // 1 = an ASCII header of 3 vertices (x y z nx ny nz), then the bytes;
 // 2 = a binary_little_endian header of 2 vertices (float x y z, uchar
 // sensor) and a face list, then the bytes.
-#include <unistd.h>
-
 #include <cstddef>
 #include <cstdint>
-#include <filesystem>
-#include <fstream>
 #include <string>
 
 #include "afford/geometry/ply_reader.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static const std::filesystem::path file =
-      std::filesystem::temp_directory_path() /
-      ("afford_fuzz_ply_" + std::to_string(::getpid()) + ".ply");
   if (size == 0) return 0;
   const std::uint8_t mode = data[0] % 3;
   std::string text;
@@ -39,12 +33,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         "end_header\n";
   }
   text.append(reinterpret_cast<const char*>(data + 1), size - 1);
-  {
-    std::ofstream out(file, std::ios::binary | std::ios::trunc);
-    out << text;
-  }
   try {
-    const afford::PointCloud c = afford::read_point_cloud_ply(file);
+    // The parser behind read_point_cloud_ply(), on the bytes as the file's content.
+    const afford::PointCloud c = afford::detail::ply::parse_cloud(text, "fuzz");
     for (const auto& p : c.points) {
       if (!p.allFinite()) __builtin_trap();  // the reader promises finite points
     }

@@ -25,6 +25,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <istream>
 #include <limits>
 #include <span>
 #include <string>
@@ -117,6 +118,36 @@ void check_csv_particle(Particle<R, A>& p, const std::string& file, std::size_t 
   }
 }
 
+/// Reads the header line of a particle CSV from @p in and returns its
+/// parameter column names (see particle_csv_parameter_names()).
+inline std::vector<std::string> read_particle_header(std::istream& in, const std::string& file,
+                                                     const InputLimits& limits) {
+  std::string line;
+  if (!read_bounded_line(in, line, limits.max_line, file, 1)) {
+    throw io_error(where(file, 1) + ": empty file, no header");
+  }
+  std::vector<std::string_view> f;
+  detail::split_csv_line(line, f);
+  const auto& fixed = detail::particle_csv_fixed_columns;
+  if (f.size() < fixed.size() + 1) {
+    throw io_error(where(file, 1) + ": header has " + std::to_string(f.size()) +
+                   " columns, want at least 10 (object,gripper,x,y,z,qw,qx,qy,qz,...,E)");
+  }
+  for (std::size_t c = 0; c < fixed.size(); ++c) {
+    if (f[c] != fixed[c]) {
+      throw io_error(where(file, 1) + ": header column " + std::to_string(c + 1) + " is '" +
+                     std::string(f[c]) + "', want '" + std::string(fixed[c]) + "'");
+    }
+  }
+  if (f.back() != "E") {
+    throw io_error(where(file, 1) + ": last header column is '" + std::string(f.back()) +
+                   "', want 'E'");
+  }
+  std::vector<std::string> names;
+  for (std::size_t c = fixed.size(); c + 1 < f.size(); ++c) names.emplace_back(f[c]);
+  return names;
+}
+
 }  // namespace detail
 
 /// The parameter column names of a particle CSV (between `qz` and `E`),
@@ -127,33 +158,11 @@ void check_csv_particle(Particle<R, A>& p, const std::string& file, std::size_t 
 inline std::vector<std::string> particle_csv_parameter_names(const std::filesystem::path& path,
                                                              const InputLimits& limits = {}) {
   std::ifstream in = open_input_file(path, limits);
-  std::string line;
-  if (!read_bounded_line(in, line, limits.max_line, path.string(), 1)) {
-    throw io_error(where(path.string(), 1) + ": empty file, no header");
-  }
-  std::vector<std::string_view> f;
-  detail::split_csv_line(line, f);
-  const auto& fixed = detail::particle_csv_fixed_columns;
-  if (f.size() < fixed.size() + 1) {
-    throw io_error(where(path.string(), 1) + ": header has " + std::to_string(f.size()) +
-                   " columns, want at least 10 (object,gripper,x,y,z,qw,qx,qy,qz,...,E)");
-  }
-  for (std::size_t c = 0; c < fixed.size(); ++c) {
-    if (f[c] != fixed[c]) {
-      throw io_error(where(path.string(), 1) + ": header column " + std::to_string(c + 1) +
-                     " is '" + std::string(f[c]) + "', want '" + std::string(fixed[c]) + "'");
-    }
-  }
-  if (f.back() != "E") {
-    throw io_error(where(path.string(), 1) + ": last header column is '" + std::string(f.back()) +
-                   "', want 'E'");
-  }
-  std::vector<std::string> names;
-  for (std::size_t c = fixed.size(); c + 1 < f.size(); ++c) names.emplace_back(f[c]);
-  return names;
+  return detail::read_particle_header(in, path.string(), limits);
 }
 
-/// Reads a particle CSV whose parameter columns are R's parameter_names.
+/// Reads a particle CSV (from @p in, named @p file in messages) whose
+/// parameter columns are R's parameter_names.
 /// Blank lines are skipped; every other line must have exactly the header's
 /// columns, finite numbers, integer object and gripper, and values that pass
 /// particle_defect() (see the file comment). relation_index and
@@ -162,13 +171,12 @@ inline std::vector<std::string> particle_csv_parameter_names(const std::filesyst
 /// for a non-regular file, a file over @p limits.max_bytes or a line over
 /// @p limits.max_line.
 template <FeatureRelation R, Action A = PoseAction>
-std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path,
+std::vector<Particle<R, A>> read_particles_csv(std::istream& in, const std::string& file,
                                                const InputLimits& limits = {}) {
   constexpr std::size_t K = relation_traits<R>::parameter_count;
-  const std::string file = path.string();
   // The header must name exactly R's parameters, in R's order: a U2 file read
   // as U2_beta (or the other way round) is refused rather than misread.
-  const std::vector<std::string> names = particle_csv_parameter_names(path, limits);
+  const std::vector<std::string> names = detail::read_particle_header(in, file, limits);
   bool match = names.size() == K;
   for (std::size_t j = 0; match && j < K; ++j)
     match = names[j] == relation_traits<R>::parameter_names[j];
@@ -183,9 +191,7 @@ std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path
   }
   // object, gripper, x, y, z, qw, qx, qy, qz, K parameters, E.
   constexpr std::size_t ncol = 10 + K;
-  std::ifstream in = open_input_file(path, limits);
   std::string line;
-  read_bounded_line(in, line, limits.max_line, file, 1);  // header, checked above
   std::vector<Particle<R, A>> out;
   std::vector<std::string_view> f;
   std::size_t lineno = 1;
@@ -197,13 +203,13 @@ std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path
   };
   // Streamed line by line: memory is the particles only, not the file text
   // (a 2M-particle file is ~340 MB of text).
-  std::uintmax_t bytes = line.size() + 1;
+  std::uintmax_t bytes = 0;
   while (read_bounded_line(in, line, limits.max_line, file, lineno + 1)) {
     ++lineno;
     bytes += line.size() + 1;
     if (bytes > limits.max_bytes + 1) {
-      throw io_error(where(file, lineno) + ": file grew beyond the limit of " +
-                     std::to_string(limits.max_bytes) + " bytes while being read");
+      throw io_error(where(file, lineno) + ": input is more than the limit of " +
+                     std::to_string(limits.max_bytes) + " bytes");
     }
     std::string_view sv(line);
     while (!sv.empty() && (sv.back() == '\r' || sv.back() == ' ')) sv.remove_suffix(1);
@@ -238,6 +244,16 @@ std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path
   }
   if (in.bad()) throw io_error(file + ": read error");
   return out;
+}
+
+/// read_particles_csv() of the file at @p path (a regular file only).
+/// @throws afford::io_error as the stream version, and for a non-regular
+/// file or one over @p limits.max_bytes.
+template <FeatureRelation R, Action A = PoseAction>
+std::vector<Particle<R, A>> read_particles_csv(const std::filesystem::path& path,
+                                               const InputLimits& limits = {}) {
+  std::ifstream in = open_input_file(path, limits);
+  return read_particles_csv<R, A>(in, path.string(), limits);
 }
 
 /// Writes particles as CSV (atomically; numbers with 17 significant digits,

@@ -178,15 +178,9 @@ class LineCursor {
 /// The largest PLY file read (the whole file is held in memory once).
 inline constexpr std::uintmax_t max_file_bytes = 8ULL << 30;
 
-/// The reader; see afford::read_point_cloud_ply() for the contract.
-inline PointCloud read_cloud(const std::filesystem::path& path) {
+/// The parser of a PLY file's whole content @p all (named @p file in messages).
+inline PointCloud parse_cloud(std::string_view all, const std::string& file) {
   namespace ply = afford::detail::ply;
-
-  const std::string file = path.string();
-  // A regular file of bounded size only: a device such as /dev/zero would
-  // otherwise be read until memory runs out.
-  const std::string data = read_input_file(path, InputLimits{max_file_bytes, 0});
-  const std::string_view all(data);
 
   // ---- header ----------------------------------------------------------
   // The header is parsed line by line from the same buffer as the body, so
@@ -509,6 +503,14 @@ inline PointCloud read_cloud(const std::filesystem::path& path) {
     }
   }
   return cloud;
+}
+
+/// The reader; see afford::read_point_cloud_ply() for the contract.
+inline PointCloud read_cloud(const std::filesystem::path& path) {
+  // A regular file of bounded size only: a device such as /dev/zero would
+  // otherwise be read until memory runs out.
+  const std::string data = read_input_file(path, InputLimits{max_file_bytes, 0});
+  return parse_cloud(data, path.string());
 }
 
 }  // namespace afford::detail::ply
