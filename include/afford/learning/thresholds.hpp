@@ -72,7 +72,7 @@ void validate_thresholds(const threshold_vector<R>& t) {
     const double v = t[static_cast<Eigen::Index>(d)];
     if (!(v > 0.0)) {
       throw invalid_argument("threshold '" + std::string(names[d]) + "' must be > 0, got " +
-                             std::to_string(v));
+                             format_number(v));
     }
   }
 }
