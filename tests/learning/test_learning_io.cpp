@@ -291,7 +291,7 @@ TEST_CASE("database values that mean nothing are refused even with a valid check
   CHECK_THAT(crafted([&](std::string& b) { put_f64(b, at.locality(), std::nan("")); }),
              Catch::Contains("field 'locality_radius'"));
   CHECK_THAT(crafted([&](std::string& b) { b[at.policy()] = 5; }),
-             Catch::Contains("unknown threshold policy 5"));
+             Catch::Contains("field 'policy': must be manual (0) or scott (1), got 5"));
   CHECK_THAT(crafted([&](std::string& b) { put_f64(b, at.multiplier(), 0.0); }),
              Catch::Contains("field 'multiplier'"));
   CHECK_THAT(crafted([&](std::string& b) { put_u32(b, at.voting(), 0); }),

@@ -203,12 +203,9 @@ inline DatabaseHeader parse_database_header_unchecked(std::string_view bytes,
   LearningRecord& rec = h.record;
   rec.granularity = r.u32("granularity");
   rec.locality_radius = r.f64("locality radius");
-  const std::uint8_t policy = r.u8("threshold policy");
-  if (policy > 1) {
-    throw io_error(where(source, 0, "policy") + ": unknown threshold policy " +
-                   std::to_string(policy) + " (0 manual, 1 scott)");
-  }
-  rec.policy = static_cast<ThresholdPolicyKind>(policy);
+  // Any byte is kept; LearningRecord::validate() refuses an unknown policy
+  // after the checksum, like every other field.
+  rec.policy = static_cast<ThresholdPolicyKind>(r.u8("threshold policy"));
   rec.multiplier = r.f64("multiplier");
   rec.voting_particles = r.u32("voting particles");
   const std::uint32_t m = r.u32("training objects length");
