@@ -158,14 +158,10 @@ inline int cmd_learn(const std::vector<std::string>& words) {
     }
     progress.note("two-stage analysis of " + std::to_string(objects.size()) + " objects");
     LearnedModel<R> model = config.learn_from_particles<R>(particles, learn);
-    LearningRecord record;
-    record.granularity = static_cast<std::uint32_t>(sigma);
-    record.locality_radius = learn.locality_radius;
-    record.policy = learn.scott ? ThresholdPolicyKind::scott : ThresholdPolicyKind::manual;
-    record.multiplier = learn.multiplier;
-    record.training_objects = "set=" + set_name + " objects=" + std::to_string(objects.size()) +
-                              " support_level=" + csv_number(learn.support_level);
-    model.db.set_record(record);
+    model.db.set_record(learning_record(sigma, learn,
+                                        "set=" + set_name +
+                                            " objects=" + std::to_string(objects.size()) +
+                                            " support_level=" + csv_number(learn.support_level)));
     model.db.save(db_path);
     std::size_t candidates = 0;
     double random = 0.0;

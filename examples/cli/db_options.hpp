@@ -2,8 +2,8 @@
 /// @file
 /// The options shared by the subcommands that apply a saved ActionPerceptionDB
 /// (`predict`, `evaluate`): pipeline settings from the flags, and the
-/// relation, σ and learning settings the DB was learned with (from the DB's
-/// metadata, or DB.meta beside a version-1 file; σ overridable by --sigma).
+/// relation, σ and learning settings the DB was learned with (its format-3
+/// LearningRecord; σ and the voting particles overridable by flags).
 #pragma once
 
 #include <cstdint>
@@ -20,12 +20,13 @@ struct DatabaseRun {
   CliPipeline config = make_pipeline();  ///< --seed, --threads, --candidate-frames
   std::string relation;                  ///< the DB's relation name (U1 … U2_beta)
   std::size_t sigma = 5;                 ///< --sigma, else the DB's
-  LearnConfig learn;                     ///< locality from the DB's metadata; --db-probability
+  LearnConfig
+      learn;  ///< the DB's record (r_loc, voting particles); --voting-particles, --db-probability
 };
 
-/// Reads the shared flags and the database's own settings.
-/// @throws afford::io_error when @p db_path is not a readable database;
-///         usage_error when it records no σ and --sigma is absent.
+/// Reads the shared flags and the database's own settings (its format-3
+/// LearningRecord); --sigma and --voting-particles override the DB's.
+/// @throws afford::io_error when @p db_path is not a readable database.
 inline DatabaseRun read_database_run(const Args& args, const std::filesystem::path& db_path) {
   DatabaseRun run;
   run.config.options.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
@@ -34,15 +35,9 @@ inline DatabaseRun read_database_run(const Args& args, const std::filesystem::pa
       static_cast<std::size_t>(args.get_int("--candidate-frames", 24, 1, 100000));
   const DatabaseHeader header = read_database_header(db_path);
   run.relation = header.relation;
-  const auto meta = read_database_meta(db_path, header);
-  if (!meta && !args.has("--sigma")) {
-    throw usage_error(db_path.string() +
-                      ": the database records no sigma (a version-1 file without its "
-                      "DB.meta): pass --sigma, the granularity it was learned with");
-  }
   run.sigma = args.has("--sigma") ? static_cast<std::size_t>(args.get_int("--sigma", 5, 1, 1000))
-                                  : meta->sigma;
-  if (meta) run.learn.locality_radius = meta->locality_radius;
+                                  : header.record.granularity;
+  run.learn = learn_options_of(header.record);
   run.learn.database_probability = args.has("--db-probability");
   if (args.has("--voting-particles")) {
     run.learn.voting_particles =

@@ -64,31 +64,4 @@ inline std::string database_relation(const std::filesystem::path& path) {
   return read_database_header(path).relation;
 }
 
-/// What a database was learned with, as the CLI uses it: a view of the
-/// database's LearningRecord (format 3 header fields) plus its relation name.
-struct DatabaseMeta {
-  std::string relation;
-  std::size_t sigma = 5;
-  double locality_radius = 0.12;
-  std::string note;  ///< LearningRecord::training_objects
-};
-
-/// What the database at @p db, whose header is @p header, was learned with
-/// (its LearningRecord; every format-3 file has one).
-inline std::optional<DatabaseMeta> read_database_meta(const std::filesystem::path& /*db*/,
-                                                      const DatabaseHeader& header) {
-  DatabaseMeta m;
-  m.relation = header.relation;
-  m.sigma = header.record.granularity;
-  m.locality_radius = header.record.locality_radius;
-  m.note = header.record.training_objects;
-  return m;
-}
-
-/// read_database_meta() reading the header of @p db itself.
-/// @throws afford::io_error for an unreadable or refused database.
-inline std::optional<DatabaseMeta> read_database_meta(const std::filesystem::path& db) {
-  return read_database_meta(db, read_database_header(db));
-}
-
 }  // namespace afford::cli

@@ -90,26 +90,35 @@ TEST_CASE("e2e: learn, save/load, vote, curves", "[e2e]") {
   CHECK_THROWS_AS((afford::ActionPerceptionDB<afford::U2, afford::Grasp>::load(path)),
                   afford::io_error);
 
-  // What it was learned with travels inside the file (format 3 header fields).
+  // What it was learned with travels inside the file (format 3 header fields),
+  // and learn() records it itself.
+  CHECK(model.db.record().granularity == 5);
+  CHECK(model.db.record().voting_particles == t.learn.voting_particles);
+  CHECK(model.db.record().training_objects.find("box/") != std::string::npos);
   auto with_meta = model.db;
-  afford::LearningRecord record;
-  record.granularity = 15;
-  record.locality_radius = 0.1;
-  record.training_objects = "set=box objects=4";
-  with_meta.set_record(record);
+  afford::LearnOptions recorded = t.learn;
+  recorded.locality_radius = 0.1;
+  recorded.voting_particles = 24;
+  with_meta.set_record(afford::learning_record(15, recorded, "set=box objects=4"));
   const auto meta_db = dir / "box_u1_meta.afdb";
   with_meta.save(meta_db);
-  const auto read_back = afford::cli::read_database_meta(meta_db);
-  REQUIRE(read_back);
-  CHECK(read_back->relation == "U1");
-  CHECK(read_back->sigma == 15);
-  CHECK(read_back->locality_radius == 0.1);
-  CHECK(read_back->note == record.training_objects);
-  afford::cli::Args no_flags("predict", {"--sigma", "--seed", "--threads", "--candidate-frames"},
-                             {"--db-probability"});
+  const auto header = afford::read_database_header(meta_db);
+  CHECK(header.relation == "U1");
+  CHECK(header.record.granularity == 15);
+  CHECK(header.record.locality_radius == 0.1);
+  CHECK(header.record.training_objects == "set=box objects=4");
+  afford::cli::Args no_flags(
+      "predict", {"--sigma", "--seed", "--threads", "--candidate-frames", "--voting-particles"},
+      {"--db-probability"});
   no_flags.parse({});
   CHECK(afford::cli::read_database_run(no_flags, meta_db).sigma == 15);
   CHECK(afford::cli::read_database_run(no_flags, meta_db).learn.locality_radius == 0.1);
+  CHECK(afford::cli::read_database_run(no_flags, meta_db).learn.voting_particles == 24);
+  afford::cli::Args vp(
+      "predict", {"--sigma", "--seed", "--threads", "--candidate-frames", "--voting-particles"},
+      {"--db-probability"});
+  vp.parse({"--voting-particles", "7"});
+  CHECK(afford::cli::read_database_run(vp, meta_db).learn.voting_particles == 7);
   afford::cli::Args sigma5("predict", {"--sigma", "--seed", "--threads", "--candidate-frames"},
                            {"--db-probability"});
   sigma5.parse({"--sigma", "5"});

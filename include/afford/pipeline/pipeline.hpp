@@ -105,6 +105,32 @@ struct LearnOptions {
   }
 };
 
+/// The LearningRecord (format-3 database header) of a database learned at
+/// granularity @p sigma with @p learn from the objects @p training describes:
+/// what prediction needs to rebuild relations and votes as learning did.
+inline LearningRecord learning_record(std::size_t sigma, const LearnOptions& learn,
+                                      std::string training) {
+  LearningRecord r;
+  r.granularity = static_cast<std::uint32_t>(sigma);
+  r.locality_radius = learn.locality_radius;
+  r.policy = learn.scott ? ThresholdPolicyKind::scott : ThresholdPolicyKind::manual;
+  r.multiplier = learn.multiplier;
+  r.voting_particles = static_cast<std::uint32_t>(learn.voting_particles);
+  r.training_objects = std::move(training);
+  if (r.training_objects.size() > 60000) r.training_objects.resize(60000);
+  return r;
+}
+
+/// @p learn as a database recorded it: locality, policy, multiplier and the
+/// voting particles chosen at learning (the rest of @p base is kept).
+inline LearnOptions learn_options_of(const LearningRecord& record, LearnOptions base = {}) {
+  base.locality_radius = record.locality_radius;
+  base.scott = record.policy == ThresholdPolicyKind::scott;
+  base.multiplier = record.multiplier;
+  base.voting_particles = record.voting_particles;
+  return base;
+}
+
 /// What a long stage reports: @p done of @p total items of @p task
 /// ("prepare", …) are finished, the last one being @p item.
 struct PipelineProgress {
@@ -523,11 +549,17 @@ struct Pipeline {
     return model;
   }
 
-  /// training_particles() then learn_from_particles().
+  /// training_particles() then learn_from_particles(); the database records
+  /// how it was learned (learning_record(), the training objects by name).
   template <FeatureRelation R>
   LearnedModel<R> learn(const std::vector<PipelineObject*>& training, std::size_t sigma,
                         const LearnOptions& learn) const {
-    return learn_from_particles<R>(training_particles<R>(training, sigma, learn), learn);
+    LearnedModel<R> model =
+        learn_from_particles<R>(training_particles<R>(training, sigma, learn), learn);
+    std::string names = std::to_string(training.size()) + " objects:";
+    for (const auto* o : training) names += " " + o->set + "/" + o->name;
+    model.db.set_record(learning_record(sigma, learn, std::move(names)));
+    return model;
   }
 
   // ----------------------------------------------------------- prediction --
