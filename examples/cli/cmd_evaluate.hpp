@@ -16,6 +16,7 @@
 
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/csv.hpp"
+#include "afford/core/output_check.hpp"
 #include "afford/evaluation/curves.hpp"
 #include "afford/learning/database.hpp"
 #include "args.hpp"
@@ -88,6 +89,7 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   const fs::path db_path = args.required("--db");
   const fs::path dir = args.required("--meshes");
   const fs::path out = args.required("--out");
+  check_output_directory(out);
   const double scale = args.get_double("--scale", 1.0, 1e-9, 1e9);
   const DatabaseRun run = read_database_run(args, db_path);
   CliPipeline config = run.config;

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "afford/core/output_check.hpp"
 #include "afford/geometry/ply_reader.hpp"
 #include "afford/perception/features_csv.hpp"
 #include "afford/perception/surflings.hpp"
@@ -67,6 +68,8 @@ inline int cmd_features(const std::vector<std::string>& words) {
   }
   const std::string cloud_path = args.required("--cloud");
   const std::string out = args.required("--out");
+  check_output(out, {cloud_path});
+  if (args.has("--ply")) check_output(args.get("--ply"), {cloud_path, out});
   PerceptionParams params;
   params.surflings.granularity = static_cast<std::size_t>(args.get_int("--sigma", 5, 1, 1000));
   params.subfeatures.voxel_size = args.get_double("--voxel", 0.005, 0.0, 10.0);

@@ -5,11 +5,14 @@
 /// grasps (cached) → particles (Alg. 1) → two-stage analysis (§4.2.2) → DB.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "afford/core/output_check.hpp"
 #include "afford/learning/particle_csv.hpp"
 #include "args.hpp"
 #include "pipeline.hpp"
@@ -26,7 +29,7 @@ inline constexpr const char* help_text =
                     [--dump-particles P.csv] [--threshold manual:M|scott:M]
                     [--support-level Q] [--particles N] [--candidate-frames F]
                     [--voting-particles K] [--cache DIR] [--no-cache] [--seed N]
-                    [--threads N] [--quiet]
+                    [--threads N] [--quiet] [--force]
 
 Learns from every object of the built-in set(s), or from every mesh (OBJ,
 STL, PLY, OFF; metres after --scale) in the folder DIR (no fold is held out; use
@@ -61,6 +64,7 @@ flags:
                          $XDG_CACHE_HOME/afford, else ~/.cache/afford)
   --no-cache             neither read nor write the cache
   --quiet                no progress lines on stderr
+  --force                run even when the estimated analysis time exceeds 30 min
   --seed N               base seed (default 1)
   --threads N            worker threads, 0 = all cores (default 0)
   --help                 this text
@@ -79,7 +83,7 @@ inline int cmd_learn(const std::vector<std::string>& words) {
             {"--set", "--objects", "--relation", "--sigma", "--db", "--dump-particles",
              "--threshold", "--support-level", "--particles", "--candidate-frames", "--cache",
              "--seed", "--threads", "--meshes", "--scale", "--voting-particles"},
-            {"--no-cache", "--quiet"});
+            {"--no-cache", "--quiet", "--force"});
   args.parse(words);
   if (args.help()) {
     std::fputs(help_text, stdout);
@@ -98,6 +102,8 @@ inline int cmd_learn(const std::vector<std::string>& words) {
   const auto sigma = static_cast<std::size_t>(args.get_int("--sigma", 5, 1, 1000));
   if (!args.has("--sigma")) throw usage_error("learn: --sigma is required");
   const std::filesystem::path db_path = args.required("--db");
+  check_output(db_path);  // before the work: an unwritable DB is found in a second
+  if (args.has("--dump-particles")) check_output(args.get("--dump-particles"), {db_path});
   std::vector<ObjectSet> sets;
   if (!args.has("--set")) {
     // --meshes: no built-in set.
@@ -141,6 +147,26 @@ inline int cmd_learn(const std::vector<std::string>& words) {
   if (args.has("--meshes")) {
     objects =
         folder_objects(args.get("--meshes"), args.get_double("--scale", 1.0, 1e-9, 1e9), set_name);
+  }
+  // Costs announced: the stage-1 analysis of one object grows up to
+  // quadratically with its particles when neighbourhoods are dense (measured:
+  // 100k particles ≈ 6.5 s per object on a 2-core VM; 1M did not finish in
+  // 10 min), so a long run is refused without --force.
+  const double per_object =
+      6.5 * std::pow(static_cast<double>(learn.particles_per_object) / 1e5, 2);
+  const double estimate =
+      per_object * static_cast<double>(std::max<std::size_t>(objects.size(), 1));
+  if (estimate > 1800.0 && !args.has("--force")) {
+    throw usage_error(
+        "learn: --particles " + std::to_string(learn.particles_per_object) + " on " +
+        std::to_string(objects.size()) +
+        " objects may take hours (the analysis grows up to quadratically: about " +
+        std::to_string(static_cast<long>(estimate / 60.0)) +
+        " min estimated from 6.5 s per 100k-particle object); pass --force to run it");
+  }
+  if (estimate > 60.0 && !args.has("--quiet")) {
+    std::fprintf(stderr, "learn: the analysis may take up to %.0f min (%zu particles per object)\n",
+                 estimate / 60.0, learn.particles_per_object);
   }
   Progress progress("learn", args.has("--quiet"));
   report_progress(config, progress);

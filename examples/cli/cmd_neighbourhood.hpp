@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "afford/core/error.hpp"
+#include "afford/core/output_check.hpp"
 #include "afford/learning/neighbourhood.hpp"
 #include "afford/learning/particle_csv.hpp"
 #include "afford/learning/thresholds.hpp"
@@ -72,8 +73,9 @@ inline std::vector<double> parse_list(const std::string& flag, const std::string
 template <FeatureRelation R>
 int run(const Args& args) {
   using P = Particle<R, PoseAction>;
-  const std::vector<P> particles = read_particles_csv<R, PoseAction>(args.required("--particles"));
   const std::string out = args.required("--out");
+  check_output(out, {args.required("--particles")});
+  const std::vector<P> particles = read_particles_csv<R, PoseAction>(args.required("--particles"));
   threshold_vector<R> t;
   if (args.has("--thresholds") == args.has("--threshold")) {
     throw usage_error("neighbourhood: give exactly one of --thresholds and --threshold");

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "afford/core/atomic_file.hpp"
+#include "afford/core/output_check.hpp"
 #include "afford/geometry/io.hpp"
 #include "afford/learning/database.hpp"
 #include "args.hpp"
@@ -73,6 +74,8 @@ inline int cmd_predict(const std::vector<std::string>& words) {
   const std::filesystem::path db_path = args.required("--db");
   const std::filesystem::path mesh_path = args.required("--mesh");
   const std::filesystem::path out = args.required("--out");
+  check_output(out, {db_path, mesh_path});
+  if (args.has("--csv")) check_output(args.get("--csv"), {db_path, mesh_path, out});
   const double scale = args.get_double("--scale", 1.0, 1e-9, 1e9);
   const DatabaseRun run = read_database_run(args, db_path);
   const CliPipeline& config = run.config;

@@ -22,6 +22,7 @@
 
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/csv.hpp"
+#include "afford/core/output_check.hpp"
 #include "afford/evaluation/curves.hpp"
 #include "afford/evaluation/histogram.hpp"
 #include "afford/evaluation/relative_action_map.hpp"
@@ -651,6 +652,7 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   }
   Reproduction run;
   run.out = args.required("--out");
+  check_output_directory(run.out);
   run.quick = args.has("--quick");
   const fs::path& out = run.out;
   const bool quick = run.quick;

@@ -23,6 +23,7 @@
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/csv.hpp"
 #include "afford/core/error.hpp"
+#include "afford/core/output_check.hpp"
 #include "afford/core/pose.hpp"
 #include "afford/geometry/object_sets.hpp"
 #include "args.hpp"
@@ -191,6 +192,8 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
     throw usage_error("simulate: --scale applies to --mesh and --meshes only");
   }
   const std::filesystem::path out = args.required("--out");
+  check_output(out, args.has("--mesh") ? std::vector<std::filesystem::path>{args.get("--mesh")}
+                                       : std::vector<std::filesystem::path>{});
   CliPipeline config = make_pipeline();
   config.options.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
   const auto threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
