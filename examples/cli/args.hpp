@@ -140,8 +140,8 @@ class Args {
     const std::string s = get(flag);
     double v = 0.0;
     if (!parse_number(s, v) || !(v >= lo && v <= hi)) {
-      throw usage_error(command_ + ": " + flag + " expects a number in [" + std::to_string(lo) +
-                        ", " + std::to_string(hi) + "], got '" + s + "'");
+      throw usage_error(command_ + ": " + flag + " expects a number in [" + format_number(lo) +
+                        ", " + format_number(hi) + "], got '" + s + "'");
     }
     return v;
   }
