@@ -48,7 +48,7 @@ inline PlyScene grasp_scene(const TriangleMesh& mesh, const Grasp& grasp, const 
 /// face's first vertex; edges are not drawn) orthographically from azimuth /
 /// elevation (rad), fitted to the scene.
 inline scene::preview::Image render_scene(const PlyScene& scene, double azimuth = 0.6,
-                                   double elevation = 0.45, int size = 480) {
+                                          double elevation = 0.45, int size = 480) {
   scene::preview::View view(azimuth, elevation, size);
   std::vector<Eigen::Vector3d> points;
   points.reserve(scene.vertices.size());

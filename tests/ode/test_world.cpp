@@ -272,7 +272,8 @@ TEST_CASE("load_mesh survives the assimp-testmodels corpus", "[mesh_loader][corp
   std::set<fs::path> sampled_dirs;
   for (const auto& e : fs::recursive_directory_iterator(corpus_root)) {
     if (!e.is_regular_file()) continue;
-    const std::string ext = afford::scene::detail::mesh_loader::lower(e.path().extension().string());
+    const std::string ext =
+        afford::scene::detail::mesh_loader::lower(e.path().extension().string());
     if (ext == ".obj" || ext == ".stl" || ext == ".ply" || ext == ".off") {
       try_file(e.path());
     } else if (sampled_dirs.insert(e.path().parent_path()).second) {
