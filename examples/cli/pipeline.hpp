@@ -2,11 +2,9 @@
 /// @file
 /// The `afford` CLI's pipeline: the library's facade (afford/pipeline/)
 /// instantiated with the Fig. 16 four-camera rig (examples/scene), the ODE
-/// grasp simulator (examples/ode) and a directory cache, plus what only the
-/// programs need (progress lines, the database metadata text).
+/// grasp simulator (examples/ode) and a directory cache whose notes go to
+/// stderr.
 #pragma once
-
-#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -28,14 +26,6 @@
 #include "scene/depth_camera.hpp"
 
 namespace afford::cli {
-
-/// Whether progress may be printed (stderr is a terminal).
-inline bool show_progress() { return ::isatty(STDERR_FILENO) != 0; }
-
-/// Prints a progress line to stderr when it is a terminal.
-inline void progress(const std::string& line) {
-  if (show_progress()) std::fprintf(stderr, "%s\n", line.c_str());
-}
 
 /// The pipeline every subcommand runs: four depth cameras, the ODE simulator,
 /// grasp outcomes and databases cached in a directory.
