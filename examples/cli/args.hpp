@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "afford/core/error.hpp"
+
 namespace afford::cli {
 
 /// A usage error: the CLI prints it with the subcommand's --help hint, exit 2.
