@@ -69,7 +69,10 @@ inline int cmd_features(const std::vector<std::string>& words) {
   const std::string cloud_path = args.required("--cloud");
   const std::string out = args.required("--out");
   check_output(out, {cloud_path});
-  if (args.has("--ply")) check_output(args.get("--ply"), {cloud_path, out});
+  if (args.has("--ply")) {
+    check_output(args.get("--ply"), {cloud_path});
+    check_distinct_outputs({out, args.get("--ply")});
+  }
   PerceptionParams params;
   params.surflings.granularity = static_cast<std::size_t>(args.get_int("--sigma", 5, 1, 1000));
   params.subfeatures.voxel_size = args.get_double("--voxel", 0.005, 0.0, 10.0);

@@ -103,7 +103,10 @@ inline int cmd_learn(const std::vector<std::string>& words) {
   if (!args.has("--sigma")) throw usage_error("learn: --sigma is required");
   const std::filesystem::path db_path = args.required("--db");
   check_output(db_path);  // before the work: an unwritable DB is found in a second
-  if (args.has("--dump-particles")) check_output(args.get("--dump-particles"), {db_path});
+  if (args.has("--dump-particles")) {
+    check_output(args.get("--dump-particles"));
+    check_distinct_outputs({db_path, args.get("--dump-particles")});
+  }
   std::vector<ObjectSet> sets;
   if (!args.has("--set")) {
     // --meshes: no built-in set.

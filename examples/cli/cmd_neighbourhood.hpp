@@ -22,6 +22,7 @@
 #include "afford/learning/thresholds.hpp"
 #include "afford/perception/relations.hpp"
 #include "args.hpp"
+#include "threshold_flag.hpp"
 
 namespace afford::cli {
 
@@ -47,7 +48,6 @@ flags:
   --threads N          worker threads, 0 = all cores (default 0)
   --leaf N             index leaf size (default 16; results do not depend on it)
   --block N            query block size (default 8; results do not depend on it)
-  --seed S             accepted for uniformity; the analysis is not random (default 1)
   --help               this text
 
 Prints the thresholds used on stdout (thresholds=t1,...) and analysis_seconds=<s>
@@ -81,25 +81,22 @@ int run(const Args& args) {
     throw usage_error("neighbourhood: give exactly one of --thresholds and --threshold");
   }
   if (args.has("--thresholds")) {
+    if (args.has("--base")) {
+      throw usage_error("neighbourhood: --base goes with --threshold manual:M, not --thresholds");
+    }
     const std::vector<double> v = parse_list("--thresholds", args.get("--thresholds"));
     t = Manual{v, 1.0}.template thresholds<R, PoseAction>(particles);
   } else {
-    const std::string pol = args.get("--threshold");
-    const auto colon = pol.find(':');
-    const std::string name = pol.substr(0, colon);
-    double m = 1.0;
-    if (colon != std::string::npos) {
-      m = parse_list("--threshold", pol.substr(colon + 1)).at(0);
-    }
-    if (name == "scott") {
-      t = Scott{m}.template thresholds<R, PoseAction>(particles);
-    } else if (name == "manual") {
+    const ThresholdSpec spec = parse_threshold_spec(args.get("--threshold"), "neighbourhood");
+    if (spec.scott) {
+      if (args.has("--base")) {
+        throw usage_error("neighbourhood: --base goes with --threshold manual:M, not scott:M");
+      }
+      t = Scott{spec.multiplier}.template thresholds<R, PoseAction>(particles);
+    } else {
       std::vector<double> base;
       if (args.has("--base")) base = parse_list("--base", args.get("--base"));
-      t = Manual{base, m}.template thresholds<R, PoseAction>(particles);
-    } else {
-      throw usage_error("neighbourhood: --threshold must be scott:M or manual:M, got '" + pol +
-                        "'");
+      t = Manual{base, spec.multiplier}.template thresholds<R, PoseAction>(particles);
     }
   }
   AnalysisOptions opt;
@@ -119,7 +116,7 @@ int run(const Args& args) {
   const std::vector<Neighbourhood> res = analyse<R, PoseAction>(particles, t, opt);
   const double cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  // Wall time as the peers report it, plus CPU time (all threads) for shared machines.
+  // Wall time as other neighbourhood tools report it, plus CPU time (all threads) for shared machines.
   std::fprintf(stderr, "analysis_seconds=%.6f\nanalysis_cpu_seconds=%.6f\n", secs, cpu);
   write_neighbourhoods_csv(out, res);
   return 0;
@@ -131,7 +128,7 @@ int run(const Args& args) {
 inline int cmd_neighbourhood(const std::vector<std::string>& words) {
   Args args("neighbourhood",
             {"--particles", "--out", "--thresholds", "--threshold", "--base", "--threads", "--leaf",
-             "--block", "--seed"},
+             "--block"},
             {});
   args.parse(words);
   if (args.help()) {

@@ -52,7 +52,7 @@ example:
 
 /// Entry point of `afford objects` (see the help text).
 inline int cmd_objects(const std::vector<std::string>& words) {
-  Args args("objects", {"--set", "--out", "--seed", "--threads"}, {"--png", "--ply"});
+  Args args("objects", {"--set", "--out", "--seed"}, {"--png", "--ply"});
   args.parse(words);
   if (args.help()) {
     std::cout << detail_objects::help_text;
@@ -61,7 +61,6 @@ inline int cmd_objects(const std::vector<std::string>& words) {
   const std::string set_name = args.required("--set");
   const std::filesystem::path out = args.required("--out");
   const auto seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
-  (void)args.get_int("--threads", 0, 0, 1024);  // accepted for uniformity; generation is fast
   ObjectSet set{};
   try {
     set = parse_object_set(set_name);

@@ -75,7 +75,10 @@ inline int cmd_predict(const std::vector<std::string>& words) {
   const std::filesystem::path mesh_path = args.required("--mesh");
   const std::filesystem::path out = args.required("--out");
   check_output(out, {db_path, mesh_path});
-  if (args.has("--csv")) check_output(args.get("--csv"), {db_path, mesh_path, out});
+  if (args.has("--csv")) {
+    check_output(args.get("--csv"), {db_path, mesh_path});
+    check_distinct_outputs({out, args.get("--csv")});
+  }
   const double scale = args.get_double("--scale", 1.0, 1e-9, 1e9);
   const DatabaseRun run = read_database_run(args, db_path);
   const CliPipeline& config = run.config;

@@ -129,6 +129,12 @@ inline void write_row(std::ostream& csv, const std::string& object, const Grasp&
 inline std::vector<PipelineObject> simulate_objects(const Args& args, std::uint64_t seed,
                                                     std::vector<Eigen::Vector3d>& shifts) {
   std::vector<PipelineObject> objects;
+  if (args.has("--scale") && args.has("--set")) {
+    throw usage_error("simulate: --scale goes with --mesh or --meshes (the sets are in metres)");
+  }
+  if (args.has("--objects") && !args.has("--set")) {
+    throw usage_error("simulate: --objects goes with --set");
+  }
   const double scale = args.get_double("--scale", 1.0, 1e-9, 1e9);
   if (args.has("--set")) {
     ObjectSet set{};

@@ -284,7 +284,7 @@ CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set
     if (split.test_fold == 1) {
       cell.thresholds = detail::format_thresholds<R>(model.db.thresholds());
       if (options.keep_database) {
-        for (const auto& n : model.db.evaluations()) {
+        for (const auto& n : model.db.neighbourhoods()) {
           cell.supports.push_back(static_cast<double>(n.support));
           cell.probabilities.push_back(std::isnan(n.probability) ? 0.0 : n.probability);
         }

@@ -11,45 +11,15 @@
 #include "afford/core/error.hpp"
 #include "afford/version.hpp"
 #include "args.hpp"
-
-// Subcommands are included when their header exists, so the tool builds while
-// the pipeline grows; a missing one answers "not available in this build".
-#if __has_include("cmd_objects.hpp")
-#include "cmd_objects.hpp"
-#define AFFORD_CLI_HAS_OBJECTS 1
-#endif
-#if __has_include("cmd_sense.hpp")
-#include "cmd_sense.hpp"
-#define AFFORD_CLI_HAS_SENSE 1
-#endif
-#if __has_include("cmd_features.hpp")
-#include "cmd_features.hpp"
-#define AFFORD_CLI_HAS_FEATURES 1
-#endif
-#if __has_include("cmd_simulate.hpp")
-#include "cmd_simulate.hpp"
-#define AFFORD_CLI_HAS_SIMULATE 1
-#endif
-#if __has_include("cmd_learn.hpp")
-#include "cmd_learn.hpp"
-#define AFFORD_CLI_HAS_LEARN 1
-#endif
-#if __has_include("cmd_neighbourhood.hpp")
-#include "cmd_neighbourhood.hpp"
-#define AFFORD_CLI_HAS_NEIGHBOURHOOD 1
-#endif
-#if __has_include("cmd_predict.hpp")
-#include "cmd_predict.hpp"
-#define AFFORD_CLI_HAS_PREDICT 1
-#endif
-#if __has_include("cmd_evaluate.hpp")
 #include "cmd_evaluate.hpp"
-#define AFFORD_CLI_HAS_EVALUATE 1
-#endif
-#if __has_include("cmd_reproduce.hpp")
+#include "cmd_features.hpp"
+#include "cmd_learn.hpp"
+#include "cmd_neighbourhood.hpp"
+#include "cmd_objects.hpp"
+#include "cmd_predict.hpp"
 #include "cmd_reproduce.hpp"
-#define AFFORD_CLI_HAS_REPRODUCE 1
-#endif
+#include "cmd_sense.hpp"
+#include "cmd_simulate.hpp"
 
 namespace {
 
@@ -58,75 +28,30 @@ using Handler = int (*)(const std::vector<std::string>&);
 struct Command {
   const char* name;
   const char* summary;
-  Handler handler;  // nullptr: not built
+  Handler handler;
 };
 
 // The table, in pipeline order (this is what `afford --help` lists).
 const std::vector<Command>& commands() {
   static const std::vector<Command> table{
       {"objects", "write the procedural object sets (box, round, open) as meshes",
-#ifdef AFFORD_CLI_HAS_OBJECTS
-       &afford::cli::cmd_objects
-#else
-       nullptr
-#endif
-      },
+       &afford::cli::cmd_objects},
       {"sense", "render an object with the four simulated depth sensors -> point cloud",
-#ifdef AFFORD_CLI_HAS_SENSE
-       &afford::cli::cmd_sense
-#else
-       nullptr
-#endif
-      },
+       &afford::cli::cmd_sense},
       {"features", "sub-features, surflings and feature relations of a point cloud",
-#ifdef AFFORD_CLI_HAS_FEATURES
-       &afford::cli::cmd_features
-#else
-       nullptr
-#endif
-      },
+       &afford::cli::cmd_features},
       {"simulate", "make candidate grasps on an object and simulate them (E per grasp)",
-#ifdef AFFORD_CLI_HAS_SIMULATE
-       &afford::cli::cmd_simulate
-#else
-       nullptr
-#endif
-      },
-      {"learn", "learn an ActionPerceptionDB from a built-in object set",
-#ifdef AFFORD_CLI_HAS_LEARN
-       &afford::cli::cmd_learn
-#else
-       nullptr
-#endif
-      },
+       &afford::cli::cmd_simulate},
+      {"learn", "learn an ActionPerceptionDB from a built-in set or a folder of meshes",
+       &afford::cli::cmd_learn},
       {"neighbourhood", "neighbourhood analysis (Alg. 2) of a particle file",
-#ifdef AFFORD_CLI_HAS_NEIGHBOURHOOD
-       &afford::cli::cmd_neighbourhood
-#else
-       nullptr
-#endif
-      },
+       &afford::cli::cmd_neighbourhood},
       {"predict", "predict success of candidate grasps on a mesh with a DB (PLY)",
-#ifdef AFFORD_CLI_HAS_PREDICT
-       &afford::cli::cmd_predict
-#else
-       nullptr
-#endif
-      },
+       &afford::cli::cmd_predict},
       {"evaluate", "evaluate a DB on your own meshes: curves, summary, report",
-#ifdef AFFORD_CLI_HAS_EVALUATE
-       &afford::cli::cmd_evaluate
-#else
-       nullptr
-#endif
-      },
+       &afford::cli::cmd_evaluate},
       {"reproduce", "run the paper's experiment matrix and write REPORT.md",
-#ifdef AFFORD_CLI_HAS_REPRODUCE
-       &afford::cli::cmd_reproduce
-#else
-       nullptr
-#endif
-      },
+       &afford::cli::cmd_reproduce},
   };
   return table;
 }
@@ -139,8 +64,7 @@ void print_help(std::FILE* out) {
                "       afford --help | --version\n\ncommands:\n",
                afford::version_string);
   for (const auto& c : commands()) {
-    std::fprintf(out, "  %-14s %s%s\n", c.name, c.summary,
-                 c.handler ? "" : " (not available in this build)");
+    std::fprintf(out, "  %-14s %s\n", c.name, c.summary);
   }
   std::fprintf(out,
                "\nEvery command accepts --seed N (default 1) and --threads N (0 = all cores)\n"
@@ -175,10 +99,6 @@ int main(int argc, char** argv) {
   }
   if (found == nullptr) {
     std::fprintf(stderr, "afford: unknown command '%s' (see afford --help)\n", cmd.c_str());
-    return 2;
-  }
-  if (found->handler == nullptr) {
-    std::fprintf(stderr, "afford: command '%s' is not available in this build\n", cmd.c_str());
     return 2;
   }
   const std::vector<std::string> rest(words.begin() + 1, words.end());

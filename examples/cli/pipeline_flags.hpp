@@ -20,6 +20,7 @@
 #include "pipeline.hpp"
 #include "progress.hpp"
 #include "scene/mesh_loader.hpp"
+#include "threshold_flag.hpp"
 
 namespace afford::cli {
 
@@ -62,17 +63,9 @@ inline std::filesystem::path cache_dir_flag(const Args& args) {
 /// into @p learn. @throws usage_error naming the flag.
 inline void parse_threshold_flag(const std::string& spec, LearnOptions& learn,
                                  const std::string& command) {
-  const auto parts = split_list(spec, ':');
-  if (parts.size() != 2 || (parts[0] != "manual" && parts[0] != "scott")) {
-    throw usage_error(command + ": --threshold expects manual:M or scott:M, got '" + spec + "'");
-  }
-  double m = 0.0;
-  if (!parse_number(parts[1], m) || !(m > 0.0) || !(m < 1e6)) {
-    throw usage_error(command + ": --threshold multiplier must be a positive number, got '" +
-                      parts[1] + "'");
-  }
-  learn.scott = parts[0] == "scott";
-  learn.multiplier = m;
+  const ThresholdSpec t = parse_threshold_spec(spec, command);
+  learn.scott = t.scott;
+  learn.multiplier = t.multiplier;
 }
 
 /// Whether @p p names a mesh file the loader reads (OBJ, STL, PLY, OFF).

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 // Unit tests of include/afford/core: angles, rotation distance, poses, random
 // streams, parallel_for, errors, atomic files and the concepts.
+// This TU checks AFFORD_ASSERT itself, so the asserts are on even in Release.
+#define AFFORD_ENABLE_ASSERTS 1
 #include <atomic>
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -317,4 +319,25 @@ TEST_CASE("FNV-1a matches the published test vectors", "[core][hash]") {
   CHECK(afford::Fnv1a().bytes("foobar", 6).hex() == "85944171f73967e8");
   // Length-prefixed strings keep ("ab","c") and ("a","bc") apart.
   CHECK(afford::Fnv1a().str("ab").str("c").value() != afford::Fnv1a().str("a").str("bc").value());
+}
+
+namespace {
+struct precondition_failed : std::logic_error {
+  using std::logic_error::logic_error;
+};
+[[noreturn]] void throwing_assert_handler(const char* expr, const char*, int, const char* msg) {
+  throw precondition_failed(std::string(expr) + ": " + msg);
+}
+}  // namespace
+
+TEST_CASE("AFFORD_ASSERT calls the replaceable handler on a broken precondition") {
+  const afford::assert_handler previous = afford::set_assert_handler(&throwing_assert_handler);
+  const Eigen::Quaterniond unit = Eigen::Quaterniond::Identity();
+  const Eigen::Quaterniond twice(2.0, 0.0, 0.0, 0.0);
+  CHECK(afford::rotation_distance(unit, unit) == 0.0);
+  CHECK_THROWS_AS(afford::rotation_distance(unit, twice), precondition_failed);
+  CHECK_THROWS_WITH(afford::rotation_angle_between(twice, unit),
+                    Catch::Contains("quaternions must have unit norm"));
+  afford::set_assert_handler(previous);
+  CHECK(afford::set_assert_handler(previous) == previous);
 }

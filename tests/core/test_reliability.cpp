@@ -278,6 +278,23 @@ TEST_CASE("check_output finds bad outputs before the work starts", "[core][relia
   }
 }
 
+TEST_CASE("check_distinct_outputs finds two outputs that are one file", "[core][reliability]") {
+  namespace fs = std::filesystem;
+  const fs::path d = fs::temp_directory_path() / ("afford_distinct_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d / "sub");
+  CHECK_NOTHROW(afford::check_distinct_outputs({d / "a.db", d / "b.csv"}));
+  // The same new file spelled two ways: refused before either exists.
+  CHECK_THROWS_WITH(afford::check_distinct_outputs({d / "a.db", d / "sub" / ".." / "a.db"}),
+                    Catch::Contains("choose different outputs"));
+  std::ofstream(d / "a.db") << "x";
+  fs::create_symlink(d / "a.db", d / "link.db");
+  fs::create_hard_link(d / "a.db", d / "hard.db");
+  CHECK_THROWS(afford::check_distinct_outputs({d / "a.db", d / "link.db"}));
+  CHECK_THROWS(afford::check_distinct_outputs({d / "hard.db", d / "a.db"}));
+  fs::remove_all(d);
+}
+
 TEST_CASE("particle CSV values are checked for meaning", "[core][reliability][csv]") {
   using R = afford::U1;
   using afford::PoseAction;
@@ -300,7 +317,7 @@ TEST_CASE("particle CSV values are checked for meaning", "[core][reliability][cs
   CHECK_THAT(read_row("0,7,0.01,0.02,0.03,1,0,0,0,1"),
              Catch::Contains("unknown action kind 7, known kinds are 0..1"));
   // A quaternion that is not unit but not zero is normalised; a unit one
-  // (as peers write them, 10 digits) is kept exactly as written.
+  // (as other tools write them, 10 digits) is kept exactly as written.
   put(f, std::string(csv_head) + "0,1,0.01,0.02,0.03,2,0,0,0,1\n" +
              "0,0,0.01,0.02,0.03,0.7071067812,0,0.7071067812,0,0\n");
   const auto ps = afford::read_particles_csv<R, PoseAction>(f);

@@ -21,6 +21,10 @@
 #include "args.hpp"
 #include "cmd_evaluate.hpp"
 #include "cmd_learn.hpp"
+#include "cmd_neighbourhood.hpp"
+#include "cmd_objects.hpp"
+#include "cmd_predict.hpp"
+#include "cmd_simulate.hpp"
 #include "db_options.hpp"
 #include "experiment.hpp"
 #include "pipeline.hpp"
@@ -442,5 +446,76 @@ TEST_CASE("e2e: learn --meshes and evaluate on folders of the user's own meshes 
   std::vector<std::string> bad = learn;
   bad[1] = (root / "empty").string();
   CHECK_THROWS_WITH(afford::cli::cmd_learn(bad), Catch::Contains("no .obj, .stl, .ply or .off"));
+  fs::remove_all(root);
+}
+
+TEST_CASE("e2e: commands refuse bad outputs and unbounded work before they start",
+          "[e2e][cli][reliability]") {
+  namespace fs = std::filesystem;
+  using afford::cli::usage_error;
+  const fs::path root = fs::temp_directory_path() / "afford_e2e_refusals";
+  fs::remove_all(root);
+  fs::create_directories(root);
+  const std::string db = (root / "box.afdb").string();
+  // An output in a folder that does not exist: refused at once, naming it.
+  CHECK_THROWS_WITH(
+      afford::cli::cmd_learn({"--set", "box", "--relation", "U1", "--sigma", "5", "--db",
+                              (root / "missing" / "x.afdb").string(), "--no-cache"}),
+      Catch::Contains("missing"));
+  // A dump that would overwrite the database being written.
+  CHECK_THROWS_WITH(afford::cli::cmd_learn({"--set", "box", "--relation", "U1", "--sigma", "5",
+                                            "--db", db, "--dump-particles", db, "--no-cache"}),
+                    Catch::Contains(db));
+  // Costs announced: paper-busting particle counts need --force; nothing is written.
+  CHECK_THROWS_AS(
+      afford::cli::cmd_learn({"--set", "box", "--relation", "U1", "--sigma", "5", "--db", db,
+                              "--particles", "2000000", "--no-cache", "--quiet"}),
+      usage_error);
+  CHECK_THROWS_WITH(
+      afford::cli::cmd_learn({"--set", "box", "--relation", "U1", "--sigma", "5", "--db", db,
+                              "--particles", "2000000", "--no-cache", "--quiet"}),
+      Catch::Contains("--force"));
+  CHECK_FALSE(fs::exists(db));
+  // predict: the output may not be one of its inputs.
+  const fs::path mesh = root / "cube.obj";
+  afford::write_obj(mesh, afford::shapes::box({0.05, 0.05, 0.05}));
+  std::ofstream(db) << "not a database";
+  CHECK_THROWS_WITH(
+      afford::cli::cmd_predict({"--db", db, "--mesh", mesh.string(), "--out", mesh.string()}),
+      Catch::Contains(mesh.string()));
+  // No flag is accepted and ignored.
+  CHECK_THROWS_AS(afford::cli::cmd_simulate(
+                      {"--set", "box", "--scale", "0.001", "--out", (root / "s.csv").string()}),
+                  usage_error);
+  CHECK_THROWS_AS(afford::cli::cmd_simulate({"--mesh", mesh.string(), "--objects", "2", "--out",
+                                             (root / "s.csv").string()}),
+                  usage_error);
+  CHECK_THROWS_AS(
+      afford::cli::cmd_objects({"--set", "box", "--out", (root / "o").string(), "--threads", "2"}),
+      usage_error);
+  const fs::path particles = root / "p.csv";
+  {
+    std::ofstream p(particles);
+    p.precision(17);
+    p << "object,gripper,x,y,z,qw,qx,qy,qz,E\n";
+    for (int i = 0; i < 8; ++i) {
+      p << i % 2 << ",1," << 0.01 * i << ',' << 0.003 * (i % 3) << ',' << -0.002 * i << ','
+        << std::cos(0.05 * i) << ",0,0," << std::sin(0.05 * i) << ',' << i % 2 << '\n';
+    }
+  }
+  const std::string nb_out = (root / "n.csv").string();
+  CHECK_THROWS_AS(afford::cli::cmd_neighbourhood({"--particles", particles.string(), "--out",
+                                                  nb_out, "--threshold", "scott:1", "--seed", "3"}),
+                  usage_error);
+  CHECK_THROWS_WITH(
+      afford::cli::cmd_neighbourhood({"--particles", particles.string(), "--out", nb_out,
+                                      "--threshold", "scott:1", "--base", "0.01"}),
+      Catch::Contains("--base goes with --threshold manual:M"));
+  CHECK_THROWS_WITH(afford::cli::cmd_neighbourhood({"--particles", particles.string(), "--out",
+                                                    nb_out, "--threshold", "scot:1"}),
+                    Catch::Contains("manual:M or scott:M"));
+  CHECK(afford::cli::cmd_neighbourhood(
+            {"--particles", particles.string(), "--out", nb_out, "--threshold", "scott"}) == 0);
+  CHECK(fs::exists(nb_out));
   fs::remove_all(root);
 }

@@ -231,8 +231,4 @@ TEST_CASE("relative action map averages P per tangent-plane cell", "[evaluation]
   CHECK(map.centre(5) == Approx(0.01));
   opt.kind = 1;
   CHECK(afford::relative_action_map(actions, opt).counts[cell] == 0);
-  afford::PlyScene scene;
-  afford::add_relative_actions(scene, actions);
-  CHECK(scene.edges.size() == 3 + 3);
-  CHECK(scene.colours.back().g == 255);  // P = 0.7 → green channel saturated
 }

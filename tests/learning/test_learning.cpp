@@ -91,8 +91,6 @@ static_assert(!afford::Action<double>);
 static_assert(afford::ThresholdPolicy<afford::Scott, afford::U2Boundary, PoseAction>);
 static_assert(afford::ThresholdPolicy<afford::Manual, CurvatureRelation, Push>);
 static_assert(!afford::ThresholdPolicy<NotAPolicy, afford::U2, PoseAction>);
-static_assert(afford::DimensionMetric<afford::AzimuthMetric>);
-static_assert(!afford::DimensionMetric<int>);
 static_assert(afford::distance_dimension<afford::U2Boundary> == 9);
 static_assert(afford::ParticleMetric<afford::U2>::is_wrapped(6));
 static_assert(!afford::ParticleMetric<afford::U2>::is_wrapped(5));
@@ -359,8 +357,8 @@ TEST_CASE("two-stage analysis: filters and thread independence", "[learning][two
       const auto& b = runs[r].database;
       REQUIRE(a.size() == b.size());
       for (std::size_t i = 0; i < a.size(); ++i) {
-        CHECK(a.evaluations()[i].support == b.evaluations()[i].support);
-        CHECK(a.evaluations()[i].probability == b.evaluations()[i].probability);
+        CHECK(a.neighbourhoods()[i].support == b.neighbourhoods()[i].support);
+        CHECK(a.neighbourhoods()[i].probability == b.neighbourhoods()[i].probability);
         CHECK(a.particles()[i].relation_index == b.particles()[i].relation_index);
       }
     }
@@ -382,7 +380,7 @@ TEST_CASE("two-stage analysis: filters and thread independence", "[learning][two
     // Stage 2 equals a plain analysis of the pooled survivors.
     const auto direct = afford::analyse<R, PoseAction>(a.particles(), a.thresholds());
     for (std::size_t i = 0; i < a.size(); ++i)
-      CHECK(direct[i].support == a.evaluations()[i].support);
+      CHECK(direct[i].support == a.neighbourhoods()[i].support);
   }
   afford::TwoStageOptions g;
   g.scope = afford::ThresholdScope::global;

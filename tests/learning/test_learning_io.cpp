@@ -73,8 +73,8 @@ TEMPLATE_TEST_CASE("database save/load round trip", "[learning][database][io]", 
     CHECK(a.evaluation == b.evaluation);
     CHECK(a.relation_index == b.relation_index);
     CHECK(a.object == b.object);
-    CHECK(db.evaluations()[i].support == back.evaluations()[i].support);
-    CHECK(db.evaluations()[i].probability == back.evaluations()[i].probability);
+    CHECK(db.neighbourhoods()[i].support == back.neighbourhoods()[i].support);
+    CHECK(db.neighbourhoods()[i].probability == back.neighbourhoods()[i].probability);
     CHECK(db.query(a).support == back.query(a).support);
   }
   CHECK(back.to_bytes() == db.to_bytes());
@@ -330,7 +330,7 @@ TEST_CASE("database values that mean nothing are refused even with a valid check
       afford::threshold_vector<R>::Constant(std::numeric_limits<double>::infinity());
   const DB open(
       std::vector<Particle<R, PoseAction>>(db.particles().begin(), db.particles().end()),
-      std::vector<afford::Neighbourhood>(db.evaluations().begin(), db.evaluations().end()), inf);
+      std::vector<afford::Neighbourhood>(db.neighbourhoods().begin(), db.neighbourhoods().end()), inf);
   const fs::path path = temp_dir() / "inf.apdb";
   fs::remove(path);
   CHECK_THAT(message_of([&] { open.save(path); }),
@@ -366,7 +366,7 @@ TEST_CASE("particle CSV round trip and errors", "[learning][csv]") {
     CHECK(rs[i].support == res[i].support);
     CHECK(rs[i].probability == res[i].probability);
   }
-  // The peer format (10 significant digits, U1 header) reads too.
+  // The 10-digit format other tools write (10 significant digits, U1 header) reads too.
   const fs::path u1 = temp_dir() / "u1.csv";
   write_text(u1,
              "object,gripper,x,y,z,qw,qx,qy,qz,E\n"

@@ -77,7 +77,7 @@ struct GripperGeometry {
     const auto check = [](double v, const char* field) {
       if (!(v > 0.0) || !(v < 1e3)) {
         throw invalid_argument(std::string("GripperGeometry: field '") + field +
-                               "' must be positive and finite, got " + std::to_string(v));
+                               "' must be positive and finite, got " + format_number(v));
       }
     };
     check(opening, "opening");

@@ -3,6 +3,7 @@
 /// Checks to run before the work starts, so that an unwritable output or an
 /// output that is one of the inputs is found in a second, not after an hour:
 /// check_output() for a file that write_file_atomically() will write,
+/// check_distinct_outputs() for the outputs of one command,
 /// check_output_directory() for a folder of outputs.
 #pragma once
 
@@ -10,6 +11,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstddef>
 #include <cstring>
 #include <filesystem>
 #include <string>
@@ -67,6 +69,32 @@ inline void check_output(const std::filesystem::path& output,
     if (fs::exists(in, e) && fs::equivalent(in, target, e)) {
       throw io_error(name + ": output is the input file '" + in.string() +
                      "': choose another output");
+    }
+  }
+}
+
+/// Checks that no two of one command's @p outputs name the same file (by any
+/// name: the same path spelled differently, a symbolic link, or a hard link
+/// when the file exists), so one output never overwrites another.
+/// @throws afford::io_error naming both outputs.
+inline void check_distinct_outputs(const std::vector<std::filesystem::path>& outputs) {
+  namespace fs = std::filesystem;
+  std::vector<fs::path> resolved;
+  for (const fs::path& o : outputs) {
+    std::error_code ec;
+    fs::path r = fs::weakly_canonical(detail::follow_symlinks(o), ec);
+    resolved.push_back(ec ? fs::absolute(o).lexically_normal() : r);
+  }
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    for (std::size_t j = i + 1; j < outputs.size(); ++j) {
+      std::error_code ec;
+      const bool same =
+          resolved[i] == resolved[j] ||
+          (fs::exists(resolved[i], ec) && fs::equivalent(resolved[i], resolved[j], ec));
+      if (same) {
+        throw io_error(outputs[j].string() + ": output is also the output '" + outputs[i].string() +
+                       "': choose different outputs");
+      }
     }
   }
 }

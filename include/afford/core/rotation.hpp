@@ -6,6 +6,8 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
+#include "afford/core/error.hpp"
+
 namespace afford {
 
 /// Angle of the relative rotation between two unit quaternions, in [0, π].
@@ -25,6 +27,8 @@ inline double rotation_distance(double qw1, double qx1, double qy1, double qz1, 
 /// @overload for Eigen quaternions (need not be normalised by the caller if
 /// they already are; no normalisation is done here).
 inline double rotation_distance(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
+  AFFORD_ASSERT(std::fabs(a.squaredNorm() - 1.0) < 1e-6 && std::fabs(b.squaredNorm() - 1.0) < 1e-6,
+                "rotation_distance: quaternions must have unit norm");
   return rotation_distance(a.w(), a.x(), a.y(), a.z(), b.w(), b.x(), b.y(), b.z());
 }
 
@@ -33,6 +37,8 @@ inline double rotation_distance(const Eigen::Quaterniond& a, const Eigen::Quater
 /// accuracy matters more than agreement with the eq. 12 predicate, e.g. for
 /// slip angles in the simulator.
 inline double rotation_angle_between(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
+  AFFORD_ASSERT(std::fabs(a.squaredNorm() - 1.0) < 1e-6 && std::fabs(b.squaredNorm() - 1.0) < 1e-6,
+                "rotation_angle_between: quaternions must have unit norm");
   const Eigen::Quaterniond r = a.conjugate() * b;
   return 2.0 * std::atan2(r.vec().norm(), std::fabs(r.w()));
 }

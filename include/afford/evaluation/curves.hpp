@@ -74,13 +74,13 @@ inline void validate(const ObjectPredictions& o) {
     const double e = o.evaluated[i];
     if (!std::isfinite(e) || e < 0.0 || e > 1.0) {
       throw invalid_argument("object '" + o.name + "': candidate " + std::to_string(i) +
-                             ": evaluation E = " + std::to_string(e) + " is not in [0, 1]");
+                             ": evaluation E = " + format_number(e) + " is not in [0, 1]");
     }
     if (o.predicted[i]) {
       const double p = *o.predicted[i];
       if (!std::isfinite(p) || p < 0.0 || p > 1.0) {
         throw invalid_argument("object '" + o.name + "': candidate " + std::to_string(i) +
-                               ": prediction P = " + std::to_string(p) + " is not in [0, 1]");
+                               ": prediction P = " + format_number(p) + " is not in [0, 1]");
       }
     }
   }
@@ -108,12 +108,12 @@ inline SelectionCurve selection_curve(const std::vector<ObjectPredictions>& obje
                                       const CurveOptions& options = {}) {
   if (!(options.step > 0.0) || options.step > 1.0) {
     throw invalid_argument("selection_curve: step must be in (0, 1], got " +
-                           std::to_string(options.step));
+                           format_number(options.step));
   }
   const double steps_d = std::round(1.0 / options.step);
   if (std::fabs(steps_d * options.step - 1.0) > 1e-9) {
     throw invalid_argument("selection_curve: 1/step must be an integer, got step " +
-                           std::to_string(options.step));
+                           format_number(options.step));
   }
   const auto steps = static_cast<std::size_t>(steps_d);
   SelectionCurve curve;

@@ -74,11 +74,11 @@ inline SupportProbabilityHistogram support_probability_histogram(
   for (std::size_t k = 0; k < supports.size(); ++k) {
     if (!std::isfinite(supports[k]) || supports[k] < 0.0) {
       throw invalid_argument("support_probability_histogram: particle " + std::to_string(k) +
-                             ": support " + std::to_string(supports[k]) + " is invalid");
+                             ": support " + format_number(supports[k]) + " is invalid");
     }
     if (!std::isfinite(probabilities[k]) || probabilities[k] < 0.0 || probabilities[k] > 1.0) {
       throw invalid_argument("support_probability_histogram: particle " + std::to_string(k) +
-                             ": probability " + std::to_string(probabilities[k]) +
+                             ": probability " + format_number(probabilities[k]) +
                              " is not in [0, 1]");
     }
     if (options.max_support <= 0.0) max_s = std::max(max_s, supports[k]);

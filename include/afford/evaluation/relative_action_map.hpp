@@ -3,8 +3,9 @@
 /// The qualitative view of the paper's §6.3 (Fig. 25): every particle of a
 /// learned database drawn with its action expressed in the relation's frame
 /// (the feature sits at the origin, its normal along z), coloured by the
-/// particle's probability P. Gives a scatter (CSV, PLY) and a top-view grid
-/// of mean P over the feature's tangent plane.
+/// particle's probability P. Gives a scatter (CSV) and a top-view grid of
+/// mean P over the feature's tangent plane; examples/scene/relative_actions.hpp
+/// draws the scatter into a PLY scene (evaluation draws nothing).
 #pragma once
 
 #include <Eigen/Core>
@@ -20,7 +21,6 @@
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/error.hpp"
 #include "afford/evaluation/curves.hpp"
-#include "afford/geometry/io.hpp"
 
 namespace afford {
 
@@ -130,19 +130,6 @@ inline void write_relative_actions_csv(const std::filesystem::path& path,
           << a.kind << ',' << csv_number(a.probability) << ',' << csv_number(a.support) << '\n';
     }
   });
-}
-
-/// Adds the scatter to a PLY scene: the feature's frame at the origin and
-/// each action as a short segment along its approach direction, ending at
-/// the action's position, coloured red (P = 0) → green (P = 1).
-inline void add_relative_actions(PlyScene& scene, const std::vector<RelativeAction>& actions,
-                                 double segment_length = 0.01) {
-  scene.add_frame(Eigen::Isometry3d::Identity(), 0.03);
-  for (const auto& a : actions) {
-    const Eigen::Vector3d p = a.T_relation_action.translation();
-    const Eigen::Vector3d z = a.T_relation_action.linear().col(2);
-    scene.add_segment(p - segment_length * z, p, red_to_green(a.probability));
-  }
 }
 
 }  // namespace afford

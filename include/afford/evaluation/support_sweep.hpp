@@ -26,7 +26,7 @@ namespace afford {
 inline std::vector<double> support_levels(double step = 0.1) {
   if (!(step > 0.0) || step > 1.0 || std::fabs(std::round(1.0 / step) * step - 1.0) > 1e-9) {
     throw invalid_argument("support_levels: 1/step must be a positive integer, got step " +
-                           std::to_string(step));
+                           format_number(step));
   }
   const auto n = static_cast<std::size_t>(std::round(1.0 / step));
   std::vector<double> levels;

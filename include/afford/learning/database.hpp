@@ -270,7 +270,7 @@ inline DatabaseHeader read_database_header(const std::filesystem::path& path) {
 /// The learned database {ρ_k, P_k, s_k} (eq. 10) of relation R and action A,
 /// with the thresholds t it was analysed with.
 ///
-/// Invariants: particles() and evaluations() have the same size; thresholds()
+/// Invariants: particles() and neighbourhoods() have the same size; thresholds()
 /// are valid (every component > 0). The counting index over the particles is
 /// built on construction, so queries are fast; the object is immutable.
 /// Thread-safety: const members may be called concurrently.
@@ -286,21 +286,21 @@ class ActionPerceptionDB {
   ActionPerceptionDB() = default;
 
   /// @param particles the evaluated particles ρ_k
-  /// @param evaluations their (s_k, P_k), same order and size
+  /// @param neighbourhoods their (s_k, P_k), same order and size
   /// @param t the thresholds of the analysis; also those of query()
   /// @throws afford::invalid_argument on a size mismatch or bad thresholds.
-  ActionPerceptionDB(std::vector<particle_type> particles, std::vector<Neighbourhood> evaluations,
+  ActionPerceptionDB(std::vector<particle_type> particles, std::vector<Neighbourhood> neighbourhoods,
                      const threshold_vector<R>& t, const IndexOptions& index = {})
-      : particles_(std::move(particles)), evaluations_(std::move(evaluations)), thresholds_(t) {
+      : particles_(std::move(particles)), neighbourhoods_(std::move(neighbourhoods)), thresholds_(t) {
     validate_thresholds<R>(t);
-    if (particles_.size() != evaluations_.size()) {
+    if (particles_.size() != neighbourhoods_.size()) {
       throw invalid_argument("ActionPerceptionDB: " + std::to_string(particles_.size()) +
-                             " particles but " + std::to_string(evaluations_.size()) +
-                             " evaluations");
+                             " particles but " + std::to_string(neighbourhoods_.size()) +
+                             " neighbourhoods");
     }
-    std::vector<double> p(evaluations_.size());
+    std::vector<double> p(neighbourhoods_.size());
     for (std::size_t i = 0; i < p.size(); ++i) {
-      p[i] = std::isnan(evaluations_[i].probability) ? 0.0 : evaluations_[i].probability;
+      p[i] = std::isnan(neighbourhoods_[i].probability) ? 0.0 : neighbourhoods_[i].probability;
     }
     index_ = NeighbourhoodIndex<R, A, 2>(particles_, t, index, p);
   }
@@ -308,8 +308,9 @@ class ActionPerceptionDB {
   [[nodiscard]] std::size_t size() const { return particles_.size(); }
   [[nodiscard]] bool empty() const { return particles_.empty(); }
   [[nodiscard]] std::span<const particle_type> particles() const { return particles_; }
-  /// (s_k, P_k) of each particle, in particles() order.
-  [[nodiscard]] std::span<const Neighbourhood> evaluations() const { return evaluations_; }
+  /// The neighbourhood analysis (s_k, P_k) of each particle, in particles()
+  /// order (eq. 10: support and success probability).
+  [[nodiscard]] std::span<const Neighbourhood> neighbourhoods() const { return neighbourhoods_; }
   [[nodiscard]] const threshold_vector<R>& thresholds() const { return thresholds_; }
 
   /// How the database was learned (σ, r_loc, threshold policy and
@@ -361,7 +362,7 @@ class ActionPerceptionDB {
     std::vector<PerceptionMatch> out;
     if (particles_.empty()) return out;
     index_.for_each_perception_match(parameters, thresholds_, [&](std::uint32_t i) {
-      const Neighbourhood& e = evaluations_[i];
+      const Neighbourhood& e = neighbourhoods_[i];
       if (e.support >= min_support && e.probability >= min_probability) {
         out.push_back({i, e.support, e.probability});
       }
@@ -403,8 +404,8 @@ class ActionPerceptionDB {
       w.u32(p.relation_index);
       w.u32(p.action_index);
       w.i32(p.object);
-      w.u32(evaluations_[i].support);
-      w.f64(evaluations_[i].probability);
+      w.u32(neighbourhoods_[i].support);
+      w.f64(neighbourhoods_[i].probability);
     }
     const auto* data = reinterpret_cast<const unsigned char*>(w.out.data());
     w.u64(detail::fnv1a64(data, w.out.size()));
@@ -505,7 +506,7 @@ class ActionPerceptionDB {
     detail::check_stored_thresholds(
         std::vector<double>(thresholds_.data(), thresholds_.data() + thresholds_.size()), what);
     record_.validate(what);
-    check_records(particles_, evaluations_, what);
+    check_records(particles_, neighbourhoods_, what);
     const std::string bytes = to_bytes();
     write_file_atomically(path, [&](std::ostream& os) {
       os.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
@@ -521,7 +522,7 @@ class ActionPerceptionDB {
 
  private:
   std::vector<particle_type> particles_;    ///< ρ_k, in the analysed order
-  std::vector<Neighbourhood> evaluations_;  ///< (s_k, P_k), same order
+  std::vector<Neighbourhood> neighbourhoods_;  ///< (s_k, P_k), same order
   threshold_vector<R> thresholds_ = threshold_vector<R>::Ones();
   LearningRecord record_;  ///< see record()
   /// Counting index over particles_: channel 0 = E, channel 1 = learned P.

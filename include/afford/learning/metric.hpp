@@ -9,9 +9,9 @@
 /// one entry per relation parameter: |Δ| for lengths and plain angles,
 /// min(|Δ|, 2π − |Δ|) for azimuths. Two particles are neighbours iff they
 /// have the same kind and every component is strictly below its threshold.
-/// The expressions are kept bit-for-bit equal to the reference peers'
-/// `Exact` predicate of the brute-force reference implementations, so supports agree
-/// to the particle.
+/// The expressions are kept bit-for-bit stable (the same operations in the
+/// same order as the brute-force reference), so supports agree to the
+/// particle with any implementation of eq. 7 that evaluates it this way.
 #pragma once
 
 #include <Eigen/Core>
@@ -29,19 +29,10 @@
 
 namespace afford {
 
-/// A one-dimensional metric of a distance component: a static
-/// `distance(a, b)` that is symmetric, zero at a == b and non-negative.
-///
-/// Example:
-/// @code
-/// struct MyMetric { static double distance(double a, double b) { return std::fabs(a - b); } };
-/// static_assert(afford::DimensionMetric<MyMetric>);
-/// @endcode
-template <class M>
-concept DimensionMetric = requires(double a, double b) {
-  { M::distance(a, b) } -> std::convertible_to<double>;
-};
-
+/// The per-dimension metrics of eq. 13. They are chosen at compile time by
+/// each relation parameter's ParameterKind (metric_for): the index trees
+/// prune with exactly these two shapes, so a relation brings its own
+/// parameters through FeatureRelation, not its own metric.
 /// |Δ|: lengths (x, y, z, d1) and angles in [0, π] (α1, α2).
 struct LinearMetric {
   static double distance(double a, double b) { return std::fabs(a - b); }
@@ -51,7 +42,6 @@ struct LinearMetric {
 struct AzimuthMetric {
   static double distance(double a, double b) { return azimuth_distance(a, b); }
 };
-static_assert(DimensionMetric<LinearMetric> && DimensionMetric<AzimuthMetric>);
 
 /// The metric type of one parameter kind.
 template <ParameterKind K>

@@ -31,7 +31,7 @@ inline constexpr std::size_t distance_dimension = 4 + relation_traits<R>::parame
 ///
 /// Invariants: @ref rotation is a unit quaternion (combine() normalises it and
 /// makes w ≥ 0; particles read from files keep the values as written, the
-/// neighbourhood predicate uses them raw, exactly like the reference peers);
+/// neighbourhood predicate uses them raw, exactly like the brute-force reference);
 /// @ref parameters holds relation_traits<R>::parameter_names in order.
 /// @tparam R the relation type the perception part comes from
 /// @tparam A the action type the action part comes from

@@ -23,7 +23,7 @@ namespace afford {
 /// (Scott's thresholds, eq. 16) stay finite.
 inline constexpr double max_particle_coordinate = 1000.0;
 /// How far from 1 a stored quaternion's norm may be (10 significant digits,
-/// as the reference peers write them, stay well within it).
+/// as other tools commonly write them, stay well within it).
 inline constexpr double quaternion_unit_tolerance = 1e-6;
 /// Slack on the angle ranges [0, π] and [−π, π] for rounded decimal files.
 inline constexpr double angle_range_tolerance = 1e-6;

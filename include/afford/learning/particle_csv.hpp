@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// Particle CSV files, the exchange format with the reference peers and
-/// other tools: `object,gripper,x,y,z,qw,qx,qy,qz,[a1,a2,a3,[a4,]d1,]E`.
+/// Particle CSV files, the exchange format with other neighbourhood
+/// implementations and tools: `object,gripper,x,y,z,qw,qx,qy,qz,[a1,a2,a3,[a4,]d1,]E`.
 ///
 /// The header decides the relation family: no parameter columns → the U1
 /// family (U1, U1_bhat, U1_beta); `a1,a2,a3,d1` → U2 or U2_bhat;
@@ -228,7 +228,7 @@ std::vector<Particle<R, A>> read_particles_csv(std::istream& in, const std::stri
       v[c] = detail::parse_csv_double(f[2 + c], file, lineno, 3 + c, col_name(2 + c));
     p.position = Eigen::Vector3d(v[0], v[1], v[2]);
     // Kept as written, not normalised: the predicate uses the raw values, as
-    // every peer does, so all tools decide ties alike.
+    // every tool reading this format should, so all decide ties alike.
     p.rotation = Eigen::Quaterniond(v[3], v[4], v[5], v[6]);
     for (std::size_t j = 0; j < K; ++j) {
       p.parameters[static_cast<Eigen::Index>(j)] =
@@ -291,8 +291,8 @@ void write_particles_csv(const std::filesystem::path& path,
 }
 
 /// Writes the analysis output `support,probability`, one row per particle in
-/// order, probability with 17 significant digits (`nan` for support 0, as
-/// the reference peers write it). Atomic.
+/// order, probability with 17 significant digits (`nan` for support 0, the
+/// common convention of the format). Atomic.
 inline void write_neighbourhoods_csv(const std::filesystem::path& path,
                                      std::span<const Neighbourhood> rows) {
   write_file_atomically(path, [&](std::ostream& os) {
@@ -309,7 +309,7 @@ inline void write_neighbourhoods_csv(const std::filesystem::path& path,
 
 /// Reads a `support,probability` file (for tests and comparisons).
 /// @throws afford::io_error naming file and line on any defect.
-/// @param path a file written by write_neighbourhoods_csv() or a peer
+/// @param path a file written by write_neighbourhoods_csv() or another tool
 /// @return one row per data line, in order (`nan` → NaN probability)
 inline std::vector<Neighbourhood> read_neighbourhoods_csv(const std::filesystem::path& path) {
   const std::string file = path.string();

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// The six feature relation types Υ of the paper (eq. 17–22) and the
-/// closed-form order-2 parameters α1…α4, d1 (DESIGN.md §3).
+/// The six feature relation types Υ of the paper (eq. 17–22), stated once as
+/// SurflingRelation<Order, Boundary> with six aliases, and the closed-form
+/// order-2 parameters α1…α4, d1 (DESIGN.md §3).
 ///
 /// Each type is a plain aggregate: a frame T_world_relation, a fixed-size
 /// parameter vector and the indices of the surflings it was built from. Every
@@ -16,6 +17,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <string_view>
 
@@ -25,103 +27,84 @@
 
 namespace afford {
 
-/// Υ1 (eq. 17): a single surfling; frame = the surfling's PCA pose
-/// (z = normal, x = largest principal axis); no parameters.
-/// Invariant: second == first.
-struct U1 {
-  static constexpr int order = 1;
-  static constexpr std::string_view name = "U1";
-  static constexpr bool has_boundary = false;
-  static constexpr bool has_boundary_direction = false;
-  static constexpr std::array<ParameterKind, 0> parameter_kinds{};
-  static constexpr std::array<std::string_view, 0> parameter_names{};
+/// How a relation uses the boundary semantics of its (first) surfling: not at
+/// all (Υ1, Υ2), as "is a boundary" only (β̂: Υ1β̂, Υ2β̂), or with the
+/// boundary's direction (β: Υ1β, Υ2β).
+enum class BoundaryUse : std::uint8_t { none, known, direction };
+
+namespace detail {
+/// Parameter count of a surfling relation: none for order 1; (α1, α2, α3, d1)
+/// for order 2, with α4 before d1 when the boundary direction is used.
+constexpr std::size_t surfling_relation_parameters(int order, BoundaryUse boundary) {
+  if (order == 1) return 0;
+  return boundary == BoundaryUse::direction ? 5 : 4;
+}
+constexpr std::string_view surfling_relation_name(int order, BoundaryUse boundary) {
+  constexpr std::array<std::string_view, 6> names{"U1", "U1_bhat", "U1_beta",
+                                                  "U2", "U2_bhat", "U2_beta"};
+  return names[static_cast<std::size_t>(3 * (order - 1)) + static_cast<std::size_t>(boundary)];
+}
+}  // namespace detail
+
+/// A feature relation Υ of the paper built from one or two surflings
+/// (eq. 17–22): a frame T_world_relation, a fixed-size parameter vector and
+/// the indices of the surflings it was built from. The six types of the paper
+/// are the aliases below; `Order` is 1 or 2, `Boundary` says whether (and
+/// how) the first surfling's boundary semantics enter.
+///
+/// Frames: order 1 — the surfling's PCA pose (z = normal, x = largest
+/// principal axis), or with `BoundaryUse::direction` its boundary pose
+/// (x = boundary direction projected on the tangent plane); order 2 — origin
+/// c1, z = n1, x = (c2 − c1) projected on Π1's tangent plane, parameters
+/// (α1, α2, α3[, α4], d1) from order2_parameters(). A relation with
+/// boundary semantics is built from boundary surflings only (as Π1).
+/// Invariant: second == first for order 1.
+template <int Order, BoundaryUse Boundary>
+struct SurflingRelation {
+  static_assert(Order == 1 || Order == 2, "surfling relations are of order 1 or 2");
+  static constexpr int order = Order;
+  static constexpr std::string_view name = detail::surfling_relation_name(Order, Boundary);
+  static constexpr bool has_boundary = Boundary != BoundaryUse::none;
+  static constexpr bool has_boundary_direction = Boundary == BoundaryUse::direction;
+  static constexpr std::size_t parameter_count =
+      detail::surfling_relation_parameters(Order, Boundary);
+  static constexpr std::array<ParameterKind, parameter_count> parameter_kinds = [] {
+    std::array<ParameterKind, parameter_count> k{};
+    if constexpr (parameter_count > 0) {
+      k[0] = ParameterKind::angle;                                        // α1
+      k[1] = ParameterKind::angle;                                        // α2
+      k[2] = ParameterKind::azimuth;                                      // α3
+      if constexpr (parameter_count == 5) k[3] = ParameterKind::azimuth;  // α4
+      k[parameter_count - 1] = ParameterKind::length;                     // d1
+    }
+    return k;
+  }();
+  static constexpr std::array<std::string_view, parameter_count> parameter_names = [] {
+    std::array<std::string_view, parameter_count> n{};
+    if constexpr (parameter_count == 4) n = {"a1", "a2", "a3", "d1"};
+    if constexpr (parameter_count == 5) n = {"a1", "a2", "a3", "a4", "d1"};
+    return n;
+  }();
   Eigen::Isometry3d T_world_relation = Eigen::Isometry3d::Identity();
-  Eigen::Matrix<double, 0, 1> parameters;
-  std::uint32_t first = 0;   ///< index of the surfling it was built from
-  std::uint32_t second = 0;  ///< = first for order 1
+  Eigen::Matrix<double, static_cast<int>(parameter_count), 1> parameters =
+      Eigen::Matrix<double, static_cast<int>(parameter_count), 1>::Zero();
+  std::uint32_t first = 0;   ///< index of the surfling (Π1; a boundary one when has_boundary)
+  std::uint32_t second = 0;  ///< index of Π2; = first for order 1
 };
 
-/// Υ1β̂ (eq. 18): a boundary surfling whose boundary is known but whose
-/// direction is not used; frame = the PCA pose. Built from boundary surflings
-/// only. Invariant: second == first.
-struct U1BoundaryKnown {
-  static constexpr int order = 1;
-  static constexpr std::string_view name = "U1_bhat";
-  static constexpr bool has_boundary = true;
-  static constexpr bool has_boundary_direction = false;
-  static constexpr std::array<ParameterKind, 0> parameter_kinds{};
-  static constexpr std::array<std::string_view, 0> parameter_names{};
-  Eigen::Isometry3d T_world_relation = Eigen::Isometry3d::Identity();
-  Eigen::Matrix<double, 0, 1> parameters;
-  std::uint32_t first = 0;   ///< index of the (boundary) surfling
-  std::uint32_t second = 0;  ///< = first for order 1
-};
-
-/// Υ1β (eq. 19): a boundary surfling Πσ,β; frame = the boundary pose
-/// (z = normal, x = boundary direction projected on the tangent plane).
-/// Invariant: second == first.
-struct U1Boundary {
-  static constexpr int order = 1;
-  static constexpr std::string_view name = "U1_beta";
-  static constexpr bool has_boundary = true;
-  static constexpr bool has_boundary_direction = true;
-  static constexpr std::array<ParameterKind, 0> parameter_kinds{};
-  static constexpr std::array<std::string_view, 0> parameter_names{};
-  Eigen::Isometry3d T_world_relation = Eigen::Isometry3d::Identity();
-  Eigen::Matrix<double, 0, 1> parameters;
-  std::uint32_t first = 0;   ///< index of the (boundary) surfling
-  std::uint32_t second = 0;  ///< = first for order 1
-};
-
-/// Υ2 (eq. 20): a pair Π1, Π2 with d1 ≤ d_max. Frame: origin c1, z = n1,
-/// x = (c2 − c1) projected on Π1's tangent plane. Parameters
-/// (α1, α2, α3, d1), see order2_parameters().
-struct U2 {
-  static constexpr int order = 2;
-  static constexpr std::string_view name = "U2";
-  static constexpr bool has_boundary = false;
-  static constexpr bool has_boundary_direction = false;
-  static constexpr std::array<ParameterKind, 4> parameter_kinds{
-      ParameterKind::angle, ParameterKind::angle, ParameterKind::azimuth, ParameterKind::length};
-  static constexpr std::array<std::string_view, 4> parameter_names{"a1", "a2", "a3", "d1"};
-  Eigen::Isometry3d T_world_relation = Eigen::Isometry3d::Identity();
-  Eigen::Matrix<double, 4, 1> parameters = Eigen::Matrix<double, 4, 1>::Zero();
-  std::uint32_t first = 0;   ///< index of Π1
-  std::uint32_t second = 0;  ///< index of Π2
-};
-
-/// Υ2β̂ (eq. 21): as Υ2, but Π1 is a boundary surfling (direction unused).
-struct U2BoundaryKnown {
-  static constexpr int order = 2;
-  static constexpr std::string_view name = "U2_bhat";
-  static constexpr bool has_boundary = true;
-  static constexpr bool has_boundary_direction = false;
-  static constexpr std::array<ParameterKind, 4> parameter_kinds{
-      ParameterKind::angle, ParameterKind::angle, ParameterKind::azimuth, ParameterKind::length};
-  static constexpr std::array<std::string_view, 4> parameter_names{"a1", "a2", "a3", "d1"};
-  Eigen::Isometry3d T_world_relation = Eigen::Isometry3d::Identity();
-  Eigen::Matrix<double, 4, 1> parameters = Eigen::Matrix<double, 4, 1>::Zero();
-  std::uint32_t first = 0;   ///< index of Π1 (a boundary surfling)
-  std::uint32_t second = 0;  ///< index of Π2
-};
-
-/// Υ2β (eq. 22): as Υ2 with Π1 a boundary surfling whose direction is used:
-/// parameters (α1, α2, α3, α4, d1), α4 = signed angle from the relation
-/// frame's x axis to Π1's boundary direction about n1.
-struct U2Boundary {
-  static constexpr int order = 2;
-  static constexpr std::string_view name = "U2_beta";
-  static constexpr bool has_boundary = true;
-  static constexpr bool has_boundary_direction = true;
-  static constexpr std::array<ParameterKind, 5> parameter_kinds{
-      ParameterKind::angle, ParameterKind::angle, ParameterKind::azimuth, ParameterKind::azimuth,
-      ParameterKind::length};
-  static constexpr std::array<std::string_view, 5> parameter_names{"a1", "a2", "a3", "a4", "d1"};
-  Eigen::Isometry3d T_world_relation = Eigen::Isometry3d::Identity();
-  Eigen::Matrix<double, 5, 1> parameters = Eigen::Matrix<double, 5, 1>::Zero();
-  std::uint32_t first = 0;   ///< index of Π1 (a boundary surfling with direction)
-  std::uint32_t second = 0;  ///< index of Π2
-};
+/// Υ1 (eq. 17): a single surfling; no parameters.
+using U1 = SurflingRelation<1, BoundaryUse::none>;
+/// Υ1β̂ (eq. 18): a boundary surfling, its direction unused.
+using U1BoundaryKnown = SurflingRelation<1, BoundaryUse::known>;
+/// Υ1β (eq. 19): a boundary surfling Πσ,β, framed by its boundary direction.
+using U1Boundary = SurflingRelation<1, BoundaryUse::direction>;
+/// Υ2 (eq. 20): a pair Π1, Π2 with d1 ≤ d_max; parameters (α1, α2, α3, d1).
+using U2 = SurflingRelation<2, BoundaryUse::none>;
+/// Υ2β̂ (eq. 21): as Υ2, Π1 a boundary surfling (direction unused).
+using U2BoundaryKnown = SurflingRelation<2, BoundaryUse::known>;
+/// Υ2β (eq. 22): as Υ2 with Π1's boundary direction: (α1, α2, α3, α4, d1),
+/// α4 = signed angle from the frame's x axis to the direction about n1.
+using U2Boundary = SurflingRelation<2, BoundaryUse::direction>;
 
 static_assert(FeatureRelation<U1>, "U1 must model FeatureRelation");
 static_assert(FeatureRelation<U1BoundaryKnown>, "U1BoundaryKnown must model FeatureRelation");
@@ -129,6 +112,10 @@ static_assert(FeatureRelation<U1Boundary>, "U1Boundary must model FeatureRelatio
 static_assert(FeatureRelation<U2>, "U2 must model FeatureRelation");
 static_assert(FeatureRelation<U2BoundaryKnown>, "U2BoundaryKnown must model FeatureRelation");
 static_assert(FeatureRelation<U2Boundary>, "U2Boundary must model FeatureRelation");
+static_assert(U2Boundary::parameter_kinds[3] == ParameterKind::azimuth &&
+                  U2Boundary::parameter_kinds[4] == ParameterKind::length &&
+                  U2::parameter_names[3] == "d1" && U1Boundary::name == "U1_beta",
+              "the aliases spell the paper's parameters and names");
 
 /// The order-2 geometry of a surfling pair (DESIGN.md §3, paper eq. 20–22).
 struct Order2Geometry {

@@ -367,7 +367,7 @@ inline SubFeatureSet extract_subfeatures(const PointCloud& cloud,
         const double q = std::floor(cloud.points[i][k] / v);
         if (!(std::fabs(q) < limit)) {
           throw invalid_argument("extract_subfeatures: point " + std::to_string(i) +
-                                 " is too far from the origin for voxel_size " + std::to_string(v));
+                                 " is too far from the origin for voxel_size " + format_number(v));
         }
         keys[i][static_cast<std::size_t>(k)] = static_cast<std::int64_t>(q);
       }

@@ -518,7 +518,7 @@ struct Pipeline {
                                        const LearnOptions& learn) const {
     if (!(learn.support_level >= 0.0 && learn.support_level <= 1.0)) {
       throw invalid_argument("support level must be in [0, 1], got " +
-                             std::to_string(learn.support_level));
+                             format_number(learn.support_level));
     }
     LearnedModel<R> model = stage1_summary<R>(objects, learn);
     Fnv1a h;
@@ -623,7 +623,7 @@ struct Pipeline {
       dp.seed = options.seed;
       dp.object_id = object.key();
       dp.threads = threads;
-      proposals = propose_actions<R, Grasp>(model.db.particles(), model.db.evaluations(),
+      proposals = propose_actions<R, Grasp>(model.db.particles(), model.db.neighbourhoods(),
                                             model.db.thresholds(), std::span<const R>(rel), dp);
     }
     std::vector<Grasp> grasps;

@@ -108,7 +108,7 @@ struct VotingParams {
     }
     if (!(prior > 0.0 && prior < 1.0)) {
       throw invalid_argument("VotingParams: field 'prior' must be in (0, 1), got " +
-                             std::to_string(prior));
+                             format_number(prior));
     }
     if (!(prior_weight > 0.0) || !std::isfinite(prior_weight)) {
       throw invalid_argument("VotingParams: field 'prior_weight' must be positive and finite");
@@ -268,7 +268,7 @@ inline CandidatePrediction aggregate_votes(std::span<const Neighbourhood> answer
   for (const Neighbourhood& n : answers) {
     if (n.support == 0) continue;
     if (!(n.probability >= 0.0 && n.probability <= 1.0)) {
-      throw invalid_argument("vote: database answered P = " + std::to_string(n.probability) +
+      throw invalid_argument("vote: database answered P = " + format_number(n.probability) +
                              " for a query with support " + std::to_string(n.support));
     }
     const double s_k = static_cast<double>(n.support);

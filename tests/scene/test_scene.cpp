@@ -14,6 +14,7 @@
 #include "afford/geometry/shapes.hpp"
 #include "afford/geometry/triangle_mesh.hpp"
 #include "scene/mesh_loader.hpp"
+#include "scene/relative_actions.hpp"
 
 namespace {
 
@@ -106,4 +107,17 @@ TEST_CASE("native ASCII STL equals the binary file; odd ASCII goes to assimp",
   const TriangleMesh q = afford::scene::load_mesh(d / "quad.stl");
   CHECK(q.faces.size() >= sphere.faces.size());
   fs::remove_all(d);
+}
+
+TEST_CASE("add_relative_actions draws the feature frame and one segment per action") {
+  std::vector<afford::RelativeAction> actions(3);
+  actions[0].probability = 1.0;
+  actions[1].T_relation_action.translation() = Eigen::Vector3d(0.011, 0.012, -0.02);
+  actions[1].probability = 0.0;
+  actions[2].probability = 0.7;
+  afford::PlyScene scene;
+  afford::scene::add_relative_actions(scene, actions);
+  CHECK(scene.edges.size() == 3 + 3);     // the frame's three axes, then the actions
+  CHECK(scene.colours.back().g == 255);  // P = 0.7 → green channel saturated
+  CHECK(scene.colours.back().r < 255);
 }
