@@ -19,6 +19,7 @@
 #include "db_options.hpp"
 #include "pipeline.hpp"
 #include "scene/mesh_loader.hpp"
+#include "user_mesh.hpp"
 
 namespace afford::cli {
 
@@ -86,7 +87,7 @@ inline int cmd_predict(const std::vector<std::string>& words) {
   const std::size_t sigma = run.sigma;
   const LearnConfig& learn = run.learn;
 
-  const TriangleMesh mesh = scene::load_mesh(mesh_path, scale);
+  const TriangleMesh mesh = load_user_mesh(mesh_path, scale);
   Eigen::Vector3d shift = Eigen::Vector3d::Zero();
   PipelineObject object = user_object(mesh, mesh_path.stem().string(), "user", 0, &shift);
   config.sense_and_extract(object);

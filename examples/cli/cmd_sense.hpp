@@ -19,6 +19,7 @@
 #include "scene/depth_camera.hpp"
 #include "scene/mesh_loader.hpp"
 #include "scene/preview.hpp"
+#include "user_mesh.hpp"
 
 namespace afford::cli {
 
@@ -94,7 +95,7 @@ inline int cmd_sense(const std::vector<std::string>& words) {
     object_key = static_cast<std::uint64_t>(set) * 1000 + static_cast<std::uint64_t>(obj.info.id);
     mesh = std::move(obj.mesh);
   } else {
-    mesh = scene::load_mesh(args.get("--mesh"), args.get_double("--scale", 1.0, 1e-9, 1e9));
+    mesh = load_user_mesh(args.get("--mesh"), args.get_double("--scale", 1.0, 1e-9, 1e9));
   }
   scene::RigOptions opt;
   opt.noise_sigma = args.get_double("--noise", 0.0, 0.0, 0.1);

@@ -152,13 +152,13 @@ inline std::vector<PipelineObject> simulate_objects(const Args& args, std::uint6
     const std::filesystem::path file = args.get("--mesh");
     Eigen::Vector3d shift = Eigen::Vector3d::Zero();
     objects.push_back(
-        user_object(scene::load_mesh(file, scale), file.stem().string(), "user", 0, &shift));
+        user_object(load_user_mesh(file, scale), file.stem().string(), "user", 0, &shift));
     shifts.push_back(shift);
   } else {
     const std::filesystem::path dir = args.get("--meshes");
     for (const auto& file : mesh_files(dir)) {
       Eigen::Vector3d shift = Eigen::Vector3d::Zero();
-      objects.push_back(user_object(scene::load_mesh(file, scale), file.stem().string(),
+      objects.push_back(user_object(load_user_mesh(file, scale), file.stem().string(),
                                     folder_set_name(dir), static_cast<int>(objects.size()),
                                     &shift));
       shifts.push_back(shift);

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
@@ -21,6 +22,7 @@
 #include "progress.hpp"
 #include "scene/mesh_loader.hpp"
 #include "threshold_flag.hpp"
+#include "user_mesh.hpp"
 
 namespace afford::cli {
 
@@ -114,7 +116,7 @@ inline std::vector<PipelineObject> folder_objects(const std::filesystem::path& d
   std::vector<PipelineObject> objects;
   objects.reserve(files.size());
   for (std::size_t i = 0; i < files.size(); ++i) {
-    const TriangleMesh mesh = scene::load_mesh(files[i], scale);
+    const TriangleMesh mesh = load_user_mesh(files[i], scale);
     objects.push_back(user_object(mesh, files[i].stem().string(), set, static_cast<int>(i)));
   }
   return objects;

@@ -1,0 +1,43 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// Loading a user's mesh for the CLI: the isolated loader
+/// (scene/mesh_loader.hpp) plus a warning when the mesh's size says it is
+/// not in metres.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdio>
+#include <filesystem>
+
+#include "afford/core/error.hpp"
+#include "afford/geometry/triangle_mesh.hpp"
+#include "scene/mesh_loader.hpp"
+
+namespace afford::cli {
+
+/// The largest extent (m) of a mesh the two grippers can sensibly meet, and
+/// the smallest: outside them a mesh is almost always in other units.
+inline constexpr double plausible_max_extent = 0.6;
+inline constexpr double plausible_min_extent = 0.01;
+
+/// Loads a user's mesh (scene::load_mesh, scaled to metres) and warns on
+/// stderr when its size is far from what the hand grasps (Top opens 14 cm):
+/// the usual sign of a mesh in millimetres or centimetres, which would
+/// otherwise fill or miss the sensors' view without a word.
+/// @throws afford::io_error from the loader.
+inline TriangleMesh load_user_mesh(const std::filesystem::path& file, double scale) {
+  TriangleMesh mesh = scene::load_mesh(file, scale);
+  const Eigen::AlignedBox3d box = mesh.bounding_box();
+  const double extent = box.isEmpty() ? 0.0 : box.sizes().maxCoeff();
+  if (extent > plausible_max_extent || extent < plausible_min_extent) {
+    std::fprintf(stderr,
+                 "afford: warning: %s is %s m across (after --scale %s); the hand opens "
+                 "0.14 m. Meshes are read in metres: pass --scale 0.001 for millimetres, "
+                 "0.01 for centimetres\n",
+                 file.string().c_str(), format_number(extent).c_str(),
+                 format_number(scale).c_str());
+  }
+  return mesh;
+}
+
+}  // namespace afford::cli
