@@ -4,6 +4,8 @@
 // Run: build/bin/bench_simulator  (figures in docs/simulator.md)
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <ctime>
 #include <vector>
 
 #include "afford/action/candidates.hpp"
@@ -78,6 +80,40 @@ BENCHMARK(BM_batch)
     ->Args({2, 2})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+
+/// The throughput figure: evaluate_batch over the candidates of
+/// every object of the box set (2 surface samples × 2 templates × 32
+/// rotations each), with T threads; grasps/s wall (items_per_second, real
+/// time) and CPU seconds per grasp (cpu_ms_per_grasp, all threads).
+void BM_box_set(benchmark::State& state) {
+  const auto threads = static_cast<unsigned>(state.range(0));
+  const auto objects = afford::make_object_set(afford::ObjectSet::box, 1);
+  afford::ode::OdeGraspSimulator sim;
+  std::vector<afford::ode::OdeObject> prepared;
+  std::vector<std::vector<afford::Grasp>> grasps;
+  for (const auto& o : objects) {
+    prepared.push_back(sim.prepare(o.mesh));
+    grasps.push_back(candidates_for(o.mesh, 2));
+  }
+  std::size_t n = 0;
+  std::size_t successes = 0;
+  const std::clock_t cpu0 = std::clock();
+  for (auto _ : state) {
+    for (std::size_t k = 0; k < prepared.size(); ++k) {
+      const auto r = afford::evaluate_batch(sim, prepared[k],
+                                            std::span<const afford::Grasp>(grasps[k]), threads);
+      n += r.size();
+      for (const auto& g : r) successes += g.outcome == afford::GraspOutcome::success ? 1U : 0U;
+    }
+  }
+  const double cpu = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
+  state.SetItemsProcessed(static_cast<std::int64_t>(n));
+  state.counters["cpu_ms_per_grasp"] =
+      1000.0 * cpu / static_cast<double>(std::max<std::size_t>(n, 1));
+  state.counters["success_rate"] =
+      static_cast<double>(successes) / static_cast<double>(std::max<std::size_t>(n, 1));
+}
+BENCHMARK(BM_box_set)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

@@ -138,6 +138,34 @@ struct SimulatorParams {
   /// false gives ODE's box–trimesh normal (kept for the tests that show the
   /// difference).
   bool object_normals_at_edges = true;
+  /// Contacts in an order set by their positions (ranked along a fixed
+  /// direction of the gripper frame), the farthest-point thinning starting
+  /// from the extreme one: verdicts no longer depend on the order in which
+  /// the collider visits the triangles. false: the collider's order (until
+  /// ode-grasp-sim-4).
+  bool geometric_contact_order = false;
+  /// Share of the object's linear and angular velocity removed per step
+  /// while the fingers close (ODE body damping; 0: none), ended when the
+  /// hold test starts. It stands for the support an object rests on while a
+  /// hand closes on it: without it a round or tilted object pushed by the
+  /// first finger spins (up to 8 rad/s observed) and where it ends — hence
+  /// the verdict — depends chaotically on the pose (docs/simulator.md,
+  /// "Label noise").
+  double closing_damping = 0.0;
+  /// s, the dynamics step while the fingers close (0: time_step); the
+  /// stall window keeps its duration (stall_steps · time_step).
+  double closing_time_step = 0.0;
+  /// Turn a finger contact's friction pyramid along the tangential part of
+  /// the finger's squeeze too (where the load has none, e.g. while
+  /// closing): a finger pressing on an inclined face gets the full μ
+  /// against sliding along it, not μ/√2 (ode-grasp-sim-5). false: along
+  /// the load only (ode-grasp-sim-4).
+  bool pyramid_along_squeeze = false;
+  /// Hold the object fixed while the fingers close, each on its own, until
+  /// both touch; then release it and squeeze as the mirrored pair, keeping
+  /// the fingers' offset (a self-centring hand: no finger shoves the object
+  /// alone). false: the mirrored pair from the start (ode-grasp-sim-4).
+  bool fixed_until_both_touch = false;
   /// Rest exit of the hold test: once the object has been at rest in the
   /// hand under the full load for rest_steps steps (moved less than
   /// rest_distance and turned less than rest_angle over them), the rest of
@@ -200,6 +228,13 @@ struct SimulatorParams {
     pos(mirror_gain, "mirror_gain");
     if (!(friction >= 0.0) || !std::isfinite(friction)) {
       throw invalid_argument("SimulatorParams: field 'friction' must be >= 0 and finite");
+    }
+    if (!(closing_time_step >= 0.0) || !(closing_time_step <= time_step)) {
+      throw invalid_argument(
+          "SimulatorParams: field 'closing_time_step' must be in [0, time_step]");
+    }
+    if (!(closing_damping >= 0.0) || !(closing_damping < 1.0)) {
+      throw invalid_argument("SimulatorParams: field 'closing_damping' must be in [0, 1)");
     }
     if (!(surface_layer >= 0.0) || !(precheck_tolerance >= 0.0)) {
       throw invalid_argument(
@@ -276,6 +311,11 @@ inline std::string describe(const SimulatorParams& p) {
   put("mirror_gain", p.mirror_gain);
   put("edge_margin", p.edge_margin);
   put("object_normals_at_edges", p.object_normals_at_edges ? 1.0 : 0.0);
+  put("geometric_contact_order", p.geometric_contact_order ? 1.0 : 0.0);
+  put("closing_damping", p.closing_damping);
+  put("closing_time_step", p.closing_time_step);
+  put("pyramid_along_squeeze", p.pyramid_along_squeeze ? 1.0 : 0.0);
+  put("fixed_until_both_touch", p.fixed_until_both_touch ? 1.0 : 0.0);
   put("friction_pyramid_inscribed", 1.0);
   put("rest_exit", p.rest_exit ? 1.0 : 0.0);
   put("rest_steps", p.rest_steps);
@@ -646,22 +686,44 @@ class OdeGraspSimulator {
   /// collider's points thinned to max_contacts by spread_contacts(); @p
   /// max_depth (if not null) is raised to the deepest *reported* point.
   int touching(dGeomID g, double* max_depth) {
-    // Cheap AABB rejection first: the palm is usually far from the object.
-    dReal a[6];
-    dReal b[6];
-    dGeomGetAABB(g, a);
-    dGeomGetAABB(object_geom_, b);
-    if (a[0] > b[1] || b[0] > a[1] || a[2] > b[3] || b[2] > a[3] || a[4] > b[5] || b[4] > a[5]) {
-      return 0;
+    int n = 0;
+    {  // only the collider itself is serialised (see collision_mutex())
+      const std::lock_guard<std::mutex> lock(collision_mutex());
+      // Cheap AABB rejection first: the palm is usually far from the object.
+      dReal a[6];
+      dReal b[6];
+      dGeomGetAABB(g, a);
+      dGeomGetAABB(object_geom_, b);
+      if (a[0] > b[1] || b[0] > a[1] || a[2] > b[3] || b[2] > a[3] || a[4] > b[5] || b[4] > a[5]) {
+        return 0;
+      }
+      n = dCollide(g, object_geom_, params_.collision_contacts, &contacts_[0].geom,
+                   static_cast<int>(sizeof(dContact)));
     }
-    int n = dCollide(g, object_geom_, params_.collision_contacts, &contacts_[0].geom,
-                     static_cast<int>(sizeof(dContact)));
     if (max_depth != nullptr) {  // the pre-check sees every reported contact
       for (int k = 0; k < n; ++k) {
         *max_depth = std::max(*max_depth, contacts_[static_cast<std::size_t>(k)].geom.depth);
       }
     }
-    return n > params_.max_contacts ? spread_contacts(n) : n;
+    if (n > params_.max_contacts) n = spread_contacts(n);
+    if (params_.geometric_contact_order) order_contacts(n);
+    return n;
+  }
+
+  /// A fixed direction in the gripper frame, off every axis and diagonal:
+  /// contacts are ranked by their position along it.
+  static double contact_rank(const dContact& c) {
+    return 0.1790 * c.geom.pos[0] + 0.7812 * c.geom.pos[1] + 0.5981 * c.geom.pos[2];
+  }
+
+  /// Sorts contacts_[0, n) by contact_rank(): the constraint rows reach the
+  /// LCP in an order set by where the points lie, not by the order in which
+  /// the collider visits the triangles (which a 1 µm change of the pose can
+  /// reshuffle; with redundant contacts the LCP's answer depends on it).
+  void order_contacts(int n) {
+    std::sort(contacts_.begin(), contacts_.begin() + n, [](const dContact& a, const dContact& b) {
+      return contact_rank(a) < contact_rank(b);
+    });
   }
 
   /// Whether @p point (gripper frame) lies on an edge or corner of the box
@@ -700,14 +762,22 @@ class OdeGraspSimulator {
 
   /// Creates contact joints between @p g and the object (unless
   /// @p make_joints is false: the pre-check); returns their count.
-  /// @p load is the direction of the hold-test load (zero while closing):
-  /// each contact's inscribed friction pyramid is turned so that its
-  /// diagonal lies along the load's tangential part (see friction).
+  /// @p load is the hold-test load (N, zero while closing), @p squeeze the
+  /// force with which @p g pushes the object (a finger's grip force along
+  /// its closing direction; zero for the palm). Each contact's inscribed
+  /// friction pyramid is turned so that its diagonal — where it reaches the
+  /// full μ — lies along the tangential force the contact must carry: that
+  /// of the load where the load has one (plus the squeeze's), else that of
+  /// the squeeze (a finger pressing on a face inclined to it), else ODE's
+  /// default axes (see friction).
   int collide(dGeomID g, bool make_joints, double* max_depth = nullptr,
-              const Eigen::Vector3d& load = Eigen::Vector3d::Zero()) {
+              const Eigen::Vector3d& load = Eigen::Vector3d::Zero(),
+              const Eigen::Vector3d& squeeze = Eigen::Vector3d::Zero()) {
     const int n = touching(g, max_depth);
     if (!make_joints) return n;
     const double mu_axis = params_.friction / std::numbers::sqrt2;
+    const double load_norm = load.norm();
+    const double squeeze_norm = params_.pyramid_along_squeeze ? squeeze.norm() : 0.0;
     for (int k = 0; k < n; ++k) {
       dContact& c = contacts_[static_cast<std::size_t>(k)];
       if (params_.object_normals_at_edges) object_normal(g, c.geom);
@@ -716,9 +786,25 @@ class OdeGraspSimulator {
       c.surface.soft_erp = params_.contact_erp;
       c.surface.soft_cfm = params_.contact_cfm;
       const Eigen::Vector3d normal(c.geom.normal[0], c.geom.normal[1], c.geom.normal[2]);
-      const Eigen::Vector3d tangential = load - load.dot(normal) * normal;
-      if (tangential.norm() > 0.2 * load.norm() && load.squaredNorm() > 0.0) {
-        const Eigen::Vector3d t = tangential.normalized();
+      const auto tangential = [&normal](const Eigen::Vector3d& v) -> Eigen::Vector3d {
+        return v - v.dot(normal) * normal;
+      };
+      // The load's direction u, exactly as ode-grasp-sim-4 computed it.
+      const Eigen::Vector3d u =
+          load_norm > 0.0 ? Eigen::Vector3d(load.normalized()) : Eigen::Vector3d::Zero();
+      const Eigen::Vector3d t_load = tangential(u);
+      Eigen::Vector3d t = Eigen::Vector3d::Zero();
+      if (load_norm > 0.0 && t_load.norm() > 0.2 * u.norm()) {
+        t = t_load;
+        if (squeeze_norm > 0.0) {  // the fingers share the load; plus the squeeze
+          const Eigen::Vector3d both = 0.5 * load_norm * t_load + tangential(squeeze);
+          if (both.squaredNorm() > 0.0) t = both;
+        }
+      } else if (squeeze_norm > 0.0 && tangential(squeeze).norm() > 0.2 * squeeze_norm) {
+        t = tangential(squeeze);
+      }
+      if (t.squaredNorm() > 0.0) {
+        t.normalize();
         const Eigen::Vector3d f = (t + normal.cross(t)) / std::numbers::sqrt2;
         c.surface.mode |= dContactFDir1;
         for (int i = 0; i < 3; ++i) c.fdir1[i] = f[i];
@@ -741,6 +827,13 @@ class OdeGraspSimulator {
       const dReal* p = contacts_[k].geom.pos;
       return Eigen::Vector3d(p[0], p[1], p[2]);
     };
+    if (params_.geometric_contact_order) {  // start from an extreme point, not the collider's first
+      std::size_t first = 0;
+      for (std::size_t k = 1; k < count; ++k) {
+        if (contact_rank(contacts_[k]) < contact_rank(contacts_[first])) first = k;
+      }
+      std::swap(contacts_[0], contacts_[first]);
+    }
     std::array<double, 256> gap{};  // squared distance to the nearest kept point
     for (std::size_t k = 1; k < count; ++k) gap[k] = (pos(k) - pos(0)).squaredNorm();
     for (std::size_t kept = 1; kept < m; ++kept) {
@@ -811,20 +904,24 @@ class OdeGraspSimulator {
     // finger 1's position, with the closing speed fed forward while finger 1
     // moves freely (feeding finger 1's measured rate forward instead makes
     // the squeeze oscillate).
-    const double lag = dJointGetSliderPosition(slider_[1]) - dJointGetSliderPosition(slider_[0]);
-    const double feed = last_contacts_[1] == 0 ? params_.closing_speed : 0.0;
-    const double correction = std::clamp(params_.mirror_gain * lag / params_.time_step,
-                                         -2.0 * params_.closing_speed, 2.0 * params_.closing_speed);
-    dJointSetSliderParam(slider_[0], dParamVel, feed + correction);
+    if (approach_) {  // fixed_until_both_touch: finger 0 closes on its own
+      dJointSetSliderParam(slider_[0], dParamVel, params_.closing_speed);
+    } else {
+      const double lag = dJointGetSliderPosition(slider_[1]) - dJointGetSliderPosition(slider_[0]) -
+                         mirror_offset_;
+      const double feed = last_contacts_[1] == 0 ? params_.closing_speed : 0.0;
+      const double correction =
+          std::clamp(params_.mirror_gain * lag / dt_, -2.0 * params_.closing_speed,
+                     2.0 * params_.closing_speed);
+      dJointSetSliderParam(slider_[0], dParamVel, feed + correction);
+    }
     {
-      const std::lock_guard<std::mutex> lock(collision_mutex());
-      const Eigen::Vector3d load = pull_force.squaredNorm() > 0.0
-                                       ? Eigen::Vector3d(pull_force.normalized())
-                                       : Eigen::Vector3d::Zero();
+      const double grip = params_.grippers[current_].max_finger_force;
       for (std::size_t i = 0; i < 2; ++i) {
-        s.finger_contacts[i] = collide(finger_geom_[i], true, nullptr, load);
+        const Eigen::Vector3d squeeze(i == 0 ? grip : -grip, 0.0, 0.0);  // finger 0 at −x
+        s.finger_contacts[i] = collide(finger_geom_[i], true, nullptr, pull_force, squeeze);
       }
-      collide(palm_geom_, true, nullptr, load);
+      collide(palm_geom_, true, nullptr, pull_force);
     }
     last_contacts_ = s.finger_contacts;
     if (pull_force.squaredNorm() > 0.0) {
@@ -835,11 +932,12 @@ class OdeGraspSimulator {
       // generator: reseeding makes a single-threaded run reproducible, but
       // parallel simulators race on that generator (see docs/simulator.md).
       dRandSetSeed(0);
-      dWorldQuickStep(world_, params_.time_step);
+      dWorldQuickStep(world_, dt_);
     } else {
-      dWorldStep(world_, params_.time_step);
+      dWorldStep(world_, dt_);
     }
     ++steps_;
+    simulated_ += dt_;
     const dReal* v = dBodyGetLinearVel(object_body_);
     const dReal* w = dBodyGetAngularVel(object_body_);
     const dReal* p = dBodyGetPosition(object_body_);
@@ -861,6 +959,8 @@ class OdeGraspSimulator {
 
   GraspResult run(const detail::ObjectData& obj, const Grasp& grasp) {
     steps_ = 0;
+    simulated_ = 0.0;
+    dt_ = params_.time_step;
     last_contacts_ = {0, 0};
     const GripperGeometry& g = params_.grippers[grasp.gripper];
     current_ = grasp.gripper;
@@ -900,7 +1000,6 @@ class OdeGraspSimulator {
     double depth = 0.0;
     double palm_depth = 0.0;
     {
-      const std::lock_guard<std::mutex> lock(collision_mutex());
       for (std::size_t i = 0; i < 2; ++i) collide(finger_geom_[i], false, &depth);
       if (!(depth > params_.precheck_tolerance)) collide(palm_geom_, false, &palm_depth);
     }
@@ -931,6 +1030,10 @@ class OdeGraspSimulator {
     dBodySetPosition(object_body_, object_position.x(), object_position.y(), object_position.z());
     set_rotation(object_body_, object_rotation);
     dGeomSetBody(object_geom_, object_body_);
+    if (params_.closing_damping > 0.0) {
+      dBodySetLinearDamping(object_body_, params_.closing_damping);
+      dBodySetAngularDamping(object_body_, params_.closing_damping);
+    }
     // Full closure: the fingers stop 0.2 mm short of each other.
     const double travel = 0.5 * g.opening - 0.0001;
     // The fingers start where their free travel ends (less approach_margin):
@@ -965,11 +1068,21 @@ class OdeGraspSimulator {
     }
 
     // 3. Closing.
-    const auto close_steps =
-        static_cast<std::uint32_t>(std::ceil(params_.close_time_limit / params_.time_step));
+    dt_ = params_.closing_time_step > 0.0 ? params_.closing_time_step : params_.time_step;
+    const auto close_steps = static_cast<std::uint32_t>(std::ceil(params_.close_time_limit / dt_));
+    // The stall window spans the same time whatever the closing step.
+    const auto stall_window = static_cast<std::size_t>(
+        std::clamp(std::lround(params_.stall_steps * params_.time_step / dt_), 1L, 63L));
     bool stalled = false;
     StepState s;
     bool closed_ok = false;
+    mirror_offset_ = 0.0;
+    approach_ = params_.fixed_until_both_touch;
+    std::uint32_t squeeze_from = 0;  // first step of the (mirrored) squeeze
+    if (approach_) {
+      dBodySetKinematic(object_body_);
+      dJointSetSliderParam(slider_[0], dParamFMax, g.max_finger_force);
+    }
     for (std::uint32_t k = 0; k < close_steps; ++k) {
       s = step(Eigen::Vector3d::Zero());
       if (s.failed) return failure();
@@ -982,16 +1095,25 @@ class OdeGraspSimulator {
         }
       }
       const bool both = s.finger_contacts[0] > 0 && s.finger_contacts[1] > 0;
+      if (approach_ && both) {  // release the object; squeeze as a mirrored pair from here
+        approach_ = false;
+        dBodySetDynamic(object_body_);
+        mirror_offset_ = dJointGetSliderPosition(slider_[1]) - dJointGetSliderPosition(slider_[0]);
+        dJointSetSliderParam(slider_[0], dParamFMax,
+                             params_.mirror_force_factor * g.max_finger_force);
+        squeeze_from = k + 1;
+        continue;
+      }
       // Stalled: both fingers touch and neither finger nor object moved
       // more than stall_speed · window over the last stall_steps steps
       // (a window, because contact resolution jitters step to step).
       const std::size_t slot = k % history_.size();
       const Eigen::Vector3d now(dJointGetSliderPosition(slider_[0]),
                                 dJointGetSliderPosition(slider_[1]), position(object_body_).norm());
-      const std::size_t window = static_cast<std::size_t>(params_.stall_steps);
-      if (k >= window) {
+      const std::size_t window = stall_window;
+      if (!approach_ && k >= squeeze_from + window) {
         const Eigen::Vector3d then = history_[(k - window) % history_.size()];
-        const double limit = params_.stall_speed * static_cast<double>(window) * params_.time_step;
+        const double limit = params_.stall_speed * static_cast<double>(window) * dt_;
         const bool still = (now - then).cwiseAbs().maxCoeff() < limit;
         stalled = both && still;
       }
@@ -1013,6 +1135,9 @@ class OdeGraspSimulator {
     }
 
     // 4. Hold test.
+    dt_ = params_.time_step;
+    dBodySetLinearDamping(object_body_, 0.0);
+    dBodySetAngularDamping(object_body_, 0.0);
     const Eigen::Vector3d p_ref = position(object_body_);
     const Eigen::Quaterniond q_ref = orientation(object_body_);
     const double force = params_.pull_factor * obj.mass.mass * params_.gravity_reference;
@@ -1100,13 +1225,13 @@ class OdeGraspSimulator {
   GraspResult finish(GraspResult r, const StepState& s) const {
     r.finger_contacts = s.finger_contacts;
     r.steps = steps_;
-    r.simulated_time = static_cast<double>(steps_) * params_.time_step;
+    r.simulated_time = simulated_;
     return r;
   }
   GraspResult failure() const {
     GraspResult r = make_result(GraspOutcome::simulation_failure, "nan_or_explosion");
     r.steps = steps_;
-    r.simulated_time = static_cast<double>(steps_) * params_.time_step;
+    r.simulated_time = simulated_;
     return r;
   }
 
@@ -1134,7 +1259,6 @@ class OdeGraspSimulator {
     centre.translation() = -obj.mass.centroid;
     trace.T_world_object = T * geom_pose(object_geom_) * centre;
     trace.contacts.clear();
-    const std::lock_guard<std::mutex> lock(collision_mutex());
     for (dGeomID hand : {finger_geom_[0], finger_geom_[1], palm_geom_}) {
       const int n = touching(hand, nullptr);
       for (int k = 0; k < n; ++k) {
@@ -1161,6 +1285,10 @@ class OdeGraspSimulator {
   std::array<int, 2> last_contacts_{0, 0};
   GripperTemplate current_ = GripperTemplate::side_pinch;
   std::array<Eigen::Vector3d, 64> history_{};
+  bool approach_ = false;       ///< fixed_until_both_touch: the object is still held
+  double mirror_offset_ = 0.0;  ///< finger 1 − finger 0 travel the mirror drive keeps
+  double dt_ = 0.005;           ///< the current step (closing_time_step while closing)
+  double simulated_ = 0.0;      ///< s simulated in this grasp
 };
 
 static_assert(GraspSimulator<OdeGraspSimulator>, "OdeGraspSimulator must model GraspSimulator");

@@ -1,0 +1,322 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// A quasi-static geometric oracle for grasp verdicts: an independent check
+/// of OdeGraspSimulator's labels (issue 11 item 5, docs/simulator.md "The
+/// geometric oracle"). No dynamics, no ODE: ray casting over the finger
+/// pads against the mesh (afford::TriangleBvh), then a friction-cone and a
+/// wrench-capacity test against the simulator's hold load.
+///
+/// For a grasp pose (gripper frame: x closing axis, z approach, fingertips
+/// at z = 0, inner pads at x = ∓opening/2, DESIGN.md §2):
+///  1. Contacts. A grid of rays over each inner pad, cast along the finger's
+///     closing direction, gives the gap g(y, z) from the pad to the surface.
+///     The object is free to slide along x, so both fingers close until
+///     g₀ = min g over pad 0 and g₁ = min g over pad 1 are consumed; the
+///     grasp misses if a pad sees nothing or g₀ + g₁ exceeds the free travel.
+///     A pad's contact patch is its rays within `patch_depth` of its minimum
+///     gap (soft contacts and the object's settling conform that much).
+///  2. Antipodal. Each patch's contact normal n (facing its finger; on a
+///     ridge against the flat pad, the pad's normal) must lie within atan μ
+///     of the finger's closing direction: the finger that touches first
+///     pushes the object instead of sliding along it.
+///  3. Wrench capacity. Each finger squeezes with F (max_finger_force). The
+///     load is W = pull_factor · m · g at the centre of mass c along ±x, ±y,
+///     ±z. With p the midpoint of the two patch centroids, r = c − p, the
+///     load's tangential part f_t (⊥ x) and its torque about the grasp axis
+///     τ_x = x · (r × f) share the pads' friction (an elliptic limit
+///     surface): (|f_t| / 2μF)² + (|τ_x| / 2μFρ)² ≤ 1, ρ the patches' mean
+///     distance from their centroids (uniform pressure). The torque about
+///     the other axes, τ_⊥, is carried by moving the pads' centres of
+///     pressure: for τ_⊥ along e, v = x × e, it must lie within
+///     F · [min p₀·v − max p₁·v, max p₀·v − min p₁·v] over the patch points.
+///     The load along x is carried by the normal forces (the symmetric
+///     drive is rigid in common mode).
+///  Success iff 1–3 hold for all six directions.
+/// What it cannot see (docs/simulator.md classifies the disagreements): the
+/// object turning or sliding into a better (or worse) pose while closing,
+/// slip that stays within the simulator's tolerances, palm contact,
+/// finger edges and sides.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <vector>
+
+#include "afford/action/grasp.hpp"
+#include "afford/action/gripper.hpp"
+#include "afford/core/error.hpp"
+#include "afford/core/pose.hpp"
+#include "afford/geometry/bvh.hpp"
+#include "afford/geometry/triangle_mesh.hpp"
+
+namespace afford::ode {
+
+/// Parameters of the geometric oracle (SI). The physical ones default to the
+/// simulator's (SimulatorParams): the same hand, μ, load and finger force.
+struct OracleParams {
+  GripperSet grippers{};
+  double friction = 0.8;            ///< Coulomb μ
+  double pull_factor = 1.5;         ///< load = pull_factor · m · gravity_reference
+  double gravity_reference = 9.81;  ///< m/s²
+  int rays_y = 7;                   ///< pad grid across the finger width (≥ 2)
+  int rays_z = 13;                  ///< pad grid along the finger length (≥ 2)
+  double patch_depth = 0.002;       ///< m: rays this close to a pad's minimum gap are its patch
+  double ray_backoff = 0.0005;      ///< m: rays start this far behind the pad (touching pads)
+  double closure_margin = 0.0003;   ///< m: fingers closer than this have met (missed)
+
+  /// @throws afford::invalid_argument naming the first bad field.
+  void validate() const {
+    for (const auto& g : grippers.geometry) g.validate();
+    const auto pos = [](double v, const char* field) {
+      if (!(v > 0.0) || !std::isfinite(v)) {
+        throw invalid_argument(std::string("OracleParams: field '") + field +
+                               "' must be positive and finite");
+      }
+    };
+    pos(pull_factor, "pull_factor");
+    pos(gravity_reference, "gravity_reference");
+    pos(patch_depth, "patch_depth");
+    pos(ray_backoff, "ray_backoff");
+    pos(closure_margin, "closure_margin");
+    if (!(friction >= 0.0) || !std::isfinite(friction)) {
+      throw invalid_argument("OracleParams: field 'friction' must be >= 0 and finite");
+    }
+    if (rays_y < 2 || rays_z < 2 || rays_y > 64 || rays_z > 64) {
+      throw invalid_argument("OracleParams: fields 'rays_y', 'rays_z' must be in [2, 64]");
+    }
+  }
+};
+
+/// Why the oracle decided as it did.
+enum class OracleVerdict : std::uint8_t {
+  holds,          ///< antipodal and within the wrench capacity in every direction
+  missed,         ///< a pad sees no surface, or the fingers meet first
+  not_antipodal,  ///< a patch normal outside the friction cone
+  force,          ///< the tangential load and torsion exceed the pads' friction
+  torque,         ///< the torque about an axis ⊥ x exceeds what the pads' normal forces carry
+};
+
+/// One finger's contact patch (gripper frame, object not yet shifted).
+struct OraclePatch {
+  std::vector<Eigen::Vector3d> points;  ///< surface points of the patch rays
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();      ///< mean normal, facing the finger
+  double gap = std::numeric_limits<double>::infinity();  ///< minimum gap, m
+};
+
+/// The oracle's finding for one grasp.
+struct OracleResult {
+  OracleVerdict verdict = OracleVerdict::missed;
+  std::array<OraclePatch, 2> patch{};
+  double cone_angle = 0.0;    ///< rad, the larger angle of a patch normal from its closing axis
+  double friction_use = 0.0;  ///< largest left-hand side of the friction ellipse
+  double torque_use = 0.0;    ///< largest |τ_⊥| / capacity (> 1: exceeded)
+  [[nodiscard]] bool success() const { return verdict == OracleVerdict::holds; }
+};
+
+/// The geometric oracle on one object: a BVH of its mesh and its mass
+/// properties (mass m, centre of mass c, in the mesh's frame). Immutable and
+/// thread-safe after construction.
+class GeometricOracle {
+ public:
+  /// @throws afford::invalid_argument for invalid params, a non-positive
+  ///         mass or a mesh the BVH rejects.
+  GeometricOracle(const TriangleMesh& mesh, double mass, const Eigen::Vector3d& centre_of_mass,
+                  OracleParams params = {})
+      : params_(std::move(params)), bvh_(mesh), mass_(mass), com_(centre_of_mass) {
+    params_.validate();
+    if (!(mass > 0.0) || !std::isfinite(mass) || !centre_of_mass.allFinite()) {
+      throw invalid_argument("GeometricOracle: mass must be positive, centre of mass finite");
+    }
+  }
+
+  [[nodiscard]] const OracleParams& params() const { return params_; }
+
+  /// The verdict for @p grasp (its T_world_gripper in the mesh's frame).
+  [[nodiscard]] OracleResult evaluate(const Grasp& grasp) const {
+    const GripperGeometry& g = params_.grippers[grasp.gripper];
+    const Eigen::Isometry3d& T = grasp.T_world_gripper;
+    OracleResult r;
+    for (std::size_t i = 0; i < 2; ++i) r.patch[i] = cast_pad(T, g, i);
+    const double free = g.opening - params_.closure_margin;
+    if (!(r.patch[0].gap + r.patch[1].gap < free)) return r;  // missed
+    // Antipodal: each finger, touching first, must push the object along its
+    // closing direction without sliding on it — its contact normal within
+    // atan μ of that direction (then squeeze forces c₀ = −c₁ inside both
+    // cones exist too).
+    const double cone = std::atan(params_.friction);
+    for (std::size_t i = 0; i < 2; ++i) {
+      const double facing = i == 0 ? -1.0 : 1.0;  // pad i's normal faces the object: ±x
+      const double c = std::clamp(facing * r.patch[i].normal.x(), -1.0, 1.0);
+      r.cone_angle = std::max(r.cone_angle, std::acos(c));
+    }
+    if (r.cone_angle > cone) {
+      r.verdict = OracleVerdict::not_antipodal;
+      return r;
+    }
+    r.verdict = load_verdict(T, g, r);
+    return r;
+  }
+
+ private:
+  /// Rays over pad @p i's inner face along its closing direction.
+  [[nodiscard]] OraclePatch cast_pad(const Eigen::Isometry3d& T, const GripperGeometry& g,
+                                     std::size_t i) const {
+    const double side = i == 0 ? -1.0 : 1.0;
+    const Eigen::Vector3d dir_g(-side, 0.0, 0.0);  // finger 0 at −x closes along +x
+    const Eigen::Vector3d dir = T.linear() * dir_g;
+    std::vector<double> gap;
+    std::vector<Eigen::Vector3d> point;
+    std::vector<Eigen::Vector3d> normal;
+    const double range = g.opening + params_.ray_backoff;
+    for (int a = 0; a < params_.rays_y; ++a) {
+      for (int b = 0; b < params_.rays_z; ++b) {
+        const double y = g.finger_width * (static_cast<double>(a) / (params_.rays_y - 1) - 0.5);
+        const double z = -g.finger_length * static_cast<double>(b) / (params_.rays_z - 1);
+        const Eigen::Vector3d start(side * (0.5 * g.opening + params_.ray_backoff), y, z);
+        const auto hit = bvh_.raycast(T * start, dir, 0.0, range);
+        if (!hit) continue;
+        gap.push_back(hit->distance - params_.ray_backoff);
+        const Eigen::Vector3d p_g = start + hit->distance * dir_g;
+        point.push_back(p_g);
+        Eigen::Vector3d n = T.linear().transpose() * hit->normal;
+        if (n.dot(dir_g) > 0.0) n = -n;  // face the finger (shells: any winding)
+        normal.push_back(n);
+      }
+    }
+    OraclePatch patch;
+    if (gap.empty()) return patch;
+    patch.gap = *std::min_element(gap.begin(), gap.end());
+    std::vector<Eigen::Vector3d> patch_normals;
+    for (std::size_t k = 0; k < gap.size(); ++k) {
+      if (gap[k] > patch.gap + params_.patch_depth) continue;
+      patch.points.push_back(point[k]);
+      patch.centroid += point[k];
+      patch_normals.push_back(normal[k]);
+    }
+    patch.centroid /= static_cast<double>(patch.points.size());
+    patch.normal = contact_normal(patch_normals, -dir_g);
+    return patch;
+  }
+
+  /// The contact normal of a patch with surface normals @p normals against
+  /// a flat pad whose own normal (towards the object's side) is @p pad: the
+  /// direction in the cone the normals span that is closest to @p pad. On a
+  /// face or a curved surface that is the best-aligned normal; on a ridge
+  /// (an object edge against the pad, normals on both sides) it is the pad's
+  /// normal itself: the flat pad presses the edge along its own normal.
+  static Eigen::Vector3d contact_normal(const std::vector<Eigen::Vector3d>& normals,
+                                        const Eigen::Vector3d& pad) {
+    Eigen::Vector3d best = normals.front();
+    for (const auto& n : normals) {
+      if (n.dot(pad) > best.dot(pad)) best = n;
+    }
+    for (std::size_t a = 0; a < normals.size(); ++a) {
+      for (std::size_t b = a + 1; b < normals.size(); ++b) {
+        // pad projected on span{n_a, n_b}: inside the cone iff both
+        // coefficients are positive.
+        const Eigen::Vector3d& na = normals[a];
+        const Eigen::Vector3d& nb = normals[b];
+        const double c = na.dot(nb);
+        if (c > 0.9998) continue;  // the same facet
+        const double pa = pad.dot(na);
+        const double pb = pad.dot(nb);
+        const double det = 1.0 - c * c;
+        const double ca = (pa - c * pb) / det;
+        const double cb = (pb - c * pa) / det;
+        if (!(ca > 0.0 && cb > 0.0)) continue;
+        const Eigen::Vector3d q = (ca * na + cb * nb).normalized();
+        if (q.dot(pad) > best.dot(pad)) best = q;
+      }
+    }
+    return best;
+  }
+
+  /// Steps 3 of the file comment for the six load directions.
+  OracleVerdict load_verdict(const Eigen::Isometry3d& T, const GripperGeometry& g,
+                             OracleResult& r) const {
+    const Eigen::Vector3d com = rigid_inverse(T) * com_;
+    const Eigen::Vector3d p = 0.5 * (r.patch[0].centroid + r.patch[1].centroid);
+    const Eigen::Vector3d lever = com - p;
+    double rho = 0.0;
+    std::size_t count = 0;
+    for (const auto& patch : r.patch) {
+      for (const auto& q : patch.points) {
+        rho += Eigen::Vector2d(q.y() - patch.centroid.y(), q.z() - patch.centroid.z()).norm();
+        ++count;
+      }
+    }
+    rho /= static_cast<double>(std::max<std::size_t>(count, 1));
+    const double F = g.max_finger_force;
+    const double mu = params_.friction;
+    const double W = params_.pull_factor * mass_ * params_.gravity_reference;
+    static constexpr std::array<std::array<double, 3>, 6> directions{
+        {{0, 0, 1}, {0, 0, -1}, {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}}};
+    const double width = std::fabs(r.patch[1].centroid.x() - r.patch[0].centroid.x());
+    OracleVerdict verdict = OracleVerdict::holds;
+    for (const auto& d : directions) {
+      const Eigen::Vector3d f = W * Eigen::Vector3d(d[0], d[1], d[2]);
+      const double ft = Eigen::Vector2d(f.y(), f.z()).norm();
+      const Eigen::Vector3d tau = lever.cross(f);
+      const double tx = std::fabs(tau.x());
+      const double tn = Eigen::Vector2d(tau.y(), tau.z()).norm();
+      double excess = 0.0;  // τ_⊥ beyond what the normal forces carry
+      if (tn > 0.0) {
+        const Eigen::Vector3d v =
+            Eigen::Vector3d::UnitX().cross(Eigen::Vector3d(0.0, tau.y(), tau.z()) / tn);
+        // The pads' centres of pressure may lie anywhere on their patches
+        // (the free object turns until the squeeze is collinear): the normal
+        // forces carry a moment up to F times the patches' mean extent along v.
+        const auto extent = [&v](const OraclePatch& patch) {
+          double lo = 1e300;
+          double hi = -1e300;
+          for (const auto& q : patch.points) {
+            lo = std::min(lo, q.dot(v));
+            hi = std::max(hi, q.dot(v));
+          }
+          return hi - lo;
+        };
+        const double capacity = 0.5 * F * (extent(r.patch[0]) + extent(r.patch[1]));
+        r.torque_use = std::max(r.torque_use, tn / std::max(capacity, 1e-12));
+        excess = std::max(0.0, tn - capacity);
+      }
+      // Friction shared by the tangential load, the torsion about x and the
+      // rest of τ_⊥ (opposite friction forces at the two pads, width apart).
+      const double a = ft / (2.0 * mu * F);
+      const double b = tx / std::max(2.0 * mu * F * rho, 1e-12);
+      const double c = excess / std::max(mu * F * width, 1e-12);
+      const double use = a * a + b * b + c * c;
+      r.friction_use = std::max(r.friction_use, use);
+      if (use > 1.0 && verdict == OracleVerdict::holds) {
+        verdict = c > 0.0 ? OracleVerdict::torque : OracleVerdict::force;
+      }
+    }
+    return verdict;
+  }
+
+  OracleParams params_;
+  TriangleBvh bvh_;
+  double mass_;
+  Eigen::Vector3d com_;
+};
+
+/// Cohen's κ of two binary labelings given as a 2 × 2 count table
+/// n[a][b] (a: first rater's label, b: second's): κ = (p_o − p_e) / (1 − p_e),
+/// p_o the observed agreement, p_e the agreement expected by chance from
+/// the marginals. 1 when both raters are constant and agree (p_e = 1).
+inline double cohens_kappa(const std::array<std::array<std::size_t, 2>, 2>& n) {
+  const double total = static_cast<double>(n[0][0] + n[0][1] + n[1][0] + n[1][1]);
+  if (!(total > 0.0)) return 0.0;
+  const double po = static_cast<double>(n[0][0] + n[1][1]) / total;
+  const double a1 = static_cast<double>(n[1][0] + n[1][1]) / total;
+  const double b1 = static_cast<double>(n[0][1] + n[1][1]) / total;
+  const double pe = a1 * b1 + (1.0 - a1) * (1.0 - b1);
+  return pe >= 1.0 ? 1.0 : (po - pe) / (1.0 - pe);
+}
+
+}  // namespace afford::ode
