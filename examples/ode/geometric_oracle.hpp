@@ -44,7 +44,10 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <limits>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "afford/action/grasp.hpp"
@@ -98,14 +101,16 @@ enum class OracleVerdict : std::uint8_t {
   missed,         ///< a pad sees no surface, or the fingers meet first
   not_antipodal,  ///< a patch normal outside the friction cone
   force,          ///< the tangential load and torsion exceed the pads' friction
-  torque,         ///< the torque about an axis ⊥ x exceeds what the pads' normal forces carry
+  torque,         ///< as force, with torque about an axis ⊥ x beyond what the normal forces carry
 };
 
 /// One finger's contact patch (gripper frame, object not yet shifted).
 struct OraclePatch {
   std::vector<Eigen::Vector3d> points;  ///< surface points of the patch rays
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  Eigen::Vector3d normal = Eigen::Vector3d::Zero();      ///< mean normal, facing the finger
+  /// Contact normal, facing the finger: the patch's best-aligned surface
+  /// normal, or the pad's own on a ridge (contact_normal()).
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();
   double gap = std::numeric_limits<double>::infinity();  ///< minimum gap, m
 };
 
@@ -138,6 +143,8 @@ class GeometricOracle {
   [[nodiscard]] const OracleParams& params() const { return params_; }
 
   /// The verdict for @p grasp (its T_world_gripper in the mesh's frame).
+  /// Meant for grasps the simulator's pre-check accepts: the oracle does
+  /// not test the open hand for penetration.
   [[nodiscard]] OracleResult evaluate(const Grasp& grasp) const {
     const GripperGeometry& g = params_.grippers[grasp.gripper];
     const Eigen::Isometry3d& T = grasp.T_world_gripper;
@@ -151,7 +158,7 @@ class GeometricOracle {
     // cones exist too).
     const double cone = std::atan(params_.friction);
     for (std::size_t i = 0; i < 2; ++i) {
-      const double facing = i == 0 ? -1.0 : 1.0;  // pad i's normal faces the object: ±x
+      const double facing = i == 0 ? -1.0 : 1.0;  // patch i's normal faces finger i: −x, +x
       const double c = std::clamp(facing * r.patch[i].normal.x(), -1.0, 1.0);
       r.cone_angle = std::max(r.cone_angle, std::acos(c));
     }
