@@ -473,6 +473,15 @@ TEST_CASE("OdeGraspSimulator rejects bad input", "[ode]") {
   afford::ode::SimulatorParams p;
   p.time_step = 0.0;
   CHECK_THROWS_AS(afford::ode::OdeGraspSimulator(p), afford::invalid_argument);
+  afford::ode::SimulatorParams damped;
+  damped.closing_damping = 1.0;
+  CHECK_THROWS_AS(afford::ode::OdeGraspSimulator(damped), afford::invalid_argument);
+  afford::ode::SimulatorParams fine;
+  fine.closing_time_step = 2.0 * fine.time_step;
+  CHECK_THROWS_AS(afford::ode::OdeGraspSimulator(fine), afford::invalid_argument);
+  afford::ode::OracleParams op;
+  op.rays_y = 1;
+  CHECK_THROWS_AS(op.validate(), afford::invalid_argument);
   afford::ode::OdeGraspSimulator sim;
   TriangleMesh empty;
   CHECK_THROWS_AS(sim.prepare(empty), afford::invalid_argument);
