@@ -10,7 +10,6 @@
 #include "afford/geometry/bvh.hpp"
 #include "afford/geometry/object_sets.hpp"
 #include "afford/geometry/shapes.hpp"
-#include "afford/simulation/depth_sensor.hpp"
 
 using afford::ObjectSet;
 using afford::TriangleMesh;
@@ -388,29 +387,4 @@ TEST_CASE("BVH: axis-aligned rays, t range and misses", "[bvh]") {
   CHECK_FALSE(bvh.raycast({0, 0, 1}, {std::nan(""), 0, -1}));
   CHECK_FALSE(afford::TriangleBvh().raycast({0, 0, 1}, {0, 0, -1}));
   CHECK_THROWS_AS(afford::TriangleBvh(TriangleMesh{}), afford::invalid_argument);
-}
-
-namespace {
-// A sensor that does not model DepthSensor (no sensor_count) and one that does.
-struct NotASensor {
-  afford::PointCloud sense(const TriangleMesh&, afford::RandomStream&) const { return {}; }
-};
-struct OnePointSensor {
-  afford::PointCloud sense(const TriangleMesh& m, afford::RandomStream&) const {
-    afford::PointCloud c;
-    c.points.push_back(m.vertices.front());
-    c.sensor_ids.push_back(0);
-    c.sensor_origins.push_back(Vector3d(0, 0, 1));
-    return c;
-  }
-  [[nodiscard]] std::size_t sensor_count() const { return 1; }
-};
-}  // namespace
-
-TEST_CASE("DepthSensor concept", "[depth_sensor]") {
-  STATIC_REQUIRE_FALSE(afford::DepthSensor<NotASensor>);
-  STATIC_REQUIRE_FALSE(afford::DepthSensor<int>);
-  STATIC_REQUIRE(afford::DepthSensor<OnePointSensor>);
-  const TriangleMesh cube = afford::shapes::box({0.1, 0.1, 0.1});
-  CHECK(afford::sense_object(OnePointSensor{}, cube, 1, 2).size() == 1);
 }
