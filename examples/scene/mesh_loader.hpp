@@ -1,8 +1,11 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// load_mesh(): reads a triangle mesh from OBJ, STL (ASCII or binary), PLY
-/// or OFF through assimp, so a user can bring the KIT or YCB objects
-/// (DESIGN.md §8). The loader distrusts its input.
+/// or OFF, so a user can bring the KIT or YCB objects (DESIGN.md §8): STL,
+/// PLY and OFF with the library's own bounded readers
+/// (geometry/ply_reader.hpp, geometry/off_reader.hpp and the STL reader
+/// below), OBJ (and the others when asked) through assimp. The loader
+/// distrusts its input.
 ///
 /// Guarantees: load_mesh() either returns a mesh that passes validate()
 /// (non-empty, finite, indices in range, coordinates within ±max_coordinate
@@ -14,15 +17,18 @@
 ///     extension, and, for OFF, PLY and binary STL, header counts that the
 ///     file's size can actually hold (a header claiming billions of vertices
 ///     is rejected before anything is allocated);
-///  2. by default the assimp import runs in a forked child process with an
+///  2. STL, PLY and OFF are read natively (MeshLoadOptions::native_stl,
+///     native_ply_off): memory is the file plus the mesh, no child process;
+///     otherwise, the assimp import runs in a forked child process with an
 ///     address-space limit (memory_limit_bytes above the parent's current
 ///     size), a CPU-time limit and a wall-clock timeout; the child sends the
 ///     triangles back through a pipe. A crash, abort, hang or out-of-memory
 ///     inside assimp becomes an io_error ("importer crashed", "timed out")
 ///     in the parent. Set isolate = false to import in-process (faster, no
 ///     fork; use only on trusted files);
-///     A binary PLY whose data begins with a whitespace byte is refused:
-///     assimp 5.2 misreads it (shifted by one byte) without an error;
+///     A binary PLY whose data begins with a whitespace byte is refused on
+///     the assimp path: assimp 5.2 misreads it (shifted by one byte) without
+///     an error (the native reader reads it correctly);
 ///  3. after import: points and lines are dropped, identical vertices are
 ///     joined across sub-meshes, faces with a repeated vertex are dropped,
 ///     and validate() is run.
@@ -71,6 +77,8 @@
 #include <vector>
 
 #include "afford/core/error.hpp"
+#include "afford/geometry/off_reader.hpp"
+#include "afford/geometry/ply_reader.hpp"
 #include "afford/geometry/triangle_mesh.hpp"
 
 namespace afford::scene {
@@ -87,6 +95,11 @@ struct MeshLoadOptions {
   /// position) instead of assimp; an ASCII STL it does not understand (a
   /// facet of more than three vertices) still goes to assimp.
   bool native_stl = true;
+  /// Read PLY (ASCII, binary little- and big-endian) and OFF with the
+  /// library's readers (read_mesh_ply, read_mesh_off: polygons fanned,
+  /// vertices then joined by exact position like every other path) instead
+  /// of assimp; their errors name the file, line or record and field.
+  bool native_ply_off = true;
   double timeout_seconds = 60.0;  ///< wall clock, isolated import only
   std::uint64_t memory_limit_bytes = 4ULL
                                      << 30;  ///< address space for the child, above the parent's
@@ -165,9 +178,9 @@ inline void check_off(const std::filesystem::path& path, std::uintmax_t size,
 }
 
 /// PLY: the header's element counts times the smallest size of one record must
-/// fit in the file.
+/// fit in the file; @p for_assimp adds the check of an assimp 5.2 bug.
 inline void check_ply(const std::filesystem::path& path, std::uintmax_t size,
-                      const MeshLoadOptions& opt) {
+                      const MeshLoadOptions& opt, bool for_assimp) {
   const std::string h = head(path, 65536);
   const std::size_t end = h.find("end_header");
   if (h.rfind("ply", 0) != 0) fail(path, "not a PLY file (no 'ply' magic)");
@@ -231,7 +244,7 @@ inline void check_ply(const std::filesystem::path& path, std::uintmax_t size,
   // assimp 5.2 skips whitespace after end_header even in binary files, so a body
   // whose first byte is 0x09–0x0D or 0x20 is read shifted by one byte: garbage,
   // sometimes plausible garbage. Refuse it rather than return a wrong mesh.
-  if (!ascii) {
+  if (!ascii && for_assimp) {
     std::size_t body = h.find('\n', end);
     if (body != std::string::npos && body + 1 < h.size()) {
       const char first = h[body + 1];
@@ -330,6 +343,19 @@ inline Imported import_in_process(const std::filesystem::path& path) noexcept {
   } catch (...) {
     out.error = "cannot import: unknown exception";
   }
+  return out;
+}
+
+/// Reads a PLY or OFF file with the library's own reader (no assimp, no
+/// child: memory is the file plus the mesh) into the raw triangle lists.
+inline Imported import_native_mesh(const std::filesystem::path& path, bool ply) {
+  TriangleMesh m = ply ? read_mesh_ply(path) : read_mesh_off(path);
+  Imported out;
+  out.vertices.reserve(3 * m.vertices.size());
+  for (const auto& v : m.vertices) out.vertices.insert(out.vertices.end(), {v.x(), v.y(), v.z()});
+  m.vertices = {};
+  out.faces.reserve(3 * m.faces.size());
+  for (const auto& f : m.faces) out.faces.insert(out.faces.end(), f.begin(), f.end());
   return out;
 }
 
@@ -654,14 +680,15 @@ inline TriangleMesh load_mesh(const std::filesystem::path& path, const MeshLoadO
   if (ext == ".off") {
     ml::check_off(path, size, opt);
   } else if (ext == ".ply") {
-    ml::check_ply(path, size, opt);
+    ml::check_ply(path, size, opt, !opt.native_ply_off);
   } else if (ext == ".stl") {
     stl_triangles = ml::check_stl(path, size, opt);
   } else if (ext != ".obj") {
     ml::fail(path, "unsupported mesh format '" + ext + "' (expected .obj, .stl, .ply or .off)");
   }
   ml::Imported imp;
-  bool native = false;
+  bool native = false;  // read by our own STL reader, vertices welded already
+  bool imported = false;
   if (ext == ".stl" && opt.native_stl) {
     if (stl_triangles > 0) {
       imp = ml::import_binary_stl(path, stl_triangles);
@@ -669,8 +696,13 @@ inline TriangleMesh load_mesh(const std::filesystem::path& path, const MeshLoadO
     } else {
       native = ml::import_ascii_stl(path, imp);
     }
+    imported = native;
   }
-  if (!native) imp = opt.isolate ? ml::import_isolated(path, opt) : ml::import_in_process(path);
+  if ((ext == ".ply" || ext == ".off") && opt.native_ply_off) {
+    imp = ml::import_native_mesh(path, ext == ".ply");
+    imported = true;
+  }
+  if (!imported) imp = opt.isolate ? ml::import_isolated(path, opt) : ml::import_in_process(path);
   if (!imp.error.empty()) ml::fail(path, imp.error);
   const std::size_t nv = imp.vertices.size() / 3;
   if (nv == 0 || imp.faces.empty()) ml::fail(path, "contains no triangles");

@@ -3,6 +3,8 @@
 /// read_point_cloud_ply(): reads a point cloud from a PLY file (ASCII or
 /// binary_little_endian) with vertex properties x, y, z and optionally
 /// nx, ny, nz (float or double; other scalar types accepted too).
+/// read_mesh_ply(): reads a triangle mesh (vertices and faces) from a PLY
+/// file (ASCII or binary of either byte order), without assimp.
 ///
 /// The reader distrusts its input: a truncated file, a header that claims
 /// more vertices than the file can hold, a record with too few or too many
@@ -15,6 +17,7 @@
 /// @code
 ///   const afford::PointCloud cloud = afford::read_point_cloud_ply("scan.ply");
 ///   const afford::Features f = afford::extract_features(cloud);  // perception/surflings.hpp
+///   const afford::TriangleMesh mesh = afford::read_mesh_ply("bunny.ply");
 /// @endcode
 #pragma once
 
@@ -22,6 +25,7 @@
 
 #include "afford/geometry/detail/ply_parse.hpp"
 #include "afford/geometry/point_cloud.hpp"
+#include "afford/geometry/triangle_mesh.hpp"
 
 namespace afford {
 
@@ -44,6 +48,33 @@ namespace afford {
 ///         unreadable, inconsistent, truncated or non-finite content.
 inline PointCloud read_point_cloud_ply(const std::filesystem::path& path) {
   return detail::ply::read_cloud(path);
+}
+
+/// Reads a triangle mesh from a PLY file.
+///
+/// Accepted: `format ascii 1.0`, `binary_little_endian 1.0` and
+/// `binary_big_endian 1.0`; a `vertex` element with scalar properties x, y, z
+/// of any PLY scalar type (other vertex properties — normals, colours,
+/// texture coordinates — are skipped); a `face` element with a list property
+/// `vertex_indices` (or `vertex_index`) of any count and index type. A
+/// polygon i0 … i(n−1) becomes the fan (i0, ik, ik+1), k = 1 … n−2, in file
+/// order; a face of fewer than three indices (a point or a line) adds
+/// nothing. Other face properties and other elements are parsed and
+/// skipped, and so are header lines with an unknown keyword (some exporters
+/// write free text there). Vertices are returned as read, in file order:
+/// nothing is welded, dropped or re-oriented (scene::load_mesh does that).
+///
+/// Memory: the file (held once) plus the mesh; every count in the header is
+/// checked against the bytes that are there before anything is reserved.
+/// Thread-safe (no shared state).
+/// @param path the file
+/// @return the mesh: every index in range, every vertex finite (it may have
+///         no faces when every face has fewer than three indices)
+/// @throws afford::io_error naming the file, the line (ASCII) or the vertex
+///         / face / record, and the field, for an unreadable, inconsistent,
+///         truncated or non-finite file or an index out of range.
+inline TriangleMesh read_mesh_ply(const std::filesystem::path& path) {
+  return detail::ply::read_mesh(path);
 }
 
 }  // namespace afford

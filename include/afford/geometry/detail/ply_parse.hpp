@@ -1,13 +1,19 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// Internal: the PLY parser behind read_point_cloud_ply() (geometry/ply_reader.hpp).
+/// Internal: the PLY parser behind read_point_cloud_ply() and read_mesh_ply()
+/// (geometry/ply_reader.hpp). One header parser, one record walker per
+/// encoding (ASCII, binary of either byte order) and the typed scalar
+/// readers are shared; the cloud and the mesh differ only in the visitor
+/// that receives the values.
 #pragma once
 
 #include <Eigen/Core>
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <charconv>
 #include <cmath>
+#include <concepts>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -23,6 +29,7 @@
 #include "afford/core/error.hpp"
 #include "afford/core/input_file.hpp"
 #include "afford/geometry/point_cloud.hpp"
+#include "afford/geometry/triangle_mesh.hpp"
 
 namespace afford::detail::ply {
 
@@ -75,7 +82,7 @@ struct Element {
   std::size_t header_line = 0;
 };
 
-/// Reads a little-endian scalar of type t at p (caller checked the bounds).
+/// Reads a scalar of type t in the host's byte order at p (caller checked the bounds).
 /// memcpy, not a cast: the data is unaligned and type punning is UB.
 inline double read_binary(const char* p, Type t) {
   switch (t) {
@@ -121,6 +128,16 @@ inline double read_binary(const char* p, Type t) {
     }
   }
   return 0.0;
+}
+
+/// Reads a scalar of type t at p, byte-swapped first when @p swap (the file's
+/// byte order is not the host's).
+inline double read_scalar(const char* p, Type t, bool swap) {
+  if (!swap) return read_binary(p, t);
+  std::array<char, 8> b{};
+  const std::size_t n = type_size(t);
+  for (std::size_t i = 0; i < n; ++i) b[i] = p[n - 1 - i];
+  return read_binary(b.data(), t);
 }
 
 /// Splits a line into whitespace-separated tokens.
@@ -178,14 +195,96 @@ class LineCursor {
 /// The largest PLY file read (the whole file is held in memory once).
 inline constexpr std::uintmax_t max_file_bytes = 8ULL << 30;
 
-/// The parser of a PLY file's whole content @p all (named @p file in messages).
-inline PointCloud parse_cloud(std::string_view all, const std::string& file) {
-  namespace ply = afford::detail::ply;
+/// The body encoding a header declares.
+enum class Format : std::uint8_t { ascii, binary_little_endian, binary_big_endian };
 
-  // ---- header ----------------------------------------------------------
-  // The header is parsed line by line from the same buffer as the body, so
-  // the body starts exactly after the '\n' of end_header (binary data may
-  // follow immediately). Every error names the header line it was found on.
+/// What the header parser accepts beyond the common core.
+struct HeaderRules {
+  bool big_endian = false;     ///< accept binary_big_endian (else "unsupported format")
+  bool sensor_origins = true;  ///< parse "comment sensor_origin <id> <x> <y> <z>"
+  bool skip_unknown = false;   ///< skip lines with an unknown keyword (else an error)
+  std::string_view formats = "ascii or binary_little_endian only";  ///< for the message
+};
+
+/// A parsed header: the elements in file order and where the body starts.
+struct Header {
+  Format format = Format::ascii;
+  std::vector<Element> elements;
+  std::vector<Eigen::Vector3d> sensor_origins;  ///< NaN where an id has no comment
+  std::size_t body = 0;   ///< offset of the body's first byte (after end_header's '\n')
+  std::size_t lines = 0;  ///< header lines; the body's first line is lines + 1
+  [[nodiscard]] bool binary() const { return format != Format::ascii; }
+  /// Whether binary values must be byte-swapped on this host.
+  [[nodiscard]] bool swap() const {
+    return binary() &&
+           (format == Format::binary_little_endian) != (std::endian::native == std::endian::little);
+  }
+  /// The index of the first element called @p name, elements.size() when none.
+  [[nodiscard]] std::size_t find(std::string_view name) const {
+    for (std::size_t e = 0; e < elements.size(); ++e) {
+      if (elements[e].name == name) return e;
+    }
+    return elements.size();
+  }
+};
+
+/// Parses "comment sensor_origin <id> <x> <y> <z>" into @p origins.
+inline void parse_sensor_origin(const std::vector<std::string_view>& tok, const std::string& file,
+                                std::size_t line_no, std::vector<Eigen::Vector3d>& origins) {
+  std::uint64_t id = 0;
+  Eigen::Vector3d o;
+  if (tok.size() != 6 || !parse_u64(tok[2], id) || id > 65535 || !parse_double(tok[3], o.x()) ||
+      !parse_double(tok[4], o.y()) || !parse_double(tok[5], o.z()) || !o.allFinite()) {
+    throw io_error(where(file, line_no, "sensor_origin") +
+                   ": expected 'comment sensor_origin <id 0..65535> <x> <y> <z>' (finite)");
+  }
+  if (origins.size() <= id)
+    origins.resize(static_cast<std::size_t>(id) + 1, Eigen::Vector3d::Constant(std::nan("")));
+  origins[static_cast<std::size_t>(id)] = o;
+}
+
+/// Parses a "property ..." line's tokens into a Property.
+inline Property parse_property(const std::vector<std::string_view>& tok, const std::string& file,
+                               std::size_t line_no) {
+  if (tok.size() == 5 && tok[1] == "list") {
+    const auto ct = parse_type(tok[2]);
+    const auto vt = parse_type(tok[3]);
+    if (!ct || !vt || *ct == Type::f32 || *ct == Type::f64) {
+      throw io_error(where(file, line_no, std::string(tok[4])) + ": bad list types");
+    }
+    return {std::string(tok[4]), *vt, true, *ct};
+  }
+  if (tok.size() == 3) {
+    const auto t = parse_type(tok[1]);
+    if (!t) {
+      throw io_error(where(file, line_no, std::string(tok[2])) + ": unknown type '" +
+                     std::string(tok[1]) + "'");
+    }
+    return {std::string(tok[2]), *t, false, Type::u8};
+  }
+  throw io_error(where(file, line_no, "property") + ": malformed property line");
+}
+
+/// Parses the "format <type> 1.0" line's tokens.
+inline Format parse_format(const std::vector<std::string_view>& tok, const std::string& file,
+                           std::size_t line_no, const HeaderRules& rules) {
+  if (tok.size() != 3 || tok[2] != "1.0") {
+    throw io_error(where(file, line_no, "format") + ": expected 'format <type> 1.0'");
+  }
+  if (tok[1] == "ascii") return Format::ascii;
+  if (tok[1] == "binary_little_endian") return Format::binary_little_endian;
+  if (tok[1] == "binary_big_endian" && rules.big_endian) return Format::binary_big_endian;
+  throw io_error(where(file, line_no, "format") + ": unsupported format '" + std::string(tok[1]) +
+                 "' (" + std::string(rules.formats) + ")");
+}
+
+/// Parses the header of the PLY content @p all (named @p file in messages).
+/// The header is read line by line from the same buffer as the body, so the
+/// body starts exactly after the '\n' of end_header (binary data may follow
+/// immediately). Every error names the header line it was found on.
+inline Header parse_header(std::string_view all, const std::string& file,
+                           const HeaderRules& rules) {
+  Header h;
   std::size_t pos = 0;
   std::size_t line_no = 0;
   auto next_header_line = [&](std::string_view& line) -> bool {
@@ -207,113 +306,221 @@ inline PointCloud parse_cloud(std::string_view all, const std::string& file) {
   std::string_view line;
   std::vector<std::string_view> tok;
   if (!next_header_line(line)) throw io_error(where(file, 1) + ": empty file, expected 'ply'");
-  ply::tokens(line, tok);
+  tokens(line, tok);
   if (tok.size() != 1 || tok[0] != "ply") {
     throw io_error(where(file, 1) + ": not a PLY file (first line is not 'ply')");
   }
-  bool binary = false;
   bool have_format = false;
-  std::vector<Eigen::Vector3d> sensor_origins;
-  std::vector<ply::Element> elements;
   bool ended = false;
   while (next_header_line(line)) {
-    ply::tokens(line, tok);
+    tokens(line, tok);
     if (tok.empty()) continue;
-    if (tok[0] == "comment" && tok.size() >= 2 && tok[1] == "sensor_origin") {
-      // "comment sensor_origin <id> <x> <y> <z>" (examples/scene write_sensed_ply)
-      std::uint64_t id = 0;
-      Eigen::Vector3d o;
-      if (tok.size() != 6 || !ply::parse_u64(tok[2], id) || id > 65535 ||
-          !ply::parse_double(tok[3], o.x()) || !ply::parse_double(tok[4], o.y()) ||
-          !ply::parse_double(tok[5], o.z()) || !o.allFinite()) {
-        throw io_error(where(file, line_no, "sensor_origin") +
-                       ": expected 'comment sensor_origin <id 0..65535> <x> <y> <z>' (finite)");
-      }
-      if (sensor_origins.size() <= id)
-        sensor_origins.resize(static_cast<std::size_t>(id) + 1,
-                              Eigen::Vector3d::Constant(std::nan("")));
-      sensor_origins[static_cast<std::size_t>(id)] = o;
+    if (rules.sensor_origins && tok[0] == "comment" && tok.size() >= 2 &&
+        tok[1] == "sensor_origin") {
+      parse_sensor_origin(tok, file, line_no, h.sensor_origins);
+    } else if (tok[0] == "comment" || tok[0] == "obj_info") {
       continue;
-    }
-    if (tok[0] == "comment" || tok[0] == "obj_info") continue;
-    if (tok[0] == "end_header") {
+    } else if (tok[0] == "end_header") {
       ended = true;
       break;
-    }
-    if (tok[0] == "format") {
-      if (tok.size() != 3 || tok[2] != "1.0") {
-        throw io_error(where(file, line_no, "format") + ": expected 'format <type> 1.0'");
-      }
-      if (tok[1] == "ascii") {
-        binary = false;
-      } else if (tok[1] == "binary_little_endian") {
-        binary = true;
-      } else {
-        throw io_error(where(file, line_no, "format") + ": unsupported format '" +
-                       std::string(tok[1]) + "' (ascii or binary_little_endian only)");
-      }
+    } else if (tok[0] == "format") {
+      h.format = parse_format(tok, file, line_no, rules);
       have_format = true;
     } else if (tok[0] == "element") {
       std::uint64_t count = 0;
-      if (tok.size() != 3 || !ply::parse_u64(tok[2], count)) {
+      if (tok.size() != 3 || !parse_u64(tok[2], count)) {
         throw io_error(where(file, line_no, "element") +
                        ": expected 'element <name> <non-negative count>'");
       }
-      elements.push_back({std::string(tok[1]), count, {}, line_no});
+      h.elements.push_back({std::string(tok[1]), count, {}, line_no});
     } else if (tok[0] == "property") {
-      if (elements.empty()) {
+      if (h.elements.empty()) {
         throw io_error(where(file, line_no, "property") + ": property before any element");
       }
-      ply::Property p;
-      if (tok.size() == 5 && tok[1] == "list") {
-        const auto ct = ply::parse_type(tok[2]);
-        const auto vt = ply::parse_type(tok[3]);
-        if (!ct || !vt || *ct == ply::Type::f32 || *ct == ply::Type::f64) {
-          throw io_error(where(file, line_no, std::string(tok[4])) + ": bad list types");
-        }
-        p = {std::string(tok[4]), *vt, true, *ct};
-      } else if (tok.size() == 3) {
-        const auto t = ply::parse_type(tok[1]);
-        if (!t) {
-          throw io_error(where(file, line_no, std::string(tok[2])) + ": unknown type '" +
-                         std::string(tok[1]) + "'");
-        }
-        p = {std::string(tok[2]), *t, false, ply::Type::u8};
-      } else {
-        throw io_error(where(file, line_no, "property") + ": malformed property line");
-      }
-      elements.back().properties.push_back(p);
-    } else {
+      h.elements.back().properties.push_back(parse_property(tok, file, line_no));
+    } else if (!rules.skip_unknown) {
       throw io_error(where(file, line_no) + ": unknown header keyword '" + std::string(tok[0]) +
                      "'");
     }
   }
   if (!ended) throw io_error(where(file, line_no) + ": header has no end_header (truncated?)");
   if (!have_format) throw io_error(file + ": header has no format line");
+  h.body = pos;
+  h.lines = line_no;
+  return h;
+}
 
-  // Locate the vertex element and its x,y,z / nx,ny,nz / sensor properties.
-  // slot[w] = index of the property that holds wanted[w] (max() if absent);
-  // the body loops below copy those values and skip every other property.
-  std::size_t vertex_element = elements.size();
-  for (std::size_t e = 0; e < elements.size(); ++e) {
-    if (elements[e].name == "vertex") {
-      vertex_element = e;
-      break;
+/// The fewest body bytes the header's elements can take: per record the
+/// scalar sizes and a list's count (binary), or one digit and one separator
+/// per value (ASCII). long double: counts up to 2^64 times record sizes must
+/// not overflow. A header claiming more than the file holds is rejected with
+/// this before anything is reserved (DESIGN: never allocate unboundedly).
+inline long double min_body_bytes(const Header& h) {
+  long double needed = 0.0L;
+  for (const auto& e : h.elements) {
+    std::size_t per = 0;
+    for (const auto& p : e.properties) {
+      per += h.binary() ? (p.is_list ? type_size(p.count_type) : type_size(p.type)) : 2;
+    }
+    needed +=
+        static_cast<long double>(e.count) * static_cast<long double>(std::max<std::size_t>(per, 1));
+  }
+  return needed;
+}
+
+/// What a record walker calls; `line` is the ASCII line (0 in binary).
+template <class V>
+concept RecordVisitor = requires(V v, std::size_t e, std::uint64_t r, std::size_t p, double x,
+                                 const std::vector<double>& list) {
+  { v.wants(e) } -> std::convertible_to<bool>;  ///< whether element e's values matter
+  v.scalar(e, p, x);                            ///< scalar property p of the record
+  v.list(e, r, p, list, std::size_t{});         ///< list property p of record r
+  v.record(e, r, std::size_t{});                ///< record r of element e is complete
+};
+
+/// Walks a binary body record by record with a bounds check before each
+/// read; list lengths are checked against the remaining bytes before
+/// anything is read or skipped. `at` never passes all.size(). Values of an
+/// element the visitor does not want are skipped, not decoded.
+template <RecordVisitor V>
+void walk_binary(std::string_view all, const Header& h, const std::string& file, V& visit) {
+  const bool swap = h.swap();
+  std::size_t at = h.body;
+  std::vector<double> list;
+  for (std::size_t e = 0; e < h.elements.size(); ++e) {
+    const auto& el = h.elements[e];
+    const bool wanted = visit.wants(e);
+    for (std::uint64_t r = 0; r < el.count; ++r) {
+      for (std::size_t p = 0; p < el.properties.size(); ++p) {
+        const auto& prop = el.properties[p];
+        auto need = [&](std::size_t n) {
+          if (n > all.size() - at) {
+            throw io_error(file + ": element '" + el.name + "' record " + std::to_string(r) +
+                           ": field '" + prop.name + "': unexpected end of file (truncated)");
+          }
+        };
+        if (prop.is_list) {
+          need(type_size(prop.count_type));
+          const double c = read_scalar(all.data() + at, prop.count_type, swap);
+          at += type_size(prop.count_type);
+          if (!(c >= 0.0)) {
+            throw io_error(file + ": element '" + el.name + "' record " + std::to_string(r) +
+                           ": field '" + prop.name + "': negative list length");
+          }
+          const std::size_t size = type_size(prop.type);
+          const long double bytes = static_cast<long double>(c) * size;
+          if (bytes > static_cast<long double>(all.size() - at)) need(all.size() - at + 1);
+          if (wanted) {
+            list.resize(static_cast<std::size_t>(c));
+            for (std::size_t k = 0; k < list.size(); ++k) {
+              list[k] = read_scalar(all.data() + at + k * size, prop.type, swap);
+            }
+            visit.list(e, r, p, list, 0);
+          }
+          at += static_cast<std::size_t>(bytes);
+        } else {
+          need(type_size(prop.type));
+          if (wanted) visit.scalar(e, p, read_scalar(all.data() + at, prop.type, swap));
+          at += type_size(prop.type);
+        }
+      }
+      if (wanted) visit.record(e, r, 0);
     }
   }
-  if (vertex_element == elements.size()) throw io_error(file + ": no 'vertex' element");
-  const ply::Element& ve = elements[vertex_element];
-  constexpr std::array<std::string_view, 7> wanted{"x", "y", "z", "nx", "ny", "nz", "sensor"};
-  std::array<std::size_t, 7> slot{};
-  slot.fill(std::numeric_limits<std::size_t>::max());
+  if (at != all.size()) {
+    throw io_error(file + ": " + std::to_string(all.size() - at) +
+                   " bytes after the last element (wrong count in the header?)");
+  }
+}
+
+/// Walks an ASCII body: one record per non-empty line; a record must have
+/// exactly the values its properties (and list lengths) call for, so a wrong
+/// count in the header surfaces as a line that is too short, too long,
+/// missing or left over — each reported with its line number.
+template <RecordVisitor V>
+void walk_ascii(std::string_view all, const Header& h, const std::string& file, V& visit) {
+  LineCursor cursor(all.substr(h.body), h.lines + 1);
+  std::string_view line;
+  std::vector<std::string_view> tok;
+  std::vector<double> list;
+  for (std::size_t e = 0; e < h.elements.size(); ++e) {
+    const auto& el = h.elements[e];
+    const bool wanted = visit.wants(e);
+    for (std::uint64_t r = 0; r < el.count; ++r) {
+      if (!cursor.next(line)) {
+        throw io_error(where(file, cursor.line() + 1) + ": element '" + el.name +
+                       "': file ends after " + std::to_string(r) + " of " +
+                       std::to_string(el.count) + " records (truncated or wrong count)");
+      }
+      tokens(line, tok);
+      std::size_t t = 0;
+      for (std::size_t p = 0; p < el.properties.size(); ++p) {
+        const auto& prop = el.properties[p];
+        auto fail = [&](const std::string& what) {
+          throw io_error(where(file, cursor.line(), prop.name) + ": " + what);
+        };
+        std::size_t n_values = 1;
+        if (prop.is_list) {
+          std::uint64_t c = 0;
+          if (t >= tok.size() || !parse_u64(tok[t], c)) fail("missing or bad list length");
+          ++t;
+          if (c > tok.size() - t) fail("list longer than the line");
+          n_values = static_cast<std::size_t>(c);
+          list.clear();
+        }
+        for (std::size_t k = 0; k < n_values; ++k) {
+          if (t >= tok.size()) fail("missing value (line has too few values)");
+          double v = 0.0;
+          if (!parse_double(tok[t], v)) fail("'" + std::string(tok[t]) + "' is not a number");
+          if (wanted && prop.is_list) list.push_back(v);
+          if (wanted && !prop.is_list) visit.scalar(e, p, v);
+          ++t;
+        }
+        if (wanted && prop.is_list) visit.list(e, r, p, list, cursor.line());
+      }
+      if (t != tok.size()) {
+        throw io_error(where(file, cursor.line()) + ": element '" + el.name + "': line has " +
+                       std::to_string(tok.size()) + " values, expected " + std::to_string(t));
+      }
+      if (wanted) visit.record(e, r, cursor.line());
+    }
+  }
+  if (cursor.next(line)) {
+    throw io_error(where(file, cursor.line()) +
+                   ": more data than the header declares (wrong count?)");
+  }
+}
+
+/// Walks the body in the header's encoding.
+template <RecordVisitor V>
+void walk(std::string_view all, const Header& h, const std::string& file, V& visit) {
+  if (h.binary()) {
+    walk_binary(all, h, file, visit);
+  } else {
+    walk_ascii(all, h, file, visit);
+  }
+}
+
+inline constexpr std::size_t none = std::numeric_limits<std::size_t>::max();
+
+/// slot[w] = the index of the scalar vertex property named wanted[w] (or
+/// one of its aliases), `none` when absent; a list or a duplicate is an error.
+template <std::size_t N>
+std::array<std::size_t, N> find_slots(const Element& ve, const std::string& file,
+                                      const std::array<std::string_view, N>& wanted,
+                                      std::string_view alias_of_last = {}) {
+  std::array<std::size_t, N> slot{};
+  slot.fill(none);
   for (std::size_t p = 0; p < ve.properties.size(); ++p) {
-    for (std::size_t w = 0; w < wanted.size(); ++w) {
-      if (ve.properties[p].name == wanted[w] || (w == 6 && ve.properties[p].name == "sensor_id")) {
+    for (std::size_t w = 0; w < N; ++w) {
+      const bool alias =
+          w + 1 == N && !alias_of_last.empty() && ve.properties[p].name == alias_of_last;
+      if (ve.properties[p].name == wanted[w] || alias) {
         if (ve.properties[p].is_list) {
           throw io_error(where(file, ve.header_line, std::string(wanted[w])) +
                          ": is a list, expected a scalar");
         }
-        if (slot[w] != std::numeric_limits<std::size_t>::max()) {
+        if (slot[w] != none) {
           throw io_error(where(file, ve.header_line, std::string(wanted[w])) +
                          ": vertex property declared twice");
         }
@@ -322,187 +529,214 @@ inline PointCloud parse_cloud(std::string_view all, const std::string& file) {
     }
   }
   for (std::size_t w = 0; w < 3; ++w) {
-    if (slot[w] == std::numeric_limits<std::size_t>::max()) {
+    if (slot[w] == none) {
       throw io_error(where(file, ve.header_line, std::string(wanted[w])) +
                      ": vertex element has no property '" + std::string(wanted[w]) + "'");
     }
   }
-  const std::size_t normal_slots =
-      static_cast<std::size_t>(std::count_if(slot.begin() + 3, slot.begin() + 6, [](std::size_t s) {
-        return s != std::numeric_limits<std::size_t>::max();
-      }));
-  if (normal_slots != 0 && normal_slots != 3) {
-    throw io_error(where(file, ve.header_line, "nx") +
-                   ": vertex has some but not all of nx, ny, nz");
-  }
-  const bool with_normals = normal_slots == 3;
-  const bool with_sensor = slot[6] != std::numeric_limits<std::size_t>::max();
-  for (std::size_t k = 0; k < sensor_origins.size(); ++k) {
-    if (!sensor_origins[k].allFinite()) {
-      throw io_error(file + ": header has sensor_origin comments for some ids but not for id " +
-                     std::to_string(k));
-    }
-  }
+  return slot;
+}
 
-  // Sanity: every element needs at least a minimum number of bytes per record
-  // (binary: the scalar sizes, a list at least its count; ASCII: one digit and
-  // one separator per value). A header that claims more than the file can
-  // hold is rejected here, before anything is reserved, so a forged count
-  // cannot make the reader allocate (DESIGN: never allocate unboundedly).
-  // long double: counts up to 2^64 times record sizes must not overflow.
-  const std::size_t body_bytes = all.size() - pos;
-  {
-    long double needed = 0.0L;
-    for (const auto& e : elements) {
-      std::size_t per = 0;
-      for (const auto& p : e.properties) {
-        per += binary ? (p.is_list ? ply::type_size(p.count_type) : ply::type_size(p.type)) : 2;
-      }
-      needed += static_cast<long double>(e.count) *
-                static_cast<long double>(std::max<std::size_t>(per, 1));
-    }
-    if (needed > static_cast<long double>(body_bytes)) {
-      throw io_error(where(file, ve.header_line, "vertex") + ": header declares " +
-                     std::to_string(ve.count) + " vertices (and other elements) needing at least " +
-                     std::to_string(static_cast<unsigned long long>(needed)) +
-                     " bytes, but the file has only " + std::to_string(body_bytes) +
-                     " bytes after the header (truncated or wrong count)");
-    }
-  }
+/// "file:line: vertex v" (ASCII) or "file: vertex v" (binary, line 0).
+inline std::string record_at(const std::string& file, std::size_t line, std::string_view what,
+                             std::uint64_t r) {
+  return (line > 0 ? where(file, line) : file) + ": " + std::string(what) + " " + std::to_string(r);
+}
 
-  PointCloud cloud;
-  cloud.points.reserve(static_cast<std::size_t>(ve.count));
-  if (with_normals) cloud.normals.reserve(static_cast<std::size_t>(ve.count));
+/// Collects the cloud's vertex values: x, y, z, normals and sensor ids.
+struct CloudVisitor {
+  static constexpr std::array<std::string_view, 7> wanted{"x",  "y",  "z",     "nx",
+                                                          "ny", "nz", "sensor"};
+  const std::string& file;
+  std::size_t vertex_element;
+  std::array<std::size_t, 7> slot;
+  bool with_normals;
+  bool with_sensor;
+  PointCloud& cloud;
   std::array<double, 7> values{};
-  if (with_sensor) cloud.sensor_ids.reserve(static_cast<std::size_t>(ve.count));
-  cloud.sensor_origins = sensor_origins;
 
-  // Stores one vertex from values[] after checking it: coordinates and
-  // normals must be finite, a sensor id integral and with an origin.
-  auto check_finite = [&](std::uint64_t v, std::size_t at_line) {
+  [[nodiscard]] bool wants(std::size_t e) const { return e == vertex_element; }
+  void scalar(std::size_t /*e*/, std::size_t p, double v) {
+    for (std::size_t w = 0; w < wanted.size(); ++w) {
+      if (slot[w] == p) values[w] = v;
+    }
+  }
+  void list(std::size_t, std::uint64_t, std::size_t, const std::vector<double>&, std::size_t) {}
+  /// Stores one vertex after checking it: coordinates and normals must be
+  /// finite, a sensor id integral and with an origin.
+  void record(std::size_t /*e*/, std::uint64_t v, std::size_t line) {
     for (std::size_t w = 0; w < (with_normals ? 6U : 3U); ++w) {
       if (!std::isfinite(values[w])) {
-        const std::string loc = binary ? file + ": vertex " + std::to_string(v)
-                                       : where(file, at_line) + ": vertex " + std::to_string(v);
-        throw io_error(loc + ": field '" + std::string(wanted[w]) + "' is not finite");
+        throw io_error(record_at(file, line, "vertex", v) + ": field '" + std::string(wanted[w]) +
+                       "' is not finite");
       }
     }
     cloud.points.emplace_back(values[0], values[1], values[2]);
     if (with_normals) cloud.normals.emplace_back(values[3], values[4], values[5]);
     if (with_sensor) {
+      const auto& origins = cloud.sensor_origins;
       const double id = values[6];
       if (!(id >= 0.0 && id <= 65535.0 && id == std::floor(id)) ||
-          (!sensor_origins.empty() && id >= static_cast<double>(sensor_origins.size()))) {
-        const std::string loc = binary ? file + ": vertex " + std::to_string(v)
-                                       : where(file, at_line) + ": vertex " + std::to_string(v);
-        throw io_error(loc + ": field 'sensor': " + std::to_string(id) +
-                       " is not a sensor id with an origin (0.." +
-                       std::to_string(sensor_origins.empty() ? 65535 : sensor_origins.size() - 1) +
-                       ")");
+          (!origins.empty() && id >= static_cast<double>(origins.size()))) {
+        throw io_error(record_at(file, line, "vertex", v) + ": field 'sensor': " +
+                       std::to_string(id) + " is not a sensor id with an origin (0.." +
+                       std::to_string(origins.empty() ? 65535 : origins.size() - 1) + ")");
       }
       cloud.sensor_ids.push_back(static_cast<std::uint16_t>(id));
     }
-  };
+  }
+};
 
-  if (binary) {
-    // Binary little-endian: walk every element record by record with a
-    // bounds check before each read; list lengths are checked against the
-    // remaining bytes before skipping. `at` never passes all.size().
-    std::size_t at = pos;
-    for (std::size_t e = 0; e < elements.size(); ++e) {
-      const auto& el = elements[e];
-      for (std::uint64_t r = 0; r < el.count; ++r) {
-        for (std::size_t p = 0; p < el.properties.size(); ++p) {
-          const auto& prop = el.properties[p];
-          auto need = [&](std::size_t n) {
-            if (n > all.size() - at) {
-              throw io_error(file + ": element '" + el.name + "' record " + std::to_string(r) +
-                             ": field '" + prop.name + "': unexpected end of file (truncated)");
-            }
-          };
-          if (prop.is_list) {
-            need(ply::type_size(prop.count_type));
-            const double c = ply::read_binary(all.data() + at, prop.count_type);
-            at += ply::type_size(prop.count_type);
-            if (!(c >= 0.0)) {
-              throw io_error(file + ": element '" + el.name + "' record " + std::to_string(r) +
-                             ": field '" + prop.name + "': negative list length");
-            }
-            const long double bytes = static_cast<long double>(c) * ply::type_size(prop.type);
-            if (bytes > static_cast<long double>(all.size() - at)) need(all.size() - at + 1);
-            at += static_cast<std::size_t>(bytes);
-          } else {
-            need(ply::type_size(prop.type));
-            if (e == vertex_element) {
-              for (std::size_t w = 0; w < wanted.size(); ++w) {
-                if (slot[w] == p) values[w] = ply::read_binary(all.data() + at, prop.type);
-              }
-            }
-            at += ply::type_size(prop.type);
-          }
-        }
-        if (e == vertex_element) check_finite(r, 0);
-      }
-    }
-    if (at != all.size()) {
-      throw io_error(file + ": " + std::to_string(all.size() - at) +
-                     " bytes after the last element (wrong count in the header?)");
-    }
-  } else {
-    // ASCII: one record per non-empty line; a record must have exactly the
-    // values its properties (and list lengths) call for, so a wrong count
-    // in the header surfaces as a line that is too short, too long, missing
-    // or left over — each reported with its line number.
-    ply::LineCursor cursor(all.substr(pos), line_no + 1);
-    for (std::size_t e = 0; e < elements.size(); ++e) {
-      const auto& el = elements[e];
-      for (std::uint64_t r = 0; r < el.count; ++r) {
-        if (!cursor.next(line)) {
-          throw io_error(where(file, cursor.line() + 1) + ": element '" + el.name +
-                         "': file ends after " + std::to_string(r) + " of " +
-                         std::to_string(el.count) + " records (truncated or wrong count)");
-        }
-        ply::tokens(line, tok);
-        std::size_t t = 0;
-        for (std::size_t p = 0; p < el.properties.size(); ++p) {
-          const auto& prop = el.properties[p];
-          auto fail = [&](const std::string& what) {
-            throw io_error(where(file, cursor.line(), prop.name) + ": " + what);
-          };
-          std::size_t n_values = 1;
-          if (prop.is_list) {
-            std::uint64_t c = 0;
-            if (t >= tok.size() || !ply::parse_u64(tok[t], c)) fail("missing or bad list length");
-            ++t;
-            if (c > tok.size() - t) fail("list longer than the line");
-            n_values = static_cast<std::size_t>(c);
-          }
-          for (std::size_t k = 0; k < n_values; ++k) {
-            if (t >= tok.size()) fail("missing value (line has too few values)");
-            double v = 0.0;
-            if (!ply::parse_double(tok[t], v))
-              fail("'" + std::string(tok[t]) + "' is not a number");
-            if (e == vertex_element && !prop.is_list) {
-              for (std::size_t w = 0; w < wanted.size(); ++w) {
-                if (slot[w] == p) values[w] = v;
-              }
-            }
-            ++t;
-          }
-        }
-        if (t != tok.size()) {
-          throw io_error(where(file, cursor.line()) + ": element '" + el.name + "': line has " +
-                         std::to_string(tok.size()) + " values, expected " + std::to_string(t));
-        }
-        if (e == vertex_element) check_finite(r, cursor.line());
-      }
-    }
-    if (cursor.next(line)) {
-      throw io_error(where(file, cursor.line()) +
-                     ": more data than the header declares (wrong count?)");
+/// The parser of a PLY file's whole content @p all (named @p file in messages).
+inline PointCloud parse_cloud(std::string_view all, const std::string& file) {
+  const Header h = parse_header(all, file, HeaderRules{});
+  // Locate the vertex element and its x,y,z / nx,ny,nz / sensor properties;
+  // the walkers copy those values and skip every other property.
+  const std::size_t vertex_element = h.find("vertex");
+  if (vertex_element == h.elements.size()) throw io_error(file + ": no 'vertex' element");
+  const Element& ve = h.elements[vertex_element];
+  const auto slot = find_slots(ve, file, CloudVisitor::wanted, "sensor_id");
+  const auto normal_slots = static_cast<std::size_t>(
+      std::count_if(slot.begin() + 3, slot.begin() + 6, [](std::size_t s) { return s != none; }));
+  if (normal_slots != 0 && normal_slots != 3) {
+    throw io_error(where(file, ve.header_line, "nx") +
+                   ": vertex has some but not all of nx, ny, nz");
+  }
+  for (std::size_t k = 0; k < h.sensor_origins.size(); ++k) {
+    if (!h.sensor_origins[k].allFinite()) {
+      throw io_error(file + ": header has sensor_origin comments for some ids but not for id " +
+                     std::to_string(k));
     }
   }
+  const std::size_t body_bytes = all.size() - h.body;
+  const long double needed = min_body_bytes(h);
+  if (needed > static_cast<long double>(body_bytes)) {
+    throw io_error(where(file, ve.header_line, "vertex") + ": header declares " +
+                   std::to_string(ve.count) + " vertices (and other elements) needing at least " +
+                   std::to_string(static_cast<unsigned long long>(needed)) +
+                   " bytes, but the file has only " + std::to_string(body_bytes) +
+                   " bytes after the header (truncated or wrong count)");
+  }
+  PointCloud cloud;
+  CloudVisitor visit{file, vertex_element, slot, normal_slots == 3, slot[6] != none, cloud, {}};
+  cloud.points.reserve(static_cast<std::size_t>(ve.count));
+  if (visit.with_normals) cloud.normals.reserve(static_cast<std::size_t>(ve.count));
+  if (visit.with_sensor) cloud.sensor_ids.reserve(static_cast<std::size_t>(ve.count));
+  cloud.sensor_origins = h.sensor_origins;
+  walk(all, h, file, visit);
   return cloud;
+}
+
+/// Collects the mesh: vertex x, y, z and each face's index list, fanned
+/// into triangles (i0, ik, ik+1).
+struct MeshVisitor {
+  const std::string& file;
+  std::size_t vertex_element;
+  std::size_t face_element;
+  std::array<std::size_t, 3> slot;
+  std::size_t index_property;
+  std::uint64_t vertex_count;
+  TriangleMesh& mesh;
+  std::array<double, 3> xyz{};
+  std::vector<std::uint32_t> polygon;
+
+  [[nodiscard]] bool wants(std::size_t e) const { return e == vertex_element || e == face_element; }
+  void scalar(std::size_t e, std::size_t p, double v) {
+    if (e != vertex_element) return;
+    for (std::size_t w = 0; w < 3; ++w) {
+      if (slot[w] == p) xyz[w] = v;
+    }
+  }
+  void list(std::size_t e, std::uint64_t f, std::size_t p, const std::vector<double>& values,
+            std::size_t line) {
+    if (e != face_element || p != index_property) return;
+    polygon.clear();
+    for (const double i : values) {
+      if (!(i >= 0.0 && i < static_cast<double>(vertex_count) && i == std::floor(i))) {
+        throw io_error(record_at(file, line, "face", f) + ": vertex index " + format_number(i) +
+                       " out of range (" + std::to_string(vertex_count) + " vertices)");
+      }
+      polygon.push_back(static_cast<std::uint32_t>(i));
+    }
+    // Fewer than three indices: a point or a line, not a surface; skipped.
+    for (std::size_t k = 1; k + 1 < polygon.size(); ++k) {
+      mesh.faces.push_back({polygon[0], polygon[k], polygon[k + 1]});
+    }
+  }
+  void record(std::size_t e, std::uint64_t v, std::size_t line) {
+    if (e != vertex_element) return;
+    static constexpr std::array<std::string_view, 3> names{"x", "y", "z"};
+    for (std::size_t w = 0; w < 3; ++w) {
+      if (!std::isfinite(xyz[w])) {
+        throw io_error(record_at(file, line, "vertex", v) + ": field '" + std::string(names[w]) +
+                       "' is not finite");
+      }
+    }
+    mesh.vertices.emplace_back(xyz[0], xyz[1], xyz[2]);
+  }
+};
+
+/// The face element's index list: `vertex_indices` or `vertex_index`.
+inline std::size_t find_index_list(const Element& fe, const std::string& file) {
+  std::size_t found = none;
+  for (std::size_t p = 0; p < fe.properties.size(); ++p) {
+    const auto& prop = fe.properties[p];
+    if (prop.name != "vertex_indices" && prop.name != "vertex_index") continue;
+    if (!prop.is_list) {
+      throw io_error(where(file, fe.header_line, prop.name) + ": is a scalar, expected a list");
+    }
+    if (found != none) {
+      throw io_error(where(file, fe.header_line, prop.name) +
+                     ": face has both vertex_indices and vertex_index");
+    }
+    found = p;
+  }
+  if (found == none) {
+    throw io_error(where(file, fe.header_line, "vertex_indices") +
+                   ": face element has no list property 'vertex_indices' (or 'vertex_index')");
+  }
+  return found;
+}
+
+/// The mesh parser of a PLY file's whole content @p all (named @p file in
+/// messages); see afford::read_mesh_ply() for the contract.
+inline TriangleMesh parse_mesh(std::string_view all, const std::string& file) {
+  HeaderRules rules;
+  rules.big_endian = true;
+  rules.sensor_origins = false;
+  rules.skip_unknown = true;  // e.g. Blender's "Created by ..." line, not a comment
+  rules.formats = "ascii, binary_little_endian or binary_big_endian";
+  const Header h = parse_header(all, file, rules);
+  const std::size_t vertex_element = h.find("vertex");
+  if (vertex_element == h.elements.size()) throw io_error(file + ": no 'vertex' element");
+  const std::size_t face_element = h.find("face");
+  if (face_element == h.elements.size()) {
+    throw io_error(file + ": no 'face' element (a point cloud, not a mesh)");
+  }
+  const Element& ve = h.elements[vertex_element];
+  const Element& fe = h.elements[face_element];
+  const auto slot = find_slots(ve, file, std::array<std::string_view, 3>{"x", "y", "z"});
+  const std::size_t index_property = find_index_list(fe, file);
+  const std::size_t body_bytes = all.size() - h.body;
+  const long double needed = min_body_bytes(h);
+  if (needed > static_cast<long double>(body_bytes)) {
+    throw io_error(where(file, ve.header_line, "vertex") + ": header declares " +
+                   std::to_string(ve.count) + " vertices and " + std::to_string(fe.count) +
+                   " faces (and other elements) needing at least " +
+                   std::to_string(static_cast<unsigned long long>(needed)) +
+                   " bytes, but the file has only " + std::to_string(body_bytes) +
+                   " bytes after the header (truncated or wrong count)");
+  }
+  if (ve.count > std::numeric_limits<std::uint32_t>::max()) {
+    throw io_error(where(file, ve.header_line, "vertex") + ": more than 2^32 - 1 vertices");
+  }
+  TriangleMesh mesh;
+  mesh.vertices.reserve(static_cast<std::size_t>(ve.count));
+  mesh.faces.reserve(static_cast<std::size_t>(fe.count));
+  MeshVisitor visit{file,     vertex_element, face_element, slot, index_property,
+                    ve.count, mesh,           {},           {}};
+  walk(all, h, file, visit);
+  return mesh;
 }
 
 /// The reader; see afford::read_point_cloud_ply() for the contract.
@@ -511,6 +745,12 @@ inline PointCloud read_cloud(const std::filesystem::path& path) {
   // otherwise be read until memory runs out.
   const std::string data = read_input_file(path, InputLimits{max_file_bytes, 0});
   return parse_cloud(data, path.string());
+}
+
+/// The reader; see afford::read_mesh_ply() for the contract.
+inline TriangleMesh read_mesh(const std::filesystem::path& path) {
+  const std::string data = read_input_file(path, InputLimits{max_file_bytes, 0});
+  return parse_mesh(data, path.string());
 }
 
 }  // namespace afford::detail::ply
