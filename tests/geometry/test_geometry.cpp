@@ -1,16 +1,25 @@
 // SPDX-License-Identifier: MIT
 // Unit tests of the geometry basics: TriangleMesh, PointCloud, surface
-// sampling and the PLY / OBJ writers.
+// sampling, the PLY / OBJ writers and the PLY / OFF mesh readers.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <sstream>
 #include <string>
+#include <tuple>
+#include <vector>
 
 #include "afford/core/random.hpp"
 #include "afford/geometry/io.hpp"
+#include "afford/geometry/off_reader.hpp"
+#include "afford/geometry/ply_reader.hpp"
 #include "afford/geometry/point_cloud.hpp"
 #include "afford/geometry/sampling.hpp"
 #include "afford/geometry/triangle_mesh.hpp"
@@ -204,4 +213,316 @@ TEST_CASE("OBJ writer writes 1-based faces", "[geometry][io]") {
   CHECK(f == 12);
   CHECK(s.find("f 1 3 2\n") != std::string::npos);
   fs::remove(p);
+}
+
+// ---- read_mesh_ply / read_mesh_off ---------------------------------------
+
+namespace {
+
+namespace fs = std::filesystem;
+
+enum class Enc { ascii, le, be };
+
+/// Appends @p value as the PLY scalar type @p type (host little-endian;
+/// byte-swapped for big-endian files), or as text.
+void put(std::string& out, const std::string& type, double value, Enc enc) {
+  if (enc == Enc::ascii) {
+    char buf[64];
+    if (type == "double") {
+      std::snprintf(buf, sizeof buf, "%.17g ", value);
+    } else {  // %.9g names a float uniquely
+      std::snprintf(buf, sizeof buf, "%.9g ", static_cast<double>(static_cast<float>(value)));
+    }
+    out += buf;
+    return;
+  }
+  char b[8];
+  std::size_t n = 0;
+  auto raw = [&](auto v) {
+    n = sizeof v;
+    std::memcpy(b, &v, n);
+  };
+  if (type == "char") raw(static_cast<std::int8_t>(value));
+  if (type == "uchar") raw(static_cast<std::uint8_t>(value));
+  if (type == "short") raw(static_cast<std::int16_t>(value));
+  if (type == "ushort") raw(static_cast<std::uint16_t>(value));
+  if (type == "int") raw(static_cast<std::int32_t>(value));
+  if (type == "uint") raw(static_cast<std::uint32_t>(value));
+  if (type == "float") raw(static_cast<float>(value));
+  if (type == "double") raw(value);
+  REQUIRE(n > 0);
+  if (enc == Enc::be) std::reverse(b, b + n);
+  out.append(b, n);
+}
+
+/// The layout of a PLY mesh file written by mesh_ply().
+struct PlyLayout {
+  std::string xyz = "float";  ///< the coordinates' type
+  std::string count = "uchar";
+  std::string index = "int";
+  bool extras = false;  ///< normals, colour, face flags, texcoords, an edge element
+};
+
+using Polygons = std::vector<std::vector<std::uint32_t>>;
+
+std::string mesh_ply(const std::vector<Eigen::Vector3d>& v, const Polygons& faces, Enc enc,
+                     const PlyLayout& l = {}) {
+  const char* format = enc == Enc::ascii ? "ascii"
+                       : enc == Enc::le  ? "binary_little_endian"
+                                         : "binary_big_endian";
+  std::string s = std::string("ply\nformat ") + format + " 1.0\ncomment made by a test\n";
+  s += "element vertex " + std::to_string(v.size()) + "\n";
+  for (const char* c : {"x", "y", "z"}) s += "property " + l.xyz + " " + c + "\n";
+  if (l.extras) {
+    s += "property float nx\nproperty float ny\nproperty float nz\nproperty uchar red\n";
+  }
+  s += "element face " + std::to_string(faces.size()) + "\n";
+  if (l.extras) s += "property uchar flags\n";
+  s += "property list " + l.count + " " + l.index + " vertex_indices\n";
+  if (l.extras) s += "property list uchar float texcoord\nelement edge 1\nproperty int v1\n";
+  s += "obj_info anything\nend_header\n";
+  const auto eol = [&] {
+    if (enc == Enc::ascii) s += "\n";
+  };
+  for (const auto& p : v) {
+    for (int k = 0; k < 3; ++k) put(s, l.xyz, p[k], enc);
+    if (l.extras) {
+      for (const double x : {0.0, 0.6, 0.8, 200.0}) put(s, x == 200.0 ? "uchar" : "float", x, enc);
+    }
+    eol();
+  }
+  for (const auto& f : faces) {
+    if (l.extras) put(s, "uchar", 7, enc);
+    put(s, l.count, static_cast<double>(f.size()), enc);
+    for (const auto i : f) put(s, l.index, i, enc);
+    if (l.extras) {
+      put(s, "uchar", 2, enc);
+      put(s, "float", 0.25, enc);
+      put(s, "float", 0.5, enc);
+    }
+    eol();
+  }
+  if (l.extras) {
+    put(s, "int", 3, enc);
+    eol();
+  }
+  return s;
+}
+
+/// The fan of each polygon, as the readers promise.
+std::vector<std::array<std::uint32_t, 3>> fans(const Polygons& faces) {
+  std::vector<std::array<std::uint32_t, 3>> t;
+  for (const auto& f : faces) {
+    for (std::size_t k = 1; k + 1 < f.size(); ++k) t.push_back({f[0], f[k], f[k + 1]});
+  }
+  return t;
+}
+
+fs::path put_file(const std::string& name, const std::string& text) {
+  const fs::path dir = fs::temp_directory_path() / "afford_test_mesh_readers";
+  fs::create_directories(dir);
+  const fs::path p = dir / name;
+  std::ofstream(p, std::ios::binary) << text;
+  return p;
+}
+
+/// The cube's corners and its six faces as counter-clockwise quads.
+std::vector<Eigen::Vector3d> cube_corners() {
+  std::vector<Eigen::Vector3d> v;
+  for (int i = 0; i < 8; ++i)
+    v.emplace_back(i & 1 ? 0.5 : -0.5, i & 2 ? 0.25 : -0.25, i & 4 ? 0.125 : -0.125);
+  return v;
+}
+const Polygons cube_quads{{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                          {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const afford::io_error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+}  // namespace
+
+TEST_CASE("read_mesh_ply: ASCII, binary LE and BE, any types, quads and extras",
+          "[geometry][io][ply]") {
+  const auto v = cube_corners();
+  const afford::TriangleMesh expected{v, fans(cube_quads)};
+  REQUIRE(expected.faces.size() == 12);
+  for (const Enc enc : {Enc::ascii, Enc::le, Enc::be}) {
+    for (const PlyLayout& l :
+         {PlyLayout{}, PlyLayout{"double", "ushort", "uint", true},
+          PlyLayout{"float", "int", "short", true}, PlyLayout{"double", "char", "ushort", false}}) {
+      INFO("encoding " << static_cast<int>(enc) << ", " << l.xyz << " / " << l.count << " "
+                       << l.index << (l.extras ? " with extras" : ""));
+      const fs::path p = put_file("cube.ply", mesh_ply(v, cube_quads, enc, l));
+      const afford::TriangleMesh m = afford::read_mesh_ply(p);
+      CHECK(m.vertices == expected.vertices);  // exactly representable in float
+      CHECK(m.faces == expected.faces);
+      CHECK(afford::validate(m).closed());
+      CHECK(m.volume() == Approx(1.0 * 0.5 * 0.25));
+    }
+  }
+  // A triangle mesh of non-representable doubles: a double file keeps them
+  // exactly, a float file as floats; points and lines add nothing.
+  afford::RandomStream rng(3);
+  std::vector<Eigen::Vector3d> w;
+  for (int i = 0; i < 20; ++i)
+    w.emplace_back(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+  Polygons tris{{0, 1, 2}, {3, 4, 5, 6, 7}, {8}, {9, 10}, {11, 12, 13}, {19, 0, 5}};
+  for (const Enc enc : {Enc::ascii, Enc::le, Enc::be}) {
+    const afford::TriangleMesh d =
+        afford::read_mesh_ply(put_file("d.ply", mesh_ply(w, tris, enc, {"double"})));
+    CHECK(d.vertices == w);
+    CHECK(d.faces == fans(tris));
+    CHECK(d.faces.size() == 1 + 3 + 1 + 1);
+    const afford::TriangleMesh f = afford::read_mesh_ply(put_file("f.ply", mesh_ply(w, tris, enc)));
+    for (std::size_t i = 0; i < w.size(); ++i) {
+      CHECK(f.vertices[i] == w[i].cast<float>().cast<double>());
+    }
+  }
+}
+
+TEST_CASE("read_mesh_ply: hostile files give io_error naming file, line or record, and field",
+          "[geometry][io][ply]") {
+  const auto v = cube_corners();
+  auto expect = [](const std::string& name, const std::string& text,
+                   const std::vector<std::string>& parts) {
+    const fs::path p = put_file(name, text);
+    const std::string msg = error_of([&] { (void)afford::read_mesh_ply(p); });
+    INFO(msg);
+    CHECK(msg.find(p.string()) == 0);
+    for (const auto& part : parts) CHECK(msg.find(part) != std::string::npos);
+  };
+  const std::string ascii = mesh_ply(v, cube_quads, Enc::ascii);
+  const std::string le = mesh_ply(v, cube_quads, Enc::le);
+  const std::string be = mesh_ply(v, cube_quads, Enc::be);
+  const std::size_t body = le.find("end_header\n") + 11;
+  const std::size_t header_lines = static_cast<std::size_t>(
+      std::count(ascii.begin(), ascii.begin() + static_cast<long>(body), '\n'));
+  expect("empty.ply", "", {"expected 'ply'"});
+  expect("cloud.ply",
+         "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+         "property float z\nend_header\n0 0 0\n",
+         {"no 'face' element"});
+  expect(
+      "noindices.ply",
+      "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int corners\nend_header\n0 0 0\n0\n",
+      {":7", "vertex_indices"});
+  expect("scalarindex.ply",
+         "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+         "property float z\nelement face 1\nproperty int vertex_index\nend_header\n0 0 0\n0\n",
+         {"vertex_index", "expected a list"});
+  expect("noz.ply",
+         "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+         "element face 0\nproperty list uchar int vertex_indices\nend_header\n0 0\n",
+         {":3", "'z'"});
+  expect("middle.ply", "ply\nformat binary_middle_endian 1.0\nend_header\n",
+         {":2", "unsupported format", "binary_big_endian"});
+  // An index out of range: ASCII names the line, binary the face.
+  std::string bad = ascii;
+  const std::size_t last_face = bad.rfind("4 1 3 7 5");
+  bad.replace(last_face, 9, "4 1 3 8 5");
+  expect("range.ply", bad, {":" + std::to_string(header_lines + 8 + 6), "face 5", "index 8"});
+  bad = ascii;
+  bad.replace(last_face, 9, "4 1 3 7.5 5");
+  expect("fraction.ply", bad, {"face 5", "7.5"});
+  bad = ascii;
+  bad.replace(last_face, 9, "4 1 3 x 5");
+  expect("word.ply", bad, {"vertex_indices", "'x' is not a number"});
+  {
+    std::string b = le;  // the last face's third index (int) → −1
+    const std::int32_t minus = -1;
+    std::memcpy(b.data() + b.size() - 8, &minus, 4);
+    expect("negative.ply", b, {"face 5", "index -1", "out of range"});
+    std::string n = be;  // vertex 2's y (float, big-endian) → NaN
+    const std::string nan_be("\x7f\xc0\x00\x00", 4);
+    n.replace(body + 2 * 12 + 4, 4, nan_be);
+    expect("nan.ply", n, {"vertex 2", "'y'", "not finite"});
+  }
+  expect("truncated.ply", le.substr(0, le.size() - 3), {"element 'face' record 5", "truncated"});
+  expect("trailing.ply", le + "xyz", {"3 bytes after the last element"});
+  expect("extra.ply", ascii + "0 0 0\n", {"more data than the header declares"});
+  expect("short.ply", ascii.substr(0, last_face), {"element 'face'", "file ends after 5 of 6"});
+  {
+    std::string huge = le;  // a billion faces in a few bytes: refused before allocating
+    huge.replace(huge.find("element face 6"), 14, "element face 1000000000");
+    expect("huge.ply", huge, {"1000000000 faces", "bytes after the header"});
+  }
+  {
+    std::string b = le;  // a list length of 250 in the last face runs past the end
+    b[b.size() - 17] = static_cast<char>(250);
+    expect("longlist.ply", b, {"record 5", "vertex_indices", "truncated"});
+  }
+}
+
+TEST_CASE("read_mesh_off: OFF, COFF, NOFF, comments, quads, same mesh as PLY",
+          "[geometry][io][off]") {
+  const auto v = cube_corners();
+  const afford::TriangleMesh ply =
+      afford::read_mesh_ply(put_file("cube.ply", mesh_ply(v, cube_quads, Enc::ascii)));
+  const auto off_text = [&](const std::string& keyword, const std::string& vertex_extra,
+                            const std::string& face_extra, bool counts_inline) {
+    std::string s = "# a cube\n" + keyword + (counts_inline ? " 8 6 0\n" : "\n\n8 6  # no edges\n");
+    char buf[128];
+    for (const auto& p : v) {
+      std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g", p.x(), p.y(), p.z());
+      s += std::string(buf) + vertex_extra + "\n";
+    }
+    for (const auto& f : cube_quads) {
+      s += std::to_string(f.size());
+      for (const auto i : f) s += " " + std::to_string(i);
+      s += face_extra + "  # a quad\n";
+    }
+    return s + "\n# end\n";
+  };
+  for (const auto& [kw, vx, fx, inline_counts] :
+       {std::tuple{"OFF", "", "", false}, std::tuple{"COFF", " 0.5 0.5 0.5 1", " 255 0 0", true},
+        std::tuple{"NOFF", " 0 0 1", "", false},
+        std::tuple{"STCNOFF", " 0 0 1 1 1 1 1 0.5 0.5", "", true},
+        std::tuple{"off", "", " 0.1 0.2 0.3 1", false}}) {
+    INFO(kw);
+    const afford::TriangleMesh m =
+        afford::read_mesh_off(put_file("cube.off", off_text(kw, vx, fx, inline_counts)));
+    CHECK(m.vertices == ply.vertices);
+    CHECK(m.faces == ply.faces);
+  }
+}
+
+TEST_CASE("read_mesh_off: hostile files give io_error naming file, line and field",
+          "[geometry][io][off]") {
+  auto expect = [](const std::string& name, const std::string& text,
+                   const std::vector<std::string>& parts) {
+    const fs::path p = put_file(name, text);
+    const std::string msg = error_of([&] { (void)afford::read_mesh_off(p); });
+    INFO(msg);
+    CHECK(msg.find(p.string()) == 0);
+    for (const auto& part : parts) CHECK(msg.find(part) != std::string::npos);
+  };
+  const std::string tri = "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  CHECK(afford::read_mesh_off(put_file("tri.off", tri)).faces.size() == 1);
+  expect("empty.off", "# nothing\n", {"empty file"});
+  expect("ply.off", "ply\n", {":1", "not an OFF file"});
+  expect("4d.off", "4OFF\n", {":1", "not supported"});
+  expect("binary.off", "OFF BINARY\n", {"binary OFF"});
+  expect("nocounts.off", "OFF\n", {"no counts"});
+  expect("badcounts.off", "OFF\n3 x 0\n", {":2", "counts"});
+  expect("toomany.off", "OFF\n3 1 0 7\n", {":2", "counts"});
+  expect("huge.off", "OFF\n4000000000 4000000000 0\n0 0 0\n",
+         {":2", "4000000000 vertices", "can hold"});
+  expect("truncated.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n", {":5", "2 of 3 vertices"});
+  expect("nofaces.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n", {":6", "0 of 1 faces"});
+  expect("short.off", "OFF\n3 1 0\n0 0 0\n1 0\n0 1 0\n3 0 1 2\n",
+         {":4", "vertex 1", "'z'", "missing"});
+  expect("word.off", "OFF\n3 1 0\n0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n", {":4", "'y'", "'zero'"});
+  expect("nan.off", "OFF\n3 1 0\n0 0 0\n1 0 inf\n0 1 0\n3 0 1 2\n", {":4", "'z'", "not finite"});
+  expect("range.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n",
+         {":6", "face 0", "'3'", "0..2"});
+  expect("negative.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n", {":6", "'-1'"});
+  expect("longface.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n4 0 1 2\n", {":6", "declares 4"});
+  expect("extra.off", tri + "3 0 1 2\n", {":7", "more data"});
 }

@@ -4,9 +4,11 @@
 // fallback for ASCII it does not understand.
 #include <unistd.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -120,4 +122,174 @@ TEST_CASE("add_relative_actions draws the feature frame and one segment per acti
   CHECK(scene.edges.size() == 3 + 3);     // the frame's three axes, then the actions
   CHECK(scene.colours.back().g == 255);  // P = 0.7 → green channel saturated
   CHECK(scene.colours.back().r < 255);
+}
+
+// ---- PLY and OFF read natively (issue 15, item 5) -------------------------
+
+namespace {
+
+enum class PlyEnc { ascii, le, be };
+
+/// The mesh as PLY: float coordinates, a colour byte, "list uchar int
+/// vertex_indices"; written by hand so the test does not trust a writer.
+void write_ply_mesh(const fs::path& p, const TriangleMesh& m, PlyEnc enc) {
+  std::ofstream out(p, std::ios::binary);
+  out << "ply\nformat "
+      << (enc == PlyEnc::ascii ? "ascii"
+          : enc == PlyEnc::le  ? "binary_little_endian"
+                               : "binary_big_endian")
+      << " 1.0\nelement vertex " << m.vertices.size()
+      << "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\n"
+         "element face "
+      << m.faces.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+  auto raw = [&](const void* v, std::size_t n) {
+    char b[4];
+    std::memcpy(b, v, n);
+    if (enc == PlyEnc::be) std::reverse(b, b + n);
+    out.write(b, static_cast<std::streamsize>(n));
+  };
+  char buf[128];
+  for (const auto& v : m.vertices) {
+    const float f[3] = {static_cast<float>(v.x()), static_cast<float>(v.y()),
+                        static_cast<float>(v.z())};
+    if (enc == PlyEnc::ascii) {
+      std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g 7\n", static_cast<double>(f[0]),
+                    static_cast<double>(f[1]), static_cast<double>(f[2]));
+      out << buf;
+      continue;
+    }
+    for (const float c : f) raw(&c, 4);
+    const std::uint8_t red = 7;
+    raw(&red, 1);
+  }
+  for (const auto& t : m.faces) {
+    if (enc == PlyEnc::ascii) {
+      out << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+      continue;
+    }
+    const std::uint8_t three = 3;
+    raw(&three, 1);
+    for (const auto i : t) {
+      const auto s = static_cast<std::int32_t>(i);
+      raw(&s, 4);
+    }
+  }
+}
+
+/// The mesh as OFF; each float printed with %.17g, so it reads back exactly.
+void write_off_mesh(const fs::path& p, const TriangleMesh& m) {
+  std::ofstream out(p, std::ios::binary);
+  out << "OFF\n# a test mesh\n" << m.vertices.size() << " " << m.faces.size() << " 0\n";
+  char buf[128];
+  for (const auto& v : m.vertices) {
+    std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g\n",
+                  static_cast<double>(static_cast<float>(v.x())),
+                  static_cast<double>(static_cast<float>(v.y())),
+                  static_cast<double>(static_cast<float>(v.z())));
+    out << buf;
+  }
+  for (const auto& t : m.faces) out << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+}
+
+std::string load_error(const fs::path& p, const afford::scene::MeshLoadOptions& opt = {}) {
+  try {
+    (void)afford::scene::load_mesh(p, opt);
+  } catch (const afford::io_error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+}  // namespace
+
+TEST_CASE("native PLY (ASCII, LE, BE) and OFF give the STL path's mesh, vertex for vertex",
+          "[mesh_loader][ply][off]") {
+  const fs::path d = scratch("ply_off");
+  const TriangleMesh sphere = afford::shapes::sphere(0.04, 24);
+  write_binary_stl(d / "s.stl", sphere);
+  write_ply_mesh(d / "ascii.ply", sphere, PlyEnc::ascii);
+  write_ply_mesh(d / "le.ply", sphere, PlyEnc::le);
+  write_ply_mesh(d / "be.ply", sphere, PlyEnc::be);
+  write_off_mesh(d / "s.off", sphere);
+  afford::scene::MeshLoadOptions assimp;
+  assimp.native_ply_off = false;
+  assimp.isolate = false;
+  for (const double scale : {1.0, 0.001}) {
+    afford::scene::MeshLoadOptions native;
+    native.scale = assimp.scale = scale;
+    const TriangleMesh ref = afford::scene::load_mesh(d / "s.stl", native);
+    REQUIRE(ref.faces.size() == sphere.faces.size());
+    for (const char* name : {"ascii.ply", "le.ply", "be.ply", "s.off"}) {
+      INFO(name << ", scale " << scale);
+      const TriangleMesh m = afford::scene::load_mesh(d / name, native);
+      CHECK(m.vertices == ref.vertices);
+      CHECK(m.faces == ref.faces);
+      // assimp reads the same files to the same mesh (le.ply may start with a
+      // byte assimp misreads; ASCII PLY and OFF it reads as written).
+      if (std::string(name) == "ascii.ply" || std::string(name) == "s.off") {
+        const TriangleMesh a = afford::scene::load_mesh(d / name, assimp);
+        CHECK(a.vertices == ref.vertices);
+        CHECK(a.faces == ref.faces);
+      }
+    }
+  }
+  fs::remove_all(d);
+}
+
+TEST_CASE("native PLY and OFF: quads fanned, assimp's bug avoided, errors name the file",
+          "[mesh_loader][ply][off]") {
+  const fs::path d = scratch("ply_off_cases");
+  // A cube of quads in OFF and PLY: 12 triangles, closed, the right volume.
+  std::string corners;
+  for (int i = 0; i < 8; ++i) {
+    corners += std::string(i & 1 ? "0.02 " : "-0.02 ") + (i & 2 ? "0.02 " : "-0.02 ") +
+               (i & 4 ? "0.02\n" : "-0.02\n");
+  }
+  const std::string quads = "4 0 2 3 1\n4 4 5 7 6\n4 0 1 5 4\n4 2 6 7 3\n4 0 4 6 2\n4 1 3 7 5\n";
+  std::ofstream(d / "cube.off") << "OFF\n8 6 0\n" << corners << quads;
+  std::ofstream(d / "cube.ply")
+      << "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\n"
+         "property float z\nelement face 6\nproperty list uchar int vertex_indices\nend_header\n"
+      << corners << quads;
+  for (const char* name : {"cube.off", "cube.ply"}) {
+    INFO(name);
+    const TriangleMesh m = afford::scene::load_mesh(d / name);
+    CHECK(m.faces.size() == 12);
+    CHECK(m.vertices.size() == 8);
+    CHECK(afford::validate(m).closed());
+    CHECK(m.volume() == Catch::Detail::Approx(0.04 * 0.04 * 0.04));
+  }
+  // Binary PLY whose first byte is 0x0A (−0.02f): assimp 5.2 would misread
+  // it, so its path refuses it; the native reader reads it as written.
+  const TriangleMesh cube = afford::scene::load_mesh(d / "cube.ply");
+  REQUIRE(static_cast<float>(cube.vertices[0].x()) == -0.02F);
+  write_ply_mesh(d / "ws.ply", cube, PlyEnc::le);
+  const TriangleMesh ws = afford::scene::load_mesh(d / "ws.ply");
+  CHECK(ws.vertices == cube.vertices);
+  CHECK(ws.faces == cube.faces);
+  afford::scene::MeshLoadOptions assimp;
+  assimp.native_ply_off = false;
+  CHECK_THAT(load_error(d / "ws.ply", assimp), Catch::Contains("whitespace byte"));
+  // Errors: the file, and where in it.
+  std::ofstream(d / "range.off") << "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n";
+  CHECK_THAT(load_error(d / "range.off"),
+             Catch::StartsWith((d / "range.off").string() + ":6: face 0"));
+  std::ofstream(d / "nan.ply")
+      << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+         "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+         "0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n";
+  CHECK_THAT(load_error(d / "nan.ply"),
+             Catch::StartsWith((d / "nan.ply").string() + ":11: vertex 1: field 'y'"));
+  std::ofstream(d / "range.ply")
+      << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+         "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+         "0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n";
+  CHECK_THAT(load_error(d / "range.ply"), Catch::Contains(":13: face 0: vertex index 5"));
+  // The pre-checks still refuse a header the file cannot hold, before reading.
+  std::ofstream(d / "huge.off") << "OFF\n100000 1 0\n0 0 0\n";
+  CHECK_THAT(load_error(d / "huge.off"), Catch::Contains("can hold"));
+  // Only degenerate faces: the loader's post-processing, as for every format.
+  std::ofstream(d / "flat.off") << "OFF\n3 1 0\n0 0 0\n1 0 0\n0 0 0\n3 0 1 2\n";
+  CHECK_THAT(load_error(d / "flat.off"), Catch::Contains("degenerate"));
+  fs::remove_all(d);
 }

@@ -54,7 +54,8 @@ inline PointCloud read_point_cloud_ply(const std::filesystem::path& path) {
 ///
 /// Accepted: `format ascii 1.0`, `binary_little_endian 1.0` and
 /// `binary_big_endian 1.0`; a `vertex` element with scalar properties x, y, z
-/// of any PLY scalar type (other vertex properties — normals, colours,
+/// of any PLY scalar type (in an ASCII file a `float` value is rounded to
+/// float, so ASCII and binary files of one mesh agree; other vertex properties — normals, colours,
 /// texture coordinates — are skipped); a `face` element with a list property
 /// `vertex_indices` (or `vertex_index`) of any count and index type. A
 /// polygon i0 … i(n−1) becomes the fan (i0, ik, ik+1), k = 1 … n−2, in file

@@ -162,6 +162,18 @@ inline bool parse_double(std::string_view s, double& v) {
   return r.ec == std::errc() && r.ptr == e;
 }
 
+/// Parses a whole token as a float, rounded once from the decimal (as a
+/// `float` property's value is), widened to double.
+inline bool parse_float(std::string_view s, double& v) {
+  const char* b = s.data();
+  const char* e = s.data() + s.size();
+  if (b != e && *b == '+') ++b;
+  float f = 0.0F;
+  const auto r = std::from_chars(b, e, f);
+  v = static_cast<double>(f);
+  return r.ec == std::errc() && r.ptr == e;
+}
+
 /// Parses a whole token as an unsigned 64-bit count (fails on overflow).
 inline bool parse_u64(std::string_view s, std::uint64_t& v) {
   const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
@@ -376,6 +388,9 @@ concept RecordVisitor = requires(V v, std::size_t e, std::uint64_t r, std::size_
   v.scalar(e, p, x);                            ///< scalar property p of the record
   v.list(e, r, p, list, std::size_t{});         ///< list property p of record r
   v.record(e, r, std::size_t{});                ///< record r of element e is complete
+  /// ASCII: a `float` property's text is rounded to float (as a binary file
+  /// stores it), or kept as the nearest double.
+  { V::round_to_declared } -> std::convertible_to<bool>;
 };
 
 /// Walks a binary body record by record with a bounds check before each
@@ -471,7 +486,10 @@ void walk_ascii(std::string_view all, const Header& h, const std::string& file, 
         for (std::size_t k = 0; k < n_values; ++k) {
           if (t >= tok.size()) fail("missing value (line has too few values)");
           double v = 0.0;
-          if (!parse_double(tok[t], v)) fail("'" + std::string(tok[t]) + "' is not a number");
+          const bool as_float = V::round_to_declared && prop.type == Type::f32;
+          if (!(as_float ? parse_float(tok[t], v) : parse_double(tok[t], v))) {
+            fail("'" + std::string(tok[t]) + "' is not a number");
+          }
           if (wanted && prop.is_list) list.push_back(v);
           if (wanted && !prop.is_list) visit.scalar(e, p, v);
           ++t;
@@ -554,6 +572,7 @@ struct CloudVisitor {
   bool with_sensor;
   PointCloud& cloud;
   std::array<double, 7> values{};
+  static constexpr bool round_to_declared = false;  // as read_point_cloud_ply always did
 
   [[nodiscard]] bool wants(std::size_t e) const { return e == vertex_element; }
   void scalar(std::size_t /*e*/, std::size_t p, double v) {
@@ -639,6 +658,7 @@ struct MeshVisitor {
   TriangleMesh& mesh;
   std::array<double, 3> xyz{};
   std::vector<std::uint32_t> polygon;
+  static constexpr bool round_to_declared = true;  // ASCII and binary files agree
 
   [[nodiscard]] bool wants(std::size_t e) const { return e == vertex_element || e == face_element; }
   void scalar(std::size_t e, std::size_t p, double v) {
