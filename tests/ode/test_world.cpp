@@ -136,9 +136,14 @@ TEST_CASE("load_mesh reads the formats it supports", "[mesh_loader]") {
     scene.add_mesh(cube, {});
     afford::write_ply(dir / "cube_ascii.ply", scene, afford::PlyFormat::ascii);
     // The first float of this cube, -0.02f, begins with byte 0x0A, which assimp 5.2 skips
-    // as whitespace: such a binary PLY is refused, not misread.
+    // as whitespace: such a binary PLY is refused on assimp's path, not misread; the
+    // native reader (the default) reads it as written.
     afford::write_ply(dir / "cube_whitespace.ply", scene, afford::PlyFormat::binary);
-    require_error(dir / "cube_whitespace.ply", "whitespace byte");
+    afford::scene::MeshLoadOptions assimp;
+    assimp.native_ply_off = false;
+    CHECK_THROWS_WITH(load_mesh(dir / "cube_whitespace.ply", assimp),
+                      Catch::Contains("whitespace byte"));
+    CHECK(load_mesh(dir / "cube_whitespace.ply").faces.size() == cube.faces.size());
     afford::PlyScene scene2;  // -0.025f begins with 0xCD: fine
     scene2.add_mesh(afford::shapes::box({0.05, 0.05, 0.05}, 1.0), {});
     afford::write_ply(dir / "cube_binary.ply", scene2, afford::PlyFormat::binary);
