@@ -12,14 +12,17 @@
 /// after scaling), or throws afford::io_error whose message starts with the
 /// file name and says what was wrong. It never crashes, hangs or exhausts
 /// memory on a bad file:
-///  1. cheap pre-checks before assimp sees the file: a regular file (not a
+///  1. cheap pre-checks before any reader sees the file: a regular file (not a
 ///     FIFO or a directory), non-empty, at most max_file_bytes, a supported
 ///     extension, and, for OFF, PLY and binary STL, header counts that the
 ///     file's size can actually hold (a header claiming billions of vertices
 ///     is rejected before anything is allocated);
-///  2. STL, PLY and OFF are read natively (MeshLoadOptions::native_stl,
-///     native_ply_off): memory is the file plus the mesh, no child process;
-///     otherwise, the assimp import runs in a forked child process with an
+///  2. STL, PLY and OFF are read natively by default
+///     (MeshLoadOptions::native_stl, native_ply_off): bounded by the file
+///     (STL streamed in blocks; PLY and OFF held once, plus the mesh), no
+///     child process, errors naming the line or record and the field.
+///     OBJ, and the others when those options are off, go to assimp, which
+///     by default runs in a forked child process with an
 ///     address-space limit (memory_limit_bytes above the parent's current
 ///     size), a CPU-time limit and a wall-clock timeout; the child sends the
 ///     triangles back through a pipe. A crash, abort, hang or out-of-memory
@@ -29,9 +32,10 @@
 ///     A binary PLY whose data begins with a whitespace byte is refused on
 ///     the assimp path: assimp 5.2 misreads it (shifted by one byte) without
 ///     an error (the native reader reads it correctly);
-///  3. after import: points and lines are dropped, identical vertices are
-///     joined across sub-meshes, faces with a repeated vertex are dropped,
-///     and validate() is run.
+///  3. after import, whichever reader: points and lines are dropped,
+///     identical vertices are joined (by exact position after scaling,
+///     across sub-meshes), faces with a repeated vertex are dropped, unused
+///     vertices removed, and validate() is run.
 ///
 /// Fork safety: the child only runs assimp and writes to the pipe, then
 /// leaves with _exit (no atexit handlers, no stdio flush). glibc's malloc is

@@ -1,8 +1,9 @@
 #!/bin/bash
 # Builds the libFuzzer targets (ActionPerceptionDB loader, particle CSV
-# reader, point-cloud PLY reader) with clang++ (ASan + UBSan), in parallel,
-# and runs them one after the other for SECONDS in all (default 60: half to
-# the DB loader, a quarter to each reader). Usage, from anywhere:
+# reader, and one for the PLY point-cloud and mesh readers and the OFF
+# reader) with clang++ (ASan + UBSan), in parallel, and runs them one
+# after the other for SECONDS in all (default 60: half to the DB loader, a
+# quarter to each of the others). Usage, from anywhere:
 #   tests/fuzz/run_fuzz.sh 60
 # Exit status 0 when no crash was found. Artifacts go to build-fuzz/.
 set -euo pipefail

@@ -393,6 +393,7 @@ TEST_CASE("read_mesh_ply: hostile files give io_error naming file, line or recor
                    const std::vector<std::string>& parts) {
     const fs::path p = put_file(name, text);
     const std::string msg = error_of([&] { (void)afford::read_mesh_ply(p); });
+    INFO(name);
     INFO(msg);
     CHECK(msg.find(p.string()) == 0);
     for (const auto& part : parts) CHECK(msg.find(part) != std::string::npos);
@@ -441,7 +442,7 @@ TEST_CASE("read_mesh_ply: hostile files give io_error naming file, line or recor
     expect("negative.ply", b, {"face 5", "index -1", "out of range"});
     std::string n = be;  // vertex 2's y (float, big-endian) → NaN
     const std::string nan_be("\x7f\xc0\x00\x00", 4);
-    n.replace(body + 2 * 12 + 4, 4, nan_be);
+    n.replace(be.find("end_header\n") + 11 + 2 * 12 + 4, 4, nan_be);
     expect("nan.ply", n, {"vertex 2", "'y'", "not finite"});
   }
   expect("truncated.ply", le.substr(0, le.size() - 3), {"element 'face' record 5", "truncated"});
@@ -499,6 +500,7 @@ TEST_CASE("read_mesh_off: hostile files give io_error naming file, line and fiel
                    const std::vector<std::string>& parts) {
     const fs::path p = put_file(name, text);
     const std::string msg = error_of([&] { (void)afford::read_mesh_off(p); });
+    INFO(name);
     INFO(msg);
     CHECK(msg.find(p.string()) == 0);
     for (const auto& part : parts) CHECK(msg.find(part) != std::string::npos);
@@ -514,8 +516,8 @@ TEST_CASE("read_mesh_off: hostile files give io_error naming file, line and fiel
   expect("toomany.off", "OFF\n3 1 0 7\n", {":2", "counts"});
   expect("huge.off", "OFF\n4000000000 4000000000 0\n0 0 0\n",
          {":2", "4000000000 vertices", "can hold"});
-  expect("truncated.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n", {":5", "2 of 3 vertices"});
-  expect("nofaces.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n", {":6", "0 of 1 faces"});
+  expect("truncated.off", "OFF\n3 1 0\n0 0 0\n1.00000 0.00000 0.0000\n", {":5", "2 of 3 vertices"});
+  expect("nofaces.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0.00\n", {":6", "0 of 1 faces"});
   expect("short.off", "OFF\n3 1 0\n0 0 0\n1 0\n0 1 0\n3 0 1 2\n",
          {":4", "vertex 1", "'z'", "missing"});
   expect("word.off", "OFF\n3 1 0\n0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n", {":4", "'y'", "'zero'"});
