@@ -211,6 +211,7 @@ BENCHMARK(BM_LoadOffAssimp)
     ->Name("off/assimp")
     ->Arg(100000)
     ->Arg(1000000)
+    ->Arg(4000000)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 

@@ -77,7 +77,6 @@
 #include <string>
 #include <string_view>
 #include <system_error>
-#include <unordered_map>
 #include <vector>
 
 #include "afford/core/error.hpp"
@@ -362,6 +361,61 @@ inline Imported import_native_mesh(const std::filesystem::path& path, bool ply) 
   for (const auto& f : m.faces) out.faces.insert(out.faces.end(), f.begin(), f.end());
   return out;
 }
+
+/// Joins vertices by their exact position (+0 and −0 alike; finite values
+/// only): an open-addressing table of indices into the vertex list it fills,
+/// 4 bytes a slot (the job of an unordered_map<Vector3d, index> at a tenth of
+/// its memory, with the same result: equal positions, equal index, the first
+/// one kept).
+class VertexJoiner {
+ public:
+  explicit VertexJoiner(std::vector<Eigen::Vector3d>& vertices) : vertices_(vertices) {
+    rehash(1U << 16);
+  }
+  /// The index of @p v in the list, appended when new.
+  std::uint32_t index(const Eigen::Vector3d& v) {
+    if (2 * (vertices_.size() + 1) > slots_.size()) rehash(2 * slots_.size());
+    const Eigen::Vector3d key = normal(v);
+    std::size_t i = hash(key) & (slots_.size() - 1);
+    for (;;) {
+      const std::uint32_t s = slots_[i];
+      if (s == empty) {
+        slots_[i] = static_cast<std::uint32_t>(vertices_.size());
+        vertices_.push_back(v);
+        return slots_[i];
+      }
+      if (normal(vertices_[s]) == key) return s;
+      i = (i + 1) & (slots_.size() - 1);
+    }
+  }
+
+ private:
+  static constexpr std::uint32_t empty = 0xFFFFFFFFU;
+  static Eigen::Vector3d normal(const Eigen::Vector3d& v) {
+    return v.unaryExpr([](double x) { return x == 0.0 ? 0.0 : x; });  // −0 → +0
+  }
+  static std::size_t hash(const Eigen::Vector3d& v) {
+    std::uint64_t h = 0x9e3779b97f4a7c15ULL;
+    for (int k = 0; k < 3; ++k) {
+      std::uint64_t bits = 0;
+      std::memcpy(&bits, &v[k], 8);
+      h ^= bits;
+      h *= 0xff51afd7ed558ccdULL;
+      h ^= h >> 33U;
+    }
+    return static_cast<std::size_t>(h);
+  }
+  void rehash(std::size_t n) {
+    slots_.assign(n, empty);
+    for (std::size_t v = 0; v < vertices_.size(); ++v) {
+      std::size_t i = hash(normal(vertices_[v])) & (n - 1);
+      while (slots_[i] != empty) i = (i + 1) & (n - 1);
+      slots_[i] = static_cast<std::uint32_t>(v);
+    }
+  }
+  std::vector<Eigen::Vector3d>& vertices_;
+  std::vector<std::uint32_t> slots_;
+};
 
 /// Welds vertices by their exact float position (bit pattern, +0 and −0
 /// alike) while triangles stream in: an open-addressing table that grows
@@ -717,20 +771,7 @@ inline TriangleMesh load_mesh(const std::filesystem::path& path, const MeshLoadO
   // Join identical vertices across sub-meshes (assimp joins within one).
   TriangleMesh mesh;
   std::vector<std::uint32_t> remap(nv);
-  struct KeyHash {
-    std::size_t operator()(const Eigen::Vector3d& v) const {
-      std::size_t h = 0;
-      for (int k = 0; k < 3; ++k) {
-        double x = v[k] == 0.0 ? 0.0 : v[k];  // +0 and -0 alike
-        std::uint64_t bits = 0;
-        std::memcpy(&bits, &x, 8);
-        h ^= std::hash<std::uint64_t>{}(bits) + 0x9e3779b97f4a7c15ULL + (h << 6U) + (h >> 2U);
-      }
-      return h;
-    }
-  };
-  std::unordered_map<Eigen::Vector3d, std::uint32_t, KeyHash> seen;
-  if (!native) seen.reserve(nv);
+  ml::VertexJoiner seen(mesh.vertices);
   for (std::size_t i = 0; i < nv; ++i) {
     Eigen::Vector3d v(imp.vertices[3 * i], imp.vertices[3 * i + 1], imp.vertices[3 * i + 2]);
     if (!v.allFinite())
@@ -748,10 +789,7 @@ inline TriangleMesh load_mesh(const std::filesystem::path& path, const MeshLoadO
       mesh.vertices.push_back(v);
       continue;
     }
-    const auto [it, inserted] =
-        seen.try_emplace(v, static_cast<std::uint32_t>(mesh.vertices.size()));
-    if (inserted) mesh.vertices.push_back(v);
-    remap[i] = it->second;
+    remap[i] = seen.index(v);
   }
   for (std::size_t f = 0; f + 2 < imp.faces.size(); f += 3) {
     std::array<std::uint32_t, 3> t{};
@@ -764,6 +802,7 @@ inline TriangleMesh load_mesh(const std::filesystem::path& path, const MeshLoadO
     mesh.faces.push_back(t);
   }
   if (mesh.faces.empty()) ml::fail(path, "contains only degenerate triangles");
+  imp = ml::Imported{};  // peak memory: the raw lists are done with
   // Drop vertices no face uses, so the mesh is tight.
   std::vector<std::int64_t> used(mesh.vertices.size(), -1);
   TriangleMesh tight;
@@ -777,6 +816,7 @@ inline TriangleMesh load_mesh(const std::filesystem::path& path, const MeshLoadO
     }
   }
   tight.faces = std::move(mesh.faces);
+  mesh = TriangleMesh{};
   try {
     validate(tight, path.string());
   } catch (const invalid_argument& e) {

@@ -162,7 +162,8 @@ inline TriangleMesh parse_mesh(std::string_view all, const std::string& file) {
   }
   TriangleMesh mesh;
   mesh.vertices.reserve(static_cast<std::size_t>(nv));
-  mesh.faces.reserve(static_cast<std::size_t>(nf));
+  // A face that adds a triangle takes at least "3 0 1 2\n" (8 bytes).
+  mesh.faces.reserve(static_cast<std::size_t>(std::min<std::uint64_t>(nf, lines.left() / 8)));
   auto truncated = [&](const char* what, std::uint64_t done, std::uint64_t of) {
     throw io_error(where(file, lines.line() + 1) + ": file ends after " + std::to_string(done) +
                    " of " + std::to_string(of) + " " + what + " (truncated or wrong count)");

@@ -752,7 +752,13 @@ inline TriangleMesh parse_mesh(std::string_view all, const std::string& file) {
   }
   TriangleMesh mesh;
   mesh.vertices.reserve(static_cast<std::size_t>(ve.count));
-  mesh.faces.reserve(static_cast<std::size_t>(fe.count));
+  // A face that adds a triangle takes at least its count and three indices
+  // (binary) or "3 0 1 2" (ASCII, 8 bytes): reserve no more than that allows.
+  const Property& ip = fe.properties[index_property];
+  const std::size_t per_triangle =
+      h.binary() ? type_size(ip.count_type) + 3 * type_size(ip.type) : 8;
+  mesh.faces.reserve(
+      static_cast<std::size_t>(std::min<std::uint64_t>(fe.count, body_bytes / per_triangle)));
   MeshVisitor visit{file,     vertex_element, face_element, slot, index_property,
                     ve.count, mesh,           {},           {}};
   walk(all, h, file, visit);
