@@ -510,6 +510,7 @@ TEST_CASE("read_mesh_off: hostile files give io_error naming file, line and fiel
   expect("empty.off", "# nothing\n", {"empty file"});
   expect("ply.off", "ply\n", {":1", "not an OFF file"});
   expect("4d.off", "4OFF\n", {":1", "not supported"});
+  expect("nd.off", "nOFF\n4\n", {":1", "n-D", "not supported"});
   expect("binary.off", "OFF BINARY\n", {"binary OFF"});
   expect("nocounts.off", "OFF\n", {"no counts"});
   expect("badcounts.off", "OFF\n3 x 0\n", {":2", "counts"});

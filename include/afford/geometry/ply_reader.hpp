@@ -6,7 +6,7 @@
 /// read_mesh_ply(): reads a triangle mesh (vertices and faces) from a PLY
 /// file (ASCII or binary of either byte order), without assimp.
 ///
-/// The reader distrusts its input: a truncated file, a header that claims
+/// The readers distrust their input: a truncated file, a header that claims
 /// more vertices than the file can hold, a record with too few or too many
 /// values, an unknown type, a NaN or a missing x/y/z all raise
 /// afford::io_error naming the file, the line (ASCII) or vertex, and the

@@ -4,6 +4,8 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <limits>
@@ -13,7 +15,7 @@
 
 #include "afford/core/error.hpp"
 #include "afford/core/input_file.hpp"
-#include "afford/geometry/detail/ply_parse.hpp"
+#include "afford/geometry/detail/ply_format.hpp"
 #include "afford/geometry/triangle_mesh.hpp"
 
 namespace afford::detail::off {
@@ -50,23 +52,23 @@ class OffLines {
   std::size_t line_ = 0;
 };
 
-/// Checks the header keyword: [ST][C][N]OFF (any case); 4OFF, nOFF and
-/// binary OFF are refused by name. @return the index of the first count token.
+/// Checks the header keyword, [ST][C][N][4][n]OFF (or "off"): `4` (4-D
+/// vertices) and `n` (n-D) are refused by name, and so is binary OFF.
+/// @return the index of the first count token.
 inline std::size_t check_keyword(const std::vector<std::string_view>& tok, const std::string& file,
                                  std::size_t line) {
-  std::string k(tok[0]);
-  for (char& c : k) c = static_cast<char>(c >= 'a' && c <= 'z' ? c - 'a' + 'A' : c);
-  const bool off = k.size() >= 3 && k.compare(k.size() - 3, 3, "OFF") == 0;
-  std::string_view prefix(k.data(), off ? k.size() - 3 : k.size());
-  if (prefix.starts_with("ST")) prefix.remove_prefix(2);
-  if (prefix.starts_with("C")) prefix.remove_prefix(1);
-  if (!off || prefix.find_first_not_of("N4") != std::string_view::npos) {
+  std::string_view k = tok[0];
+  const bool off = k == "off" || k.ends_with("OFF");
+  if (off) k.remove_suffix(3);
+  for (const std::string_view p : {"ST", "C", "N"}) {
+    if (k.starts_with(p)) k.remove_prefix(p.size());
+  }
+  if (!off || (k != "" && k != "4" && k != "n" && k != "4n")) {
     throw io_error(where(file, line) +
-                   ": not an OFF file (expected the keyword OFF, COFF, NOFF, "
-                   "STOFF, ..., found '" +
+                   ": not an OFF file (expected the keyword OFF, COFF, NOFF, STOFF, ..., found '" +
                    std::string(tok[0]) + "')");
   }
-  if (prefix != "" && prefix != "N") {
+  if (!k.empty()) {
     throw io_error(where(file, line) + ": '" + std::string(tok[0]) +
                    "' (4-D or n-D vertices) is not supported, only 3-D OFF");
   }
