@@ -115,7 +115,7 @@ fs::path sphere_ply(std::int64_t triangles) {
   return p;
 }
 
-/// The same sphere as ASCII OFF (%.9g: every float exactly).
+/// The same sphere as ASCII OFF (%.9g names every float; the loader rounds to float).
 fs::path sphere_off(std::int64_t triangles) {
   const fs::path p = bench_file(triangles, "off");
   if (fs::exists(p)) return p;

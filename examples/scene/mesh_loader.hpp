@@ -73,6 +73,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <string_view>
@@ -102,6 +103,8 @@ struct MeshLoadOptions {
   /// library's readers (read_mesh_ply, read_mesh_off: polygons fanned,
   /// vertices then joined by exact position like every other path) instead
   /// of assimp; their errors name the file, line or record and field.
+  /// Coordinates are rounded to float, as assimp's and STL's are, so every
+  /// format and both paths give the same mesh.
   bool native_ply_off = true;
   double timeout_seconds = 60.0;  ///< wall clock, isolated import only
   std::uint64_t memory_limit_bytes = 4ULL
@@ -351,11 +354,22 @@ inline Imported import_in_process(const std::filesystem::path& path) noexcept {
 
 /// Reads a PLY or OFF file with the library's own reader (no assimp, no
 /// child: memory is the file plus the mesh) into the raw triangle lists.
+/// Coordinates are rounded to single precision, as assimp 5.2 and STL store
+/// them, so both paths and every format give the same mesh (a `double`
+/// PLY or an OFF of 17-digit decimals included).
 inline Imported import_native_mesh(const std::filesystem::path& path, bool ply) {
   TriangleMesh m = ply ? read_mesh_ply(path) : read_mesh_off(path);
   Imported out;
   out.vertices.reserve(3 * m.vertices.size());
-  for (const auto& v : m.vertices) out.vertices.insert(out.vertices.end(), {v.x(), v.y(), v.z()});
+  for (std::size_t i = 0; i < m.vertices.size(); ++i) {
+    for (const double x : m.vertices[i]) {
+      if (!(std::abs(x) <= static_cast<double>(std::numeric_limits<float>::max()))) {
+        fail(path, "vertex " + std::to_string(i) + ": coordinate " + num(x) +
+                       " beyond single precision (3.4e38)");
+      }
+      out.vertices.push_back(static_cast<double>(static_cast<float>(x)));
+    }
+  }
   m.vertices = {};
   out.faces.reserve(3 * m.faces.size());
   for (const auto& f : m.faces) out.faces.insert(out.faces.end(), f.begin(), f.end());

@@ -176,16 +176,20 @@ void write_ply_mesh(const fs::path& p, const TriangleMesh& m, PlyEnc enc) {
   }
 }
 
-/// The mesh as OFF; each float printed with %.17g, so it reads back exactly.
-void write_off_mesh(const fs::path& p, const TriangleMesh& m) {
+/// The mesh as OFF, each coordinate's float printed with %.9g (the
+/// shortest that names every float) or, when @p exact, %.17g (its value).
+void write_off_mesh(const fs::path& p, const TriangleMesh& m, bool exact = false) {
   std::ofstream out(p, std::ios::binary);
   out << "OFF\n# a test mesh\n" << m.vertices.size() << " " << m.faces.size() << " 0\n";
   char buf[128];
   for (const auto& v : m.vertices) {
-    std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g\n",
-                  static_cast<double>(static_cast<float>(v.x())),
-                  static_cast<double>(static_cast<float>(v.y())),
-                  static_cast<double>(static_cast<float>(v.z())));
+    const double x = static_cast<float>(v.x()), y = static_cast<float>(v.y()),
+                 z = static_cast<float>(v.z());
+    if (exact) {
+      std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g\n", x, y, z);
+    } else {
+      std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g\n", x, y, z);
+    }
     out << buf;
   }
   for (const auto& t : m.faces) out << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
@@ -211,6 +215,20 @@ TEST_CASE("native PLY (ASCII, LE, BE) and OFF give the STL path's mesh, vertex f
   write_ply_mesh(d / "le.ply", sphere, PlyEnc::le);
   write_ply_mesh(d / "be.ply", sphere, PlyEnc::be);
   write_off_mesh(d / "s.off", sphere);
+  write_off_mesh(d / "exact.off", sphere, true);
+  {
+    // The sphere's own doubles, as a double PLY: rounded to float like assimp.
+    std::ofstream out(d / "double.ply", std::ios::binary);
+    out << "ply\nformat ascii 1.0\nelement vertex " << sphere.vertices.size()
+        << "\nproperty double x\nproperty double y\nproperty double z\nelement face "
+        << sphere.faces.size() << "\nproperty list uchar uint vertex_indices\nend_header\n";
+    char buf[128];
+    for (const auto& v : sphere.vertices) {
+      std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g\n", v.x(), v.y(), v.z());
+      out << buf;
+    }
+    for (const auto& t : sphere.faces) out << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+  }
   afford::scene::MeshLoadOptions assimp;
   assimp.native_ply_off = false;
   assimp.isolate = false;
@@ -219,14 +237,15 @@ TEST_CASE("native PLY (ASCII, LE, BE) and OFF give the STL path's mesh, vertex f
     native.scale = assimp.scale = scale;
     const TriangleMesh ref = afford::scene::load_mesh(d / "s.stl", native);
     REQUIRE(ref.faces.size() == sphere.faces.size());
-    for (const char* name : {"ascii.ply", "le.ply", "be.ply", "s.off"}) {
+    for (const char* name : {"ascii.ply", "le.ply", "be.ply", "s.off", "exact.off", "double.ply"}) {
       INFO(name << ", scale " << scale);
       const TriangleMesh m = afford::scene::load_mesh(d / name, native);
       CHECK(m.vertices == ref.vertices);
       CHECK(m.faces == ref.faces);
       // assimp reads the same files to the same mesh (le.ply may start with a
-      // byte assimp misreads; ASCII PLY and OFF it reads as written).
-      if (std::string(name) == "ascii.ply" || std::string(name) == "s.off") {
+      // byte assimp misreads, and big-endian assimp 5.2 is not trusted here;
+      // the text files it reads as written).
+      if (std::string(name) != "le.ply" && std::string(name) != "be.ply") {
         const TriangleMesh a = afford::scene::load_mesh(d / name, assimp);
         CHECK(a.vertices == ref.vertices);
         CHECK(a.faces == ref.faces);
