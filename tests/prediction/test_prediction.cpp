@@ -506,3 +506,174 @@ TEST_CASE("Alg. 1 pairing: random relations with rejection, local and determinis
   CHECK_THROWS_AS((afford::vote<R, afford::PoseAction>(db, obj.relations, obj.candidates, vp)),
                   afford::invalid_argument);
 }
+
+namespace {
+
+// A brute-force database for any relation type: eq. 7 pair by pair.
+template <class R>
+struct BruteDbOf {
+  using P = afford::Particle<R, afford::PoseAction>;
+  std::vector<P> particles;
+  afford::threshold_vector<R> t;
+  afford::Neighbourhood query(const P& q) const {
+    afford::Neighbourhood n;
+    double sum = 0.0;
+    for (const auto& p : particles) {
+      if (afford::ParticleMetric<R>::neighbours(p, q, t)) {
+        ++n.support;
+        sum += p.evaluation;
+      }
+    }
+    n.probability = n.support > 0 ? sum / n.support : std::nan("");
+    return n;
+  }
+};
+
+// A value on a dyadic lattice of step @p step (exact differences, so
+// distances land exactly on thresholds that are multiples of the step).
+double lattice(afford::RandomStream& rng, double step, int cells) {
+  return step * static_cast<double>(static_cast<int>(rng.below(static_cast<std::uint64_t>(cells))));
+}
+
+// A seeded novel object and database of relation R: relations and
+// candidates on a dyadic lattice (identity frames, so a particle's position
+// is an exact difference), DB particles made from the object's own relations
+// and jittered candidates, with many distances exactly at a threshold.
+template <class R>
+struct RandomCase {
+  std::vector<R> relations;
+  std::vector<afford::PoseAction> candidates;
+  BruteDbOf<R> brute;
+};
+
+template <class R>
+RandomCase<R> random_case(std::uint64_t seed, double scale) {
+  constexpr std::size_t K = afford::relation_traits<R>::parameter_count;
+  afford::RandomStream rng(seed);
+  RandomCase<R> c;
+  const double step = 1.0 / 64.0;
+  for (int i = 0; i < 60; ++i) {
+    R r;
+    r.T_world_relation.translation() =
+        Eigen::Vector3d(lattice(rng, step, 8), lattice(rng, step, 8), lattice(rng, step, 4));
+    for (std::size_t j = 0; j < K; ++j) {
+      r.parameters[static_cast<Eigen::Index>(j)] =
+          afford::relation_traits<R>::parameter_kinds[j] == afford::ParameterKind::azimuth
+              ? lattice(rng, 0.125, 50) - 3.0  // straddles the wrap
+              : lattice(rng, 0.125, 8);
+    }
+    c.relations.push_back(r);
+  }
+  for (int i = 0; i < 50; ++i) {
+    afford::PoseAction a;
+    a.T_world_action.translation() =
+        Eigen::Vector3d(lattice(rng, step, 10), lattice(rng, step, 10), lattice(rng, step, 6));
+    if (rng.uniform() < 0.5) {
+      a.T_world_action.linear() =
+          Eigen::AngleAxisd(lattice(rng, 0.125, 8), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    }
+    a.template_id = static_cast<int>(rng.below(3));
+    c.candidates.push_back(a);
+  }
+  // Thresholds: multiples of the lattice steps, so ties are frequent.
+  c.brute.t = afford::threshold_vector<R>::Zero();
+  c.brute.t[0] = c.brute.t[1] = c.brute.t[2] = 2.0 * step * scale;
+  c.brute.t[3] = 0.5 * scale;
+  for (std::size_t j = 0; j < K; ++j) c.brute.t[static_cast<Eigen::Index>(4 + j)] = 0.25 * scale;
+  for (int i = 0; i < 2500; ++i) {
+    const R& r = c.relations[rng.below(c.relations.size())];
+    afford::PoseAction a = c.candidates[rng.below(c.candidates.size())];
+    a.T_world_action.translation() +=
+        Eigen::Vector3d(lattice(rng, step, 5), lattice(rng, step, 5), lattice(rng, step, 3)) -
+        Eigen::Vector3d(2 * step, 2 * step, step);
+    a.template_id = static_cast<int>(rng.below(3));
+    auto p = afford::make_particle(r, a, 0, 0);
+    p.evaluation = rng.uniform() < 0.4 ? 1.0 : (rng.uniform() < 0.5 ? 0.0 : 0.25);
+    c.brute.particles.push_back(p);
+  }
+  return c;
+}
+
+}  // namespace
+
+TEMPLATE_TEST_CASE("voting by the database index equals brute force on seeded random databases",
+                   "[prediction][database]", afford::U1, afford::U2, afford::U2Boundary) {
+  using R = TestType;
+  std::size_t compared = 0;
+  std::size_t voted = 0;
+  for (const std::uint64_t seed : {3ULL, 17ULL}) {
+    for (const double scale : {0.5, 1.0, 2.0}) {
+      const RandomCase<R> c = random_case<R>(seed, scale);
+      const auto ev =
+          afford::analyse_brute_force<R, afford::PoseAction>(c.brute.particles, c.brute.t);
+      const afford::ActionPerceptionDB<R, afford::PoseAction> db(c.brute.particles, ev, c.brute.t);
+      for (const double radius : {1.0 / 32.0, 0.0625, 0.125}) {
+        for (const auto pairing :
+             {afford::VotePairing::fixed_local, afford::VotePairing::alg1_rejection}) {
+          for (const auto agg : {afford::VoteAggregation::mean, afford::VoteAggregation::pooled,
+                                 afford::VoteAggregation::log_odds}) {
+            afford::VotingParams vp;
+            vp.locality_radius = radius;
+            vp.pairing = pairing;
+            vp.aggregation = agg;
+            vp.particles_per_candidate = 12;
+            vp.threads = 2;
+            vp.object_id = seed;
+            const std::vector<std::size_t> counts{1, 5, 12};
+            const auto want = afford::vote_counts<R, afford::PoseAction>(
+                c.brute, c.relations, c.candidates, vp, std::span<const std::size_t>(counts));
+            const auto got = afford::vote_counts<R, afford::PoseAction>(
+                db, c.relations, c.candidates, vp, std::span<const std::size_t>(counts));
+            for (std::size_t i = 0; i < counts.size(); ++i) {
+              for (std::size_t l = 0; l < c.candidates.size(); ++l) {
+                INFO("seed " << seed << " scale " << scale << " radius " << radius << " count "
+                             << counts[i] << " candidate " << l);
+                CHECK(got[i][l].probability == want[i][l].probability);
+                CHECK(got[i][l].votes == want[i][l].votes);
+                CHECK(got[i][l].particles == want[i][l].particles);
+                CHECK(got[i][l].mean_support == want[i][l].mean_support);
+                ++compared;
+                voted += want[i][l].votes > 0 ? 1U : 0U;
+              }
+            }
+          }
+        }
+      }
+    }
+  }
+  CHECK(voted > compared / 4);  // the comparison is not vacuous
+}
+
+TEST_CASE("the voting draw equals the reference draw, origins exactly at the locality radius",
+          "[prediction]") {
+  // Dyadic coordinates: squared distances are exact, many equal r².
+  std::vector<afford::U2> relations;
+  const double r = 0.125;
+  for (int i = 0; i < 200; ++i) {
+    const double x = 0.0625 * static_cast<double>(i % 9);
+    const double y = 0.0625 * static_cast<double>((i / 9) % 9);
+    relations.push_back(relation_at({x, y, 0.0}, 0.05));
+  }
+  std::size_t ties = 0;
+  for (std::uint32_t l = 0; l < 81; ++l) {
+    const afford::PoseAction a = action_at(
+        {0.0625 * static_cast<double>(l % 9), 0.0625 * static_cast<double>(l / 9), 0.0}, 0, 0);
+    for (const auto& rel : relations) {
+      ties += (rel.T_world_relation.translation() - a.T_world_action.translation()).squaredNorm() ==
+                      r * r
+                  ? 1U
+                  : 0U;
+    }
+    for (const std::size_t k : {std::size_t{3}, std::size_t{16}, std::size_t{400}}) {
+      afford::VotingParams vp;
+      vp.locality_radius = r;
+      vp.particles_per_candidate = k;
+      vp.object_id = 9;
+      const auto ps = afford::voting_particles<afford::U2, afford::PoseAction>(relations, a, l, vp);
+      const auto ref = reference_draw(relations, a, l, vp);
+      REQUIRE(ps.size() == ref.size());
+      for (std::size_t i = 0; i < ps.size(); ++i) CHECK(ps[i].relation_index == ref[i]);
+    }
+  }
+  CHECK(ties > 100);
+}

@@ -265,53 +265,38 @@ class NeighbourhoodIndex {
     const std::size_t n = queries.size();
     std::vector<Query> qs(n);
     for (std::size_t i = 0; i < n; ++i) fill(queries[i], qs[i].lin, qs[i].quat, qs[i].kind);
-    const std::vector<std::uint32_t> idx =
+    const detail::ParameterGroups groups =
         detail::group_by_parameters<L, Query>(std::span<const Query>(qs));
-    std::vector<std::uint32_t> first;  // group starts in idx
-    for (std::size_t k = 0; k < n; ++k) {
-      if (k == 0 || !same_parameters(qs[idx[k - 1]], qs[idx[k]])) {
-        first.push_back(static_cast<std::uint32_t>(k));
-      }
-    }
-    first.push_back(static_cast<std::uint32_t>(n));
     std::vector<Neighbourhood> out(n);
-    const std::size_t groups = first.size() - 1;
     // Groups in the order of the leaves they descend to (ties by group).
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> by_leaf(groups);
-    for (std::size_t g = 0; g < groups; ++g) {
-      by_leaf[g] = {grid_.locality_key(qs[idx[first[g]]].lin), static_cast<std::uint32_t>(g)};
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> by_leaf(groups.size());
+    for (std::size_t g = 0; g < groups.size(); ++g) {
+      by_leaf[g] = {grid_.locality_key(qs[groups.members[groups.first[g]]].lin),
+                    static_cast<std::uint32_t>(g)};
     }
     std::sort(by_leaf.begin(), by_leaf.end());
     const std::size_t chunk = 64;
     parallel_for(
-        (groups + chunk - 1) / chunk,
+        (groups.size() + chunk - 1) / chunk,
         [&](std::size_t ci) {
           typename grid_type::Scratch scratch;
           std::vector<const Query*> group;
           std::vector<typename grid_type::Answer> answers;
-          for (std::size_t gk = ci * chunk; gk < std::min(groups, (ci + 1) * chunk); ++gk) {
+          for (std::size_t gk = ci * chunk; gk < std::min(groups.size(), (ci + 1) * chunk); ++gk) {
             const std::size_t g = by_leaf[gk].second;
+            const std::span<const std::uint32_t> members(groups.members.data() + groups.first[g],
+                                                         groups.first[g + 1] - groups.first[g]);
             group.clear();
-            for (std::uint32_t k = first[g]; k < first[g + 1]; ++k) group.push_back(&qs[idx[k]]);
+            for (const std::uint32_t k : members) group.push_back(&qs[k]);
             answers.resize(group.size());
             grid_.answer_group(group, answers, scratch);
             for (std::size_t k = 0; k < group.size(); ++k) {
-              out[idx[first[g] + k]] = make_result(answers[k].count, answers[k].sum[channel]);
+              out[members[k]] = make_result(answers[k].count, answers[k].sum[channel]);
             }
           }
         },
         resolve_threads(threads), 1);
     return out;
-  }
-
-  template <class Query>
-  static bool same_parameters(const Query& a, const Query& b) {
-    for (std::size_t d = 3; d < L; ++d) {
-      if (std::bit_cast<std::uint64_t>(a.lin[d]) != std::bit_cast<std::uint64_t>(b.lin[d])) {
-        return false;
-      }
-    }
-    return true;
   }
 
   /// Rearranges t (distance order) into the tree's linear order plus rotation.

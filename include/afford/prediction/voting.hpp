@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <concepts>
 #include <cstddef>
@@ -27,6 +28,7 @@
 #include "afford/core/pose.hpp"
 #include "afford/core/random.hpp"
 #include "afford/learning/combine.hpp"
+#include "afford/learning/detail/simd.hpp"
 #include "afford/learning/particle.hpp"
 
 namespace afford {
@@ -146,11 +148,11 @@ std::vector<std::uint32_t> local_relations(std::span<const R> relations,
   return out;
 }
 
-/// What the draws of one object share: the relations' origins (the fixed
-/// scheme; local_relations() per candidate would read every whole frame) or
-/// their inverse frames (Alg. 1's test), computed once per object.
+/// What the draws of one object share: the relations' origins as structure
+/// of arrays (the fixed scheme's locality test, one vectorisable loop per
+/// candidate) or their inverse frames (Alg. 1's test), computed once per object.
 struct PairingContext {
-  std::vector<Eigen::Vector3d> origins;
+  std::array<std::vector<double>, 3> origin;  ///< x, y, z of each relation's origin
   std::vector<Eigen::Isometry3d> T_relation_world;
 };
 
@@ -158,9 +160,10 @@ template <FeatureRelation R>
 PairingContext pairing_context(std::span<const R> relations, VotePairing pairing) {
   PairingContext c;
   if (pairing == VotePairing::fixed_local) {
-    c.origins.resize(relations.size());
+    for (auto& v : c.origin) v.resize(relations.size());
     for (std::size_t i = 0; i < relations.size(); ++i) {
-      c.origins[i] = relation_traits<R>::frame(relations[i]).translation();
+      const Eigen::Vector3d o = relation_traits<R>::frame(relations[i]).translation();
+      for (Eigen::Index d = 0; d < 3; ++d) c.origin[static_cast<std::size_t>(d)][i] = o[d];
     }
   } else {
     c.T_relation_world.resize(relations.size());
@@ -171,29 +174,72 @@ PairingContext pairing_context(std::span<const R> relations, VotePairing pairing
   return c;
 }
 
-/// local_relations() from precomputed origins into @p out (reused: no
-/// allocation per candidate); the same test, so the same list.
-inline void local_relations_into(std::span<const Eigen::Vector3d> origins,
-                                 const Eigen::Vector3d& position, double radius,
-                                 std::vector<std::uint32_t>& out) {
-  out.resize(origins.size());
+/// Per-thread buffers of the draw (reused from candidate to candidate).
+struct DrawScratch {
+  std::vector<std::uint32_t> local;  ///< the local relations, ascending
+};
+
+/// local_relations() from the context's origins into the first m entries
+/// of s.local, returning m (s.local keeps its size: no refill per
+/// candidate). The same list: two origins at a time, every origin whose
+/// squared distance is clear of r² by a relative 1e-12 (far more than the
+/// rounding of any evaluation order, fused or not) is decided at once, and
+/// the reference test, Eigen's squaredNorm() <= r², decides the rest.
+inline std::size_t local_relations_into(const PairingContext& context,
+                                        const Eigen::Vector3d& position, double radius,
+                                        DrawScratch& s) {
+  const std::size_t n = context.origin[0].size();
   const double r2 = radius * radius;
+  const double* ox = context.origin[0].data();
+  const double* oy = context.origin[1].data();
+  const double* oz = context.origin[2].data();
+  if (s.local.size() < n) s.local.resize(n);
+  std::uint32_t* local = s.local.data();
   std::size_t m = 0;
-  for (std::size_t i = 0; i < origins.size(); ++i) {
-    out[m] = static_cast<std::uint32_t>(i);
-    m += (origins[i] - position).squaredNorm() <= r2 ? 1U : 0U;
+  auto exact = [&](std::size_t i) {
+    return (Eigen::Vector3d(ox[i], oy[i], oz[i]) - position).squaredNorm() <= r2;
+  };
+  // The origins of word [w0, w0 + 64): `in` surely local, `maybe` not surely far.
+  auto flush = [&](std::size_t w0, std::uint64_t in, std::uint64_t maybe) {
+    for (std::uint64_t u = maybe & ~in; u != 0; u &= u - 1) {
+      const unsigned b = simd::lowest_bit(u);
+      if (exact(w0 + b)) in |= std::uint64_t{1} << b;
+    }
+    for (; in != 0; in &= in - 1)
+      local[m++] = static_cast<std::uint32_t>(w0 + simd::lowest_bit(in));
+  };
+  const simd::D2 px = simd::splat(position.x());
+  const simd::D2 py = simd::splat(position.y());
+  const simd::D2 pz = simd::splat(position.z());
+  const simd::D2 sure_in = simd::splat(r2 * (1.0 - 1e-12));
+  const simd::D2 sure_out = simd::splat(r2 * (1.0 + 1e-12));
+  for (std::size_t w0 = 0; w0 < n; w0 += 64) {
+    const std::size_t e = std::min(n, w0 + 64);
+    std::uint64_t in = 0;
+    std::uint64_t maybe = 0;
+    std::size_t i = w0;
+    for (; i + 2 <= e; i += 2) {
+      const simd::D2 dx = simd::load(ox + i) - px;
+      const simd::D2 dy = simd::load(oy + i) - py;
+      const simd::D2 dz = simd::load(oz + i) - pz;
+      const simd::D2 d2 = (dx * dx + dy * dy) + dz * dz;
+      in |= static_cast<std::uint64_t>(simd::bits(d2 < sure_in)) << (i - w0);
+      maybe |= static_cast<std::uint64_t>(simd::bits(d2 <= sure_out)) << (i - w0);
+    }
+    if (i < e) maybe |= std::uint64_t{1} << (i - w0);  // the odd last one: exact test
+    flush(w0, in, maybe);
   }
-  out.resize(m);
+  return m;
 }
 
-/// voting_particles() into @p out with the shared @p context and a reused
-/// buffer @p local; @p slots (when not null) receives, per particle, the
+/// voting_particles() into @p out with the shared @p context and reused
+/// buffers @p scratch; @p slots (when not null) receives, per particle, the
 /// draw slot k < particles_per_candidate it filled (vote_counts() needs
 /// them: the draw for K' < K is the particles of slots < K').
 template <FeatureRelation R, Action A>
 void voting_particles_into(std::span<const R> relations, const PairingContext& context,
                            const A& candidate, std::uint32_t l, const VotingParams& params,
-                           std::vector<std::uint32_t>& local, std::vector<Particle<R, A>>& out,
+                           DrawScratch& scratch, std::vector<Particle<R, A>>& out,
                            std::vector<std::uint32_t>* slots = nullptr) {
   const Eigen::Vector3d position = action_traits<A>::pose(candidate).translation();
   // The particle's object field is informational only; the stream key is object_id.
@@ -213,7 +259,9 @@ void voting_particles_into(std::span<const R> relations, const PairingContext& c
     }
     return;
   }
-  local_relations_into(context.origins, position, params.locality_radius, local);
+  const std::span<std::uint32_t> local(
+      scratch.local.data(),
+      local_relations_into(context, position, params.locality_radius, scratch));
   RandomStream rng(params.seed, {0x766f7465ULL /* "vote" */, params.object_id, l});
   const std::size_t take = std::min(params.particles_per_candidate, local.size());
   for (std::size_t k = 0; k < take; ++k) {
@@ -237,10 +285,10 @@ template <FeatureRelation R, Action A>
 std::vector<Particle<R, A>> voting_particles(std::span<const R> relations, const A& candidate,
                                              std::uint32_t l, const VotingParams& params) {
   const detail::PairingContext context = detail::pairing_context<R>(relations, params.pairing);
-  std::vector<std::uint32_t> local;
+  detail::DrawScratch scratch;
   std::vector<Particle<R, A>> out;
   out.reserve(params.particles_per_candidate);
-  detail::voting_particles_into<R, A>(relations, context, candidate, l, params, local, out);
+  detail::voting_particles_into<R, A>(relations, context, candidate, l, params, scratch, out);
   return out;
 }
 
@@ -330,12 +378,12 @@ template <FeatureRelation R, Action A, class DB>
     const std::size_t chunk = 32;
     parallel_for((candidates.size() + chunk - 1) / chunk,
                  [&](std::size_t ci) {
-                   std::vector<std::uint32_t> local;
+                   detail::DrawScratch scratch;
                    for (std::size_t l = ci * chunk;
                         l < std::min(candidates.size(), (ci + 1) * chunk); ++l) {
                      per_candidate[l].reserve(p.particles_per_candidate);
                      detail::voting_particles_into<R, A>(relations, context, candidates[l],
-                                                         static_cast<std::uint32_t>(l), p, local,
+                                                         static_cast<std::uint32_t>(l), p, scratch,
                                                          per_candidate[l], &slots[l]);
                    }
                  },

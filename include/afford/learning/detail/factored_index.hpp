@@ -2,15 +2,18 @@
 /// @file
 /// Internal: the query index behind database queries (Alg. 3 lines 5–7) for
 /// relations with parameters. Eq. 7 is a conjunction, so it is decided in
-/// two factors: the perception part first, by a KD-tree over the K relation
-/// parameters alone (few dimensions, so it prunes well), which yields the DB
-/// points whose ρP matches; then the action part (x, y, z, rotation, kind) of
-/// every query against those few points, scanned in SoA. Voting particles of
-/// one relation share their ρP (Alg. 3 combines each relation with several
-/// candidates), so a batch groups queries by bitwise-equal parameters and
-/// does the perception search once per group. Hits are summed in original
-/// index order, so an answer equals brute force in input order bit for bit.
-/// No stability promise.
+/// two factors: the perception part by a KD-tree over the K relation
+/// parameters alone (few dimensions, so it prunes well), then the action
+/// part (x, y, z, rotation, kind) of the few points whose ρP matches.
+/// Voting particles of one relation share their ρP (Alg. 3 combines each
+/// relation with several candidates), so queries come in groups of
+/// bitwise-equal parameters: one tree walk per group, and each perception
+/// match is tested only against the group's queries whose threshold box can
+/// hold it (a small grid over the queries' x, y: QueryGrid). The points are
+/// stored in tree order as structure of arrays, so a walk reads leaves
+/// contiguously; a leaf's parameter tests are one vectorisable loop per
+/// parameter. Hits are summed in original index order, so an answer equals
+/// brute force in input order bit for bit. No stability promise.
 #pragma once
 
 #include <algorithm>
@@ -27,6 +30,8 @@
 #include "afford/core/angles.hpp"
 #include "afford/core/concepts.hpp"
 #include "afford/learning/detail/aggregate_tree.hpp"
+#include "afford/learning/detail/query_grid.hpp"
+#include "afford/learning/detail/simd.hpp"
 
 namespace afford::detail {
 
@@ -56,17 +61,15 @@ class FactoredIndex {
     std::array<double, V> sum{};
   };
 
-  /// Per-thread scratch: the perception matches of a group and the hits.
+  /// Per-thread scratch, reused from group to group (no allocation once warm).
   struct Scratch {
-    std::vector<std::uint32_t> match;         ///< tree positions of the perception matches
-    std::vector<std::uint32_t> bucket;        ///< bucket of each match
-    std::array<std::vector<double>, 7> pose;  ///< x y z qw qx qy qz, by bucket
-    std::vector<std::uint32_t> position;      ///< tree position, by bucket
-    std::vector<std::uint32_t> start;         ///< first entry of each bucket (+ end)
-    std::array<std::size_t, 2> buckets{};     ///< x and y buckets per kind
-    std::array<double, 2> lo{};               ///< lowest x and y of the matches
-    std::vector<std::uint32_t> hits;          ///< tree positions of one query's hits
-    std::vector<std::uint32_t> stack;         ///< tree walk
+    std::vector<std::uint32_t> stack;  ///< tree walk
+    std::vector<double> qx, qy;        ///< the group's x and y
+    std::vector<std::uint32_t> qslot;  ///< the group's kind slots
+    QueryGrid grid;                    ///< the group's queries by x, y
+    std::vector<double> qz;            ///< the group's z
+    /// (query in group, original index, tree position) of every hit.
+    std::vector<std::array<std::uint32_t, 3>> hits;
   };
 
   /// Builds the index. @p get(i, lin_out, quat_out, values_out, kind_out)
@@ -74,25 +77,22 @@ class FactoredIndex {
   template <class Get>
   void build(std::size_t n, Get&& get, const SearchThresholds<L>& t, std::size_t leaf_size) {
     t_ = t;
-    for (std::size_t d = 0; d < 2; ++d) {
-      inv_w_[d] = t.linear[d] > 0.0 && std::isfinite(t.linear[d])
-                      ? 1.0 / (width_factor * t.linear[d])
-                      : 0.0;
-    }
     leaf_ = std::max<std::size_t>(leaf_size, 1);
     for (auto& v : par_) v.assign(n, 0.0);
-    pose_.assign(n, PoseRecord{});
+    for (auto& v : pos_) v.assign(n, 0.0);
+    for (auto& v : quat_) v.assign(n, 0.0);
+    kind_.assign(n, 0);
+    order_.resize(n);
+    value_.assign(n, {});
     {
       std::array<double, L> l{};
       std::array<double, 4> q{};
-      std::array<double, V> val{};
       for (std::size_t i = 0; i < n; ++i) {
-        get(i, l, q, val, pose_[i].kind);
+        get(i, l, q, value_[i], kind_[i]);
         for (std::size_t j = 0; j < K; ++j) par_[j][i] = l[3 + j];
-        for (std::size_t d = 0; d < 3; ++d) pose_[i].c[d] = l[d];
-        for (std::size_t c = 0; c < 4; ++c) pose_[i].c[3 + c] = q[c];
-        pose_[i].value = val;
-        pose_[i].order = static_cast<std::uint32_t>(i);
+        for (std::size_t d = 0; d < 3; ++d) pos_[d][i] = l[d];
+        for (std::size_t c = 0; c < 4; ++c) quat_[c][i] = q[c];
+        order_[i] = static_cast<std::uint32_t>(i);
       }
     }
     // The tree: the counting tree's splits (gap-seeking, see
@@ -123,17 +123,14 @@ class FactoredIndex {
       nd.right = sn.right;
     }
     apply(shape.order);
-    kinds_.clear();
-    for (const PoseRecord& r : pose_) kinds_.push_back(r.kind);
+    kinds_ = kind_;
     std::sort(kinds_.begin(), kinds_.end());
     kinds_.erase(std::unique(kinds_.begin(), kinds_.end()), kinds_.end());
-    for (PoseRecord& r : pose_) {
-      r.slot = static_cast<std::uint32_t>(std::lower_bound(kinds_.begin(), kinds_.end(), r.kind) -
-                                          kinds_.begin());
-    }
+    slot_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) slot_[i] = slot_of(kind_[i]);
   }
 
-  [[nodiscard]] std::size_t size() const { return pose_.size(); }
+  [[nodiscard]] std::size_t size() const { return order_.size(); }
 
   /// The leaf a parameter vector descends to (the child nearer in
   /// thresholds at each step): groups answered in this order read
@@ -154,9 +151,21 @@ class FactoredIndex {
   void answer_group(std::span<const Query* const> group, std::span<Answer> out, Scratch& s) const {
     for (Answer& a : out) a = Answer{};
     if (group.empty() || nodes_.empty()) return;
-    perception_matches(group.front()->lin, s);
-    gather(s);
-    for (std::size_t g = 0; g < group.size(); ++g) answer_one(*group[g], s, out[g]);
+    s.qx.resize(group.size());
+    s.qy.resize(group.size());
+    s.qz.resize(group.size());
+    s.qslot.resize(group.size());
+    for (std::size_t g = 0; g < group.size(); ++g) {
+      s.qx[g] = group[g]->lin[0];
+      s.qy[g] = group[g]->lin[1];
+      s.qz[g] = group[g]->lin[2];
+      s.qslot[g] = slot_of(group[g]->kind);
+    }
+    s.grid.build(s.qx, s.qy, s.qz, s.qslot, slots(), {t_.linear[0], t_.linear[1]});
+    if (s.grid.empty()) return;
+    s.hits.clear();
+    walk(group, s);
+    sum_hits(s, out);
   }
 
  private:
@@ -170,22 +179,33 @@ class FactoredIndex {
   };
 
   SearchThresholds<L> t_{};
-  /// 1 / (1.01·t) for x and y; 0 when t is not finite and positive.
-  std::array<double, 2> inv_w_{};
   std::size_t leaf_ = 32;
-  std::array<std::vector<double>, K> par_;
-  /// The action part of a point in its first cache line (x y z qw qx qy qz,
-  /// kind, original index), its values in the next: the gather reads one
-  /// line per match, a hit one more.
-  struct alignas(64) PoseRecord {
-    std::array<double, 7> c{};
-    int kind = 0;
-    std::uint32_t order = 0;
-    std::array<double, V> value{};
-    std::uint32_t slot = 0;  ///< index of kind in kinds_
-  };
-  std::vector<int> kinds_;  ///< the distinct kinds, sorted
-  std::vector<PoseRecord> pose_;
+  /// The points in tree order (structure of arrays).
+  std::array<std::vector<double>, K> par_;   ///< relation parameters
+  std::array<std::vector<double>, 3> pos_;   ///< x, y, z
+  std::array<std::vector<double>, 4> quat_;  ///< raw w, x, y, z
+  std::vector<int> kind_;
+  std::vector<std::uint32_t> order_;  ///< tree position → original index
+  std::vector<std::array<double, V>> value_;
+  std::vector<int> kinds_;           ///< the distinct kinds, sorted
+  std::vector<std::uint32_t> slot_;  ///< kind slot of each point (see slot_of())
+
+  /// Most kinds with their own cells in the query grid; with more, all
+  /// share slot 0 (visit() tests kinds anyway).
+  static constexpr std::size_t max_kind_slots = 8;
+
+  [[nodiscard]] std::size_t slots() const {
+    return kinds_.size() > max_kind_slots ? 1 : kinds_.size();
+  }
+
+  /// The grid slot of @p kind: its rank among the points' kinds; slots()
+  /// (listed nowhere) for a kind no point has.
+  [[nodiscard]] std::uint32_t slot_of(int kind) const {
+    const auto it = std::lower_bound(kinds_.begin(), kinds_.end(), kind);
+    if (it == kinds_.end() || *it != kind) return static_cast<std::uint32_t>(slots());
+    if (kinds_.size() > max_kind_slots) return 0;
+    return static_cast<std::uint32_t>(it - kinds_.begin());
+  }
   std::vector<Node> nodes_;  ///< node 0 is the root
 
   /// Σ_j gap_j / t_j between @p lin's parameters and node @p nd's box.
@@ -201,26 +221,31 @@ class FactoredIndex {
   /// Reorders the point arrays so that position i holds original point perm[i].
   void apply(const std::vector<std::uint32_t>& perm) {
     const std::size_t n = perm.size();
-    std::vector<double> tmp(n);
-    auto move = [&](std::vector<double>& v) {
+    auto move = [&](auto& v) {
+      std::remove_reference_t<decltype(v)> tmp(n);
       for (std::size_t i = 0; i < n; ++i) tmp[i] = v[perm[i]];
       v.swap(tmp);
     };
     for (auto& v : par_) move(v);
-    std::vector<PoseRecord> p(n);
-    for (std::size_t i = 0; i < n; ++i) p[i] = pose_[perm[i]];
-    pose_.swap(p);
+    for (auto& v : pos_) move(v);
+    for (auto& v : quat_) move(v);
+    move(kind_);
+    move(order_);
+    move(value_);
   }
+
+  /// std::fmin without the library call (same result, NaN operands included).
+  static double fmin_inline(double a, double b) { return (b < a || a != a) ? b : a; }
 
   /// Lower bound of the computed component distance between @p p and any
   /// coordinate in [lo, hi] (rounding is monotone, so the bound is attained
   /// at an end or is 0; an azimuth's wrapped distance is least at an end).
   template <std::size_t J>
-  [[nodiscard]] double gap_lower(double p, double lo, double hi) const {
+  [[nodiscard]] static double gap_lower(double p, double lo, double hi) {
     const double dmin = std::max(0.0, std::max(lo - p, p - hi));
     if constexpr (wrapped_parameter(J)) {
       const double dmax = std::max(hi - p, p - lo);
-      return std::min(std::fmin(dmin, two_pi - dmin), std::fmin(dmax, two_pi - dmax));
+      return std::min(fmin_inline(dmin, two_pi - dmin), fmin_inline(dmax, two_pi - dmax));
     } else {
       return dmin;
     }
@@ -230,7 +255,7 @@ class FactoredIndex {
   /// coordinate in [lo, hi] (the caller adds a margin for the rounding of
   /// 2π − d near π).
   template <std::size_t J>
-  [[nodiscard]] double gap_upper(double p, double lo, double hi) const {
+  [[nodiscard]] static double gap_upper(double p, double lo, double hi) {
     const double dmax = std::max(hi - p, p - lo);
     if constexpr (wrapped_parameter(J)) {
       const double dmin = std::max(0.0, std::max(lo - p, p - hi));
@@ -240,24 +265,11 @@ class FactoredIndex {
     }
   }
 
-  /// The component test of parameter J as the reference evaluates it.
-  template <std::size_t J>
-  [[nodiscard]] bool parameter_within(double a, double p) const {
-    const double dd = std::fabs(a - p);
-    if constexpr (wrapped_parameter(J)) {
-      return static_cast<bool>(static_cast<unsigned>(dd < t_.linear[3 + J]) |
-                               static_cast<unsigned>(two_pi - dd < t_.linear[3 + J]));
-    } else {
-      return dd < t_.linear[3 + J];
-    }
-  }
-
-  /// Tree positions whose parameters are within thresholds of @p lin's, in
-  /// tree order, into s.match.
-  void perception_matches(const std::array<double, L>& lin, Scratch& s) const {
+  /// One walk of the parameter tree for the group's parameters: every
+  /// perception match goes to visit().
+  void walk(std::span<const Query* const> group, Scratch& s) const {
     std::array<double, K> p{};
-    for (std::size_t j = 0; j < K; ++j) p[j] = lin[3 + j];
-    s.match.clear();
+    for (std::size_t j = 0; j < K; ++j) p[j] = group.front()->lin[3 + j];
     s.stack.clear();
     s.stack.push_back(0);
     while (!s.stack.empty()) {
@@ -271,150 +283,99 @@ class FactoredIndex {
         all_in = all_in && gap_upper<j>(p[j], nd.lo[j], nd.hi[j]) + 1e-9 < t_.linear[3 + j];
       });
       if (out) continue;
-      if (all_in) {
-        for (std::uint32_t i = nd.begin; i < nd.end; ++i) s.match.push_back(i);
-        continue;
-      }
-      if (nd.left != 0) {
+      if (!all_in && nd.left != 0) {
         s.stack.push_back(nd.right);
         s.stack.push_back(nd.left);
         continue;
       }
-      // Branch-free: about a third of the tested points match.
-      std::size_t m = s.match.size();
-      s.match.resize(m + (nd.end - nd.begin));
-      for (std::uint32_t i = nd.begin; i < nd.end; ++i) {
-        unsigned ok = 1U;
-        for_each_parameter([&](auto jc) {
-          constexpr std::size_t j = decltype(jc)::value;
-          ok &= static_cast<unsigned>(parameter_within<j>(par_[j][i], p[j]));
-        });
-        s.match[m] = i;
-        m += ok;
-      }
-      s.match.resize(m);
-    }
-  }
-
-  /// Slack of the buckets, in buckets: a neighbour's bucket coordinate
-  /// differs from the query's by < 1/1.01 plus rounding (< 1e-12 buckets:
-  /// at most 64 buckets), so by < reach.
-  static constexpr double width_factor = 1.01;
-  static constexpr double reach = 0.995;
-
-  /// Buckets along x (d = 0) or y (d = 1) for coordinates in [lo, hi].
-  [[nodiscard]] std::size_t bucket_count(std::size_t d, double lo, double hi) const {
-    const double span = (hi - lo) * inv_w_[d];
-    return span >= 1.0 && span < 64.0 ? static_cast<std::size_t>(span) + 1 : 1;
-  }
-
-  /// Bucket of coordinate @p x along d (clamped).
-  [[nodiscard]] std::size_t bucket_of(const Scratch& s, std::size_t d, double x) const {
-    if (s.buckets[d] == 1) return 0;
-    return std::min(s.buckets[d] - 1,
-                    static_cast<std::size_t>(std::max(0.0, (x - s.lo[d]) * inv_w_[d])));
-  }
-
-  /// Buckets [b0, b1] along d that can hold a neighbour of @p x; false if none.
-  [[nodiscard]] bool bucket_range(const Scratch& s, std::size_t d, double x, std::size_t& b0,
-                                  std::size_t& b1) const {
-    b0 = 0;
-    b1 = 0;
-    if (s.buckets[d] == 1) return true;
-    const double c = (x - s.lo[d]) * inv_w_[d];
-    const auto top = static_cast<double>(s.buckets[d]);
-    if (!(c > -reach) || !(c < top + reach)) return false;
-    b0 = static_cast<std::size_t>(std::max(0.0, c - reach));
-    b1 = static_cast<std::size_t>(std::min(top - 1.0, c + reach));
-    return true;
-  }
-
-  /// Copies the action part of the matches into s (SoA), bucketed by kind,
-  /// then by y, then by x, in buckets 1.01·t wide, so a query reads ≤ 3
-  /// contiguous runs (≤ 3 x buckets each) of its kind that can hold a neighbour.
-  void gather(Scratch& s) const {
-    const std::size_t m = s.match.size();
-    std::array<double, 2> lo{std::numeric_limits<double>::infinity(),
-                             std::numeric_limits<double>::infinity()};
-    std::array<double, 2> hi{-lo[0], -lo[1]};
-    for (const std::uint32_t i : s.match) {
-      for (std::size_t d = 0; d < 2; ++d) {
-        lo[d] = std::min(lo[d], pose_[i].c[d]);
-        hi[d] = std::max(hi[d], pose_[i].c[d]);
+      // A leaf, or a node whose points all match: 64 points at a time.
+      for (std::uint32_t c = nd.begin; c < nd.end; c += 64) {
+        const std::uint32_t e = std::min<std::uint32_t>(nd.end, c + 64);
+        std::uint64_t w = all_in ? (~std::uint64_t{0} >> (64 - (e - c))) : leaf_matches(p, c, e);
+        for (; w != 0; w &= w - 1) visit(group, c + simd::lowest_bit(w), s);
       }
     }
-    for (std::size_t d = 0; d < 2; ++d) {
-      s.buckets[d] = bucket_count(d, lo[d], hi[d]);
-      s.lo[d] = lo[d];
-    }
-    const std::size_t per_kind = s.buckets[0] * s.buckets[1];
-    s.start.assign(kinds_.size() * per_kind + 1, 0);
-    s.bucket.resize(m);
-    for (std::size_t k = 0; k < m; ++k) {
-      const PoseRecord& r = pose_[s.match[k]];
-      const std::size_t b =
-          r.slot * per_kind + bucket_of(s, 1, r.c[1]) * s.buckets[0] + bucket_of(s, 0, r.c[0]);
-      s.bucket[k] = static_cast<std::uint32_t>(b);
-      ++s.start[b + 1];
-    }
-    for (std::size_t c = 0; c + 1 < s.start.size(); ++c) s.start[c + 1] += s.start[c];
-    for (auto& v : s.pose) v.resize(m);
-    s.position.resize(m);
-    s.hits.assign(s.start.begin(), s.start.end() - 1);  // next free slot per bucket
-    for (std::size_t k = 0; k < m; ++k) {
-      const std::uint32_t i = s.match[k];
-      const std::uint32_t at = s.hits[s.bucket[k]]++;
-      for (std::size_t c = 0; c < 7; ++c) s.pose[c][at] = pose_[i].c[c];
-      s.position[at] = i;
-    }
   }
 
-  /// The action part of eq. 7 for one query against the gathered matches.
-  void answer_one(const Query& q, Scratch& s, Answer& a) const {
-    const auto kit = std::lower_bound(kinds_.begin(), kinds_.end(), q.kind);
-    if (kit == kinds_.end() || *kit != q.kind) return;
-    const auto ks = static_cast<std::size_t>(kit - kinds_.begin());
-    std::array<std::size_t, 2> b0{};
-    std::array<std::size_t, 2> b1{};
-    for (std::size_t d = 0; d < 2; ++d) {
-      if (!bucket_range(s, d, q.lin[d], b0[d], b1[d])) return;
+  /// Bit i set iff point @p begin + i (of at most 64 in [@p begin, @p end))
+  /// has its parameters within thresholds of @p p: the reference component
+  /// tests, two points at a time.
+  [[nodiscard]] std::uint64_t leaf_matches(const std::array<double, K>& p, std::uint32_t begin,
+                                           std::uint32_t end) const {
+    const std::uint32_t n = end - begin;
+    std::array<simd::D2, K> pv{};
+    std::array<simd::D2, K> tv{};
+    for (std::size_t j = 0; j < K; ++j) {
+      pv[j] = simd::splat(p[j]);
+      tv[j] = simd::splat(t_.linear[3 + j]);
     }
-    s.hits.clear();
-    const std::size_t per_kind = s.buckets[0] * s.buckets[1];
-    for (std::size_t yb = b0[1]; yb <= b1[1]; ++yb) {
-      const std::size_t row = ks * per_kind + yb * s.buckets[0];
-      test_run(q, s, s.start[row + b0[0]], s.start[row + b1[0] + 1]);
+    const simd::D2 two_pi_v = simd::splat(two_pi);
+    std::uint64_t w = 0;
+    std::uint32_t i = 0;
+    for (; i + 2 <= n; i += 2) {
+      simd::M2 m = simd::all_true();
+      for_each_parameter([&](auto jc) {
+        constexpr std::size_t j = decltype(jc)::value;
+        const simd::D2 dd = simd::abs(simd::load(par_[j].data() + begin + i) - pv[j]);
+        simd::M2 in = dd < tv[j];
+        if constexpr (wrapped_parameter(j)) in = in | (two_pi_v - dd < tv[j]);
+        m = m & in;
+      });
+      w |= static_cast<std::uint64_t>(simd::bits(m)) << i;
     }
-    a.count = static_cast<std::uint32_t>(s.hits.size());
-    if (s.hits.size() > 1) {
-      std::sort(s.hits.begin(), s.hits.end(),
-                [&](std::uint32_t x, std::uint32_t y) { return pose_[x].order < pose_[y].order; });
+    if (i < n) {
+      bool ok = true;
+      for_each_parameter([&](auto jc) {
+        constexpr std::size_t j = decltype(jc)::value;
+        const double dd = std::fabs(par_[j][begin + i] - p[j]);
+        bool in = dd < t_.linear[3 + j];
+        if constexpr (wrapped_parameter(j)) in = in || two_pi - dd < t_.linear[3 + j];
+        ok = ok && in;
+      });
+      w |= static_cast<std::uint64_t>(ok ? 1U : 0U) << i;
     }
-    for (const std::uint32_t h : s.hits) {
-      for (std::size_t v = 0; v < V; ++v) a.sum[v] += pose_[h].value[v];
-    }
+    return w;
   }
 
-  /// The exact action part of eq. 7 for gathered matches [first, last).
-  void test_run(const Query& q, Scratch& s, std::uint32_t first, std::uint32_t last) const {
-    const double* px = s.pose[0].data();
-    const double* py = s.pose[1].data();
-    const double* pz = s.pose[2].data();
-    const double tx = t_.linear[0];
-    const double ty = t_.linear[1];
-    const double tz = t_.linear[2];
-    for (std::uint32_t k = first; k < last; ++k) {
-      const unsigned ok = static_cast<unsigned>(std::fabs(px[k] - q.lin[0]) < tx) &
-                          static_cast<unsigned>(std::fabs(py[k] - q.lin[1]) < ty) &
-                          static_cast<unsigned>(std::fabs(pz[k] - q.lin[2]) < tz);
-      if (ok == 0U) continue;
-      if (t_.rotation <= pi) {
-        const double dot = s.pose[3][k] * q.quat[0] + s.pose[4][k] * q.quat[1] +
-                           s.pose[5][k] * q.quat[2] + s.pose[6][k] * q.quat[3];
-        const double ad = std::fabs(dot);
-        if (!(ad > t_.cos_in) && (ad < t_.cos_out || !rotation_within(dot, t_.rotation))) continue;
+  /// The action part of eq. 7 between perception match @p i and the group's
+  /// queries near it, two at a time; hits go to s.hits.
+  void visit(std::span<const Query* const> group, std::uint32_t i, Scratch& s) const {
+    const QueryGrid::Entries near = s.grid.near(pos_[0][i], pos_[1][i], slot_[i]);
+    const simd::D2 px = simd::splat(pos_[0][i]);
+    const simd::D2 py = simd::splat(pos_[1][i]);
+    const simd::D2 pz = simd::splat(pos_[2][i]);
+    const simd::D2 tx = simd::splat(t_.linear[0]);
+    const simd::D2 ty = simd::splat(t_.linear[1]);
+    const simd::D2 tz = simd::splat(t_.linear[2]);
+    for (std::size_t k = 0; k < near.size; k += 2) {
+      // The reference's |Δ| < t per axis (DB point minus query, as before).
+      const simd::M2 in = (simd::abs(px - simd::load(near.x + k)) < tx) &
+                          (simd::abs(py - simd::load(near.y + k)) < ty) &
+                          (simd::abs(pz - simd::load(near.z + k)) < tz);
+      for (unsigned m = simd::bits(in); m != 0; m &= m - 1) {
+        const std::uint32_t g = near.query[k + simd::lowest_bit(m)];
+        if (action_rest_within(*group[g], i)) s.hits.push_back({g, order_[i], i});
       }
-      s.hits.push_back(s.position[k]);
+    }
+  }
+
+  /// The kind and rotation parts of eq. 7 between query @p q and point @p i.
+  [[nodiscard]] bool action_rest_within(const Query& q, std::uint32_t i) const {
+    if (kind_[i] != q.kind) return false;
+    if (t_.rotation > pi) return true;
+    const double dot = quat_[0][i] * q.quat[0] + quat_[1][i] * q.quat[1] + quat_[2][i] * q.quat[2] +
+                       quat_[3][i] * q.quat[3];
+    const double ad = std::fabs(dot);
+    return ad > t_.cos_in || (!(ad < t_.cos_out) && rotation_within(dot, t_.rotation));
+  }
+
+  /// Counts and sums the hits per query, each query's in original order.
+  void sum_hits(Scratch& s, std::span<Answer> out) const {
+    std::sort(s.hits.begin(), s.hits.end());  // by (query, original index)
+    for (const auto& h : s.hits) {
+      Answer& a = out[h[0]];
+      ++a.count;
+      for (std::size_t v = 0; v < V; ++v) a.sum[v] += value_[h[2]][v];
     }
   }
 
@@ -428,27 +389,57 @@ class FactoredIndex {
   }
 };
 
-/// Orders queries so that those with bitwise-equal parameters are adjacent:
-/// by a 64-bit hash of the parameters' bits, ties by index (one sort of
-/// integer pairs). A collision can interleave two parameter vectors and so
-/// split a group; that costs a repeated perception search, never an answer
-/// (each answer depends on its query alone).
+/// Queries grouped by bitwise-equal parameters (lin[3], …, lin[L − 1]):
+/// group k is members[first[k]], …, members[first[k + 1] − 1], in input
+/// order; groups in order of first appearance. One pass with a hash table
+/// (exact: a slot is shared only by equal parameter bits), then a counting
+/// sort.
+struct ParameterGroups {
+  std::vector<std::uint32_t> members;
+  std::vector<std::uint32_t> first;
+  [[nodiscard]] std::size_t size() const { return first.empty() ? 0 : first.size() - 1; }
+};
+
 template <std::size_t L, class Query>
-std::vector<std::uint32_t> group_by_parameters(std::span<const Query> queries) {
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> key(queries.size());
-  for (std::size_t i = 0; i < queries.size(); ++i) {
+ParameterGroups group_by_parameters(std::span<const Query> queries) {
+  const std::size_t n = queries.size();
+  auto bits = [&](std::size_t i, std::size_t d) {
+    return std::bit_cast<std::uint64_t>(queries[i].lin[d]);
+  };
+  auto same = [&](std::size_t a, std::size_t b) {
+    for (std::size_t d = 3; d < L; ++d) {
+      if (bits(a, d) != bits(b, d)) return false;
+    }
+    return true;
+  };
+  const std::size_t slots = std::bit_ceil(std::max<std::size_t>(2 * n, 16));
+  std::vector<std::uint32_t> table(slots, 0);  // group + 1; 0 = empty
+  std::vector<std::uint32_t> group_of(n);
+  std::vector<std::uint32_t> representative;
+  for (std::size_t i = 0; i < n; ++i) {
     std::uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a offset, mixed per word
     for (std::size_t d = 3; d < L; ++d) {
-      h ^= std::bit_cast<std::uint64_t>(queries[i].lin[d]);
+      h ^= bits(i, d);
       h *= 0x100000001b3ULL;
       h ^= h >> 29U;
     }
-    key[i] = {h, static_cast<std::uint32_t>(i)};
+    std::size_t s = static_cast<std::size_t>(h) & (slots - 1);
+    while (table[s] != 0 && !same(representative[table[s] - 1], i)) s = (s + 1) & (slots - 1);
+    if (table[s] == 0) {
+      representative.push_back(static_cast<std::uint32_t>(i));
+      table[s] = static_cast<std::uint32_t>(representative.size());
+    }
+    group_of[i] = table[s] - 1;
   }
-  std::sort(key.begin(), key.end());
-  std::vector<std::uint32_t> idx(queries.size());
-  for (std::size_t i = 0; i < key.size(); ++i) idx[i] = key[i].second;
-  return idx;
+  ParameterGroups out;
+  out.first.assign(representative.size() + 1, 0);
+  for (const std::uint32_t g : group_of) ++out.first[g + 1];
+  for (std::size_t g = 0; g < representative.size(); ++g) out.first[g + 1] += out.first[g];
+  out.members.resize(n);
+  std::vector<std::uint32_t> next(out.first.begin(), out.first.end() - 1);
+  for (std::size_t i = 0; i < n; ++i)
+    out.members[next[group_of[i]]++] = static_cast<std::uint32_t>(i);
+  return out;
 }
 
 }  // namespace afford::detail

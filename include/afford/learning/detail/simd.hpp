@@ -1,0 +1,76 @@
+// SPDX-License-Identifier: MIT
+/// @file
+/// Internal: two doubles at a time for the hot comparison loops (the query
+/// index's leaf tests, the voting draw's locality test). SSE2 where the
+/// compiler targets it (every x86-64), two scalars otherwise; both give the
+/// IEEE results of the scalar expressions they replace (no fused
+/// operations), so a comparison decides exactly as the reference does.
+/// No stability promise.
+#pragma once
+
+#include <bit>
+#include <cmath>
+#include <cstdint>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+namespace afford::detail::simd {
+
+#if defined(__SSE2__)
+
+/// Two doubles.
+struct D2 {
+  __m128d v;
+};
+/// Two lane predicates (all bits set or clear per lane).
+struct M2 {
+  __m128d v;
+};
+
+inline D2 load(const double* p) { return {_mm_loadu_pd(p)}; }
+inline D2 splat(double x) { return {_mm_set1_pd(x)}; }
+inline D2 operator-(D2 a, D2 b) { return {_mm_sub_pd(a.v, b.v)}; }
+inline D2 operator+(D2 a, D2 b) { return {_mm_add_pd(a.v, b.v)}; }
+inline D2 operator*(D2 a, D2 b) { return {_mm_mul_pd(a.v, b.v)}; }
+/// |a| (clears the sign bit, as std::fabs).
+inline D2 abs(D2 a) { return {_mm_andnot_pd(_mm_set1_pd(-0.0), a.v)}; }
+/// a < b per lane (false for NaN, as the scalar <).
+inline M2 operator<(D2 a, D2 b) { return {_mm_cmplt_pd(a.v, b.v)}; }
+/// a <= b per lane (false for NaN, as the scalar <=).
+inline M2 operator<=(D2 a, D2 b) { return {_mm_cmple_pd(a.v, b.v)}; }
+inline M2 operator&(M2 a, M2 b) { return {_mm_and_pd(a.v, b.v)}; }
+inline M2 operator|(M2 a, M2 b) { return {_mm_or_pd(a.v, b.v)}; }
+inline M2 all_true() { return {_mm_castsi128_pd(_mm_set1_epi32(-1))}; }
+/// Bit k set iff lane k is true.
+inline unsigned bits(M2 m) { return static_cast<unsigned>(_mm_movemask_pd(m.v)); }
+
+#else
+
+struct D2 {
+  double a, b;
+};
+struct M2 {
+  bool a, b;
+};
+
+inline D2 load(const double* p) { return {p[0], p[1]}; }
+inline D2 splat(double x) { return {x, x}; }
+inline D2 operator-(D2 x, D2 y) { return {x.a - y.a, x.b - y.b}; }
+inline D2 operator+(D2 x, D2 y) { return {x.a + y.a, x.b + y.b}; }
+inline D2 operator*(D2 x, D2 y) { return {x.a * y.a, x.b * y.b}; }
+inline D2 abs(D2 x) { return {std::fabs(x.a), std::fabs(x.b)}; }
+inline M2 operator<(D2 x, D2 y) { return {x.a < y.a, x.b < y.b}; }
+inline M2 operator<=(D2 x, D2 y) { return {x.a <= y.a, x.b <= y.b}; }
+inline M2 operator&(M2 x, M2 y) { return {x.a && y.a, x.b && y.b}; }
+inline M2 operator|(M2 x, M2 y) { return {x.a || y.a, x.b || y.b}; }
+inline M2 all_true() { return {true, true}; }
+inline unsigned bits(M2 m) { return (m.a ? 1U : 0U) | (m.b ? 2U : 0U); }
+
+#endif
+
+/// Index of the lowest set bit of @p w (w != 0).
+inline unsigned lowest_bit(std::uint64_t w) { return static_cast<unsigned>(std::countr_zero(w)); }
+
+}  // namespace afford::detail::simd
