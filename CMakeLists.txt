@@ -57,6 +57,30 @@ install(FILES "${CMAKE_CURRENT_BINARY_DIR}/affordConfig.cmake"
   "${CMAKE_CURRENT_BINARY_DIR}/affordConfigVersion.cmake"
   DESTINATION ${CMAKE_INSTALL_DATADIR}/afford/cmake)
 
+# ---- MPI driver of the afford CLI (docs/distributed.md) ----------------------
+# AUTO: on when MPI (C++) is found; ON: required; OFF: never. Only the afford
+# CLI links it; the header-only library stays MPI-free.
+set(AFFORD_WITH_MPI AUTO CACHE STRING "MPI driver of the afford CLI: AUTO (when found), ON or OFF")
+set_property(CACHE AFFORD_WITH_MPI PROPERTY STRINGS AUTO ON OFF)
+set(AFFORD_MPI_ENABLED OFF)
+if(AFFORD_BUILD_EXAMPLES AND NOT AFFORD_WITH_MPI STREQUAL "OFF")
+  if(AFFORD_WITH_MPI STREQUAL "ON")
+    find_package(MPI COMPONENTS CXX)
+    if(NOT MPI_CXX_FOUND)
+      message(FATAL_ERROR "AFFORD_WITH_MPI=ON but no MPI for C++ was found "
+        "(Debian: apt-get install libopenmpi-dev openmpi-bin; or -DAFFORD_WITH_MPI=OFF)")
+    endif()
+  elseif(AFFORD_WITH_MPI STREQUAL "AUTO")
+    find_package(MPI QUIET COMPONENTS CXX)
+  else()
+    message(FATAL_ERROR "AFFORD_WITH_MPI must be AUTO, ON or OFF, got '${AFFORD_WITH_MPI}'")
+  endif()
+  if(MPI_CXX_FOUND)
+    set(AFFORD_MPI_ENABLED ON)
+  endif()
+endif()
+message(STATUS "afford: MPI driver of the CLI ${AFFORD_MPI_ENABLED}")
+
 if(AFFORD_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()

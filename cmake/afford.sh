@@ -16,7 +16,7 @@ build_dir=${AFFORD_BUILD_DIR:-build}
 jobs=${AFFORD_JOBS:-$(nproc)}
 
 packages=(cmake g++ make pkg-config libeigen3-dev libnanoflann-dev libode-dev libccd-dev
-  catch2 libbenchmark-dev libassimp-dev assimp-testmodels gnuplot-nox)
+  catch2 libbenchmark-dev libassimp-dev assimp-testmodels gnuplot-nox libopenmpi-dev openmpi-bin)
 
 deps() {
   local missing=()

@@ -43,3 +43,29 @@ find_package(ODE REQUIRED)
 find_package(CCD REQUIRED)
 afford_add_test(test_e2e SOURCES e2e/test_e2e.cpp LIBS ODE::ODE CCD::CCD assimp::assimp)
 target_include_directories(test_e2e PRIVATE ${PROJECT_SOURCE_DIR}/examples ${PROJECT_SOURCE_DIR}/examples/cli)
+
+# The MPI driver of the CLI (docs/distributed.md): outputs under 2 ranks are
+# byte-identical to one process; a failing rank ends the job cleanly.
+if(AFFORD_MPI_ENABLED AND TARGET afford_cli)
+  set(_mpi_run ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_run.sh)
+  set(_mpi_work ${CMAKE_CURRENT_BINARY_DIR}/mpi_work)
+  add_test(NAME mpi_simulate_identical
+    COMMAND bash ${_mpi_run} same ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
+      ${_mpi_work}/simulate --out grasps.csv --
+      simulate --set box --objects 3 --candidate-frames 2 --threads 1 --no-cache --quiet)
+  add_test(NAME mpi_learn_identical
+    COMMAND bash ${_mpi_run} same ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
+      ${_mpi_work}/learn --db model.afdb --
+      learn --set box --objects 3 --relation U2 --sigma 5 --particles 400 --candidate-frames 2
+      --threads 1 --no-cache --quiet)
+  add_test(NAME mpi_learn_shared_cache
+    COMMAND bash ${_mpi_run} same ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
+      ${_mpi_work}/learn_cache --db model.afdb --
+      learn --set box --objects 3 --relation U2_beta --sigma 5 --particles 400
+      --candidate-frames 2 --threads 2 --cache ${_mpi_work}/learn_cache/cache --quiet)
+  add_test(NAME mpi_fault_names_rank_and_object
+    COMMAND bash ${_mpi_run} fault ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
+      ${_mpi_work}/fault)
+  set_tests_properties(mpi_simulate_identical mpi_learn_identical mpi_learn_shared_cache
+    mpi_fault_names_rank_and_object PROPERTIES TIMEOUT 120 LABELS mpi)
+endif()

@@ -15,6 +15,8 @@
 #include "afford/core/output_check.hpp"
 #include "afford/learning/particle_csv.hpp"
 #include "args.hpp"
+#include "mpi/learn.hpp"
+#include "mpi/ranks.hpp"
 #include "pipeline.hpp"
 #include "pipeline_flags.hpp"
 #include "progress.hpp"
@@ -171,14 +173,24 @@ inline int cmd_learn(const std::vector<std::string>& words) {
     std::fprintf(stderr, "learn: the analysis may take up to %.0f min (%zu particles per object)\n",
                  estimate / 60.0, learn.particles_per_object);
   }
-  Progress progress("learn", args.has("--quiet"));
+  // Under mpirun: objects over ranks (prepare and particles), the pooled
+  // analysis and every write on rank 0 only (docs/distributed.md).
+  const mpi::Ranks& ranks = mpi::world();
+  Progress progress("learn", args.has("--quiet") || !ranks.root());
   report_progress(config, progress);
-  config.prepare(objects);
+  if (!ranks.distributed()) config.prepare(objects);
   std::vector<PipelineObject*> training;
   for (auto& o : objects) training.push_back(&o);
 
   return with_relation(relation, [&]<class R>() {
-    auto particles = config.training_particles<R>(training, sigma, learn);
+    auto particles =
+        ranks.distributed()
+            ? mpi::spread_particles<R>(ranks, config, objects, sigma, learn,
+                                       [&](std::size_t i, std::size_t done, std::size_t of) {
+                                         progress.update("prepare", done, of, objects[i].name);
+                                       })
+            : config.training_particles<R>(training, sigma, learn);
+    if (!ranks.root()) return 0;
     if (args.has("--dump-particles")) {
       std::vector<Particle<R, Grasp>> flat;
       for (const auto& v : particles) flat.insert(flat.end(), v.begin(), v.end());

@@ -17,6 +17,8 @@
 #include <span>
 #include <sstream>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 #include "afford/action/grasp.hpp"
@@ -27,6 +29,9 @@
 #include "afford/core/pose.hpp"
 #include "afford/geometry/object_sets.hpp"
 #include "args.hpp"
+#include "mpi/bytes.hpp"
+#include "mpi/ranks.hpp"
+#include "mpi/spread.hpp"
 #include "ode/pose_noise.hpp"
 #include "pipeline.hpp"
 #include "pipeline_flags.hpp"
@@ -168,6 +173,92 @@ inline std::vector<PipelineObject> simulate_objects(const Args& args, std::uint6
   return objects;
 }
 
+/// One candidate's verdict as the tallies need it.
+struct Verdict {
+  std::size_t gripper = 0;  ///< GripperTemplate as an index
+  bool usable = false;      ///< usable_for_training(outcome)
+  bool success = false;     ///< outcome == success
+  double robust_e = 0.0;    ///< with --pose-noise, else 0
+};
+
+/// The result of one object: its CSV rows, its verdicts in row order and
+/// its pose-noise counts; as bytes it travels between MPI ranks unchanged
+/// (doubles bit for bit).
+struct ObjectRows {
+  std::string csv;
+  std::vector<Verdict> verdicts;
+  ode::RobustResult flips;  ///< counts only (robust_e is in verdicts)
+
+  [[nodiscard]] std::string to_bytes() const {
+    mpi::ByteWriter w;
+    w.str(csv).u64(verdicts.size());
+    for (const auto& v : verdicts) {
+      w.u64(v.gripper).u64(v.usable ? 1U : 0U).u64(v.success ? 1U : 0U).f64(v.robust_e);
+    }
+    w.u64(flips.compared).u64(flips.flips).u64(flips.compared_noncolliding);
+    w.u64(flips.flips_noncolliding);
+    return w.take();
+  }
+  [[nodiscard]] static ObjectRows from_bytes(std::string_view bytes) {
+    mpi::ByteReader r(bytes);
+    ObjectRows o;
+    o.csv = r.str();
+    o.verdicts.resize(static_cast<std::size_t>(r.u64()));
+    for (auto& v : o.verdicts) {
+      v.gripper = static_cast<std::size_t>(r.u64());
+      if (v.gripper > 1) throw io_error("MPI result blob: bad gripper template");
+      v.usable = r.u64() != 0;
+      v.success = r.u64() != 0;
+      v.robust_e = r.f64();
+    }
+    o.flips.compared = static_cast<std::size_t>(r.u64());
+    o.flips.flips = static_cast<std::size_t>(r.u64());
+    o.flips.compared_noncolliding = static_cast<std::size_t>(r.u64());
+    o.flips.flips_noncolliding = static_cast<std::size_t>(r.u64());
+    return o;
+  }
+};
+
+/// Senses @p object, makes its candidates (at most @p cap when > 0) and
+/// simulates them over @p threads threads (and at the perturbed poses of
+/// @p noise, keyed by the object's index @p oi): its rows, in the mesh's own
+/// frame (@p shift undone).
+inline ObjectRows simulate_object(const CliPipeline& config, PipelineObject& object,
+                                  const Eigen::Vector3d& shift, std::size_t oi, std::size_t cap,
+                                  const std::optional<ode::PoseNoise>& noise, unsigned threads) {
+  config.sense_and_extract(object);
+  std::vector<Grasp> grasps = config.candidates(object);
+  if (cap > 0 && grasps.size() > cap) grasps.resize(cap);
+  std::vector<std::string> reasons;
+  config.simulate(object.mesh, grasps, threads, &reasons);
+  ObjectRows rows;
+  std::vector<double> robust_e;
+  if (noise && !grasps.empty()) {
+    std::vector<GraspOutcome> base(grasps.size());
+    for (std::size_t i = 0; i < grasps.size(); ++i) base[i] = grasps[i].outcome;
+    ode::RobustResult rr = ode::evaluate_robust(
+        config.simulator, config.simulator.prepare(object.mesh), std::span<const Grasp>(grasps),
+        std::span<const GraspOutcome>(base), *noise, config.options.seed, oi, threads);
+    robust_e = std::move(rr.robust_e);
+    rows.flips = std::move(rr);
+  }
+  Eigen::Isometry3d back = Eigen::Isometry3d::Identity();
+  back.translation() = -shift;
+  std::ostringstream csv;
+  csv.precision(9);
+  for (std::size_t i = 0; i < grasps.size(); ++i) {
+    write_row(csv, object.name, grasps[i], back, reasons[i], noise ? &robust_e[i] : nullptr);
+    Verdict v;
+    v.gripper = static_cast<std::size_t>(grasps[i].gripper);
+    v.usable = usable_for_training(grasps[i].outcome);
+    v.success = grasps[i].outcome == GraspOutcome::success;
+    v.robust_e = noise ? robust_e[i] : 0.0;
+    rows.verdicts.push_back(v);
+  }
+  rows.csv = csv.str();
+  return rows;
+}
+
 }  // namespace detail_simulate
 
 /// Entry point of `afford simulate` (see the help text).
@@ -230,49 +321,43 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
   std::vector<Eigen::Vector3d> shifts;
   std::vector<PipelineObject> objects = ds::simulate_objects(args, config.options.seed, shifts);
 
-  Progress progress("simulate", args.has("--quiet"));
+  const mpi::Ranks& ranks = mpi::world();
+  Progress progress("simulate", args.has("--quiet") || !ranks.root());
+  // Each object is one task (on rank i mod N under mpirun): its CSV rows and
+  // verdicts travel as bytes to rank 0, which tallies them in object order.
+  const std::vector<std::string> blobs = mpi::spread(
+      ranks, objects.size(), [&](std::size_t oi) { return "object '" + objects[oi].name + "'"; },
+      [&](std::size_t oi) {
+        return ds::simulate_object(config, objects[oi], shifts[oi], oi, cap, noise, threads)
+            .to_bytes();
+      },
+      [&](std::size_t oi, std::size_t done, std::size_t of) {
+        progress.update("objects", done, of, objects[oi].name);
+      });
+  if (!ranks.root()) return 0;
   std::ostringstream csv;
-  csv.precision(9);
   csv << "object,template,x,y,z,qw,qx,qy,qz,outcome,reason" << (noise ? ",robust_e" : "") << '\n';
   std::size_t total = 0;
   double robust_sum = 0.0;
   ode::RobustResult flips;
   ds::Tally all;
   std::array<ds::Tally, 2> per_template{};
-  for (std::size_t oi = 0; oi < objects.size(); ++oi) {
-    PipelineObject& object = objects[oi];
-    config.sense_and_extract(object);
-    std::vector<Grasp> grasps = config.candidates(object);
-    if (cap > 0 && grasps.size() > cap) grasps.resize(cap);
-    std::vector<std::string> reasons;
-    config.simulate(object.mesh, grasps, threads, &reasons);
-    std::vector<double> robust_e;
-    if (noise && !grasps.empty()) {
-      std::vector<GraspOutcome> base(grasps.size());
-      for (std::size_t i = 0; i < grasps.size(); ++i) base[i] = grasps[i].outcome;
-      const ode::RobustResult rr = ode::evaluate_robust(
-          config.simulator, config.simulator.prepare(object.mesh), std::span<const Grasp>(grasps),
-          std::span<const GraspOutcome>(base), *noise, config.options.seed, oi, threads);
-      robust_e = rr.robust_e;
-      flips.compared += rr.compared;
-      flips.flips += rr.flips;
-      flips.compared_noncolliding += rr.compared_noncolliding;
-      flips.flips_noncolliding += rr.flips_noncolliding;
-    }
-    Eigen::Isometry3d back = Eigen::Isometry3d::Identity();
-    back.translation() = -shifts[oi];
-    for (std::size_t i = 0; i < grasps.size(); ++i) {
-      ds::write_row(csv, object.name, grasps[i], back, reasons[i], noise ? &robust_e[i] : nullptr);
+  for (const std::string& blob : blobs) {
+    const ds::ObjectRows rows = ds::ObjectRows::from_bytes(blob);
+    csv << rows.csv;
+    flips.compared += rows.flips.compared;
+    flips.flips += rows.flips.flips;
+    flips.compared_noncolliding += rows.flips.compared_noncolliding;
+    flips.flips_noncolliding += rows.flips.flips_noncolliding;
+    for (const ds::Verdict& v : rows.verdicts) {
       ++total;
-      if (!usable_for_training(grasps[i].outcome)) continue;
-      if (noise) robust_sum += robust_e[i];
-      const bool success = grasps[i].outcome == GraspOutcome::success;
-      for (ds::Tally* t : {&all, &per_template[static_cast<std::size_t>(grasps[i].gripper)]}) {
+      if (!v.usable) continue;
+      if (noise) robust_sum += v.robust_e;
+      for (ds::Tally* t : {&all, &per_template[v.gripper]}) {
         ++t->usable;
-        t->successes += success ? 1U : 0U;
+        t->successes += v.success ? 1U : 0U;
       }
     }
-    progress.update("objects", oi + 1, objects.size(), object.name);
   }
   const std::string text = csv.str();
   write_file_atomically(out, [&](std::ostream& o) { o << text; });

@@ -20,6 +20,8 @@
 #include "cmd_reproduce.hpp"
 #include "cmd_sense.hpp"
 #include "cmd_simulate.hpp"
+#include "mpi/ranks.hpp"
+#include "mpi/spread.hpp"
 
 namespace {
 
@@ -75,6 +77,8 @@ void print_help(std::FILE* out) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Under mpirun/srun: this process's rank (docs/distributed.md); else one rank.
+  const afford::cli::mpi::Ranks ranks(argc, argv);
   std::vector<std::string> words(argv + 1, argv + argc);
   if (words.empty()) {
     print_help(stderr);
@@ -102,25 +106,34 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::vector<std::string> rest(words.begin() + 1, words.end());
+  // Under several ranks, rank 0 reports; another rank's own error names it.
+  const std::string who =
+      ranks.distributed() ? "rank " + std::to_string(ranks.rank()) + ": " : std::string();
+  const bool speak = ranks.root();
   try {
     return found->handler(rest);
+  } catch (const afford::cli::mpi::rank_failure& e) {
+    // Every rank knows; rank 0 says it once.
+    if (speak) std::fprintf(stderr, "error: %s\n", e.what());
+    return e.exit_code();
   } catch (const afford::cli::usage_error& e) {
-    // Args already prefixes its messages with the command; print it once.
+    // Args already prefixes its messages with the command; print it once
+    // (every rank parses the same words).
     std::string message = e.what();
     if (message.rfind(cmd + ": ", 0) == 0) message = message.substr(cmd.size() + 2);
-    std::fprintf(stderr, "afford %s: %s\n", cmd.c_str(), message.c_str());
+    if (speak) std::fprintf(stderr, "afford %s: %s\n", cmd.c_str(), message.c_str());
     return 2;
   } catch (const afford::invalid_argument& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
+    std::fprintf(stderr, "error: %s%s\n", who.c_str(), e.what());
     return 1;
   } catch (const afford::io_error& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
+    std::fprintf(stderr, "error: %s%s\n", who.c_str(), e.what());
     return 1;
   } catch (const std::bad_alloc&) {
-    std::fprintf(stderr, "error: out of memory (try fewer objects or particles)\n");
+    std::fprintf(stderr, "error: %sout of memory (try fewer objects or particles)\n", who.c_str());
     return 1;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
+    std::fprintf(stderr, "error: %s%s\n", who.c_str(), e.what());
     return 1;
   }
 }

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# The MPI tests of the afford CLI (docs/distributed.md), run by CTest when the
+# CLI is built with AFFORD_WITH_MPI.
+#
+#   mpi_run.sh same  MPIEXEC AFFORD WORK OUTFLAG OUTFILE -- ARGS...
+#       runs `AFFORD ARGS OUTFLAG WORK/one/OUTFILE` as one process and under
+#       `MPIEXEC -n 2` (OUTFILE under WORK/two/), then compares the outputs
+#       (and OUTFILE.meta.txt when there is one) byte for byte.
+#   mpi_run.sh fault MPIEXEC AFFORD WORK
+#       `simulate --meshes` on a folder with one good and one damaged mesh
+#       under 2 ranks: the job must fail (non-zero), name the rank and the
+#       object, and leave no output file.
+set -u
+mode=$1 mpiexec=$2 afford=$3 work=$4
+shift 4
+launch=("$mpiexec" -n 2)
+if "$mpiexec" --version 2>&1 | grep -q "Open MPI"; then
+  launch+=(--oversubscribe)
+  [ "$(id -u)" -eq 0 ] && launch+=(--allow-run-as-root)
+fi
+rm -rf "$work" && mkdir -p "$work/one" "$work/two"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+case "$mode" in
+  same)
+    flag=$1 file=$2
+    shift 3  # OUTFLAG OUTFILE --
+    "$afford" "$@" "$flag" "$work/one/$file" || fail "single-process run failed"
+    "${launch[@]}" "$afford" "$@" "$flag" "$work/two/$file" || fail "2-rank run failed"
+    cmp "$work/one/$file" "$work/two/$file" || fail "$file differs between 1 process and 2 ranks"
+    if [ -e "$work/one/$file.meta.txt" ]; then
+      cmp "$work/one/$file.meta.txt" "$work/two/$file.meta.txt" || fail "$file.meta.txt differs"
+    fi
+    echo "identical: $file ($(wc -c <"$work/one/$file") bytes)"
+    ;;
+  fault)
+    meshes=$work/meshes
+    mkdir -p "$meshes"
+    # a_box: a 6 cm cube, fine. b_speck: a closed 0.1 mm tetrahedron, which
+    # loads but which the sensors barely see (task 1, so rank 1 runs it).
+    {
+      echo "v -0.03 -0.03 -0.03"; echo "v 0.03 -0.03 -0.03"; echo "v 0.03 0.03 -0.03"
+      echo "v -0.03 0.03 -0.03"; echo "v -0.03 -0.03 0.03"; echo "v 0.03 -0.03 0.03"
+      echo "v 0.03 0.03 0.03"; echo "v -0.03 0.03 0.03"
+      echo "f 1 3 2"; echo "f 1 4 3"; echo "f 5 6 7"; echo "f 5 7 8"; echo "f 1 2 6"
+      echo "f 1 6 5"; echo "f 2 3 7"; echo "f 2 7 6"; echo "f 3 4 8"; echo "f 3 8 7"
+      echo "f 4 1 5"; echo "f 4 5 8"
+    } >"$meshes/a_box.obj"
+    {
+      echo "v 0 0 0"; echo "v 0.0001 0 0"; echo "v 0 0.0001 0"; echo "v 0 0 0.0001"
+      echo "f 1 3 2"; echo "f 1 2 4"; echo "f 2 3 4"; echo "f 1 4 3"
+    } >"$meshes/b_speck.obj"
+    "${launch[@]}" "$afford" simulate --meshes "$meshes" --candidate-frames 1 --threads 1 \
+      --no-cache --quiet --out "$work/two/grasps.csv" >"$work/stdout.txt" 2>"$work/stderr.txt"
+    rc=$?
+    cat "$work/stderr.txt"
+    [ "$rc" -ne 0 ] || fail "the job with a damaged mesh exited 0"
+    grep -q "rank 1, object 'b_speck'" "$work/stderr.txt" || fail "the message names no rank and object"
+    [ ! -e "$work/two/grasps.csv" ] || fail "an output file was written"
+    [ -z "$(ls -A "$work/two")" ] || fail "files left in the output folder: $(ls -A "$work/two")"
+    echo "failed as it should (exit $rc)"
+    ;;
+  *) echo "usage: see the head of $0" >&2; exit 2 ;;
+esac
