@@ -14,7 +14,7 @@ set -u
 mode=$1 mpiexec=$2 afford=$3 work=$4
 shift 4
 launch=("$mpiexec" -n 2)
-if "$mpiexec" --version 2>&1 | grep -q "Open MPI"; then
+if "$mpiexec" --version 2>&1 | grep -qi "open-\?mpi\|openrte"; then
   launch+=(--oversubscribe)
   [ "$(id -u)" -eq 0 ] && launch+=(--allow-run-as-root)
 fi
