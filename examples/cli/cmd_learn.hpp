@@ -169,7 +169,7 @@ inline int cmd_learn(const std::vector<std::string>& words) {
         std::to_string(static_cast<long>(estimate / 60.0)) +
         " min estimated from 6.5 s per 100k-particle object); pass --force to run it");
   }
-  if (estimate > 60.0 && !args.has("--quiet")) {
+  if (estimate > 60.0 && !args.has("--quiet") && mpi::world().root()) {
     std::fprintf(stderr, "learn: the analysis may take up to %.0f min (%zu particles per object)\n",
                  estimate / 60.0, learn.particles_per_object);
   }

@@ -106,6 +106,12 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::vector<std::string> rest(words.begin() + 1, words.end());
+  if (ranks.distributed() && !afford::cli::mpi::spreads_over_ranks(cmd)) {
+    // Not spread over ranks (yet): rank 0 runs it alone, as one process would.
+    if (!ranks.root()) return 0;
+    std::fprintf(stderr, "afford: %s is not spread over MPI ranks; rank 0 runs it alone\n",
+                 cmd.c_str());
+  }
   // Under several ranks, rank 0 reports; another rank's own error names it.
   const std::string who =
       ranks.distributed() ? "rank " + std::to_string(ranks.rank()) + ": " : std::string();

@@ -19,7 +19,7 @@ fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 echo "machine: $(nproc) cores, $(uname -srm); flags: ${flags[*]} --no-cache"
-printf '%-22s %8s %8s %10s  %s\n' config wall_s seconds grasps/s "load average (1, 5, 15 min) before"
+printf '%-18s %8s %8s %8s %10s  %s\n' config wall_s cpu_s seconds grasps/s "load average (1, 5, 15 min) before"
 run() {  # name, command...
   local name=$1 out
   shift
@@ -28,12 +28,17 @@ run() {  # name, command...
   load=$(cut -d' ' -f1-3 /proc/loadavg)
   local t0 t1 line
   t0=$(date +%s.%N)
-  line=$("$@" "${flags[@]}" --no-cache --quiet --out "$out" | tail -1)
+  # cpu_s: user + system time of the process and its children (every rank).
+  line=$(/usr/bin/time -f "%U %S" -o "$work/cpu" "$@" "${flags[@]}" --no-cache --quiet \
+    --out "$out" | tail -1)
   t1=$(date +%s.%N)
+  local cpu
+  cpu=$(tail -1 "$work/cpu" | awk '{printf "%.2f", $1 + $2}')
   local s g
   s=$(sed -n 's/.* seconds=\([0-9.]*\).*/\1/p' <<<"$line")
   g=$(sed -n 's/.*grasps_per_second=\([0-9.]*\).*/\1/p' <<<"$line")
-  printf '%-22s %8.2f %8s %10s  %s\n' "$name" "$(echo "$t1 - $t0" | bc)" "$s" "$g" "$load"
+  printf '%-18s %8.2f %8s %8s %10s  %s\n' "$name" "$(echo "$t1 - $t0" | bc)" "$cpu" "$s" "$g" \
+    "$load"
   if [ -e "$work/reference.csv" ]; then
     cmp -s "$work/reference.csv" "$out" || echo "  DIFFERS from 1 process x 1 thread: $name"
   else

@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "afford/core/error.hpp"
@@ -197,6 +198,12 @@ class Ranks {
   int size_ = 1;
   bool active_ = false;
 };
+
+/// Whether the subcommand @p command spreads its work over MPI ranks
+/// (simulate, learn); any other runs on rank 0 alone under mpirun.
+[[nodiscard]] inline bool spreads_over_ranks(std::string_view command) {
+  return command == "simulate" || command == "learn";
+}
 
 /// The process's session: the one main() made, else a single rank (tests
 /// and programs that call a subcommand directly).
