@@ -63,9 +63,13 @@ if(AFFORD_MPI_ENABLED AND TARGET afford_cli)
       ${_mpi_work}/learn_cache --db model.afdb --
       learn --set box --objects 3 --relation U2_beta --sigma 5 --particles 400
       --candidate-frames 2 --threads 2 --cache ${_mpi_work}/learn_cache/cache --quiet)
+  add_test(NAME mpi_cache_concurrent
+    COMMAND bash ${_mpi_run} cache ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
+      ${_mpi_work}/cache --
+      simulate --set box --objects 3 --candidate-frames 2 --threads 1 --quiet)
   add_test(NAME mpi_fault_names_rank_and_object
     COMMAND bash ${_mpi_run} fault ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
       ${_mpi_work}/fault)
   set_tests_properties(mpi_simulate_identical mpi_learn_identical mpi_learn_shared_cache
-    mpi_fault_names_rank_and_object PROPERTIES TIMEOUT 120 LABELS mpi)
+    mpi_cache_concurrent mpi_fault_names_rank_and_object PROPERTIES TIMEOUT 120 LABELS mpi)
 endif()

@@ -6,6 +6,11 @@
 #       runs `AFFORD ARGS OUTFLAG WORK/one/OUTFILE` as one process and under
 #       `MPIEXEC -n 2` (OUTFILE under WORK/two/), then compares the outputs
 #       (and OUTFILE.meta.txt when there is one) byte for byte.
+#   mpi_run.sh cache MPIEXEC AFFORD WORK -- ARGS...
+#       `AFFORD ARGS` as one process and under 2 ranks at the same time,
+#       through one cache directory, then once more reading it: the three
+#       CSVs must be identical and no temporary file may be left; then one
+#       entry is cut short and a 2-rank run must say so and still agree.
 #   mpi_run.sh fault MPIEXEC AFFORD WORK
 #       `simulate --meshes` on a folder with one good and one damaged mesh
 #       under 2 ranks: the job must fail (non-zero), name the rank and the
@@ -32,6 +37,29 @@ case "$mode" in
       cmp "$work/one/$file.meta.txt" "$work/two/$file.meta.txt" || fail "$file.meta.txt differs"
     fi
     echo "identical: $file ($(wc -c <"$work/one/$file") bytes)"
+    ;;
+  cache)
+    shift  # --
+    cache=$work/cache
+    "$afford" "$@" --cache "$cache" --out "$work/one/a.csv" &
+    one=$!
+    "${launch[@]}" "$afford" "$@" --cache "$cache" --out "$work/two/b.csv" || fail "2-rank run failed"
+    wait "$one" || fail "single-process run failed"
+    "$afford" "$@" --cache "$cache" --out "$work/one/c.csv" 2>"$work/stderr.txt" ||
+      fail "the run reading the cache failed"
+    cmp "$work/one/a.csv" "$work/two/b.csv" || fail "concurrent runs differ"
+    cmp "$work/one/a.csv" "$work/one/c.csv" || fail "the cached run differs"
+    ! grep -q "damaged\|cannot be" "$work/stderr.txt" || fail "cache notes: $(cat "$work/stderr.txt")"
+    left=$(find "$cache" -name '.*.tmp*')
+    [ -z "$left" ] || fail "temporaries left in the cache: $left"
+    # A damaged entry is detected, said and recomputed (under 2 ranks), never used.
+    entry=$(find "$cache" -name '*.bin' | sort | head -1)
+    head -c 100 "$entry" >"$work/cut" && mv "$work/cut" "$entry"
+    "${launch[@]}" "$afford" "$@" --cache "$cache" --out "$work/two/d.csv" 2>"$work/stderr.txt" ||
+      fail "the run over a damaged entry failed"
+    grep -q "damaged" "$work/stderr.txt" || fail "the damaged entry was not reported"
+    cmp "$work/one/a.csv" "$work/two/d.csv" || fail "the run over a damaged entry differs"
+    echo "identical through a shared cache ($(find "$cache" -name '*.bin' | wc -l) entries)"
     ;;
   fault)
     meshes=$work/meshes
