@@ -36,7 +36,7 @@ afford_add_example(afford_cli SOURCES cli/main.cpp LIBS ODE::ODE CCD::CCD assimp
 set_target_properties(afford_cli PROPERTIES OUTPUT_NAME afford)
 target_include_directories(afford_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 if(AFFORD_MPI_ENABLED)
-  # cli/mpi/: objects and cells over MPI ranks (docs/distributed.md).
+  # cli/mpi/: simulate's and learn's objects over MPI ranks (docs/distributed.md).
   target_link_libraries(afford_cli PRIVATE MPI::MPI_CXX)
   target_compile_definitions(afford_cli PRIVATE AFFORD_WITH_MPI=1 OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
 endif()

@@ -44,6 +44,10 @@ find_package(CCD REQUIRED)
 afford_add_test(test_e2e SOURCES e2e/test_e2e.cpp LIBS ODE::ODE CCD::CCD assimp::assimp)
 target_include_directories(test_e2e PRIVATE ${PROJECT_SOURCE_DIR}/examples ${PROJECT_SOURCE_DIR}/examples/cli)
 
+# The CLI's MPI layer as one rank (any build): blobs, serialisation, spread().
+afford_add_test(test_mpi_layer SOURCES mpi/test_mpi_layer.cpp)
+target_include_directories(test_mpi_layer PRIVATE ${PROJECT_SOURCE_DIR}/examples/cli)
+
 # The MPI driver of the CLI (docs/distributed.md): outputs under 2 ranks are
 # byte-identical to one process; a failing rank ends the job cleanly.
 if(AFFORD_MPI_ENABLED AND TARGET afford_cli)
