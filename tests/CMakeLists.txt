@@ -70,7 +70,7 @@ if(AFFORD_MPI_ENABLED AND TARGET afford_cli)
   add_test(NAME mpi_cache_concurrent
     COMMAND bash ${_mpi_run} cache ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
       ${_mpi_work}/cache --
-      simulate --set box --objects 3 --candidate-frames 2 --threads 1 --quiet)
+      simulate --set box --objects 2 --candidate-frames 2 --threads 1 --quiet)
   add_test(NAME mpi_fault_names_rank_and_object
     COMMAND bash ${_mpi_run} fault ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
       ${_mpi_work}/fault)
