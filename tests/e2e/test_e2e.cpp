@@ -518,7 +518,7 @@ TEST_CASE("e2e: commands refuse bad outputs and unbounded work before they start
             {"--particles", particles.string(), "--out", nb_out, "--threshold", "scott"}) == 0);
   CHECK(fs::exists(nb_out));
   // A mesh in millimetres read as metres is named, with the --scale to use.
-  afford::write_obj(root / "mm.obj", afford::shapes::box({50.0, 50.0, 80.0}));
+  afford::write_obj(root / "mm.obj", afford::shapes::box({50.0, 50.0, 80.0}, 20.0));
   const std::string warned =
       captured_stderr([&] { (void)afford::cli::load_user_mesh(root / "mm.obj", 1.0); });
   CHECK_THAT(warned, Catch::Contains("mm.obj is 80 m across") && Catch::Contains("--scale 0.001"));
