@@ -8,6 +8,7 @@
 /// summary.csv.
 #pragma once
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -61,14 +62,22 @@ Outputs, under DIR:
   thresholds/*.csv                       Fig. 29 (Scott vs manual)
   objects.csv                            per object: candidates, random chance
   selection.csv                          M and voting particles chosen per split
-  chosen_on_training.csv                 best relation and sigma per set, chosen
+  curves/<set>_rule_baseline.csv         the geometric rule scored as a predictor
+  curves/<set>_agnostic_U2_beta_s5.csv   one DB learned on every set (several sets)
+  chosen_on_training.csv                 best relation, sigma and tau per set, chosen
                                          per split on its training fold
   summary.csv                            set,relation,sigma,method,top_avg1,top_avg2,
-                                         tau_at_top,random,coverage_at_top
+                                         tau_at_top,random,coverage_at_top,
+                                         rule_baseline,template_prior,db_particles,
+                                         candidates_per_object; methods voting, direct,
+                                         chosen (everything, tau included, chosen on
+                                         training: the headline), rule_baseline,
+                                         template_prior, template (each one alone)
   REPORT.md                              our numbers next to the paper's
 Parameters are fixed in advance or chosen per split by an inner
-cross-validation on its training fold (M, voting particles; see REPORT.md),
-never on a test fold.
+cross-validation on its training fold (M, voting particles, relation, sigma
+and the selection threshold tau of the headline; see REPORT.md), never on a
+test fold; the best cell on the test folds is the paper's protocol.
 Simulated grasps and learned databases are cached under --cache
 (default DIR/.cache), keyed by their inputs.
 
@@ -150,6 +159,16 @@ inline void write_text(const std::filesystem::path& p, const std::string& text) 
   write_file_atomically(p, [&](std::ostream& out) { out << text; });
 }
 
+/// The class-agnostic database measured on one set's test folds.
+struct AgnosticRow {
+  std::string set, relation;
+  std::size_t sigma = 0;
+  SelectionCurve curve;       ///< the set's objects, each predicted by the DB of its split
+  CurvePoint point;           ///< at the τ chosen per split on all sets' training objects
+  std::vector<double> tau;    ///< per test fold
+  double db_particles = 0.0;  ///< mean over the splits
+};
+
 /// One row of the Scott-vs-manual comparison (Fig. 29).
 struct ThresholdRow {
   std::string set, relation;
@@ -178,6 +197,8 @@ struct Reproduction {
   std::vector<CellResult> cells;
   std::vector<std::string> plot_notes;
   std::vector<std::pair<std::string, TrainingChoice>> choices;
+  std::map<std::string, SetBaselines> baselines;  ///< per set
+  std::vector<AgnosticRow> agnostic;              ///< per set, when several sets run
   std::vector<std::pair<std::string, std::vector<SupportSweepEntry>>> sweeps;
   std::vector<ThresholdRow> threshold_rows;
 
@@ -230,6 +251,29 @@ struct Reproduction {
     }
   }
 
+  /// 1b. The baselines of every set (geometric rule, template prior), from
+  /// what the sensors saw and the simulated candidates; the rule's curve.
+  void compute_baselines() {
+    phase_time("baselines", [&] {
+      for (const auto& set : matrix.sets) {
+        SetBaselines b = set_baselines(objects.at(set), config.simulator.params().grippers);
+        write_curve_csv(out / "curves" / (set + "_rule_baseline.csv"), b.rule.curve);
+        baselines.emplace(set, std::move(b));
+      }
+    });
+  }
+
+  /// What a set's curve plots show beside the cells: the rule's curve and
+  /// the template prior.
+  [[nodiscard]] CurveExtras plot_extras(const std::string& set) const {
+    CurveExtras e;
+    const auto it = baselines.find(set);
+    if (it == baselines.end()) return e;
+    e.baselines.push_back({"rule", out / "curves" / (set + "_rule_baseline.csv")});
+    e.lines.push_back({"template prior", it->second.prior.prior});
+    return e;
+  }
+
   /// 2. The matrix: voting curves and direct proposition per cell
   /// (Figs. 20, 22–25).
   void run_matrix() {
@@ -243,7 +287,8 @@ struct Reproduction {
                              set + " " + rel + " sigma " + std::to_string(sigma));
             CellOptions co;
             co.grid = grid;
-            co.inner_score = Matrix::relations(set).size() * matrix.sigmas.size() > 1;
+            // Always an inner score: the headline's relation, σ and τ come from it.
+            co.inner_score = true;
             co.keep_database = set == "open" && sigma == 5;
             CellResult c = run_cell_named(rel, objects[set], set, sigma, config, learn, co);
             const fs::path csv =
@@ -282,7 +327,7 @@ struct Reproduction {
               out / "plots" / ("fig" + fig + "_" + set + "_s" + std::to_string(sigma) + ".png"),
               "Fig. " + fig + ": " + set + " objects, sigma " + std::to_string(sigma) +
                   " (voting, 2-fold)",
-              series));
+              series, plot_extras(set)));
         }
       }
     });
@@ -302,6 +347,61 @@ struct Reproduction {
       write_curve_csv(out / "curves" / (set + "_chosen_on_training.csv"), tc.curve);
       choices.emplace_back(set, std::move(tc));
     }
+  }
+
+  /// The relation and σ of the class-agnostic database, fixed in advance.
+  [[nodiscard]] std::pair<std::string, std::size_t> agnostic_cell() const {
+    const bool has5 =
+        std::find(matrix.sigmas.begin(), matrix.sigmas.end(), 5) != matrix.sigmas.end();
+    return {"U2_beta", has5 ? std::size_t{5} : matrix.sigmas.front()};
+  }
+
+  /// 2c. One database learned per outer split on the training objects of
+  /// every set (class-agnostic, issue 13 item 8), its parameters and τ chosen
+  /// by the inner cross-validation on those objects, measured on each set's
+  /// test fold beside the per-class databases. Needs at least two sets.
+  void class_agnostic() {
+    if (matrix.sets.size() < 2) return;
+    phase_time("class-agnostic DB", [&] {
+      const auto [rel, sigma] = agnostic_cell();
+      progress->note("class-agnostic DB " + rel + " sigma " + std::to_string(sigma));
+      std::vector<PipelineObject> all;
+      std::vector<std::string> set_of;
+      for (const auto& set : matrix.sets) {
+        for (const auto& o : objects.at(set)) {
+          all.push_back(o);
+          all.back().name = set + "/" + o.name;  // unique over the sets
+          set_of.push_back(set);
+        }
+      }
+      CellOptions co;
+      co.direct = false;
+      co.grid = grid;
+      co.inner_score = true;
+      const CellResult c = run_cell_named(rel, all, "all", sigma, config, learn, co);
+      std::vector<double> tau(2, std::nan(""));
+      for (const auto& sel : c.selected) tau[sel.test_fold == 0 ? 0 : 1] = sel.inner_tau;
+      std::map<std::string, int> fold_of;
+      for (const auto& o : all) fold_of[o.name] = o.fold;
+      for (const auto& set : matrix.sets) {
+        AgnosticRow row{set, rel, sigma, {}, {}, tau, mean_db_particles(c)};
+        std::vector<ObjectPredictions> preds;
+        std::vector<double> taus;
+        for (const auto& p : c.predictions) {
+          if (p.name.rfind(set + "/", 0) != 0) continue;
+          preds.push_back(p);
+          taus.push_back(tau[fold_of.at(p.name) == 0 ? 0 : 1]);
+        }
+        row.curve = selection_curve(preds);
+        if (std::all_of(taus.begin(), taus.end(), [](double t) { return std::isfinite(t); })) {
+          row.point = held_out_point(preds, taus);
+        }
+        write_curve_csv(
+            out / "curves" / (set + "_agnostic_" + rel + "_s" + std::to_string(sigma) + ".csv"),
+            row.curve);
+        agnostic.push_back(std::move(row));
+      }
+    });
   }
 
   /// 3. Support-filter sweep on the open objects (Figs. 27–28).
@@ -366,19 +466,91 @@ struct Reproduction {
         write_curve_csv(scsv, sc.curve);
         note_plot(plot_curves(out / "plots" / ("fig29_" + set + "_" + rel + ".png"),
                               "Fig. 29: " + set + ", " + rel + ", sigma 5: manual vs Scott",
-                              {{"manual", mcsv}, {"Scott", scsv}}));
+                              {{"manual", mcsv}, {"Scott", scsv}}, plot_extras(set)));
         threshold_rows.push_back({set, rel, top_point(manual->curve), top_point(sc.curve),
                                   manual->curve.random, sc.thresholds, sc.selected});
       }
     });
   }
 
+  /// The DB particles of the cells a set's TrainingChoice chose, mean over
+  /// the outer splits.
+  [[nodiscard]] double chosen_db_particles(const std::string& set, const TrainingChoice& tc) const {
+    double sum = 0.0;
+    for (const auto& ch : tc.chosen) {
+      for (const auto& c : cells) {
+        if (c.set == set && c.relation == ch.relation && c.sigma == ch.sigma) {
+          sum += static_cast<double>(c.db_particles[ch.test_fold == 0 ? 0 : 1]);
+        }
+      }
+    }
+    return tc.chosen.empty() ? std::nan("") : sum / static_cast<double>(tc.chosen.size());
+  }
+
+  /// One summary.csv row (summary_header + summary_extra_header).
+  [[nodiscard]] std::string summary_row(const std::string& set, const std::string& relation,
+                                        const std::string& sigma, const char* method,
+                                        const CurvePoint& p, double random,
+                                        double db_particles) const {
+    return set + "," + relation + "," + sigma + "," + method + "," + csv_number(p.avg1) + "," +
+           csv_number(p.avg2) + "," + csv_number(p.tau) + "," + csv_number(random) + "," +
+           csv_number(p.coverage) + summary_extra(baselines.at(set), db_particles) + "\n";
+  }
+
+  /// summary.csv: per cell its voting and direct rows, then per set the
+  /// headline (chosen), the rule baseline, the template prior and each
+  /// template alone. A field that differs between the two splits (relation,
+  /// template) lists both, fold 0's first, joined by '/'; a number that
+  /// differs (σ, τ) or does not apply is nan.
+  void write_summary() const {
+    std::string s = std::string(summary_header) + "," + summary_extra_header + "\n";
+    for (const auto& c : cells) s += summary_rows(c, true, &baselines.at(c.set));
+    const auto joined = [](const std::vector<std::string>& v) {
+      if (std::all_of(v.begin(), v.end(), [&](const std::string& x) { return x == v.front(); }))
+        return v.empty() ? std::string() : v.front();
+      std::string j;
+      for (const auto& x : v) j += (j.empty() ? "" : "/") + x;
+      return j;
+    };
+    for (const auto& [set, tc] : choices) {
+      std::vector<std::string> rels;
+      double sigma = tc.chosen.empty() ? std::nan("") : static_cast<double>(tc.chosen[0].sigma);
+      for (const auto& c : tc.chosen) {
+        rels.push_back(c.relation);
+        if (static_cast<double>(c.sigma) != sigma) sigma = std::nan("");
+      }
+      s += summary_row(set, joined(rels), csv_number(sigma), "chosen", tc.point, tc.curve.random,
+                       chosen_db_particles(set, tc));
+    }
+    for (const auto& a : agnostic) {
+      s += summary_row(a.set, a.relation, std::to_string(a.sigma), "agnostic", a.point,
+                       a.curve.random, a.db_particles);
+    }
+    for (const auto& set : matrix.sets) {
+      const SetBaselines& b = baselines.at(set);
+      const double random = b.rule.curve.random;
+      s += summary_row(set, "rule", "nan", "rule_baseline", b.rule.point, random, std::nan(""));
+      std::vector<std::string> templates;
+      for (const int k : b.prior.chosen) {
+        if (k >= 0) templates.emplace_back(name(static_cast<GripperTemplate>(k)));
+      }
+      s += summary_row(set, joined(templates), "nan", "template_prior", b.prior.point, random,
+                       std::nan(""));
+      for (std::size_t k = 0; k < b.prior.kinds.size(); ++k) {
+        CurvePoint p;
+        p.avg1 = b.prior.rate[k];
+        p.avg2 = p.coverage = p.tau = std::nan("");
+        s += summary_row(set, std::string(name(static_cast<GripperTemplate>(b.prior.kinds[k]))),
+                         "nan", "template", p, random, std::nan(""));
+      }
+    }
+    write_text(out / "summary.csv", s);
+  }
+
   /// 5. summary.csv, table1_direct.csv, selection.csv, chosen_on_training.csv.
   void write_tables() const {
     {
-      std::string s = std::string(summary_header) + "\n";
-      for (const auto& c : cells) s += summary_rows(c);
-      write_text(out / "summary.csv", s);
+      write_summary();
       std::ostringstream t;
       t << "set,relation,sigma,direct_avg1,direct_avg2,direct_pooled,coverage,proposals,paper\n";
       for (const auto& c : cells) {
@@ -405,14 +577,16 @@ struct Reproduction {
       write_text(out / "selection.csv", sel.str());
       std::ostringstream ch;
       ch << "set,test_fold,relation,sigma,inner_avg1,top_avg1,top_avg2,tau_at_top,random,"
-            "coverage_at_top\n";
+            "coverage_at_top,tau_chosen,chosen_avg1,chosen_avg2,chosen_coverage\n";
       for (const auto& [set, tc] : choices) {
         const TopPoint top = top_point(tc.curve);
         for (const auto& c : tc.chosen) {
           ch << set << ',' << c.test_fold << ',' << c.relation << ',' << c.sigma << ','
              << csv_number(c.inner_avg1) << ',' << csv_number(top.avg1) << ','
              << csv_number(top.avg2) << ',' << csv_number(top.tau) << ','
-             << csv_number(tc.curve.random) << ',' << csv_number(top.coverage) << '\n';
+             << csv_number(tc.curve.random) << ',' << csv_number(top.coverage) << ','
+             << csv_number(c.tau) << ',' << csv_number(tc.point.avg1) << ','
+             << csv_number(tc.point.avg2) << ',' << csv_number(tc.point.coverage) << '\n';
         }
       }
       write_text(out / "chosen_on_training.csv", ch.str());
@@ -438,10 +612,13 @@ struct Reproduction {
 
   /// REPORT.md: Voting top points (Figs. 22–24).
   void report_voting(std::ostringstream& r) const {
-    r << "\n## Voting (Alg. 3): top points (Figs. 22–24)\n\n"
+    r << "\n## Voting (Alg. 3): top points (Figs. 22–24), the paper's protocol\n\n"
          "Top point = the selection threshold τ with the highest Avg-1 (objects without a selected "
          "candidate count 0); Avg-2 and coverage at that τ. max Avg-2 is the highest Avg-2 over "
-         "all τ (often resting on few objects).\n\n"
+         "all τ (often resting on few objects). τ is read off the test folds here, as in the "
+         "paper: the headline above chooses it on the training folds instead. Voting: "
+      << pairing_text()
+      << "; rule baseline and template prior: see Baselines.\n\n"
          "| set | relation | σ | top Avg-1 | Avg-2 at top | τ | coverage | max Avg-2 (τ) | random "
          "| "
          "paper best (set) |\n|---|---|---|---|---|---|---|---|---|---|\n";
@@ -454,24 +631,178 @@ struct Reproduction {
     }
   }
 
+  /// The pairing of Alg. 3 the pipeline votes with, in words.
+  [[nodiscard]] std::string pairing_text() const {
+    PipelineObject probe;
+    const VotePairing p = config.voting_params(probe, learn, 1).pairing;
+    return p == VotePairing::fixed_local
+               ? "fixed-K voting (`VotePairing::fixed_local`: each candidate combined with K of "
+                 "its local relations, drawn without replacement)"
+               : "Alg. 1 rejection pairing (`VotePairing::alg1_rejection`)";
+  }
+
+  /// "a / b" of the two splits' values, or the one value when they agree.
+  static std::string per_split(const std::vector<std::string>& v) {
+    if (v.size() == 2 && v[0] != v[1]) return v[0] + " / " + v[1];
+    return v.empty() ? std::string("–") : v.front();
+  }
+
+  /// REPORT.md: the headline, everything chosen on the training folds, next
+  /// to the baselines and the paper's protocol.
+  void report_headline(std::ostringstream& r) const {
+    r << "## Headline: everything chosen on the training folds\n\n"
+         "Per set and outer split, the relation, σ, M, voting particles **and the selection "
+         "threshold τ** are chosen by the inner cross-validation on the split's training fold "
+         "(τ = the τ of the chosen cell's inner top point, ties: the smaller τ) and applied "
+         "unchanged to its test fold; Avg-1 is measured over all test objects of both splits, "
+         "each at its split's τ. No outcome of a test object enters any choice. Beside it: the "
+         "geometric rule (`include/afford/evaluation/geometric_rule.hpp`: the open hand fits and "
+         "the closing line is antipodal, from the sensed sub-features; parameters fixed a "
+         "priori, τ chosen on the training fold the same way), the template prior (every "
+         "candidate of the template that succeeds more often on the training fold) and random "
+         "chance. The last columns are the paper's protocol: the best cell and its top τ read "
+         "off the test folds (optimistic). Voting: "
+      << pairing_text()
+      << ".\n\n"
+         "| set | **chosen Avg-1** | Avg-2 | coverage | chosen (fold 0 / 1) | τ (fold 0 / 1) | "
+         "rule Avg-1 (τ) | template prior | random | best cell on test folds (τ) | paper "
+         "|\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+    for (const auto& [set, tc] : choices) {
+      std::vector<std::string> rels, taus;
+      for (const auto& c : tc.chosen) {
+        rels.push_back(c.relation + " σ" + std::to_string(c.sigma));
+        taus.push_back(fmt(c.tau));
+      }
+      const SetBaselines& b = baselines.at(set);
+      std::vector<std::string> rule_taus;
+      for (const double t : b.rule.tau) rule_taus.push_back(fmt(t));
+      const CellResult* best = nullptr;
+      for (const auto& c : cells) {
+        if (c.set == set && (!best || top_point(c.curve).avg1 > top_point(best->curve).avg1))
+          best = &c;
+      }
+      r << "| " << set << " | **" << fmt(tc.point.avg1) << "** | " << fmt(tc.point.avg2) << " | "
+        << fmt(tc.point.coverage) << " | " << per_split(rels) << " | " << per_split(taus) << " | "
+        << fmt(b.rule.point.avg1) << " (" << per_split(rule_taus) << ") | " << fmt(b.prior.prior)
+        << " | " << fmt(tc.curve.random) << " | ";
+      if (best) {
+        const TopPoint t = top_point(best->curve);
+        r << best->relation << " σ" << best->sigma << ": " << fmt(t.avg1) << " (" << fmt(t.tau)
+          << ")";
+      }
+      r << " | " << fmt(PaperNumbers::top(set)) << " |\n";
+    }
+    report_lift(r);
+  }
+
+  /// REPORT.md: whether learning beats the rule baseline clearly, per set.
+  void report_lift(std::ostringstream& r) const {
+    constexpr double clear_margin = 0.05;  // fixed before any run
+    r << "\nLearning beats the rule baseline *clearly* when the chosen Avg-1 exceeds the "
+         "rule's by at least "
+      << fmt(clear_margin) << " (a margin fixed in advance"
+      << (quick ? "; with 8 objects per set one object moves Avg-1 by 0.125" : "") << "):\n\n";
+    for (const auto& [set, tc] : choices) {
+      const SetBaselines& b = baselines.at(set);
+      const double lift = tc.point.avg1 - b.rule.point.avg1;
+      const double over_prior = tc.point.avg1 - b.prior.prior;
+      r << "- " << set << ": chosen − rule = " << fmt(lift)
+        << ", chosen − template prior = " << fmt(over_prior) << " → "
+        << (std::isfinite(lift) && lift >= clear_margin
+                ? "learning beats the rule clearly."
+                : "**learning does not beat the rule baseline clearly on this set.**")
+        << "\n";
+    }
+    r << "\n";
+  }
+
+  /// REPORT.md: the baselines per set (the rule's choices, each template alone).
+  void report_baselines(std::ostringstream& r) const {
+    r << "\n## Baselines\n\n"
+         "Template alone = mean over objects of the success rate of all its candidates of that "
+         "template (an object without any counts 0). Template prior = per split the template "
+         "with the higher rate on the training fold, measured on the test fold. Rule: its score "
+         "s ∈ [0, 1] is the prediction; curve in `curves/<set>_rule_baseline.csv`, drawn "
+         "(grey, dash-dotted) with the template prior (grey, dotted) on the curve plots; its "
+         "top point on the test folds is the paper's protocol applied to the rule.\n\n"
+         "| set | SidePinch alone | Top alone | template chosen (fold 0 / 1) | template prior | "
+         "rule Avg-1 at τ chosen on training (τ) | rule coverage | rule top on test folds (τ) | "
+         "random |\n|---|---|---|---|---|---|---|---|---|\n";
+    for (const auto& set : matrix.sets) {
+      const SetBaselines& b = baselines.at(set);
+      std::vector<std::string> chosen, taus;
+      for (const int k : b.prior.chosen) {
+        chosen.emplace_back(k >= 0 ? name(static_cast<GripperTemplate>(k)) : "–");
+      }
+      for (const double t : b.rule.tau) taus.push_back(fmt(t));
+      double rate[2] = {std::nan(""), std::nan("")};
+      for (std::size_t k = 0; k < b.prior.kinds.size() && k < 2; ++k) {
+        rate[b.prior.kinds[k] == static_cast<int>(GripperTemplate::top) ? 1 : 0] = b.prior.rate[k];
+      }
+      const TopPoint t = top_point(b.rule.curve);
+      r << "| " << set << " | " << fmt(rate[0]) << " | " << fmt(rate[1]) << " | "
+        << per_split(chosen) << " | " << fmt(b.prior.prior) << " | " << fmt(b.rule.point.avg1)
+        << " (" << per_split(taus) << ") | " << fmt(b.rule.point.coverage) << " | " << fmt(t.avg1)
+        << " (" << fmt(t.tau) << ") | " << fmt(b.rule.curve.random) << " |\n";
+    }
+  }
+
   /// REPORT.md: The best relation chosen on the training fold.
   void report_training_choice(std::ostringstream& r) const {
     r << "\n## Best relation chosen on the training fold\n\n"
-         "The table above reports every cell; its best row per set is picked by looking at the "
-         "test results. Here, for each outer split, the (relation, σ) with the best inner top "
-         "Avg-1 on that split's training fold is chosen, and its predictions of the split's test "
-         "objects make one curve (`curves/<set>_chosen_on_training.csv`): what a user who must "
-         "pick a relation in advance gets.\n\n"
-         "| set | test fold 0: chosen (inner Avg-1) | test fold 1: chosen (inner Avg-1) | top "
-         "Avg-1 | τ | coverage | random | paper best |\n|---|---|---|---|---|---|---|---|\n";
+         "For each outer split, the (relation, σ) with the best inner top Avg-1 on that split's "
+         "training fold is chosen, with the τ of that inner top point; its predictions of the "
+         "split's test objects make one curve (`curves/<set>_chosen_on_training.csv`). "
+         "**Chosen Avg-1** is that curve at the chosen τ (the headline); top Avg-1 is the "
+         "curve's own top, its τ read off the test folds (shown for comparison only).\n\n"
+         "| set | test fold 0: chosen (inner Avg-1, τ) | test fold 1: chosen (inner Avg-1, τ) | "
+         "**chosen Avg-1** | coverage | top Avg-1 (τ, test folds) | random | paper best "
+         "|\n|---|---|---|---|---|---|---|---|\n";
     for (const auto& [set, tc] : choices) {
       const TopPoint t = top_point(tc.curve);
       r << "| " << set;
       for (const auto& c : tc.chosen) {
-        r << " | " << c.relation << " σ" << c.sigma << " (" << fmt(c.inner_avg1) << ")";
+        r << " | " << c.relation << " σ" << c.sigma << " (" << fmt(c.inner_avg1) << ", "
+          << fmt(c.tau) << ")";
       }
-      r << " | " << fmt(t.avg1) << " | " << fmt(t.tau) << " | " << fmt(t.coverage) << " | "
-        << fmt(tc.curve.random) << " | " << fmt(PaperNumbers::top(set)) << " |\n";
+      r << " | **" << fmt(tc.point.avg1) << "** | " << fmt(tc.point.coverage) << " | "
+        << fmt(t.avg1) << " (" << fmt(t.tau) << ") | " << fmt(tc.curve.random) << " | "
+        << fmt(PaperNumbers::top(set)) << " |\n";
+    }
+  }
+
+  /// REPORT.md: the class-agnostic database beside the per-class ones.
+  void report_agnostic(std::ostringstream& r) const {
+    if (agnostic.empty()) return;
+    const auto [rel, sigma] = agnostic_cell();
+    r << "\n## One database for every object (class-agnostic)\n\n"
+         "Per outer split, one "
+      << rel << " σ " << sigma
+      << " database is learned on the training objects of every set together (relation and σ "
+         "fixed in advance; M, voting particles and τ chosen by the inner cross-validation on "
+         "those objects, one τ for all classes), and measured on each set's test fold. Beside "
+         "it: the per-class headline (chosen on training) and the per-class cell of the same "
+         "relation where the set has one. Curves: `curves/<set>_agnostic_"
+      << rel << "_s" << sigma
+      << ".csv`.\n\n| set | agnostic Avg-1 at τ chosen on training (τ) | coverage | agnostic top "
+         "Avg-1 on test folds (τ) | DB particles (mean) | per-class chosen Avg-1 | per-class "
+      << rel << " top Avg-1 | random |\n|---|---|---|---|---|---|---|---|\n";
+    for (const auto& a : agnostic) {
+      std::vector<std::string> taus;
+      for (const double t : a.tau) taus.push_back(fmt(t));
+      double per_class = std::nan(""), same_rel = std::nan("");
+      for (const auto& [set, tc] : choices) {
+        if (set == a.set) per_class = tc.point.avg1;
+      }
+      for (const auto& c : cells) {
+        if (c.set == a.set && c.relation == a.relation && c.sigma == a.sigma)
+          same_rel = top_point(c.curve).avg1;
+      }
+      const TopPoint t = top_point(a.curve);
+      r << "| " << a.set << " | " << fmt(a.point.avg1) << " (" << per_split(taus) << ") | "
+        << fmt(a.point.coverage) << " | " << fmt(t.avg1) << " (" << fmt(t.tau) << ") | "
+        << fmt(a.db_particles, 0) << " | " << fmt(per_class) << " | " << fmt(same_rel) << " | "
+        << fmt(a.curve.random) << " |\n";
     }
   }
 
@@ -580,9 +911,9 @@ struct Reproduction {
     r << "- support filter: level " << fmt(learn.support_level, 1)
       << " (keep everything) except in the sweep\n";
     r << "- voting: particles per candidate chosen per split (the support sweep keeps "
-      << learn.voting_particles
-      << ") (local relations drawn without replacement), P_k = mean E of "
-         "the DB neighbours\n";
+      << learn.voting_particles << "), " << pairing_text()
+      << ", P_k = mean E of the DB neighbours; every table (voting, chosen, sweep, Scott) "
+         "uses this pairing\n";
     r << "- stage-2 thresholds of the fold-1 tests:\n";
     for (const auto& c : cells) {
       if (c.sigma == 5) r << "  - " << c.set << " " << c.relation << ": " << c.thresholds << "\n";
@@ -622,9 +953,12 @@ struct Reproduction {
          "and an ODE simulator, not on the paper's KIT/archive3D objects and RobWork, so only "
          "the trends are comparable.\n\n";
 
+    report_headline(r);
     report_objects(r);
+    report_baselines(r);
     report_voting(r);
     report_training_choice(r);
+    report_agnostic(r);
     report_direct(r);
     report_sweep(r);
     report_thresholds(r);
@@ -729,8 +1063,10 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   run.progress = &progress;
   report_progress(run.config, progress);
   run.prepare_objects();
+  run.compute_baselines();
   run.run_matrix();
   run.choose_on_training();
+  run.class_agnostic();
   run.support_sweep();
   run.scott_vs_manual();
   run.write_tables();

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstddef>
@@ -23,8 +24,11 @@
 
 #include "afford/evaluation/curves.hpp"
 #include "afford/evaluation/folds.hpp"
+#include "afford/evaluation/geometric_rule.hpp"
+#include "afford/evaluation/held_out.hpp"
 #include "afford/evaluation/histogram.hpp"
 #include "afford/evaluation/relative_action_map.hpp"
+#include "afford/evaluation/template_prior.hpp"
 #include "pipeline.hpp"
 
 namespace afford::cli {
@@ -47,7 +51,11 @@ struct SelectedParameters {
   double multiplier = 0.0;           ///< chosen M
   std::size_t voting_particles = 0;  ///< chosen particles per candidate
   double inner_avg1 = 0.0;           ///< top Avg-1 of the choice on the inner folds
-  std::string scores;                ///< every grid point's inner top Avg-1
+  /// τ of that inner top point (ties: the smaller τ): the selection
+  /// threshold chosen on the training fold, applied unchanged to the test
+  /// fold (choose_cells_on_training()).
+  double inner_tau = std::numeric_limits<double>::quiet_NaN();
+  std::string scores;  ///< every grid point's inner top Avg-1
   bool from_cache = false;
 };
 
@@ -119,7 +127,8 @@ inline ObjectPredictions unpredicted(const PipelineObject& object) {
 /// each category), a database is learned on each half for every grid
 /// multiplier and votes on the other half for every grid particle count, and
 /// the grid point with the highest top Avg-1 over both inner test halves
-/// wins (ties: the earlier grid point). The test objects of the outer split
+/// wins (ties: the earlier grid point); the τ of its inner top point (ties:
+/// the smaller τ) is the split's selection threshold. The test objects of the outer split
 /// are never seen. The choice is cached under config.cache.directory/select keyed
 /// by the training particles, the learning parameters and the grid.
 /// @param particles per training object, aligned with @p train
@@ -140,7 +149,7 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
   Fnv1a h;
   // learn.key() covers the policy, r_loc and the particle count; the rest
   // is what changes the inner votes.
-  h.str("afford-select-v1").str(relation_traits<R>::name).u64(sigma).str(learn.key());
+  h.str("afford-select-v2").str(relation_traits<R>::name).u64(sigma).str(learn.key());
   h.u64(learn.database_probability ? 1 : 0);
   for (const double m : ms) h.f64(m);
   for (const auto v : vps) h.u64(v);
@@ -149,7 +158,7 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
   if (const auto text = config.cache.load("select", h.value())) {
     std::istringstream in(*text);
     SelectedParameters c;
-    if (in >> c.multiplier >> c.voting_particles >> c.inner_avg1 &&
+    if (in >> c.multiplier >> c.voting_particles >> c.inner_avg1 >> c.inner_tau &&
         std::getline(in >> std::ws, c.scores)) {
       c.from_cache = true;
       return c;
@@ -208,21 +217,23 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
       }
     }
     for (std::size_t v = 0; v < vps.size(); ++v) {
-      const double a = top_point(selection_curve(predictions[v])).avg1;
+      const TopPoint top = top_point(selection_curve(predictions[v]));
+      const double a = top.avg1;
       char buf[96];
       std::snprintf(buf, sizeof buf, "%sM=%g vp=%zu: %.3f", best.scores.empty() ? "" : "; ", m,
                     vps[v], a);
       best.scores += buf;
       if (a > best.inner_avg1) {
         best.inner_avg1 = a;
+        best.inner_tau = top.tau;
         best.multiplier = m;
         best.voting_particles = vps[v];
       }
     }
   }
   char buf[96];
-  std::snprintf(buf, sizeof buf, "%.17g %zu %.17g\n", best.multiplier, best.voting_particles,
-                best.inner_avg1);
+  std::snprintf(buf, sizeof buf, "%.17g %zu %.17g %.17g\n", best.multiplier, best.voting_particles,
+                best.inner_avg1, best.inner_tau);
   config.cache.store("select", h.value(), std::string(buf) + best.scores + "\n");
   return best;
 }
@@ -337,20 +348,30 @@ struct ChosenCell {
   std::string relation;     ///< chosen relation
   std::size_t sigma = 0;    ///< chosen σ
   double inner_avg1 = 0.0;  ///< its inner top Avg-1 on that split's training fold
+  /// τ chosen on that split's training fold (SelectedParameters::inner_tau;
+  /// NaN when nothing was chosen), applied unchanged to its test objects.
+  double tau = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// The "best relation" of a set chosen without looking at the test fold.
 struct TrainingChoice {
   std::vector<ChosenCell> chosen;  ///< one per outer split
   SelectionCurve curve;            ///< of the chosen cells' predictions, all test objects
+  /// The honest headline: every test object at its split's chosen τ
+  /// (held_out_point()); Avg-1, Avg-2 and coverage NaN when some split has
+  /// no τ chosen on training (a single fixed cell).
+  CurvePoint point;
 };
 
 /// For each outer split, picks among the @p cells of one set the cell
 /// (relation, σ) whose inner cross-validation scored best on that split's
 /// training fold (SelectedParameters::inner_avg1; ties: the earlier cell),
-/// and builds one curve from the chosen cells' predictions of that split's
-/// test objects. Unlike taking the best test curve, this is an honest
-/// estimate of what a user who must pick a relation in advance would get.
+/// with the τ of that inner top point (SelectedParameters::inner_tau), and
+/// builds one curve from the chosen cells' predictions of that split's test
+/// objects, and the point of every test object at its split's τ. Unlike
+/// taking the best test curve (or its top τ), this is an honest estimate of
+/// what a user who must pick a relation and a threshold in advance gets:
+/// no outcome of a test object enters any choice.
 /// Cells without a selection (trivial grid) are ignored, except a single
 /// cell, which is the only choice there is (its inner_avg1 is NaN).
 /// @param fold_of object name → fold, for the objects of the set
@@ -360,14 +381,17 @@ inline TrainingChoice choose_cells_on_training(const std::vector<const CellResul
                                                const std::map<std::string, int>& fold_of) {
   TrainingChoice out;
   std::vector<ObjectPredictions> predictions;
+  std::vector<double> taus;  // per entry of predictions: its split's chosen τ
   for (int fold = 0; fold < 2; ++fold) {
     const CellResult* best = nullptr;
     double best_score = -1.0;
+    double best_tau = std::numeric_limits<double>::quiet_NaN();
     for (const CellResult* c : cells) {
       for (const auto& sel : c->selected) {
         if (sel.test_fold == fold && sel.inner_avg1 > best_score) {
           best = c;
           best_score = sel.inner_avg1;
+          best_tau = sel.inner_tau;
         }
       }
     }
@@ -377,19 +401,28 @@ inline TrainingChoice choose_cells_on_training(const std::vector<const CellResul
       best_score = std::numeric_limits<double>::quiet_NaN();
     }
     if (best == nullptr) continue;
-    out.chosen.push_back({fold, best->relation, best->sigma, best_score});
+    out.chosen.push_back({fold, best->relation, best->sigma, best_score, best_tau});
     for (const auto& o : best->predictions) {
       const auto it = fold_of.find(o.name);
       if (it == fold_of.end()) {
         throw invalid_argument("choose_cells_on_training: object '" + o.name + "' has no fold");
       }
-      if (it->second == fold) predictions.push_back(o);
+      if (it->second == fold) {
+        predictions.push_back(o);
+        taus.push_back(best_tau);
+      }
     }
   }
   if (out.chosen.empty()) {
     throw invalid_argument("choose_cells_on_training: no cell carries an inner selection");
   }
   out.curve = selection_curve(predictions);
+  if (std::all_of(taus.begin(), taus.end(), [](double t) { return std::isfinite(t); })) {
+    out.point = held_out_point(predictions, taus);
+  } else {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    out.point.tau = out.point.avg1 = out.point.avg2 = out.point.coverage = nan;
+  }
   return out;
 }
 
@@ -415,21 +448,121 @@ inline double set_random_chance(const std::vector<PipelineObject>& objects) {
   return n > 0 ? s / static_cast<double>(n) : std::numeric_limits<double>::quiet_NaN();
 }
 
+/// The hand of @p g as the geometric rule sees it.
+inline RuleHand rule_hand(const GripperGeometry& g) {
+  RuleHand h;
+  h.opening = g.opening;
+  h.finger_length = g.finger_length;
+  h.finger_width = g.finger_width;
+  h.finger_thickness = g.finger_thickness;
+  h.palm_width = g.palm_width;
+  h.palm_depth = g.palm_depth;
+  h.palm_thickness = g.palm_thickness;
+  return h;
+}
+
+/// The geometric rule's score (geometric_rule_score()) of every candidate of
+/// a prepared @p object as its prediction, from the object's sub-features
+/// (what the sensors saw), next to the simulated outcomes.
+inline ObjectPredictions rule_predictions(const PipelineObject& object, const GripperSet& grippers,
+                                          const GeometricRuleParams& params = {}) {
+  std::vector<Eigen::Vector3d> points, normals;
+  points.reserve(object.subfeatures.size());
+  normals.reserve(object.subfeatures.size());
+  for (const auto& f : object.subfeatures.features) {
+    points.push_back(f.position);
+    normals.push_back(f.normal);
+  }
+  const std::array<RuleHand, 2> hands{rule_hand(grippers[GripperTemplate::side_pinch]),
+                                      rule_hand(grippers[GripperTemplate::top])};
+  ObjectPredictions o;
+  o.name = object.name;
+  for (const auto& g : object.grasps) {
+    const RuleHand& hand = hands[static_cast<std::size_t>(g.gripper)];
+    o.predicted.emplace_back(
+        geometric_rule_score(g.T_world_gripper, hand, points, normals, params));
+    o.evaluated.push_back(g.evaluation());
+  }
+  return o;
+}
+
+/// The baselines of one set beside every learned result: the geometric rule
+/// and the template prior, both with their choices (τ, template) made on
+/// the training fold of each split.
+struct SetBaselines {
+  HeldOutResult rule;  ///< the rule scored like a predictor (τ chosen per training fold)
+  KindPrior prior;     ///< per template and the better one chosen per training fold
+  double candidates_per_object = 0.0;  ///< mean over the set's objects
+};
+
+/// The baselines (SetBaselines) of a set's prepared @p objects, from their
+/// folds, sub-features and simulated candidates.
+inline SetBaselines set_baselines(const std::vector<PipelineObject>& objects,
+                                  const GripperSet& grippers) {
+  SetBaselines b;
+  std::vector<ObjectPredictions> rule;
+  std::vector<KindedObject> kinded;
+  std::vector<int> folds;
+  std::size_t candidates = 0;
+  for (const auto& o : objects) {
+    rule.push_back(rule_predictions(o, grippers));
+    KindedObject k;
+    k.name = o.name;
+    for (const auto& g : o.grasps) {
+      k.kinds.push_back(g.kind());
+      k.evaluated.push_back(g.evaluation());
+    }
+    kinded.push_back(std::move(k));
+    folds.push_back(o.fold);
+    candidates += o.grasps.size();
+  }
+  b.rule = held_out_by_folds(rule, folds);
+  std::vector<int> kinds;
+  for (const auto t : all_gripper_templates) kinds.push_back(static_cast<int>(t));
+  b.prior = kind_prior(kinded, folds, kinds);
+  if (!objects.empty()) {
+    b.candidates_per_object = static_cast<double>(candidates) / static_cast<double>(objects.size());
+  }
+  return b;
+}
+
 /// The summary.csv header shared by reproduce and evaluate.
 inline constexpr const char* summary_header =
     "set,relation,sigma,method,top_avg1,top_avg2,tau_at_top,random,coverage_at_top";
 
-/// The two summary rows (voting, direct) of a cell.
-inline std::string summary_rows(const CellResult& c, bool with_direct = true) {
+/// The columns reproduce's summary.csv appends to summary_header (the
+/// set's baselines beside every row, then the row's DB and candidates).
+inline constexpr const char* summary_extra_header =
+    "rule_baseline,template_prior,db_particles,candidates_per_object";
+
+/// The appended columns of a summary row (summary_extra_header), with a
+/// leading comma; @p db_particles NaN where the row has no database.
+inline std::string summary_extra(const SetBaselines& b, double db_particles) {
+  return "," + csv_number(b.rule.point.avg1) + "," + csv_number(b.prior.prior) + "," +
+         csv_number(db_particles) + "," + csv_number(b.candidates_per_object);
+}
+
+/// The mean over the outer splits of a cell's DB particle counts (splits
+/// without a database count 0).
+inline double mean_db_particles(const CellResult& c) {
+  return 0.5 * static_cast<double>(c.db_particles[0] + c.db_particles[1]);
+}
+
+/// The two summary rows (voting, direct) of a cell; with @p baselines the
+/// columns of summary_extra_header are appended.
+inline std::string summary_rows(const CellResult& c, bool with_direct = true,
+                                const SetBaselines* baselines = nullptr) {
   const TopPoint top = top_point(c.curve);
+  const std::string extra =
+      baselines ? summary_extra(*baselines, mean_db_particles(c)) : std::string();
   std::string s = c.set + "," + c.relation + "," + std::to_string(c.sigma) + ",voting," +
                   csv_number(top.avg1) + "," + csv_number(top.avg2) + "," + csv_number(top.tau) +
-                  "," + csv_number(c.curve.random) + "," + csv_number(top.coverage) + "\n";
+                  "," + csv_number(c.curve.random) + "," + csv_number(top.coverage) + extra + "\n";
   if (with_direct) {
     s += c.set + "," + c.relation + "," + std::to_string(c.sigma) + ",direct," +
          csv_number(c.direct_avg1) + "," + csv_number(c.direct_avg2) + "," +
          csv_number(c.direct_tau) + "," + csv_number(c.curve.random) + "," +
-         csv_number(c.direct_coverage) + "\n";
+         csv_number(c.direct_coverage) + extra + "\n";
   }
   return s;
 }

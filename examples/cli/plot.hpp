@@ -9,6 +9,7 @@
 /// the result says so; nothing throws for a missing plotter.
 #pragma once
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -125,11 +126,26 @@ struct CurveSeries {
   std::filesystem::path csv;  ///< tau,avg1,avg2,random,coverage,…
 };
 
+/// A horizontal reference line of a curve plot (e.g. the template prior).
+struct ReferenceLine {
+  std::string label;   ///< legend text
+  double value = 0.0;  ///< success rate; a non-finite value is not drawn
+};
+
+/// What a curve plot shows beside its series: reference lines (dotted,
+/// grey) and baseline curves drawn as Avg-1 only (dash-dotted, grey).
+struct CurveExtras {
+  std::vector<ReferenceLine> lines;
+  std::vector<CurveSeries> baselines;
+};
+
 /// Plots selection-threshold curves as in Figs. 22–24: per series Avg-1
 /// (full) and Avg-2 (dashed, same colour); random (dashed black) from the
-/// first series (the candidates, hence random, are shared by all series).
+/// first series (the candidates, hence random, are shared by all series);
+/// then @p extras.
 inline PlotResult plot_curves(const std::filesystem::path& png, const std::string& title,
-                              const std::vector<CurveSeries>& series) {
+                              const std::vector<CurveSeries>& series,
+                              const CurveExtras& extras = {}) {
   std::ostringstream s;
   s << detail::preamble(png, title);
   s << "set xlabel 'selection threshold'\nset ylabel 'success rate'\n";
@@ -148,6 +164,16 @@ inline PlotResult plot_curves(const std::filesystem::path& png, const std::strin
       << " every ::1 using 1:4 with lines lw 1.5 lc rgb 'black' dt 2 title 'random'";
   } else {
     s << "NaN notitle";
+  }
+  for (const auto& b : extras.baselines) {
+    s << ", " << detail::gp_quote(b.csv.string())
+      << " every ::1 using 1:2 with lines lw 2 lc rgb '#555555' dt 4 title "
+      << detail::gp_quote(b.label + " Avg-1") << " noenhanced";
+  }
+  for (const auto& l : extras.lines) {
+    if (!std::isfinite(l.value)) continue;
+    s << ", " << l.value << " with lines lw 1.5 lc rgb '#888888' dt 3 title "
+      << detail::gp_quote(l.label) << " noenhanced";
   }
   s << "\n";
   return detail::run_gnuplot(png, s.str());

@@ -214,6 +214,8 @@ TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fo
     CHECK((s.voting_particles == 8 || s.voting_particles == 16));
     CHECK(s.inner_avg1 >= 0.0);
     CHECK(s.inner_avg1 <= 1.0);
+    CHECK(s.inner_tau >= 0.0);  // the τ of the inner top point, on the 0.05 grid
+    CHECK(s.inner_tau <= 1.0);
     CHECK(std::count(s.scores.begin(), s.scores.end(), ';') == 3);  // 4 grid points scored
   }
   CHECK(a.predictions.size() == objects.size());
@@ -236,6 +238,8 @@ TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fo
     CHECK(b.selected[k].multiplier == a.selected[k].multiplier);
     CHECK(b.selected[k].voting_particles == a.selected[k].voting_particles);
     CHECK(b.selected[k].scores == a.selected[k].scores);
+    // ... and the selection threshold of the headline with it.
+    CHECK(b.selected[k].inner_tau == a.selected[k].inner_tau);
   }
 
   // The choice is cached by its inputs and read back unchanged.
@@ -251,6 +255,7 @@ TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fo
     CHECK(c2.selected[k].from_cache);
     CHECK(c2.selected[k].multiplier == c1.selected[k].multiplier);
     CHECK(c2.selected[k].voting_particles == c1.selected[k].voting_particles);
+    CHECK(c2.selected[k].inner_tau == c1.selected[k].inner_tau);
     CHECK(c2.selected[k].scores == a.selected[k].scores);
   }
   CHECK(c2.curve.points.size() == c1.curve.points.size());
@@ -269,10 +274,11 @@ TEST_CASE("e2e: the best relation is chosen per split from its training fold", "
     o.evaluated = {e};
     return o;
   };
-  auto selected = [](int fold, double inner) {
+  auto selected = [](int fold, double inner, double tau = 0.5) {
     afford::cli::SelectedParameters s;
     s.test_fold = fold;
     s.inner_avg1 = inner;
+    s.inner_tau = tau;
     return s;
   };
   // Objects a, b in fold 0; c in fold 1. Cell U1 predicts all perfectly on the
@@ -299,6 +305,26 @@ TEST_CASE("e2e: the best relation is chosen per split from its training fold", "
   CHECK(tc.curve.objects == 3);
   const auto top = afford::top_point(tc.curve);
   CHECK(top.avg1 == Approx(1.0 / 3.0));
+  // The headline point uses the τ chosen on training (0.5 for both splits here).
+  CHECK(tc.chosen[0].tau == 0.5);
+  CHECK(tc.point.avg1 == Approx(1.0 / 3.0));
+  CHECK(tc.point.tau == 0.5);
+  // A τ chosen on training above every test prediction selects nothing: Avg-1
+  // 0 at that τ, although the test curve's own top (read off the test folds)
+  // is higher. Changing test outcomes changes the Avg-1, never the τ.
+  CellResult high = u1;
+  high.selected = {selected(0, 0.9, 0.95), selected(1, 0.9, 0.95)};
+  const auto th = afford::cli::choose_cells_on_training({&high, &u2}, folds);
+  CHECK(th.chosen[0].tau == 0.95);
+  CHECK(th.point.avg1 == 0.0);
+  CHECK(afford::top_point(th.curve).avg1 == Approx(1.0));
+  CellResult flipped = u1;
+  for (auto& o : flipped.predictions) o.evaluated = {0.0};
+  flipped.selected = u1.selected;
+  const auto tf = afford::cli::choose_cells_on_training({&flipped, &u2}, folds);
+  CHECK(tf.chosen[1].tau == tc.chosen[1].tau);
+  CHECK(tf.chosen[1].relation == tc.chosen[1].relation);
+  CHECK(tf.point.avg1 == Approx(0.0));
   CHECK_THROWS_AS(afford::cli::choose_cells_on_training({&u1}, {{"a", 0}}),
                   afford::invalid_argument);
   // A single fixed cell (no grid searched) is the only choice there is ...
@@ -309,10 +335,100 @@ TEST_CASE("e2e: the best relation is chosen per split from its training fold", "
   CHECK(only.chosen[0].relation == "U1");
   CHECK(std::isnan(only.chosen[0].inner_avg1));
   CHECK(only.curve.objects == 3);
+  CHECK(std::isnan(only.chosen[0].tau));  // no τ was chosen on training: no headline
+  CHECK(std::isnan(only.point.avg1));
   // ... but among several cells without inner scores nothing can be chosen.
   CellResult none;
   CHECK_THROWS_AS(afford::cli::choose_cells_on_training({&none, &fixed}, folds),
                   afford::invalid_argument);
+}
+
+TEST_CASE("e2e: baselines are scored on the test folds with choices made on training", "[e2e]") {
+  Tiny& t = tiny();
+  const afford::GripperSet& grippers = t.config.simulator.params().grippers;
+  const auto b = afford::cli::set_baselines(t.objects, grippers);
+  // The rule: a score per candidate, τ chosen per split on its training fold.
+  REQUIRE(b.rule.tau.size() == 2);
+  for (const double tau : b.rule.tau) {
+    CHECK(tau >= 0.0);
+    CHECK(tau <= 1.0);
+  }
+  CHECK(b.rule.point.avg1 >= 0.0);
+  CHECK(b.rule.point.avg1 <= 1.0);
+  CHECK(b.rule.curve.random == Approx(afford::cli::set_random_chance(t.objects)));
+  // The rule reads only the sensed sub-features: a candidate's score does not
+  // change when its outcome does, and no score is outside [0, 1].
+  const auto r0 = afford::cli::rule_predictions(t.objects.front(), grippers);
+  auto changed = t.objects.front();
+  for (auto& g : changed.grasps) g.outcome = afford::GraspOutcome::success;
+  const auto r1 = afford::cli::rule_predictions(changed, grippers);
+  REQUIRE(r0.predicted.size() == t.objects.front().grasps.size());
+  std::size_t positive = 0;
+  for (std::size_t i = 0; i < r0.predicted.size(); ++i) {
+    REQUIRE(r0.predicted[i].has_value());
+    CHECK(*r0.predicted[i] == *r1.predicted[i]);
+    CHECK(*r0.predicted[i] >= 0.0);
+    CHECK(*r0.predicted[i] <= 1.0);
+    positive += *r0.predicted[i] > 0.0 ? 1 : 0;
+  }
+  CHECK(positive > 0);  // some candidates fit and close on something
+  // The template prior is the rate, on each test object, of the template its
+  // split chose on the training fold: recomputed here by hand.
+  double sum = 0.0;
+  for (const auto& o : t.objects) {
+    const int chosen = b.prior.chosen[static_cast<std::size_t>(o.fold)];
+    double s = 0.0;
+    std::size_t n = 0;
+    for (const auto& g : o.grasps) {
+      if (g.kind() != chosen) continue;
+      s += g.evaluation();
+      ++n;
+    }
+    sum += n ? s / static_cast<double>(n) : 0.0;
+  }
+  CHECK(b.prior.prior == Approx(sum / static_cast<double>(t.objects.size())));
+  std::size_t candidates = 0;
+  for (const auto& o : t.objects) candidates += o.grasps.size();
+  CHECK(b.candidates_per_object ==
+        Approx(static_cast<double>(candidates) / static_cast<double>(t.objects.size())));
+  CHECK(b.candidates_per_object <= 4.0 * 2 * 32);  // 4 frames × 2 templates × 32 rotations
+  // Turning the fold-1 outcomes upside down changes neither the rule's τ nor
+  // the template of the split that tests fold 1.
+  auto objects = t.objects;
+  for (auto& o : objects) {
+    if (o.fold != 1) continue;
+    for (auto& g : o.grasps) {
+      g.outcome = g.outcome == afford::GraspOutcome::success ? afford::GraspOutcome::missed
+                                                             : afford::GraspOutcome::success;
+    }
+  }
+  const auto f = afford::cli::set_baselines(objects, grippers);
+  CHECK(f.rule.tau[1] == b.rule.tau[1]);
+  CHECK(f.prior.chosen[1] == b.prior.chosen[1]);
+  // summary.csv rows carry the appended columns, in order.
+  afford::cli::CellResult cell;
+  cell.set = "box";
+  cell.relation = "U1";
+  cell.sigma = 5;
+  cell.db_particles[0] = 100;
+  cell.db_particles[1] = 300;
+  const std::string header =
+      std::string(afford::cli::summary_header) + "," + afford::cli::summary_extra_header;
+  CHECK(header ==
+        "set,relation,sigma,method,top_avg1,top_avg2,tau_at_top,random,coverage_at_top,"
+        "rule_baseline,template_prior,db_particles,candidates_per_object");
+  const std::string rows = afford::cli::summary_rows(cell, true, &b);
+  std::istringstream in(rows);
+  std::string line;
+  int n_rows = 0;
+  while (std::getline(in, line)) {
+    ++n_rows;
+    CHECK(std::count(line.begin(), line.end(), ',') == 12);
+    CHECK(line.find("," + afford::csv_number(b.rule.point.avg1) + "," +
+                    afford::csv_number(b.prior.prior) + ",200," +
+                    afford::csv_number(b.candidates_per_object)) != std::string::npos);
+  }
+  CHECK(n_rows == 2);
 }
 
 TEST_CASE("e2e: list flags parse every field and name the bad one", "[e2e][cli]") {

@@ -1,17 +1,22 @@
 // SPDX-License-Identifier: MIT
 // Tests of the evaluation headers: selection curves (Avg-1, Avg-2, random,
 // coverage), the 2-fold split, the support × probability histogram, the
-// support sweep levels and the relative-action map.
+// support sweep levels, the relative-action map, thresholds chosen on
+// training folds, the template prior and the geometric-rule baseline.
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <sstream>
 
+#include "afford/core/angles.hpp"
 #include "afford/core/random.hpp"
 #include "afford/evaluation/curves.hpp"
 #include "afford/evaluation/folds.hpp"
+#include "afford/evaluation/geometric_rule.hpp"
+#include "afford/evaluation/held_out.hpp"
 #include "afford/evaluation/histogram.hpp"
 #include "afford/evaluation/relative_action_map.hpp"
 #include "afford/evaluation/support_sweep.hpp"
+#include "afford/evaluation/template_prior.hpp"
 
 using afford::ObjectPredictions;
 
@@ -231,4 +236,150 @@ TEST_CASE("relative action map averages P per tangent-plane cell", "[evaluation]
   CHECK(map.centre(5) == Approx(0.01));
   opt.kind = 1;
   CHECK(afford::relative_action_map(actions, opt).counts[cell] == 0);
+}
+
+TEST_CASE("held-out point: a common tau gives the curve's point; per-object taus", "[evaluation]") {
+  afford::RandomStream rng(11);
+  std::vector<ObjectPredictions> objects;
+  for (int k = 0; k < 9; ++k) {
+    ObjectPredictions o;
+    o.name = "o" + std::to_string(k);
+    for (int i = 0; i < 30; ++i) {
+      o.predicted.emplace_back(rng.uniform() < 0.1 ? std::optional<double>()
+                                                   : std::optional<double>(rng.uniform()));
+      o.evaluated.push_back(rng.uniform() < 0.4 ? 1.0 : 0.0);
+    }
+    objects.push_back(std::move(o));
+  }
+  const auto curve = afford::selection_curve(objects);
+  for (const auto& p : curve.points) {
+    const auto h = afford::held_out_point(objects, std::vector<double>(objects.size(), p.tau));
+    CHECK(h.tau == p.tau);
+    CHECK(h.avg1 == Approx(p.avg1).margin(1e-15));
+    CHECK(h.coverage == p.coverage);
+    CHECK(h.candidates_selected == p.candidates_selected);
+  }
+  // Hand-computed, two thresholds: a at 0.5 keeps {0.9 (E 1)}; b at 0.1 keeps both → 0.5.
+  const std::vector<ObjectPredictions> two{make_object("a", {0.9, 0.4}, {1, 0}),
+                                           make_object("b", {0.2, 0.15}, {0, 1})};
+  const auto h = afford::held_out_point(two, {0.5, 0.1});
+  CHECK(std::isnan(h.tau));
+  CHECK(h.avg1 == Approx(0.75));
+  CHECK(h.coverage == 1.0);
+  CHECK_THROWS_AS(afford::held_out_point(two, {0.5}), afford::invalid_argument);
+  CHECK_THROWS_AS(afford::held_out_point(two, {0.5, std::nan("")}), afford::invalid_argument);
+  CHECK_THROWS_AS(afford::choose_threshold(afford::SelectionCurve{}), afford::invalid_argument);
+}
+
+TEST_CASE("held out by folds: tau comes from the training fold only", "[evaluation]") {
+  // Fold 0 (a): P 0.3 → E 1, P 0.8 → E 0: its own best τ would be 0 (or ≤ 0.3).
+  // Fold 1 (b): P 0.3 → E 0, P 0.8 → E 1: best at τ ∈ (0.3, 0.8].
+  std::vector<ObjectPredictions> objects{make_object("a", {0.3, 0.8}, {1, 0}),
+                                         make_object("b", {0.3, 0.8}, {0, 1})};
+  const std::vector<int> folds{0, 1};
+  const auto r = afford::held_out_by_folds(objects, folds);
+  REQUIRE(r.tau.size() == 2);
+  CHECK(r.tau[0] == Approx(0.35));  // chosen on b: the smallest τ that drops 0.3
+  CHECK(r.tau[1] == Approx(0.0));   // chosen on a: every τ ≤ 0.3 ties at 0.5; the smallest
+  // a at 0.35 keeps only 0.8 (E 0) → 0; b at 0 keeps both → 0.5.
+  CHECK(r.point.avg1 == Approx(0.25));
+  // Changing a test object's outcomes changes its score, never its split's τ.
+  objects[1].evaluated = {1, 0};
+  const auto s = afford::held_out_by_folds(objects, folds);
+  CHECK(s.tau[1] == r.tau[1]);
+  CHECK(s.tau[0] != r.tau[0]);  // fold 1 trains the split that tests fold 0
+  CHECK_THROWS_AS(afford::held_out_by_folds(objects, {0, 0}), afford::invalid_argument);
+  CHECK_THROWS_AS(afford::held_out_by_folds(objects, {0}), afford::invalid_argument);
+}
+
+TEST_CASE("template prior: per kind rates and the kind chosen on the training fold",
+          "[evaluation]") {
+  // Kind 0 succeeds on a (fold 0) only, kind 1 on b and c (fold 1) only.
+  const std::vector<afford::KindedObject> objects{
+      {"a", {0, 0, 1, 1}, {1, 1, 0, 0}},
+      {"b", {0, 1, 1}, {0, 1, 0}},
+      {"c", {0, 1}, {0, 1}},
+  };
+  const auto p = afford::kind_prior(objects, {0, 1, 1}, {0, 1});
+  REQUIRE(p.rate.size() == 2);
+  CHECK(p.rate[0] == Approx(1.0 / 3.0));            // (1 + 0 + 0) / 3
+  CHECK(p.rate[1] == Approx((0.0 + 0.5 + 1) / 3));  // (0 + 1/2 + 1) / 3
+  // Split testing fold 0 trains on b, c → kind 1, which fails on a; split
+  // testing fold 1 trains on a → kind 0, which fails on b and c.
+  CHECK(p.chosen[0] == 1);
+  CHECK(p.chosen[1] == 0);
+  CHECK(p.prior == Approx(0.0));
+  // A kind an object lacks counts 0 for it; a tie keeps the earlier kind.
+  const auto q = afford::kind_prior({{"a", {1}, {1}}, {"b", {1}, {1}}}, {0, 1}, {0, 1});
+  CHECK(q.chosen[0] == 1);
+  CHECK(q.prior == Approx(1.0));
+  const auto t = afford::kind_prior({{"a", {0, 1}, {1, 1}}, {"b", {0, 1}, {1, 1}}}, {0, 1}, {1, 0});
+  CHECK(t.chosen[0] == 1);
+  CHECK_THROWS_AS(afford::kind_prior(objects, {0, 1, 1}, {}), afford::invalid_argument);
+  CHECK_THROWS_AS(afford::kind_prior({{"x", {0}, {1, 0}}, {"y", {0}, {1}}}, {0, 1}, {0}),
+                  afford::invalid_argument);
+}
+
+namespace {
+afford::RuleHand test_hand() {
+  afford::RuleHand h;  // the default Top hand (gripper.hpp)
+  h.opening = 0.14;
+  h.finger_length = 0.07;
+  h.finger_width = 0.02;
+  h.finger_thickness = 0.01;
+  h.palm_width = 0.164;
+  h.palm_depth = 0.03;
+  h.palm_thickness = 0.01;
+  return h;
+}
+/// The two faces x = ±half of a slab, sampled at 5 mm in y, z ∈ [−4, 4] cm, outward normals.
+void add_faces(std::vector<Eigen::Vector3d>& p, std::vector<Eigen::Vector3d>& n, double half,
+               double tilt = 0.0) {
+  for (int sign : {-1, 1}) {
+    for (int iy = -8; iy <= 8; ++iy) {
+      for (int iz = -8; iz <= 8; ++iz) {
+        p.emplace_back(sign * half, 0.005 * iy, 0.005 * iz);
+        n.push_back(Eigen::Vector3d(sign * std::cos(tilt), std::sin(tilt), 0.0));
+      }
+    }
+  }
+}
+Eigen::Isometry3d grasp_at(double z) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  // x closing, z approach (world −z → up)
+  T.translation() = Eigen::Vector3d(0, 0, z);
+  return T;
+}
+}  // namespace
+
+TEST_CASE("geometric rule: fits and antipodal scores high, collisions and misses 0",
+          "[evaluation]") {
+  const auto hand = test_hand();
+  std::vector<Eigen::Vector3d> p, n;
+  add_faces(p, n, 0.03);  // a 6 cm slab, z ∈ [−4, 4] cm, between the 14 cm fingers
+  // Approach along +z: at origin z = 2 cm the fingers cover z ∈ [−5, 2] cm and
+  // the palm [−6, −5] cm, below the slab.
+  const double s = afford::geometric_rule_score(grasp_at(0.02), hand, p, n);
+  CHECK(s == Approx(1.0));
+  // Tilted normals: s = cos(tilt).
+  std::vector<Eigen::Vector3d> pt, nt;
+  add_faces(pt, nt, 0.03, 0.5);
+  CHECK(afford::geometric_rule_score(grasp_at(0.02), hand, pt, nt) == Approx(std::cos(0.5)));
+  // Deeper, the palm (z ∈ [−3, −2] cm) lands on the slab: collision.
+  CHECK(afford::geometric_rule_score(grasp_at(0.05), hand, p, n) == 0.0);
+  // A slab wider than the opening: the fingers sit in it.
+  std::vector<Eigen::Vector3d> pw, nw;
+  add_faces(pw, nw, 0.075);
+  CHECK(afford::geometric_rule_score(grasp_at(0.02), hand, pw, nw) == 0.0);
+  // Nothing between the fingers: a miss.
+  CHECK(afford::geometric_rule_score(grasp_at(-0.2), hand, p, n) == 0.0);
+  // One face only (the other unseen): nothing to oppose it.
+  std::vector<Eigen::Vector3d> p1(p.begin(), p.begin() + static_cast<std::ptrdiff_t>(p.size() / 2));
+  std::vector<Eigen::Vector3d> n1(n.begin(), n.begin() + static_cast<std::ptrdiff_t>(n.size() / 2));
+  CHECK(afford::geometric_rule_score(grasp_at(0.02), hand, p1, n1) == 0.0);
+  // Rotated 90° about z the hand closes along y, beside the faces: nothing to close on.
+  Eigen::Isometry3d R = grasp_at(0.02);
+  R.linear() = Eigen::AngleAxisd(afford::pi / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  CHECK(afford::geometric_rule_score(R, hand, p, n) == 0.0);
+  CHECK_THROWS_AS(afford::geometric_rule_score(grasp_at(0.0), hand, p, n1),
+                  afford::invalid_argument);
 }
