@@ -369,7 +369,7 @@ TEST_CASE("e2e: baselines are scored on the test folds with choices made on trai
     CHECK(*r0.predicted[i] == *r1.predicted[i]);
     CHECK(*r0.predicted[i] >= 0.0);
     CHECK(*r0.predicted[i] <= 1.0);
-    positive += *r0.predicted[i] > 0.0 ? 1 : 0;
+    if (*r0.predicted[i] > 0.0) ++positive;
   }
   CHECK(positive > 0);  // some candidates fit and close on something
   // The template prior is the rate, on each test object, of the template its
