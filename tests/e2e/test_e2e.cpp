@@ -84,7 +84,8 @@ TEST_CASE("e2e: learn, save/load, vote, curves", "[e2e]") {
   CHECK(model.stage1_particles == model.db.size());  // support level 0 keeps everything
 
   // Save and load: the same database answers the same.
-  const auto dir = std::filesystem::temp_directory_path() / "afford_e2e_test";
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("afford_e2e_test_" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
   const auto path = dir / "box_u1.afdb";
   model.db.save(path);
@@ -166,7 +167,8 @@ TEST_CASE("e2e: learn, save/load, vote, curves", "[e2e]") {
 TEST_CASE("e2e: the grasp cache returns the simulated outcomes and ignores damage", "[e2e]") {
   Tiny& t = tiny();
   auto config = t.config;
-  const auto dir = std::filesystem::temp_directory_path() / "afford_e2e_cache";
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("afford_e2e_cache_" + std::to_string(getpid()));
   std::filesystem::remove_all(dir);
   config.cache.directory = dir;
   auto& object = t.objects[1];
@@ -244,7 +246,8 @@ TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fo
 
   // The choice is cached by its inputs and read back unchanged.
   auto config = t.config;
-  config.cache.directory = std::filesystem::temp_directory_path() / "afford_e2e_select";
+  config.cache.directory =
+      std::filesystem::temp_directory_path() / ("afford_e2e_select_" + std::to_string(getpid()));
   std::filesystem::remove_all(config.cache.directory);
   const auto c1 = afford::cli::run_cell<afford::U1>(t.objects, "box", 5, config, t.learn, co);
   const auto c2 = afford::cli::run_cell<afford::U1>(t.objects, "box", 5, config, t.learn, co);
@@ -472,7 +475,8 @@ namespace {
 /// Runs @p fn with stderr sent to a file; returns what it printed there.
 template <class Fn>
 std::string captured_stderr(Fn&& fn) {
-  const auto path = std::filesystem::temp_directory_path() / "afford_e2e_stderr.txt";
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("afford_e2e_stderr_" + std::to_string(getpid()) + ".txt");
   std::fflush(stderr);
   const int saved = ::dup(STDERR_FILENO);
   std::FILE* f = std::fopen(path.c_str(), "w");
@@ -494,7 +498,8 @@ std::string captured_stderr(Fn&& fn) {
 TEST_CASE("e2e: learn --meshes and evaluate on folders of the user's own meshes (mm)",
           "[e2e][cli]") {
   namespace fs = std::filesystem;
-  const fs::path root = fs::temp_directory_path() / "afford_e2e_folders";
+  const fs::path root =
+      fs::temp_directory_path() / ("afford_e2e_folders_" + std::to_string(getpid()));
   fs::remove_all(root);
   fs::create_directories(root / "train");
   fs::create_directories(root / "test");
@@ -569,7 +574,8 @@ TEST_CASE("e2e: commands refuse bad outputs and unbounded work before they start
           "[e2e][cli][reliability]") {
   namespace fs = std::filesystem;
   using afford::cli::usage_error;
-  const fs::path root = fs::temp_directory_path() / "afford_e2e_refusals";
+  const fs::path root =
+      fs::temp_directory_path() / ("afford_e2e_refusals_" + std::to_string(getpid()));
   fs::remove_all(root);
   fs::create_directories(root);
   const std::string db = (root / "box.afdb").string();
