@@ -490,6 +490,9 @@ std::string captured_stderr(Fn&& fn) {
   std::ifstream in(path);
   std::ostringstream text;
   text << in.rdbuf();
+  in.close();
+  std::error_code ec;
+  std::filesystem::remove(path, ec);  // one file per process id: do not leave it behind
   return text.str();
 }
 
