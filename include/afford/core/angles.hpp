@@ -30,6 +30,19 @@ inline double azimuth_distance(double a, double b) {
   return std::fmin(d, two_pi - d);
 }
 
+/// Eq. 7 for one distance component given |Δ| = |a − b|: 1 iff its distance
+/// (|Δ|, or the azimuth distance min(|Δ|, 2π − |Δ|) when @p Wrapped) is
+/// strictly below @p t, 0 otherwise (NaN: 0). Branch-free, so the index trees
+/// can AND it over components; equal bit for bit to `azimuth_distance(a, b) < t`.
+template <bool Wrapped>
+inline unsigned component_within(double abs_delta, double t) {
+  if constexpr (Wrapped) {
+    return static_cast<unsigned>(abs_delta < t) | static_cast<unsigned>(two_pi - abs_delta < t);
+  } else {
+    return static_cast<unsigned>(abs_delta < t);
+  }
+}
+
 /// Signed angle from vector direction u to v about axis n (all in the plane
 /// orthogonal to n), in (−π, π]; 0 when either vector is zero.
 /// @tparam Vec3 an Eigen 3-vector type

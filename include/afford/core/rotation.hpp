@@ -10,6 +10,13 @@
 
 namespace afford {
 
+/// θ of eq. 12 from the quaternion dot product ⟨q_i, q_k⟩ (in this order of
+/// operations: the one expression every exact neighbourhood test uses, so
+/// the index trees and the brute force decide ties alike).
+inline double rotation_distance_from_dot(double dot) {
+  return 2.0 * std::acos(std::fmin(1.0, std::fabs(dot)));
+}
+
 /// Angle of the relative rotation between two unit quaternions, in [0, π].
 ///
 /// Implements eq. 12 with the absolute value of the inner product so that q
@@ -20,8 +27,7 @@ namespace afford {
 /// @param qw2,qx2,qy2,qz2 second quaternion components (unit norm)
 inline double rotation_distance(double qw1, double qx1, double qy1, double qz1, double qw2,
                                 double qx2, double qy2, double qz2) {
-  const double dot = qw1 * qw2 + qx1 * qx2 + qy1 * qy2 + qz1 * qz2;
-  return 2.0 * std::acos(std::fmin(1.0, std::fabs(dot)));
+  return rotation_distance_from_dot(qw1 * qw2 + qx1 * qx2 + qy1 * qy2 + qz1 * qz2);
 }
 
 /// @overload for Eigen quaternions (need not be normalised by the caller if

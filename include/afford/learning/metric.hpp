@@ -124,9 +124,9 @@ struct ParticleMetric {
   template <class V, std::size_t... J>
   static bool parameters_within_vec(const V& a, const V& b, const threshold_vector<R>& t,
                                     std::index_sequence<J...> /*unused*/) {
-    return ((metric_for<relation_traits<R>::parameter_kinds[J]>::distance(
-                 a[static_cast<Eigen::Index>(J)], b[static_cast<Eigen::Index>(J)]) <
-             t[static_cast<Eigen::Index>(4 + J)]) &&
+    return ((component_within<relation_traits<R>::parameter_kinds[J] == ParameterKind::azimuth>(
+                 std::fabs(a[static_cast<Eigen::Index>(J)] - b[static_cast<Eigen::Index>(J)]),
+                 t[static_cast<Eigen::Index>(4 + J)]) != 0U) &&
             ...);
   }
 };

@@ -26,6 +26,7 @@
 #include "afford/core/angles.hpp"
 #include "afford/core/concepts.hpp"
 #include "afford/core/parallel.hpp"
+#include "afford/core/rotation.hpp"
 
 namespace afford::detail {
 
@@ -55,9 +56,7 @@ struct SearchThresholds {
 
 /// The exact rotation predicate of eq. 12 on raw quaternion components,
 /// the reference expression and evaluation order.
-inline bool rotation_within(double dot, double t) {
-  return 2.0 * std::acos(std::fmin(1.0, std::fabs(dot))) < t;
-}
+inline bool rotation_within(double dot, double t) { return rotation_distance_from_dot(dot) < t; }
 
 /// Angle bound between two unit quaternions from |⟨a, b⟩| (accurate to ~1e-7
 /// near 0, which the callers' margins absorb).
@@ -477,13 +476,7 @@ class AggregateTree {
       unsigned ok = 1U;
       auto test = [&](auto dc) {
         constexpr std::size_t d = decltype(dc)::value;
-        const double dd = std::fabs(tree.lin[d][j] - ql[d]);
-        if constexpr (wrapped(d)) {
-          ok &= static_cast<unsigned>(dd < t.linear[d]) |
-                static_cast<unsigned>(two_pi - dd < t.linear[d]);
-        } else {
-          ok &= static_cast<unsigned>(dd < t.linear[d]);
-        }
+        ok &= component_within<wrapped(d)>(std::fabs(tree.lin[d][j] - ql[d]), t.linear[d]);
       };
       for_each_dim(test);
       if (ok == 0U) return false;
@@ -827,9 +820,10 @@ class AggregateTree {
   [[nodiscard]] bool point_within(const Block& blk, std::size_t q, std::size_t i,
                                   const SearchThresholds<L>& t) const {
     for (std::size_t d = 0; d < L; ++d) {
-      double dd = std::fabs(lin[d][i] - blk.lin[d][q]);
-      if (wrapped(d)) dd = std::fmin(dd, two_pi - dd);
-      if (!(dd < t.linear[d])) return false;
+      const double dd = std::fabs(lin[d][i] - blk.lin[d][q]);
+      const unsigned in = wrapped(d) ? component_within<true>(dd, t.linear[d])
+                                     : component_within<false>(dd, t.linear[d]);
+      if (in == 0U) return false;
     }
     if (t.rotation > pi) return true;
     const double dot = quat[0][i] * blk.quat[0][q] + quat[1][i] * blk.quat[1][q] +
@@ -872,13 +866,7 @@ class AggregateTree {
         unsigned ok = 1U;
         for_each_dim([&](auto dc) {
           constexpr std::size_t d = decltype(dc)::value;
-          const double dd = std::fabs(pl[d][i] - ql[d]);
-          if constexpr (wrapped(d)) {
-            ok &= static_cast<unsigned>(dd < t.linear[d]) |
-                  static_cast<unsigned>(two_pi - dd < t.linear[d]);
-          } else {
-            ok &= static_cast<unsigned>(dd < t.linear[d]);
-          }
+          ok &= component_within<wrapped(d)>(std::fabs(pl[d][i] - ql[d]), t.linear[d]);
         });
         if (ok == 0U) continue;
         const double dot = pw[i] * qw + px[i] * qx + py[i] * qy + pz[i] * qz;

@@ -327,10 +327,8 @@ class FactoredIndex {
       bool ok = true;
       for_each_parameter([&](auto jc) {
         constexpr std::size_t j = decltype(jc)::value;
-        const double dd = std::fabs(par_[j][begin + i] - p[j]);
-        bool in = dd < t_.linear[3 + j];
-        if constexpr (wrapped_parameter(j)) in = in || two_pi - dd < t_.linear[3 + j];
-        ok = ok && in;
+        ok = ok && component_within<wrapped_parameter(j)>(std::fabs(par_[j][begin + i] - p[j]),
+                                                          t_.linear[3 + j]) != 0U;
       });
       w |= static_cast<std::uint64_t>(ok ? 1U : 0U) << i;
     }
