@@ -8,7 +8,9 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -46,7 +48,7 @@ inline constexpr const char* help_text =
     R"(usage: afford simulate (--set box|round|open [--objects K] | --mesh FILE | --meshes DIR)
                        [--scale S] --out GRASPS.csv [--candidate-frames F]
                        [--candidates-per-object N] [--seed S] [--threads T]
-                       [--cache DIR] [--no-cache] [--quiet]
+                       [--cache DIR] [--no-cache] [--quiet] [--force]
                        [--pose-noise T,R [--trials K]]
 
 Makes the candidate grasps of `afford learn` on every object (paper §5.4):
@@ -97,6 +99,7 @@ flags:
                               ~/.cache/afford; --cache-dir DIR is the same flag)
   --no-cache                  neither read nor write the cache
   --quiet                     no progress lines on stderr
+  --force                     run even when the estimated time exceeds 4 h
   --pose-noise T,R            robust E under pose noise (see above; e.g. 1e-6,1e-3)
   --trials K                  perturbed poses per candidate (default 8; needs --pose-noise)
   --help                      this text
@@ -129,17 +132,46 @@ inline void write_row(std::ostream& csv, const std::string& object, const Grasp&
   csv << '\n';
 }
 
+/// CPU seconds per simulated grasp measured on the 2-core VM with the
+/// sustained hold test (docs/simulator.md: 2.8–3.6 ms): the cost model of
+/// announce_cost().
+inline constexpr double seconds_per_grasp = 0.003;
+/// A hand-sized object has at most a few hundred σ = 3 surflings, so larger
+/// --candidate-frames (meaning "all") count as this many.
+inline constexpr std::size_t typical_max_frames = 400;
+
+/// Costs announced: estimates the run from its inputs (objects × frames ×
+/// grasps per frame, × (1 + trials) with pose noise), warns on stderr past
+/// 2 min and refuses past 4 h without --force. Debian's ODE serialises
+/// collision, so extra threads count 0.7 each; ranks count fully.
+inline void announce_cost(const Args& args, std::size_t objects, std::size_t frames,
+                          std::size_t per_frame, std::size_t cap,
+                          const std::optional<ode::PoseNoise>& noise, unsigned threads,
+                          const mpi::Ranks& ranks) {
+  const std::size_t grasps_per_object = std::min(frames, typical_max_frames) * per_frame;
+  const double per_object =
+      static_cast<double>(cap > 0 ? std::min(cap, grasps_per_object) : grasps_per_object);
+  const double trials = noise ? 1.0 + static_cast<double>(noise->trials) : 1.0;
+  const double grasps = static_cast<double>(objects) * per_object * trials;
+  const double workers = (1.0 + 0.7 * (static_cast<double>(resolve_threads(threads)) - 1.0)) *
+                         static_cast<double>(ranks.size());
+  const double estimate = grasps * seconds_per_grasp / workers;
+  if (estimate > 4.0 * 3600.0 && !args.has("--force")) {
+    throw usage_error("simulate: about " + format_number(grasps) + " grasps would take about " +
+                      format_number(std::round(estimate / 3600.0)) +
+                      " h (3 ms each); pass --force to run it, or lower --candidate-frames");
+  }
+  if (estimate > 120.0 && !args.has("--quiet") && ranks.root()) {
+    std::fprintf(stderr, "simulate: about %.0f grasps, estimated %.0f min\n", grasps,
+                 estimate / 60.0);
+  }
+}
+
 /// The objects named by --set/--objects, --mesh or --meshes, with the
 /// translation that takes each back to its mesh's own frame.
 inline std::vector<PipelineObject> simulate_objects(const Args& args, std::uint64_t seed,
                                                     std::vector<Eigen::Vector3d>& shifts) {
   std::vector<PipelineObject> objects;
-  if (args.has("--scale") && args.has("--set")) {
-    throw usage_error("simulate: --scale goes with --mesh or --meshes (the sets are in metres)");
-  }
-  if (args.has("--objects") && !args.has("--set")) {
-    throw usage_error("simulate: --objects goes with --set");
-  }
   const double scale = args.get_double("--scale", 1.0, 1e-9, 1e9);
   if (args.has("--set")) {
     ObjectSet set{};
@@ -273,7 +305,7 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
             {"--set", "--objects", "--mesh", "--meshes", "--scale", "--out",
              "--candidates-per-object", "--candidate-frames", "--seed", "--threads", "--cache",
              "--top-depth", "--side-pinch-depth", "--pose-noise", "--trials"},
-            {"--no-cache", "--quiet"});
+            {"--no-cache", "--quiet", "--force"});
   args.parse(w);
   if (args.help()) {
     std::cout << ds::help_text;
@@ -322,6 +354,8 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
   std::vector<PipelineObject> objects = ds::simulate_objects(args, config.options.seed, shifts);
 
   const mpi::Ranks& ranks = mpi::world();
+  ds::announce_cost(args, objects.size(), config.options.candidate_frames,
+                    2 * config.options.candidates.rotations, cap, noise, threads, ranks);
   Progress progress("simulate", args.has("--quiet") || !ranks.root());
   // Each object is one task (on rank i mod N under mpirun): its CSV rows and
   // verdicts travel as bytes to rank 0, which tallies them in object order.

@@ -615,6 +615,12 @@ TEST_CASE("e2e: commands refuse bad outputs and unbounded work before they start
   CHECK_THROWS_AS(afford::cli::cmd_simulate({"--mesh", mesh.string(), "--objects", "2", "--out",
                                              (root / "s.csv").string()}),
                   usage_error);
+  // simulate announces its cost too: 17 objects x 400 frames x 64 grasps x 10001 trials.
+  CHECK_THROWS_WITH(afford::cli::cmd_simulate({"--set", "box", "--candidate-frames", "400",
+                                               "--pose-noise", "0.000001,0.001", "--trials",
+                                               "10000", "--out", (root / "s.csv").string()}),
+                    Catch::Contains("pass --force"));
+  CHECK_FALSE(fs::exists(root / "s.csv"));
   CHECK_THROWS_AS(
       afford::cli::cmd_objects({"--set", "box", "--out", (root / "o").string(), "--threads", "2"}),
       usage_error);
