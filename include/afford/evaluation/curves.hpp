@@ -94,6 +94,42 @@ inline double random_chance(const ObjectPredictions& o) {
   return sum / static_cast<double>(o.evaluated.size());
 }
 
+namespace detail {
+/// Avg-1, Avg-2, coverage and counts when object i's candidates are selected
+/// at threshold tau_of(i) (P ≥ τ − tolerance): the one selection rule of
+/// selection_curve() and held_out_point(). Leaves tau at 0; objects must be
+/// valid (validate()).
+template <class TauOf>
+CurvePoint selection_point(const std::vector<ObjectPredictions>& objects, TauOf&& tau_of,
+                           double tolerance) {
+  CurvePoint pt;
+  double rate_sum = 0.0;
+  for (std::size_t j = 0; j < objects.size(); ++j) {
+    const ObjectPredictions& o = objects[j];
+    const double tau = tau_of(j);
+    double sum = 0.0;
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < o.predicted.size(); ++i) {
+      if (o.predicted[i] && *o.predicted[i] >= tau - tolerance) {
+        sum += o.evaluated[i];
+        ++n;
+      }
+    }
+    if (n > 0) {
+      rate_sum += sum / static_cast<double>(n);
+      ++pt.objects_selected;
+      pt.candidates_selected += n;
+    }
+  }
+  const auto n_objects = static_cast<double>(objects.size());
+  pt.avg1 = objects.empty() ? 0.0 : rate_sum / n_objects;
+  pt.avg2 = pt.objects_selected > 0 ? rate_sum / static_cast<double>(pt.objects_selected)
+                                    : std::numeric_limits<double>::quiet_NaN();
+  pt.coverage = objects.empty() ? 0.0 : static_cast<double>(pt.objects_selected) / n_objects;
+  return pt;
+}
+}  // namespace detail
+
 /// The selection-threshold sweep of §6.2 over a set of test objects.
 ///
 /// For each τ: an object's success rate is the mean E over its candidates
@@ -132,30 +168,11 @@ inline SelectionCurve selection_curve(const std::vector<ObjectPredictions>& obje
                               : std::numeric_limits<double>::quiet_NaN();
   curve.points.reserve(steps + 1);
   for (std::size_t k = 0; k <= steps; ++k) {
-    CurvePoint pt;
     // k / steps rather than k·step: 3/20 is the double nearest 0.15.
-    pt.tau = static_cast<double>(k) / static_cast<double>(steps);
-    double rate_sum = 0.0;
-    for (const auto& o : objects) {
-      double sum = 0.0;
-      std::size_t n = 0;
-      for (std::size_t i = 0; i < o.predicted.size(); ++i) {
-        if (o.predicted[i] && *o.predicted[i] >= pt.tau - options.tolerance) {
-          sum += o.evaluated[i];
-          ++n;
-        }
-      }
-      if (n > 0) {
-        rate_sum += sum / static_cast<double>(n);
-        ++pt.objects_selected;
-        pt.candidates_selected += n;
-      }
-    }
-    const double n_objects = static_cast<double>(objects.size());
-    pt.avg1 = objects.empty() ? 0.0 : rate_sum / n_objects;
-    pt.avg2 = pt.objects_selected > 0 ? rate_sum / static_cast<double>(pt.objects_selected)
-                                      : std::numeric_limits<double>::quiet_NaN();
-    pt.coverage = objects.empty() ? 0.0 : static_cast<double>(pt.objects_selected) / n_objects;
+    const double tau = static_cast<double>(k) / static_cast<double>(steps);
+    CurvePoint pt = detail::selection_point(
+        objects, [tau](std::size_t) { return tau; }, options.tolerance);
+    pt.tau = tau;
     curve.points.push_back(pt);
   }
   return curve;

@@ -45,35 +45,19 @@ inline CurvePoint held_out_point(const std::vector<ObjectPredictions>& objects,
     throw invalid_argument("held_out_point: " + std::to_string(taus.size()) + " thresholds for " +
                            std::to_string(objects.size()) + " objects");
   }
-  CurvePoint pt;
-  pt.tau = taus.empty() ? std::numeric_limits<double>::quiet_NaN() : taus.front();
-  double rate_sum = 0.0;
   for (std::size_t i = 0; i < objects.size(); ++i) {
-    const ObjectPredictions& o = objects[i];
-    validate(o);
+    validate(objects[i]);
     if (!std::isfinite(taus[i])) {
-      throw invalid_argument("held_out_point: object '" + o.name + "': threshold is not finite");
-    }
-    if (taus[i] != pt.tau) pt.tau = std::numeric_limits<double>::quiet_NaN();
-    double sum = 0.0;
-    std::size_t n = 0;
-    for (std::size_t k = 0; k < o.predicted.size(); ++k) {
-      if (o.predicted[k] && *o.predicted[k] >= taus[i] - tolerance) {
-        sum += o.evaluated[k];
-        ++n;
-      }
-    }
-    if (n > 0) {
-      rate_sum += sum / static_cast<double>(n);
-      ++pt.objects_selected;
-      pt.candidates_selected += n;
+      throw invalid_argument("held_out_point: object '" + objects[i].name +
+                             "': threshold is not finite");
     }
   }
-  const auto n_objects = static_cast<double>(objects.size());
-  pt.avg1 = objects.empty() ? 0.0 : rate_sum / n_objects;
-  pt.avg2 = pt.objects_selected > 0 ? rate_sum / static_cast<double>(pt.objects_selected)
-                                    : std::numeric_limits<double>::quiet_NaN();
-  pt.coverage = objects.empty() ? 0.0 : static_cast<double>(pt.objects_selected) / n_objects;
+  CurvePoint pt = detail::selection_point(
+      objects, [&taus](std::size_t i) { return taus[i]; }, tolerance);
+  pt.tau = taus.empty() ? std::numeric_limits<double>::quiet_NaN() : taus.front();
+  for (const double t : taus) {
+    if (t != pt.tau) pt.tau = std::numeric_limits<double>::quiet_NaN();
+  }
   return pt;
 }
 
