@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 // Learning I/O: the ActionPerceptionDB file (round trip, refusals) and the
 // particle / neighbourhood CSV files.
+#include <unistd.h>
+
 #include <bit>
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -25,7 +27,9 @@ using afford::Particle;
 using afford::PoseAction;
 
 fs::path temp_dir() {
-  const fs::path d = fs::temp_directory_path() / "afford_test_learning_io";
+  // One folder per process: ctest -j runs this binary's cases concurrently.
+  const fs::path d =
+      fs::temp_directory_path() / ("afford_test_learning_io_" + std::to_string(::getpid()));
   fs::create_directories(d);
   return d;
 }
@@ -330,7 +334,8 @@ TEST_CASE("database values that mean nothing are refused even with a valid check
       afford::threshold_vector<R>::Constant(std::numeric_limits<double>::infinity());
   const DB open(
       std::vector<Particle<R, PoseAction>>(db.particles().begin(), db.particles().end()),
-      std::vector<afford::Neighbourhood>(db.neighbourhoods().begin(), db.neighbourhoods().end()), inf);
+      std::vector<afford::Neighbourhood>(db.neighbourhoods().begin(), db.neighbourhoods().end()),
+      inf);
   const fs::path path = temp_dir() / "inf.apdb";
   fs::remove(path);
   CHECK_THAT(message_of([&] { open.save(path); }),

@@ -5,6 +5,8 @@
 // Fig. 16 depth-camera rig (2, 4, 8 mm), surflings, the six
 // relation types (hand-built pairs with known α1…α4, d1) and invariance of
 // every parameter under a rigid motion of the input.
+#include <unistd.h>
+
 #include <Eigen/Geometry>
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -87,7 +89,9 @@ std::string slurp(const std::filesystem::path& p) {
 }
 
 std::filesystem::path temp_dir() {
-  auto d = std::filesystem::temp_directory_path() / "afford_test_perception";
+  // One folder per process: ctest -j runs this binary's cases concurrently.
+  auto d = std::filesystem::temp_directory_path() /
+           ("afford_test_perception_" + std::to_string(::getpid()));
   std::filesystem::create_directories(d);
   return d;
 }
