@@ -17,7 +17,8 @@ namespace afford::scene {
 /// Adds the scatter to a PLY scene: the feature's frame at the origin and
 /// each action as a short segment along its approach direction, ending at
 /// the action's position, coloured red (P = 0) → green (P = 1).
-inline void add_relative_actions(afford::PlyScene& scene, const std::vector<RelativeAction>& actions,
+inline void add_relative_actions(afford::PlyScene& scene,
+                                 const std::vector<RelativeAction>& actions,
                                  double segment_length = 0.01) {
   scene.add_frame(Eigen::Isometry3d::Identity(), 0.03);
   for (const auto& a : actions) {

@@ -119,7 +119,7 @@ TEST_CASE("add_relative_actions draws the feature frame and one segment per acti
   actions[2].probability = 0.7;
   afford::PlyScene scene;
   afford::scene::add_relative_actions(scene, actions);
-  CHECK(scene.edges.size() == 3 + 3);     // the frame's three axes, then the actions
+  CHECK(scene.edges.size() == 3 + 3);    // the frame's three axes, then the actions
   CHECK(scene.colours.back().g == 255);  // P = 0.7 → green channel saturated
   CHECK(scene.colours.back().r < 255);
 }

@@ -289,9 +289,12 @@ class ActionPerceptionDB {
   /// @param neighbourhoods their (s_k, P_k), same order and size
   /// @param t the thresholds of the analysis; also those of query()
   /// @throws afford::invalid_argument on a size mismatch or bad thresholds.
-  ActionPerceptionDB(std::vector<particle_type> particles, std::vector<Neighbourhood> neighbourhoods,
-                     const threshold_vector<R>& t, const IndexOptions& index = {})
-      : particles_(std::move(particles)), neighbourhoods_(std::move(neighbourhoods)), thresholds_(t) {
+  ActionPerceptionDB(std::vector<particle_type> particles,
+                     std::vector<Neighbourhood> neighbourhoods, const threshold_vector<R>& t,
+                     const IndexOptions& index = {})
+      : particles_(std::move(particles)),
+        neighbourhoods_(std::move(neighbourhoods)),
+        thresholds_(t) {
     validate_thresholds<R>(t);
     if (particles_.size() != neighbourhoods_.size()) {
       throw invalid_argument("ActionPerceptionDB: " + std::to_string(particles_.size()) +
@@ -521,7 +524,7 @@ class ActionPerceptionDB {
   }
 
  private:
-  std::vector<particle_type> particles_;    ///< ρ_k, in the analysed order
+  std::vector<particle_type> particles_;       ///< ρ_k, in the analysed order
   std::vector<Neighbourhood> neighbourhoods_;  ///< (s_k, P_k), same order
   threshold_vector<R> thresholds_ = threshold_vector<R>::Ones();
   LearningRecord record_;  ///< see record()
