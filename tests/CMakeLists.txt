@@ -74,6 +74,21 @@ if(AFFORD_MPI_ENABLED AND TARGET afford_cli)
   add_test(NAME mpi_fault_names_rank_and_object
     COMMAND bash ${_mpi_run} fault ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
       ${_mpi_work}/fault)
+  # 3 ranks: the simulation's chunks (one candidate frame each) fall on the
+  # ranks unevenly within objects; the files must still be the same bytes.
+  add_test(NAME mpi_simulate_identical_3_ranks
+    COMMAND ${CMAKE_COMMAND} -E env MPI_RANKS=3 bash ${_mpi_run} same ${MPIEXEC_EXECUTABLE}
+      $<TARGET_FILE:afford_cli> ${_mpi_work}/simulate3 --out grasps.csv --
+      simulate --set box --objects 2 --candidate-frames 3 --threads 1 --no-cache --quiet)
+  add_test(NAME mpi_learn_identical_3_ranks
+    COMMAND ${CMAKE_COMMAND} -E env MPI_RANKS=3 bash ${_mpi_run} same ${MPIEXEC_EXECUTABLE}
+      $<TARGET_FILE:afford_cli> ${_mpi_work}/learn3 --db model.afdb --
+      learn --set box --objects 2 --relation U2 --sigma 5 --particles 400 --candidate-frames 3
+      --threads 2 --no-cache --quiet)
+  add_test(NAME mpi_prints_once
+    COMMAND bash ${_mpi_run} once ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
+      ${_mpi_work}/once)
   set_tests_properties(mpi_simulate_identical mpi_learn_identical mpi_learn_shared_cache
-    mpi_cache_concurrent mpi_fault_names_rank_and_object PROPERTIES TIMEOUT 120 LABELS mpi)
+    mpi_cache_concurrent mpi_fault_names_rank_and_object mpi_simulate_identical_3_ranks
+    mpi_learn_identical_3_ranks mpi_prints_once PROPERTIES TIMEOUT 120 LABELS mpi)
 endif()

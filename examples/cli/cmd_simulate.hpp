@@ -33,6 +33,7 @@
 #include "args.hpp"
 #include "mpi/bytes.hpp"
 #include "mpi/ranks.hpp"
+#include "mpi/simulation.hpp"
 #include "mpi/spread.hpp"
 #include "ode/pose_noise.hpp"
 #include "pipeline.hpp"
@@ -251,6 +252,40 @@ struct ObjectRows {
   }
 };
 
+/// The rows and verdicts of @p grasps (simulated; @p reasons their
+/// GraspResult::reason) on the object @p name, in the mesh's own frame
+/// (@p shift undone); @p robust_e (when not null) the robust E per grasp.
+inline ObjectRows object_rows(const std::string& name, std::span<const Grasp> grasps,
+                              std::span<const std::string> reasons, const Eigen::Vector3d& shift,
+                              const std::vector<double>* robust_e) {
+  ObjectRows rows;
+  Eigen::Isometry3d back = Eigen::Isometry3d::Identity();
+  back.translation() = -shift;
+  std::ostringstream csv;
+  csv.precision(9);
+  for (std::size_t i = 0; i < grasps.size(); ++i) {
+    const double* e = robust_e != nullptr ? &(*robust_e)[i] : nullptr;
+    write_row(csv, name, grasps[i], back, reasons[i], e);
+    Verdict v;
+    v.gripper = static_cast<std::size_t>(grasps[i].gripper);
+    v.usable = usable_for_training(grasps[i].outcome);
+    v.success = grasps[i].outcome == GraspOutcome::success;
+    v.robust_e = e != nullptr ? *e : 0.0;
+    rows.verdicts.push_back(v);
+  }
+  rows.csv = csv.str();
+  return rows;
+}
+
+/// Senses @p object and returns its candidates (at most @p cap when > 0).
+inline std::vector<Grasp> object_candidates(const CliPipeline& config, PipelineObject& object,
+                                            std::size_t cap) {
+  config.sense_and_extract(object);
+  std::vector<Grasp> grasps = config.candidates(object);
+  if (cap > 0 && grasps.size() > cap) grasps.resize(cap);
+  return grasps;
+}
+
 /// Senses @p object, makes its candidates (at most @p cap when > 0) and
 /// simulates them over @p threads threads (and at the perturbed poses of
 /// @p noise, keyed by the object's index @p oi): its rows, in the mesh's own
@@ -258,37 +293,42 @@ struct ObjectRows {
 inline ObjectRows simulate_object(const CliPipeline& config, PipelineObject& object,
                                   const Eigen::Vector3d& shift, std::size_t oi, std::size_t cap,
                                   const std::optional<ode::PoseNoise>& noise, unsigned threads) {
-  config.sense_and_extract(object);
-  std::vector<Grasp> grasps = config.candidates(object);
-  if (cap > 0 && grasps.size() > cap) grasps.resize(cap);
+  std::vector<Grasp> grasps = object_candidates(config, object, cap);
   std::vector<std::string> reasons;
   config.simulate(object.mesh, grasps, threads, &reasons);
-  ObjectRows rows;
-  std::vector<double> robust_e;
-  if (noise && !grasps.empty()) {
-    std::vector<GraspOutcome> base(grasps.size());
-    for (std::size_t i = 0; i < grasps.size(); ++i) base[i] = grasps[i].outcome;
-    ode::RobustResult rr = ode::evaluate_robust(
-        config.simulator, config.simulator.prepare(object.mesh), std::span<const Grasp>(grasps),
-        std::span<const GraspOutcome>(base), *noise, config.options.seed, oi, threads);
-    robust_e = std::move(rr.robust_e);
-    rows.flips = std::move(rr);
+  if (!noise || grasps.empty()) {
+    return object_rows(object.name, grasps, reasons, shift, nullptr);
   }
-  Eigen::Isometry3d back = Eigen::Isometry3d::Identity();
-  back.translation() = -shift;
-  std::ostringstream csv;
-  csv.precision(9);
-  for (std::size_t i = 0; i < grasps.size(); ++i) {
-    write_row(csv, object.name, grasps[i], back, reasons[i], noise ? &robust_e[i] : nullptr);
-    Verdict v;
-    v.gripper = static_cast<std::size_t>(grasps[i].gripper);
-    v.usable = usable_for_training(grasps[i].outcome);
-    v.success = grasps[i].outcome == GraspOutcome::success;
-    v.robust_e = noise ? robust_e[i] : 0.0;
-    rows.verdicts.push_back(v);
-  }
-  rows.csv = csv.str();
+  std::vector<GraspOutcome> base(grasps.size());
+  for (std::size_t i = 0; i < grasps.size(); ++i) base[i] = grasps[i].outcome;
+  ode::RobustResult rr = ode::evaluate_robust(
+      config.simulator, config.simulator.prepare(object.mesh), std::span<const Grasp>(grasps),
+      std::span<const GraspOutcome>(base), *noise, config.options.seed, oi, threads);
+  const std::vector<double> robust_e = std::move(rr.robust_e);
+  ObjectRows rows = object_rows(object.name, grasps, reasons, shift, &robust_e);
+  rows.flips = std::move(rr);
   return rows;
+}
+
+/// The object rows of spread() under several ranks, the simulation spread
+/// in chunks of 2 x 32 candidates (one frame) over the ranks
+/// (mpi::spread_simulation): the same bytes, on rank 0, as the per-object
+/// tasks give; empty elsewhere.
+template <class Done>
+std::vector<std::string> spread_rows(const mpi::Ranks& ranks, const CliPipeline& config,
+                                     std::vector<PipelineObject>& objects,
+                                     const std::vector<Eigen::Vector3d>& shifts, std::size_t cap,
+                                     unsigned threads, Done&& done) {
+  const mpi::SimulatedCandidates sim = mpi::spread_simulation(
+      ranks, config, objects, [&](PipelineObject& o) { return object_candidates(config, o, cap); },
+      done, threads, 2 * config.options.candidates.rotations);
+  std::vector<std::string> blobs;
+  if (!ranks.root()) return blobs;
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    blobs.push_back(
+        object_rows(objects[i].name, sim.grasps[i], sim.reasons[i], shifts[i], nullptr).to_bytes());
+  }
+  return blobs;
 }
 
 }  // namespace detail_simulate
@@ -359,15 +399,23 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
   Progress progress("simulate", args.has("--quiet") || !ranks.root());
   // Each object is one task (on rank i mod N under mpirun): its CSV rows and
   // verdicts travel as bytes to rank 0, which tallies them in object order.
-  const std::vector<std::string> blobs = mpi::spread(
-      ranks, objects.size(), [&](std::size_t oi) { return "object '" + objects[oi].name + "'"; },
-      [&](std::size_t oi) {
-        return ds::simulate_object(config, objects[oi], shifts[oi], oi, cap, noise, threads)
-            .to_bytes();
-      },
-      [&](std::size_t oi, std::size_t done, std::size_t of) {
-        progress.update("objects", done, of, objects[oi].name);
-      });
+  // Under several ranks without --pose-noise the simulation is spread finer,
+  // in chunks of one candidate frame (mpi/simulation.hpp), for balance.
+  const auto done = [&](std::size_t oi, std::size_t d, std::size_t of) {
+    progress.update(ranks.distributed() && !noise ? "chunks" : "objects", d, of, objects[oi].name);
+  };
+  const std::vector<std::string> blobs =
+      ranks.distributed() && !noise
+          ? ds::spread_rows(ranks, config, objects, shifts, cap, threads, done)
+          : mpi::spread(
+                ranks, objects.size(),
+                [&](std::size_t oi) { return "object '" + objects[oi].name + "'"; },
+                [&](std::size_t oi) {
+                  return ds::simulate_object(config, objects[oi], shifts[oi], oi, cap, noise,
+                                             threads)
+                      .to_bytes();
+                },
+                done);
   if (!ranks.root()) return 0;
   std::ostringstream csv;
   csv << "object,template,x,y,z,qw,qx,qy,qz,outcome,reason" << (noise ? ",robust_e" : "") << '\n';

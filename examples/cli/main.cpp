@@ -3,6 +3,7 @@
 // reproduces the paper's experiments. Each subcommand lives in its own
 // header cmd_<name>.hpp; this file only dispatches and maps errors to exit
 // codes (usage error 2, bad input or I/O error 1, success 0).
+#include <algorithm>
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -80,8 +81,10 @@ int main(int argc, char** argv) {
   // Under mpirun/srun: this process's rank (docs/distributed.md); else one rank.
   const afford::cli::mpi::Ranks ranks(argc, argv);
   std::vector<std::string> words(argv + 1, argv + argc);
+  // Help, version and usage errors are said once under mpirun: by rank 0.
+  const bool speak = ranks.root();
   if (words.empty()) {
-    print_help(stderr);
+    if (speak) print_help(stderr);
     return 2;
   }
   const std::string name = words.front();
@@ -89,11 +92,11 @@ int main(int argc, char** argv) {
     if (name == "help" && words.size() > 1) {
       words = {words[1], "--help"};  // `afford help learn` = `afford learn --help`
     } else {
-      print_help(stdout);
+      if (speak) print_help(stdout);
       return 0;
     }
   } else if (name == "--version" || name == "-V") {
-    std::printf("afford %s\n", afford::version_string);
+    if (speak) std::printf("afford %s\n", afford::version_string);
     return 0;
   }
   const std::string cmd = words.front();
@@ -102,10 +105,14 @@ int main(int argc, char** argv) {
     if (cmd == c.name) found = &c;
   }
   if (found == nullptr) {
-    std::fprintf(stderr, "afford: unknown command '%s' (see afford --help)\n", cmd.c_str());
+    if (speak)
+      std::fprintf(stderr, "afford: unknown command '%s' (see afford --help)\n", cmd.c_str());
     return 2;
   }
   const std::vector<std::string> rest(words.begin() + 1, words.end());
+  if (!speak && std::find(rest.begin(), rest.end(), "--help") != rest.end()) {
+    return 0;  // the command's help text, from rank 0 alone
+  }
   if (ranks.distributed() && !afford::cli::mpi::spreads_over_ranks(cmd)) {
     // Not spread over ranks (yet): rank 0 runs it alone, as one process would.
     if (!ranks.root()) return 0;
@@ -115,7 +122,6 @@ int main(int argc, char** argv) {
   // Under several ranks, rank 0 reports; another rank's own error names it.
   const std::string who =
       ranks.distributed() ? "rank " + std::to_string(ranks.rank()) + ": " : std::string();
-  const bool speak = ranks.root();
   try {
     return found->handler(rest);
   } catch (const afford::cli::mpi::rank_failure& e) {

@@ -11,6 +11,7 @@
 
 #include "afford/core/error.hpp"
 #include "afford/geometry/triangle_mesh.hpp"
+#include "mpi/ranks.hpp"
 #include "scene/mesh_loader.hpp"
 
 namespace afford::cli {
@@ -23,13 +24,14 @@ inline constexpr double plausible_min_extent = 0.01;
 /// Loads a user's mesh (scene::load_mesh, scaled to metres) and warns on
 /// stderr when its size is far from what the hand grasps (Top opens 14 cm):
 /// the usual sign of a mesh in millimetres or centimetres, which would
-/// otherwise fill or miss the sensors' view without a word.
+/// otherwise fill or miss the sensors' view without a word. Under mpirun
+/// every rank loads the meshes; only rank 0 warns, so the warning is said once.
 /// @throws afford::io_error from the loader.
 inline TriangleMesh load_user_mesh(const std::filesystem::path& file, double scale) {
   TriangleMesh mesh = scene::load_mesh(file, scale);
   const Eigen::AlignedBox3d box = mesh.bounding_box();
   const double extent = box.isEmpty() ? 0.0 : box.sizes().maxCoeff();
-  if (extent > plausible_max_extent || extent < plausible_min_extent) {
+  if ((extent > plausible_max_extent || extent < plausible_min_extent) && mpi::world().root()) {
     std::fprintf(stderr,
                  "afford: warning: %s is %s m across (after --scale %s); the hand opens "
                  "0.14 m. Meshes are read in metres: pass --scale 0.001 for millimetres, "

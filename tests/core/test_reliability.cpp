@@ -235,6 +235,40 @@ TEST_CASE("temporaries are removed on SIGTERM and SIGINT, stale ones of dead pro
   CHECK(afford::temp_file_owner("a.csv.tmp123_4") == 0);
   CHECK(afford::temp_file_owner(".a.csv.tmp_4") == 0);
   CHECK(afford::temp_file_owner(".a.csv.tmp12x_4") == 0);
+  CHECK(afford::temp_file_owner(".a.csv.tmp123@node-7_4") == 123);
+  CHECK(afford::temp_file_owner(".a.csv.tmp123@node-7_4", "a.csv") == 123);
+  CHECK(afford::temp_file_owner(".a.csv.tmp@node-7_4") == 0);
+  CHECK(afford::temp_file_owner(".a.csv.tmp123@_4") == 0);
+  CHECK(afford::temp_file_host(".a.csv.tmp123@node-7_4") == "node-7");
+  CHECK(afford::temp_file_host(".a.csv.tmp123_4").empty());
+}
+
+TEST_CASE("stale temporaries: only this host's are judged by their pid (shared file systems)",
+          "[core][reliability]") {
+  // On a cluster's shared file system, another host's writer has a pid that
+  // means nothing here: its temporary must survive, however dead that pid
+  // looks locally; this host's of a dead process goes.
+  const fs::path d = scratch("hosts");
+  const std::string& host = afford::temp_host();
+  CHECK_FALSE(host.empty());
+  CHECK(host.find_first_of("@_./") == std::string::npos);
+  const std::string mine = afford::temp_file_name("out.csv", 7);
+  CHECK(afford::temp_file_owner(mine, "out.csv") == static_cast<long>(::getpid()));
+  CHECK(afford::temp_file_host(mine) == host);
+  const pid_t gone = ::fork();
+  REQUIRE(gone >= 0);
+  if (gone == 0) ::_exit(0);
+  REQUIRE(::waitpid(gone, nullptr, 0) == gone);
+  const std::string pid = std::to_string(gone);
+  const std::string here = ".out.csv.tmp" + pid + "@" + host + "_0";
+  const std::string there = ".out.csv.tmp" + pid + "@" + host + "-other-node_0";
+  for (const auto& n : {here, there}) std::ofstream(d / n) << "left over";
+  put(d / "out.csv", "new");  // the write sweeps its target's stale temporaries
+  CHECK_FALSE(fs::exists(d / here));
+  CHECK(fs::exists(d / there));
+  CHECK(afford::remove_stale_temporaries(d) == 0);
+  CHECK(fs::exists(d / there));
+  CHECK(slurp(d / "out.csv") == "new");
 }
 
 TEST_CASE("a temporary that cannot be made says why", "[core][reliability]") {

@@ -6,6 +6,7 @@
 #       runs `AFFORD ARGS OUTFLAG WORK/one/OUTFILE` as one process and under
 #       `MPIEXEC -n 2` (OUTFILE under WORK/two/), then compares the outputs
 #       (and OUTFILE.meta.txt when there is one) byte for byte.
+#       MPI_RANKS=N in the environment runs N ranks instead of 2 (every mode).
 #   mpi_run.sh cache MPIEXEC AFFORD WORK -- ARGS...
 #       `AFFORD ARGS` as one process and under 2 ranks at the same time,
 #       through one cache directory, then once more reading it: the three
@@ -15,10 +16,13 @@
 #       `simulate --meshes` on a folder with one good and one damaged mesh
 #       under 2 ranks: the job must fail (non-zero), name the rank and the
 #       object, and leave no output file.
+#   mpi_run.sh once MPIEXEC AFFORD WORK
+#       under 2 ranks: `--help`, a usage error and the mesh-size warning are
+#       printed once, not once per rank.
 set -u
 mode=$1 mpiexec=$2 afford=$3 work=$4
 shift 4
-launch=("$mpiexec" -n 2)
+launch=("$mpiexec" -n "${MPI_RANKS:-2}")
 if "$mpiexec" --version 2>&1 | grep -qi "open-\?mpi\|openrte"; then
   launch+=(--oversubscribe)
   [ "$(id -u)" -eq 0 ] && launch+=(--allow-run-as-root)
@@ -31,8 +35,9 @@ case "$mode" in
     flag=$1 file=$2
     shift 3  # OUTFLAG OUTFILE --
     "$afford" "$@" "$flag" "$work/one/$file" || fail "single-process run failed"
-    "${launch[@]}" "$afford" "$@" "$flag" "$work/two/$file" || fail "2-rank run failed"
-    cmp "$work/one/$file" "$work/two/$file" || fail "$file differs between 1 process and 2 ranks"
+    "${launch[@]}" "$afford" "$@" "$flag" "$work/two/$file" || fail "${MPI_RANKS:-2}-rank run failed"
+    cmp "$work/one/$file" "$work/two/$file" ||
+      fail "$file differs between 1 process and ${MPI_RANKS:-2} ranks"
     if [ -e "$work/one/$file.meta.txt" ]; then
       cmp "$work/one/$file.meta.txt" "$work/two/$file.meta.txt" || fail "$file.meta.txt differs"
     fi
@@ -87,6 +92,32 @@ case "$mode" in
     [ ! -e "$work/two/grasps.csv" ] || fail "an output file was written"
     [ -z "$(ls -A "$work/two")" ] || fail "files left in the output folder: $(ls -A "$work/two")"
     echo "failed as it should (exit $rc)"
+    ;;
+  once)
+    count() { grep -c -- "$1" "$2"; }
+    "${launch[@]}" "$afford" simulate --help >"$work/help.txt" 2>&1 || fail "simulate --help failed"
+    [ "$(count '^usage: afford simulate' "$work/help.txt")" -eq 1 ] ||
+      fail "simulate --help printed $(count '^usage: afford simulate' "$work/help.txt") times"
+    "${launch[@]}" "$afford" --help >"$work/help.txt" 2>&1 || fail "afford --help failed"
+    [ "$(count '^usage: afford <command>' "$work/help.txt")" -eq 1 ] || fail "afford --help not once"
+    "${launch[@]}" "$afford" simulate --set box --no-such-flag >"$work/usage.txt" 2>&1
+    [ "$(count 'no-such-flag' "$work/usage.txt")" -eq 1 ] ||
+      fail "the usage error was printed $(count 'no-such-flag' "$work/usage.txt") times"
+    "${launch[@]}" "$afford" no-such-command >"$work/usage.txt" 2>&1
+    [ "$(count 'unknown command' "$work/usage.txt")" -eq 1 ] || fail "unknown command not once"
+    # A 0.1 mm tetrahedron: warned about (too small for the hand) once, then
+    # the job fails (the sensors see nothing) with one message.
+    {
+      echo "v 0 0 0"; echo "v 0.0001 0 0"; echo "v 0 0.0001 0"; echo "v 0 0 0.0001"
+      echo "f 1 3 2"; echo "f 1 2 4"; echo "f 2 3 4"; echo "f 1 4 3"
+    } >"$work/speck.obj"
+    "${launch[@]}" "$afford" simulate --mesh "$work/speck.obj" --candidate-frames 1 --threads 1 \
+      --no-cache --quiet --out "$work/two/g.csv" >"$work/warn.txt" 2>&1
+    cat "$work/warn.txt"
+    [ "$(count 'warning: .*speck.obj is' "$work/warn.txt")" -eq 1 ] ||
+      fail "the mesh-size warning was printed $(count 'warning: .*speck.obj is' "$work/warn.txt") times"
+    [ "$(count '^error:' "$work/warn.txt")" -eq 1 ] || fail "the error was not printed once"
+    echo "printed once each"
     ;;
   *) echo "usage: see the head of $0" >&2; exit 2 ;;
 esac

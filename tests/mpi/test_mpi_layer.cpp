@@ -9,6 +9,9 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <map>
+#include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -17,6 +20,7 @@
 #include "mpi/bytes.hpp"
 #include "mpi/learn.hpp"
 #include "mpi/ranks.hpp"
+#include "mpi/simulation.hpp"
 #include "mpi/spread.hpp"
 
 namespace mpi = afford::cli::mpi;
@@ -120,4 +124,133 @@ TEST_CASE("MPI session without mpirun: one rank; spread() is the plain loop", "[
                       },
                       [](std::size_t, std::size_t, std::size_t) {}),
                   afford::invalid_argument);
+}
+
+namespace {
+
+/// A deterministic stand-in for the grasp simulator: the verdict is a
+/// function of the grasp's pose alone, as with the ODE simulator.
+struct FakeSimulator {
+  using object_type = double;
+  [[nodiscard]] double prepare(const afford::TriangleMesh& mesh) const {
+    return static_cast<double>(mesh.vertices.size());
+  }
+  afford::GraspResult evaluate(const double& object, const afford::Grasp& g) {
+    afford::GraspResult r;
+    const auto k = static_cast<int>(std::lround(1000.0 * g.T_world_gripper.translation().y()));
+    r.outcome = static_cast<afford::GraspOutcome>(k % 3);
+    r.reason = "r" + std::to_string(k) + "_" + std::to_string(static_cast<int>(object));
+    return r;
+  }
+};
+
+/// An in-memory cache with the PipelineCache interface.
+struct MapCache {
+  mutable std::mutex m;
+  mutable std::map<std::pair<std::string, std::uint64_t>, std::string> entries;
+  std::optional<std::string> load(std::string_view kind, std::uint64_t key) const {
+    const std::lock_guard<std::mutex> lock(m);
+    const auto it = entries.find({std::string(kind), key});
+    if (it == entries.end()) return std::nullopt;
+    return it->second;
+  }
+  void store(std::string_view kind, std::uint64_t key, std::string_view bytes) const {
+    const std::lock_guard<std::mutex> lock(m);
+    entries[{std::string(kind), key}] = std::string(bytes);
+  }
+};
+
+/// What spread_simulation() needs of a pipeline.
+struct FakeConfig {
+  FakeSimulator simulator;
+  MapCache cache;
+  [[nodiscard]] std::optional<std::uint64_t> grasp_key(
+      const afford::TriangleMesh& mesh, std::span<const afford::Grasp> grasps) const {
+    afford::Fnv1a h;
+    h.u64(mesh.vertices.size());
+    afford::detail::pipeline::hash_grasps(h, grasps);
+    return h.value();
+  }
+};
+
+std::vector<afford::Grasp> fake_candidates(const afford::PipelineObject& o) {
+  std::vector<afford::Grasp> g(static_cast<std::size_t>(o.id) * 65);
+  for (std::size_t k = 0; k < g.size(); ++k) {
+    g[k].T_world_gripper = Eigen::Isometry3d::Identity();
+    g[k].T_world_gripper.translation() = Eigen::Vector3d(o.id, 0.001 * static_cast<double>(k), 0);
+    g[k].source = static_cast<std::uint32_t>(k / 64);
+  }
+  return g;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "spread_simulation() as one rank: whole objects' verdicts for any chunk, the cache entries "
+    "a single process makes",
+    "[mpi]") {
+  const mpi::Ranks& ranks = mpi::world();
+  std::vector<afford::PipelineObject> objects(4);
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    objects[i].name = "o" + std::to_string(i);
+    objects[i].id = static_cast<int>(i);  // 0, 65, 130, 195 candidates
+    objects[i].mesh.vertices.assign(i + 3, Eigen::Vector3d::Zero());
+  }
+  // The reference: each object simulated whole, in order, on one thread.
+  const FakeConfig reference_config;
+  std::vector<std::vector<afford::Grasp>> reference;
+  std::vector<std::vector<std::string>> reasons;
+  for (const auto& o : objects) {
+    auto g = fake_candidates(o);
+    const auto results = afford::evaluate_in_place(reference_config.simulator,
+                                                   reference_config.simulator.prepare(o.mesh),
+                                                   std::span<afford::Grasp>(g), 1);
+    reasons.emplace_back();
+    for (const auto& r : results) reasons.back().push_back(r.reason);
+    reference.push_back(std::move(g));
+  }
+  const auto same = [&](const mpi::SimulatedCandidates& s) {
+    REQUIRE(s.grasps.size() == objects.size());
+    for (std::size_t i = 0; i < objects.size(); ++i) {
+      REQUIRE(s.grasps[i].size() == reference[i].size());
+      for (std::size_t k = 0; k < reference[i].size(); ++k) {
+        CHECK(s.grasps[i][k].outcome == reference[i][k].outcome);
+        CHECK(s.grasps[i][k].T_world_gripper.matrix() == reference[i][k].T_world_gripper.matrix());
+      }
+      CHECK(s.reasons[i] == reasons[i]);
+    }
+  };
+  for (const std::size_t chunk :
+       {std::size_t{1}, std::size_t{7}, std::size_t{64}, std::size_t{1000}}) {
+    for (const unsigned threads : {1U, 3U}) {
+      FakeConfig config;
+      std::size_t chunks = 0;
+      const auto noop = [&](std::size_t, std::size_t, std::size_t of) { chunks = of; };
+      const auto candidates = [](afford::PipelineObject& o) { return fake_candidates(o); };
+      const mpi::SimulatedCandidates first =
+          mpi::spread_simulation(ranks, config, objects, candidates, noop, threads, chunk);
+      same(first);
+      CHECK(chunks ==
+            (65 + chunk - 1) / chunk + (130 + chunk - 1) / chunk + (195 + chunk - 1) / chunk);
+      // Each object's entry is the one Pipeline::simulate() stores for it.
+      REQUIRE(config.cache.entries.size() == objects.size());
+      for (std::size_t i = 0; i < objects.size(); ++i) {
+        const auto key = config.grasp_key(objects[i].mesh, reference[i]);
+        CHECK(config.cache.load("grasps", *key) ==
+              afford::detail::pipeline::verdict_bytes(std::span<const afford::Grasp>(reference[i]),
+                                                      std::span<const std::string>(reasons[i])));
+        CHECK_FALSE(first.from_cache[i]);
+      }
+      // Again: every verdict from the cache, none simulated; a damaged entry
+      // is simulated again.
+      const auto key2 = config.grasp_key(objects[2].mesh, reference[2]);
+      config.cache.store("grasps", *key2, "garbage");
+      chunks = 0;
+      const mpi::SimulatedCandidates second =
+          mpi::spread_simulation(ranks, config, objects, candidates, noop, threads, chunk);
+      same(second);
+      CHECK(second.from_cache == std::vector<bool>{true, true, false, true});
+      CHECK(chunks == (130 + chunk - 1) / chunk);
+    }
+  }
 }

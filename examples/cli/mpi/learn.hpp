@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// `afford learn` over MPI ranks: each rank prepares its objects (sense,
-/// features, candidates, simulation through the shared cache) and makes
-/// their particles (Alg. 1); rank 0 gathers the grasps and particles, bit
-/// for bit, and alone runs the pooled two-stage analysis and writes the DB.
+/// `afford learn` over MPI ranks: each rank senses its objects and makes
+/// their candidates, the simulation is spread over all ranks in chunks
+/// (mpi/simulation.hpp, through the shared cache), and each rank makes its
+/// objects' particles (Alg. 1); rank 0 gathers the particles, bit for bit,
+/// and alone runs the pooled two-stage analysis and writes the DB.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -19,39 +20,12 @@
 #include "afford/pipeline/object.hpp"
 #include "afford/pipeline/pipeline.hpp"
 #include "bytes.hpp"
+#include "grasp_bytes.hpp"
 #include "ranks.hpp"
+#include "simulation.hpp"
 #include "spread.hpp"
 
 namespace afford::cli::mpi {
-
-/// Appends @p g (pose matrix, template, outcome, source) to @p w.
-inline void write_grasp(ByteWriter& w, const Grasp& g) {
-  const Eigen::Matrix4d& m = g.T_world_gripper.matrix();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 4; ++c) w.f64(m(r, c));
-  }
-  w.u64(static_cast<std::uint64_t>(g.gripper)).u64(static_cast<std::uint64_t>(g.outcome));
-  w.u64(g.source);
-}
-
-/// Reads what write_grasp() wrote.
-/// @throws afford::io_error for a template or outcome out of range.
-inline Grasp read_grasp(ByteReader& r) {
-  Grasp g;
-  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  for (int i = 0; i < 3; ++i) {
-    for (int c = 0; c < 4; ++c) m(i, c) = r.f64();
-  }
-  g.T_world_gripper.matrix() = m;
-  const std::uint64_t t = r.u64(), o = r.u64();
-  if (t > 1 || o > static_cast<std::uint64_t>(GraspOutcome::unevaluated)) {
-    throw io_error("MPI result blob: bad grasp template or outcome");
-  }
-  g.gripper = static_cast<GripperTemplate>(t);
-  g.outcome = static_cast<GraspOutcome>(o);
-  g.source = static_cast<std::uint32_t>(r.u64());
-  return g;
-}
 
 /// Appends @p p (every field) to @p w.
 template <FeatureRelation R>
@@ -79,14 +53,17 @@ Particle<R, Grasp> read_particle(ByteReader& r) {
   return p;
 }
 
-/// Pipeline::prepare() and Pipeline::particles<R>() of every object, the
-/// objects spread over @p ranks (over config.options.threads threads on
-/// each). On rank 0, the objects' grasps, dropped_grasps and
+/// Pipeline::prepare() and Pipeline::particles<R>() of every object over
+/// @p ranks (over config.options.threads threads on each): the candidates
+/// of object i made on rank i mod N, their simulation spread in chunks of
+/// one candidate frame over all ranks (spread_simulation(), for balance),
+/// the particles of object i made again on rank i mod N, which holds its
+/// perception. On rank 0, the objects' grasps, dropped_grasps and
 /// grasps_from_cache are filled in as a local prepare() would and the
 /// particles are returned in object order; elsewhere the result is empty.
 /// Their point clouds, sub-features and surflings stay on the rank that
 /// made them (learn needs only grasps and particles afterwards).
-/// @param done progress after each object of this rank (see spread())
+/// @param done progress after each simulated chunk of this rank (see spread())
 /// @throws rank_failure (on every rank) when an object fails on any rank
 template <FeatureRelation R, class P, class Done>
 std::vector<std::vector<Particle<R, Grasp>>> spread_particles(const Ranks& ranks, const P& config,
@@ -94,30 +71,43 @@ std::vector<std::vector<Particle<R, Grasp>>> spread_particles(const Ranks& ranks
                                                               std::size_t sigma,
                                                               const LearnOptions& learn,
                                                               Done&& done) {
+  const unsigned threads = config.options.threads;
+  SimulatedCandidates sim = spread_simulation(
+      ranks, config, objects,
+      [&](PipelineObject& o) {
+        config.sense_and_extract(o);
+        return config.candidates(o);
+      },
+      done, threads, 2 * config.options.candidates.rotations, true);
+  // As Pipeline::prepare(): the grasps with a verdict usable for training.
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    PipelineObject& o = objects[i];
+    o.grasps.clear();
+    o.dropped_grasps = 0;
+    o.grasps_from_cache = sim.from_cache[i];
+    for (const auto& g : sim.grasps[i]) {
+      if (usable_for_training(g.outcome)) {
+        o.grasps.push_back(g);
+      } else {
+        ++o.dropped_grasps;
+      }
+    }
+  }
   const std::vector<std::string> blobs = spread(
       ranks, objects.size(), [&](std::size_t i) { return "object '" + objects[i].name + "'"; },
       [&](std::size_t i) {
-        PipelineObject& o = objects[i];
-        config.prepare(o, 1, true);
-        const auto particles = config.template particles<R>(o, sigma, learn);
+        const auto particles = config.template particles<R>(objects[i], sigma, learn);
         ByteWriter w;
-        w.u64(o.grasps.size());
-        for (const auto& g : o.grasps) write_grasp(w, g);
-        w.u64(o.dropped_grasps).u64(o.grasps_from_cache ? 1U : 0U).u64(particles.size());
+        w.u64(particles.size());
         for (const auto& p : particles) write_particle<R>(w, p);
         return w.take();
       },
-      done, config.options.threads);
+      [](std::size_t, std::size_t, std::size_t) {}, threads);
   std::vector<std::vector<Particle<R, Grasp>>> out;
   if (!ranks.root()) return out;
   out.resize(objects.size());
   for (std::size_t i = 0; i < objects.size(); ++i) {
     ByteReader r(blobs[i]);
-    PipelineObject& o = objects[i];
-    o.grasps.resize(static_cast<std::size_t>(r.u64()));
-    for (auto& g : o.grasps) g = read_grasp(r);
-    o.dropped_grasps = static_cast<std::size_t>(r.u64());
-    o.grasps_from_cache = r.u64() != 0;
     out[i].resize(static_cast<std::size_t>(r.u64()));
     for (auto& p : out[i]) p = read_particle<R>(r);
     if (!r.done()) throw io_error("MPI result blob: trailing bytes");

@@ -12,12 +12,15 @@
 /// links MPI; the header-only library never sees MPI).
 #pragma once
 
+#include <algorithm>
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <string_view>
+#include <thread>
 #include <vector>
 
 #include "afford/core/error.hpp"
@@ -75,7 +78,10 @@ class Ranks {
   ~Ranks() {
     if (current() == this) current() = nullptr;
 #ifdef AFFORD_CLI_MPI
-    if (active_) MPI_Finalize();
+    if (active_) {
+      wait_for_all();  // ranks done early sleep here, not in MPI_Finalize's spin
+      MPI_Finalize();
+    }
 #endif
   }
   Ranks(const Ranks&) = delete;
@@ -87,6 +93,25 @@ class Ranks {
   [[nodiscard]] bool root() const { return rank_ == 0; }
   /// More than one rank (work is spread, results gathered).
   [[nodiscard]] bool distributed() const { return size_ > 1; }
+
+  /// Returns once every rank has called it. A rank that waits sleeps
+  /// between polls (1 ms at most) instead of spinning in MPI as a blocking
+  /// collective does, so on a shared machine it leaves its core to the
+  /// ranks still working. Every collective below starts with it.
+  void wait_for_all() const {
+#ifdef AFFORD_CLI_MPI
+    if (!distributed()) return;
+    MPI_Request request{};
+    MPI_Ibarrier(MPI_COMM_WORLD, &request);
+    auto pause = std::chrono::microseconds(20);
+    for (int arrived = 0;;) {
+      MPI_Test(&request, &arrived, MPI_STATUS_IGNORE);
+      if (arrived != 0) return;
+      std::this_thread::sleep_for(pause);
+      pause = std::min(2 * pause, std::chrono::microseconds(1000));
+    }
+#endif
+  }
 
   /// Every rank's @p mine, in rank order, on rank 0 (empty elsewhere).
   [[nodiscard]] std::vector<std::string> gather(const std::string& mine) const {
@@ -100,6 +125,7 @@ class Ranks {
   void broadcast(std::string& bytes) const {
 #ifdef AFFORD_CLI_MPI
     if (!distributed()) return;
+    wait_for_all();
     auto n = static_cast<unsigned long long>(bytes.size());
     MPI_Bcast(&n, 1, MPI_UNSIGNED_LONG_LONG, 0, MPI_COMM_WORLD);
     bytes.resize(static_cast<std::size_t>(n));
@@ -132,6 +158,7 @@ class Ranks {
   [[nodiscard]] std::vector<std::string> collect(const std::string& mine, bool everyone) const {
     if (!distributed()) return {mine};
 #ifdef AFFORD_CLI_MPI
+    wait_for_all();
     // Sizes first (64-bit), then the bytes as counted chunks of at most
     // 1 GiB per rank and round, since MPI counts are int.
     auto n = static_cast<unsigned long long>(mine.size());

@@ -56,7 +56,8 @@ class rank_failure : public std::runtime_error {
 }
 
 /// Runs work(i) for every task i in [0, n) and returns the n result blobs,
-/// in task order, on rank 0 (an empty vector on the other ranks).
+/// in task order, on rank 0 (an empty vector on the other ranks; with
+/// @p everyone, on every rank).
 ///
 /// One rank: work(i) for every i over @p threads threads (parallel_for;
 /// 1 = in order on the calling thread), and an exception propagates
@@ -70,7 +71,7 @@ class rank_failure : public std::runtime_error {
 ///        and how many it has
 template <class NameOf, class Work, class Done>
 std::vector<std::string> spread(const Ranks& ranks, std::size_t n, NameOf&& name_of, Work&& work,
-                                Done&& done, unsigned threads = 1) {
+                                Done&& done, unsigned threads = 1, bool everyone = false) {
   const std::vector<std::size_t> mine = ranks.distributed() ? my_tasks(ranks, n) : [n] {
     std::vector<std::size_t> all(n);
     for (std::size_t i = 0; i < n; ++i) all[i] = i;
@@ -141,9 +142,10 @@ std::vector<std::string> spread(const Ranks& ranks, std::size_t n, NameOf&& name
 
   ByteWriter blob;
   for (std::size_t k = 0; k < mine.size(); ++k) blob.u64(mine[k]).str(results[k]);
-  const std::vector<std::string> blobs = ranks.gather(blob.take());
+  const std::string bytes = blob.take();
+  const std::vector<std::string> blobs = everyone ? ranks.all_gather(bytes) : ranks.gather(bytes);
   std::vector<std::string> ordered;
-  if (!ranks.root()) return ordered;
+  if (!ranks.root() && !everyone) return ordered;
   ordered.resize(n);
   std::vector<bool> seen(n, false);
   for (const auto& b : blobs) {

@@ -218,8 +218,7 @@ inline AtomicWriteReport write_file_atomically(const std::filesystem::path& path
   remove_stale_temporaries(dir, base);
   // Unique per process and call, so concurrent writers of different files are safe.
   static std::atomic<unsigned long> counter{0};
-  const fs::path tmp = dir / ("." + base + ".tmp" + std::to_string(::getpid()) + "_" +
-                              std::to_string(counter.fetch_add(1)));
+  const fs::path tmp = dir / temp_file_name(base, counter.fetch_add(1));
   const mode_t mode = exists ? static_cast<mode_t>(st.st_mode & 07777) : 0666;
   const int fd = ::open(tmp.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, mode);
   if (fd < 0) {
