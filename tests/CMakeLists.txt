@@ -85,10 +85,17 @@ if(AFFORD_MPI_ENABLED AND TARGET afford_cli)
       $<TARGET_FILE:afford_cli> ${_mpi_work}/learn3 --db model.afdb --
       learn --set box --objects 2 --relation U2 --sigma 5 --particles 400 --candidate-frames 3
       --threads 2 --no-cache --quiet)
+  add_test(NAME mpi_evaluate_identical
+    COMMAND bash ${_mpi_run} evaluate ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
+      ${_mpi_work}/evaluate)
+  add_test(NAME mpi_reproduce_identical
+    COMMAND bash ${_mpi_run} reproduce ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
+      ${_mpi_work}/reproduce -- --quick --sets box --objects 4 --threads 1 --no-cache --quiet)
   add_test(NAME mpi_prints_once
     COMMAND bash ${_mpi_run} once ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
       ${_mpi_work}/once)
   set_tests_properties(mpi_simulate_identical mpi_learn_identical mpi_learn_shared_cache
     mpi_cache_concurrent mpi_fault_names_rank_and_object mpi_simulate_identical_3_ranks
-    mpi_learn_identical_3_ranks mpi_prints_once PROPERTIES TIMEOUT 120 LABELS mpi)
+    mpi_learn_identical_3_ranks mpi_evaluate_identical mpi_reproduce_identical mpi_prints_once
+    PROPERTIES TIMEOUT 120 LABELS mpi)
 endif()

@@ -22,6 +22,8 @@
 #include "args.hpp"
 #include "db_options.hpp"
 #include "experiment.hpp"
+#include "mpi/evaluate.hpp"
+#include "mpi/ranks.hpp"
 #include "pipeline.hpp"
 #include "pipeline_flags.hpp"
 #include "plot.hpp"
@@ -100,18 +102,33 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   std::error_code ec;
   const std::string set = folder_set_name(dir);
   std::vector<PipelineObject> objects = folder_objects(dir, scale, set);
-  fs::create_directories(out, ec);
+  // Under mpirun: object i prepared and voted on by rank i mod N; rank 0
+  // alone makes the folder and writes (mpi/evaluate.hpp).
+  const mpi::Ranks& ranks = mpi::world();
+  if (ranks.root()) fs::create_directories(out, ec);
   if (ec) throw io_error(out.string() + ": cannot create directory: " + ec.message());
   config.cache.directory = cache_dir_flag(args);
-  Progress progress("evaluate", args.has("--quiet"));
+  Progress progress("evaluate", args.has("--quiet") || !ranks.root());
   report_progress(config, progress);
-  config.prepare(objects);
+  if (!ranks.distributed()) config.prepare(objects);
 
   return with_relation(relation, [&]<class R>() {
     const auto db = ActionPerceptionDB<R, Grasp>::load(db_path);
     const DatabaseVoter<R> voter(db, learn.database_probability);
     std::vector<ObjectPredictions> preds;
-    for (std::size_t i = 0; i < objects.size(); ++i) {
+    if (ranks.distributed()) {
+      preds = mpi::spread_predictions(
+          ranks, objects,
+          [&](std::size_t i) {
+            config.prepare(objects[i], 1, true);
+            return config.predict<R>(voter, objects[i], sigma, learn, config.options.threads);
+          },
+          [&](std::size_t i, std::size_t done, std::size_t of) {
+            progress.update("vote", done, of, objects[i].name);
+          });
+      if (!ranks.root()) return 0;
+    }
+    for (std::size_t i = 0; i < objects.size() && !ranks.distributed(); ++i) {
       preds.push_back(config.predict<R>(voter, objects[i], sigma, learn, config.options.threads));
       progress.update("vote", i + 1, objects.size(), objects[i].name);
     }

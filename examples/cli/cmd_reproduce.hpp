@@ -31,6 +31,10 @@
 #include "afford/version.hpp"
 #include "args.hpp"
 #include "experiment.hpp"
+#include "mpi/cells.hpp"
+#include "mpi/prepare.hpp"
+#include "mpi/ranks.hpp"
+#include "mpi/spread.hpp"
 #include "pipeline.hpp"
 #include "pipeline_flags.hpp"
 #include "plot.hpp"
@@ -85,6 +89,7 @@ flags:
   --out DIR        output directory (required; created)
   --quick          the reduced matrix (default: full)
   --sets LIST      comma-separated subset of box,round,open (default all three)
+  --objects K      objects per set (default all; --quick: 8), for small trial runs
   --sigmas LIST    comma-separated subset of 5,15,30 (default all three;
                    --quick: 5)
   --multipliers LIST
@@ -201,6 +206,9 @@ struct Reproduction {
   std::vector<AgnosticRow> agnostic;              ///< per set, when several sets run
   std::vector<std::pair<std::string, std::vector<SupportSweepEntry>>> sweeps;
   std::vector<ThresholdRow> threshold_rows;
+  /// Under mpirun: the matrix's cells computed over the ranks
+  /// (spread_matrix()), by "set/relation/sigma", taken by run_matrix().
+  std::map<std::string, CellResult> precomputed;
 
   /// Runs @p fn and records its wall time as phase @p name.
   template <class Fn>
@@ -224,17 +232,30 @@ struct Reproduction {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   }
 
-  /// 1. Objects: sense, features, candidates, simulation; objects.csv.
-  void prepare_objects() {
-    namespace fs = std::filesystem;
+  /// 1a. Objects: sense, features, candidates, simulation (under mpirun on
+  /// every rank, the simulation spread over the ranks: mpi/prepare.hpp).
+  void prepare_sets() {
+    const mpi::Ranks& ranks = mpi::world();
     for (const auto& set : matrix.sets) {
       phase_time("prepare " + set, [&] {
         objects[set] =
             builtin_objects(parse_object_set(set), matrix.objects_per_set, config.options.seed);
         progress->note("preparing " + std::to_string(objects[set].size()) + " " + set + " objects");
-        config.prepare(objects[set]);
+        if (!ranks.distributed()) {
+          config.prepare(objects[set]);
+          return;
+        }
+        mpi::prepare_everywhere(ranks, config, objects[set],
+                                [&](std::size_t i, std::size_t done, std::size_t of) {
+                                  progress->update("chunks", done, of, objects[set][i].name);
+                                });
       });
     }
+  }
+
+  /// 1. prepare_sets(); objects.csv.
+  void prepare_objects() {
+    prepare_sets();
     {
       std::ostringstream s;
       s << "set,object,category,fold,candidates,dropped,random,cloud_points,subfeatures,from_"
@@ -274,23 +295,75 @@ struct Reproduction {
     return e;
   }
 
+  /// The options of the matrix's cell (@p set, @p sigma).
+  [[nodiscard]] CellOptions matrix_options(const std::string& set, std::size_t sigma) const {
+    CellOptions co;
+    co.grid = grid;
+    // Always an inner score: the headline's relation, σ and τ come from it.
+    co.inner_score = true;
+    co.keep_database = set == "open" && sigma == 5;
+    return co;
+  }
+
+  /// 2a. Under mpirun: every cell of the matrix, cell j (in run_matrix()'s
+  /// order) on rank j mod N; on rank 0 they land in `precomputed`, bit for
+  /// bit the cells run_matrix() would compute. One rank: nothing.
+  void spread_matrix() {
+    const mpi::Ranks& ranks = mpi::world();
+    if (!ranks.distributed()) return;
+    struct Job {
+      std::string set, relation;
+      std::size_t sigma;
+    };
+    std::vector<Job> jobs;
+    for (const auto& set : matrix.sets) {
+      for (const std::size_t sigma : matrix.sigmas) {
+        for (const auto& rel : Matrix::relations(set)) jobs.push_back({set, rel, sigma});
+      }
+    }
+    const auto key = [](const Job& j) {
+      return j.set + "/" + j.relation + "/" + std::to_string(j.sigma);
+    };
+    const std::vector<std::string> blobs = mpi::spread(
+        ranks, jobs.size(), [&](std::size_t j) { return "cell " + key(jobs[j]); },
+        [&](std::size_t j) {
+          const Job& b = jobs[j];
+          return mpi::cell_bytes(run_cell_named(b.relation, objects[b.set], b.set, b.sigma, config,
+                                                learn, matrix_options(b.set, b.sigma)));
+        },
+        [&](std::size_t j, std::size_t done, std::size_t of) {
+          progress->update("cells", done, of, key(jobs[j]));
+        });
+    for (std::size_t j = 0; j < blobs.size(); ++j) {
+      precomputed.emplace(key(jobs[j]), mpi::cell_from_bytes(blobs[j]));
+    }
+  }
+
+  /// The matrix's cell: from `precomputed` when spread_matrix() made it.
+  CellResult matrix_cell(const std::string& rel, const std::string& set, std::size_t sigma,
+                         const CellOptions& co) {
+    const auto it = precomputed.find(set + "/" + rel + "/" + std::to_string(sigma));
+    if (it == precomputed.end())
+      return run_cell_named(rel, objects[set], set, sigma, config, learn, co);
+    CellResult c = std::move(it->second);
+    precomputed.erase(it);
+    return c;
+  }
+
   /// 2. The matrix: voting curves and direct proposition per cell
   /// (Figs. 20, 22–25).
   void run_matrix() {
     namespace fs = std::filesystem;
     phase_time("voting + direct matrix", [&] {
+      spread_matrix();
       for (const auto& set : matrix.sets) {
         for (const std::size_t sigma : matrix.sigmas) {
           std::vector<CurveSeries> series;
           for (const auto& rel : Matrix::relations(set)) {
             progress->update("cells", cells.size(), matrix_cells(),
                              set + " " + rel + " sigma " + std::to_string(sigma));
-            CellOptions co;
-            co.grid = grid;
-            // Always an inner score: the headline's relation, σ and τ come from it.
-            co.inner_score = true;
-            co.keep_database = set == "open" && sigma == 5;
-            CellResult c = run_cell_named(rel, objects[set], set, sigma, config, learn, co);
+            const CellOptions co = matrix_options(set, sigma);
+            CellResult c = matrix_cell(rel, set, sigma, co);
             const fs::path csv =
                 out / "curves" / (set + "_" + rel + "_s" + std::to_string(sigma) + ".csv");
             write_curve_csv(csv, c.curve);
@@ -977,7 +1050,7 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   namespace fs = std::filesystem;
   Args args("reproduce",
             {"--out", "--cache", "--sets", "--sigmas", "--seed", "--threads", "--multipliers",
-             "--voting-particles"},
+             "--voting-particles", "--objects"},
             {"--quick", "--no-cache", "--quiet"});
   args.parse(words);
   if (args.help()) {
@@ -1031,6 +1104,9 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
     matrix.sweep_levels = support_levels(0.1);
     matrix.sweep_relations = Matrix::relations("open");
   }
+  if (args.has("--objects")) {
+    matrix.objects_per_set = static_cast<std::size_t>(args.get_int("--objects", 8, 2, 100000));
+  }
   if (args.has("--sigmas")) {
     matrix.sigmas.clear();
     for (const auto v : args.get_int_list("--sigmas", {}, 1, 1000)) {
@@ -1051,6 +1127,17 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
     }
   }
 
+  // Under mpirun, ranks other than 0 only take their share of the
+  // preparation's simulation and of the matrix's cells (docs/distributed.md);
+  // rank 0 does the rest and every write.
+  if (const mpi::Ranks& ranks = mpi::world(); !ranks.root()) {
+    Progress quiet("reproduce", true);
+    run.progress = &quiet;
+    run.config.cache.directory = cache_dir_flag(args);
+    run.prepare_sets();
+    run.spread_matrix();
+    return 0;
+  }
   std::error_code ec;
   for (const char* sub :
        {"", "curves", "plots", "histograms", "relative_actions", "support_sweep", "thresholds"}) {

@@ -16,6 +16,13 @@
 #       `simulate --meshes` on a folder with one good and one damaged mesh
 #       under 2 ranks: the job must fail (non-zero), name the rank and the
 #       object, and leave no output file.
+#   mpi_run.sh evaluate MPIEXEC AFFORD WORK
+#       a small DB learned on 3 box objects, then `evaluate` on 3 box meshes
+#       as one process and under 2 ranks: every file identical.
+#   mpi_run.sh reproduce MPIEXEC AFFORD WORK -- ARGS...
+#       `AFFORD reproduce ARGS --out WORK/one` as one process and under the
+#       ranks (--out WORK/two): summary.csv, chosen_on_training.csv,
+#       objects.csv and every curve identical.
 #   mpi_run.sh once MPIEXEC AFFORD WORK
 #       under 2 ranks: `--help`, a usage error and the mesh-size warning are
 #       printed once, not once per rank.
@@ -92,6 +99,35 @@ case "$mode" in
     [ ! -e "$work/two/grasps.csv" ] || fail "an output file was written"
     [ -z "$(ls -A "$work/two")" ] || fail "files left in the output folder: $(ls -A "$work/two")"
     echo "failed as it should (exit $rc)"
+    ;;
+  evaluate)
+    "$afford" objects --set box --out "$work/all" >/dev/null || fail "objects failed"
+    mkdir -p "$work/meshes"
+    for f in $(ls "$work/all"/*.obj | sort | head -3); do cp "$f" "$work/meshes/"; done
+    "$afford" learn --set box --objects 3 --relation U2 --sigma 5 --particles 400 \
+      --candidate-frames 2 --threads 1 --no-cache --quiet --db "$work/model.afdb" >/dev/null ||
+      fail "learn failed"
+    flags=(evaluate --db "$work/model.afdb" --meshes "$work/meshes" --candidate-frames 2 --threads 1
+      --no-cache --quiet)
+    "$afford" "${flags[@]}" --out "$work/one/eval" || fail "single-process evaluate failed"
+    "${launch[@]}" "$afford" "${flags[@]}" --out "$work/two/eval" || fail "evaluate under ranks failed"
+    for f in summary.csv objects.csv curve.csv REPORT.md; do
+      cmp "$work/one/eval/$f" "$work/two/eval/$f" || fail "evaluate's $f differs"
+    done
+    echo "identical: evaluate's summary.csv, objects.csv, curve.csv, REPORT.md"
+    ;;
+  reproduce)
+    shift  # --
+    "$afford" reproduce "$@" --out "$work/one/r" >/dev/null || fail "single-process reproduce failed"
+    "${launch[@]}" "$afford" reproduce "$@" --out "$work/two/r" >/dev/null ||
+      fail "reproduce under ${MPI_RANKS:-2} ranks failed"
+    n=0
+    for f in summary.csv chosen_on_training.csv objects.csv $(cd "$work/one/r" && ls curves/*.csv); do
+      [ -e "$work/one/r/$f" ] || fail "the single-process run wrote no $f"
+      cmp "$work/one/r/$f" "$work/two/r/$f" || fail "reproduce's $f differs"
+      n=$((n + 1))
+    done
+    echo "identical: reproduce's summary.csv, chosen_on_training.csv, objects.csv and curves ($n files)"
     ;;
   once)
     count() { grep -c -- "$1" "$2"; }

@@ -5,6 +5,8 @@
 # Not a CTest test (it takes minutes).
 #   bash tests/mpi/scaling.sh [AFFORD] [REPEATS] [simulate flags...]
 # default: build/bin/afford, 2 rounds, --set box
+# BASELINE=OTHER_AFFORD in the environment also times OTHER_AFFORD under 2
+# ranks in every round (e.g. the binary of an earlier commit, side by side).
 set -u
 afford=${1:-build/bin/afford}
 repeats=${2:-2}
@@ -52,4 +54,7 @@ for round in $(seq "$repeats"); do
   run "1proc_x_2threads" "$afford" simulate --threads 2
   run "2ranks_x_1thread" "${launch[@]}" -n 2 "$afford" simulate --threads 1
   run "4ranks_x_1thread" "${launch[@]}" -n 4 "$afford" simulate --threads 1
+  if [ -n "${BASELINE:-}" ]; then
+    run "2ranks_baseline" "${launch[@]}" -n 2 "$BASELINE" simulate --threads 1
+  fi
 done

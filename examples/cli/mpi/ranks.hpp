@@ -227,9 +227,11 @@ class Ranks {
 };
 
 /// Whether the subcommand @p command spreads its work over MPI ranks
-/// (simulate, learn); any other runs on rank 0 alone under mpirun.
+/// (simulate, learn, evaluate, reproduce); any other runs on rank 0 alone
+/// under mpirun.
 [[nodiscard]] inline bool spreads_over_ranks(std::string_view command) {
-  return command == "simulate" || command == "learn";
+  return command == "simulate" || command == "learn" || command == "evaluate" ||
+         command == "reproduce";
 }
 
 /// The process's session: the one main() made, else a single rank (tests
