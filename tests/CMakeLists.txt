@@ -98,4 +98,6 @@ if(AFFORD_MPI_ENABLED AND TARGET afford_cli)
     mpi_cache_concurrent mpi_fault_names_rank_and_object mpi_simulate_identical_3_ranks
     mpi_learn_identical_3_ranks mpi_evaluate_identical mpi_reproduce_identical mpi_prints_once
     PROPERTIES TIMEOUT 120 LABELS mpi)
+  # Two reproduce runs: about 40 s on an idle 2-core machine, 80 s measured busy.
+  set_tests_properties(mpi_reproduce_identical PROPERTIES TIMEOUT 300)
 endif()
