@@ -50,7 +50,7 @@ inline constexpr const char* help_text =
                        [--scale S] --out GRASPS.csv [--candidate-frames F]
                        [--candidates-per-object N] [--seed S] [--threads T]
                        [--cache DIR] [--no-cache] [--quiet] [--force]
-                       [--pose-noise T,R [--trials K]]
+                       [--pose-noise T,R [--trials K]] [--density D]
 
 Makes the candidate grasps of `afford learn` on every object (paper §5.4):
 the object is sensed by the four depth cameras, and on F of its sigma=3
@@ -69,7 +69,7 @@ Writes GRASPS.csv with one row per candidate:
 origin between the fingertips, z = approach, x = closing axis; outcome one
 of success, missed, collision, slipped, dropped, timeout,
 simulation_failure; E = 1 iff success) and GRASPS.csv.meta.txt with the
-gripper geometry and every simulator parameter. Prints
+gripper geometry, every simulator parameter and each object's density. Prints
   grasps=<n> seconds=<s> grasps_per_second=<r> success_rate=<p>
   success_rate_SidePinch=<p> success_rate_Top=<p>
 (success rates = mean E over candidates with a verdict; seconds include
@@ -103,6 +103,8 @@ flags:
   --force                     run even when the estimated time exceeds 4 h
   --pose-noise T,R            robust E under pose noise (see above; e.g. 1e-6,1e-3)
   --trials K                  perturbed poses per candidate (default 8; needs --pose-noise)
+  --density D                 kg/m^3 of --mesh/--meshes objects (default 500; a built-in
+                              object weighs its category's density, see docs/objects.md)
   --help                      this text
 
 example:
@@ -295,15 +297,16 @@ inline ObjectRows simulate_object(const CliPipeline& config, PipelineObject& obj
                                   const std::optional<ode::PoseNoise>& noise, unsigned threads) {
   std::vector<Grasp> grasps = object_candidates(config, object, cap);
   std::vector<std::string> reasons;
-  config.simulate(object.mesh, grasps, threads, &reasons);
+  config.simulate(object.mesh, grasps, threads, &reasons, object.density);
   if (!noise || grasps.empty()) {
     return object_rows(object.name, grasps, reasons, shift, nullptr);
   }
   std::vector<GraspOutcome> base(grasps.size());
   for (std::size_t i = 0; i < grasps.size(); ++i) base[i] = grasps[i].outcome;
-  ode::RobustResult rr = ode::evaluate_robust(
-      config.simulator, config.simulator.prepare(object.mesh), std::span<const Grasp>(grasps),
-      std::span<const GraspOutcome>(base), *noise, config.options.seed, oi, threads);
+  ode::RobustResult rr =
+      ode::evaluate_robust(config.simulator, config.prepare_object(object.mesh, object.density),
+                           std::span<const Grasp>(grasps), std::span<const GraspOutcome>(base),
+                           *noise, config.options.seed, oi, threads);
   const std::vector<double> robust_e = std::move(rr.robust_e);
   ObjectRows rows = object_rows(object.name, grasps, reasons, shift, &robust_e);
   rows.flips = std::move(rr);
@@ -344,7 +347,7 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
   Args args("simulate",
             {"--set", "--objects", "--mesh", "--meshes", "--scale", "--out",
              "--candidates-per-object", "--candidate-frames", "--seed", "--threads", "--cache",
-             "--top-depth", "--side-pinch-depth", "--pose-noise", "--trials"},
+             "--top-depth", "--side-pinch-depth", "--pose-noise", "--trials", "--density"},
             {"--no-cache", "--quiet", "--force"});
   args.parse(w);
   if (args.help()) {
@@ -361,8 +364,14 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
     throw usage_error("simulate: --scale applies to --mesh and --meshes only");
   }
   const std::filesystem::path out = args.required("--out");
-  check_output(out, args.has("--mesh") ? std::vector<std::filesystem::path>{args.get("--mesh")}
-                                       : std::vector<std::filesystem::path>{});
+  const std::vector<std::filesystem::path> inputs =
+      args.has("--mesh") ? std::vector<std::filesystem::path>{args.get("--mesh")}
+                         : std::vector<std::filesystem::path>{};
+  check_output(out, inputs);
+  check_output(std::filesystem::path(out) += ".meta.txt", inputs);  // written after the work
+  if (args.has("--density") && args.has("--set")) {
+    throw usage_error("simulate: --density applies to --mesh and --meshes only");
+  }
   CliPipeline config = make_pipeline();
   config.options.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
   const auto threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
@@ -392,6 +401,10 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
   }
   std::vector<Eigen::Vector3d> shifts;
   std::vector<PipelineObject> objects = ds::simulate_objects(args, config.options.seed, shifts);
+  if (args.has("--density")) {  // user meshes; built-in objects carry their category's
+    const double density = args.get_double("--density", 0.0, 1e-3, 1e6);
+    for (auto& o : objects) o.density = density;
+  }
 
   const mpi::Ranks& ranks = mpi::world();
   ds::announce_cost(args, objects.size(), config.options.candidate_frames,
@@ -454,6 +467,10 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
       << "\nSidePinch.depth=" << cp.side_pinch_depth << "\nSidePinch.inset=" << cp.side_pinch_inset
       << "\nTop.depth=" << cp.top_depth << "\nseed=" << config.options.seed << "\n"
       << ode::describe_in_words(config.simulator.params());
+    for (const PipelineObject& obj : objects) {  // the mass model's density, per object
+      o << "density." << obj.name << "="
+        << (obj.density > 0.0 ? obj.density : config.simulator.params().density) << "\n";
+    }
     if (noise) {
       o << "pose_noise_translation=" << noise->translation
         << "\npose_noise_rotation=" << noise->rotation << "\npose_noise_trials=" << noise->trials

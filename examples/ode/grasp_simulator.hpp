@@ -11,10 +11,13 @@
 ///     deeper than `precheck_tolerance` (ODE dCollide box–trimesh), or a box
 ///     centre lies inside a closed object (ray parity), the outcome is
 ///     `collision`.
-///  2. Closing: each finger is a dynamic box on a prismatic joint (ODE
-///     slider, to the static palm) driven at `closing_speed` with force limit
-///     max_finger_force, until both fingers touch and stall for `stall_steps`
-///     steps. A finger that reaches full closure without touching gives
+///  2. Closing: quasi-static placement first (quasi_static_closing): each
+///     finger's first touch is found geometrically, the object slid along
+///     the closing axis so that both meet it after the same travel, and the
+///     fingers start just short of it. Then each finger is a dynamic box on
+///     a prismatic joint (ODE slider, to the static palm) driven at
+///     `closing_speed` with force limit max_finger_force, until both fingers
+///     touch and stall for `stall_steps` steps. A finger that reaches full closure without touching gives
 ///     `missed`; the time limit with a finger not touching gives `missed`,
 ///     with both touching but the object still moving `timeout`.
 ///  3. Hold test: the hand stays fixed (free-floating world, no gravity,
@@ -112,7 +115,7 @@ struct SimulatorParams {
   double erp = 0.2;                      ///< world and contact error reduction parameter
   double cfm = 1e-5;                     ///< world (joint) constraint force mixing
   double contact_erp = 0.2;              ///< contact error reduction (soft contacts)
-  double contact_cfm = 1e-3;             ///< contact constraint force mixing: ≈ 0.3 mm per 15 N
+  double contact_cfm = 1e-3;             ///< contact constraint force mixing: ≈ 0.4 mm per 15 N
   double max_correcting_velocity = 0.2;  ///< m/s, dWorldSetContactMaxCorrectingVel
   double surface_layer = 0.0005;         ///< m, allowed penetration depth (stable resting contacts)
   int max_contacts = 6;  ///< contact points kept per finger/palm–object pair per step
@@ -158,14 +161,55 @@ struct SimulatorParams {
   /// Turn a finger contact's friction pyramid along the tangential part of
   /// the finger's squeeze too (where the load has none, e.g. while
   /// closing): a finger pressing on an inclined face gets the full μ
-  /// against sliding along it, not μ/√2 (ode-grasp-sim-5). false: along
-  /// the load only (ode-grasp-sim-4).
+  /// against sliding along it, not μ/√2 (an experiment, off). false: along
+  /// the load only (the default).
   bool pyramid_along_squeeze = false;
   /// Hold the object fixed while the fingers close, each on its own, until
   /// both touch; then release it and squeeze as the mirrored pair, keeping
   /// the fingers' offset (a self-centring hand: no finger shoves the object
   /// alone). false: the mirrored pair from the start (ode-grasp-sim-4).
   bool fixed_until_both_touch = false;
+  /// Quasi-static closing: before any dynamics, each finger's first touch
+  /// is found alone by sweeping its box along its closing direction
+  /// (bisection to quasi_static_resolution), g₀ and g₁; the object — free
+  /// to slide along the closing axis, as a hand closing slowly on an object
+  /// resting on a support pushes it — is moved by (g₁ − g₀)/2 along x, so
+  /// that both fingers meet it after the same travel (g₀ + g₁)/2, and the
+  /// fingers start approach_margin short of it. No finger shoves the object
+  /// alone, so the chaotic one-finger push (docs/simulator.md, "Why labels
+  /// flip") disappears. Where the moved object would cut the palm, or a
+  /// finger never meets it, the dynamic closing from the free travel is
+  /// used. Since ode-grasp-sim-5; false: the dynamic closing from the free
+  /// travel (ode-grasp-sim-4).
+  bool quasi_static_closing = true;
+  /// Force-dependent slip of every contact's friction rows (ODE's
+  /// dContactSlip1/2, the friction rows' constraint force mixing; 0: rigid
+  /// friction). A rigid friction row per contact and direction makes the
+  /// LCP of a hold with a dozen coplanar contacts degenerate: its friction
+  /// forces are not unique and the solver jumps between solutions as the
+  /// pose changes by a micrometre. A small slip makes them unique (the
+  /// object creeps at slip · f, far below the tolerances).
+  double friction_slip = 0.0;
+  /// Contacts kept per pair as the patch's support points: of the
+  /// collider's points, the one farthest along each of 8 directions of the
+  /// pad's plane (45° apart; ties: the deeper, then the lower index), each
+  /// point once. The kept set then follows the outline of the contact
+  /// patch, which moves continuously with the pose, instead of depending
+  /// on which point the collider happened to report first. false: the
+  /// collider's first and farthest-point order (ode-grasp-sim-4).
+  bool support_contacts = false;
+  /// Where a contact point lies inside one face of a finger (or the palm) —
+  /// within edge_margin of exactly that face, away from its edges — the
+  /// contact normal is that face's normal. An object's edge or corner
+  /// pressing on a flat pad pushes along the pad's normal, but the
+  /// box–trimesh collider reports the normal of whichever separating axis
+  /// is shallowest, a triangle's or the box's, and switches between them
+  /// under a micrometre of motion (and a faceted curved surface gives a
+  /// normal off by up to half a facet angle). Kept when the face's normal
+  /// points against the reported one. false: the collider's normal
+  /// (ode-grasp-sim-4).
+  bool pad_normals = false;
+  double quasi_static_resolution = 0.00002;  ///< m, bisection tolerance of g₀, g₁
   /// Rest exit of the hold test: once the object has been at rest in the
   /// hand under the full load for rest_steps steps (moved less than
   /// rest_distance and turned less than rest_angle over them), the rest of
@@ -210,6 +254,7 @@ struct SimulatorParams {
     pos(rest_angle, "rest_angle");
     pos(approach_margin, "approach_margin");
     pos(sweep_resolution, "sweep_resolution");
+    pos(quasi_static_resolution, "quasi_static_resolution");
     if (rest_steps < 1 || rest_steps >= 64) {
       throw invalid_argument("SimulatorParams: field 'rest_steps' must be in [1, 63]");
     }
@@ -228,6 +273,9 @@ struct SimulatorParams {
     pos(mirror_gain, "mirror_gain");
     if (!(friction >= 0.0) || !std::isfinite(friction)) {
       throw invalid_argument("SimulatorParams: field 'friction' must be >= 0 and finite");
+    }
+    if (!(friction_slip >= 0.0) || !std::isfinite(friction_slip)) {
+      throw invalid_argument("SimulatorParams: field 'friction_slip' must be >= 0 and finite");
     }
     if (!(closing_time_step >= 0.0) || !(closing_time_step <= time_step)) {
       throw invalid_argument(
@@ -254,7 +302,7 @@ struct SimulatorParams {
 
 /// Version of the simulator's verdicts: bumped whenever a code change can
 /// change an outcome, so caches keyed by it (with describe()) stay valid.
-inline constexpr std::string_view simulator_version = "ode-grasp-sim-4";
+inline constexpr std::string_view simulator_version = "ode-grasp-sim-5";
 
 /// Every parameter as "key=value" lines (17 significant digits), in a fixed
 /// order, prefixed by simulator_version: the text to hash for cache keys
@@ -316,6 +364,11 @@ inline std::string describe(const SimulatorParams& p) {
   put("closing_time_step", p.closing_time_step);
   put("pyramid_along_squeeze", p.pyramid_along_squeeze ? 1.0 : 0.0);
   put("fixed_until_both_touch", p.fixed_until_both_touch ? 1.0 : 0.0);
+  put("quasi_static_closing", p.quasi_static_closing ? 1.0 : 0.0);
+  put("quasi_static_resolution", p.quasi_static_resolution);
+  put("friction_slip", p.friction_slip);
+  put("support_contacts", p.support_contacts ? 1.0 : 0.0);
+  put("pad_normals", p.pad_normals ? 1.0 : 0.0);
   put("friction_pyramid_inscribed", 1.0);
   put("rest_exit", p.rest_exit ? 1.0 : 0.0);
   put("rest_steps", p.rest_steps);
@@ -705,9 +758,49 @@ class OdeGraspSimulator {
         *max_depth = std::max(*max_depth, contacts_[static_cast<std::size_t>(k)].geom.depth);
       }
     }
+    if (params_.support_contacts) return support_points(g, n);
     if (n > params_.max_contacts) n = spread_contacts(n);
     if (params_.geometric_contact_order) order_contacts(n);
     return n;
+  }
+
+  /// Keeps, of contacts_[0, @p n) between the hand box @p g and the object,
+  /// the support points of the patch in @p g's pad plane (see
+  /// SimulatorParams::support_contacts), moved to the front in direction
+  /// order; returns their count (at most 8).
+  int support_points(dGeomID g, int n) {
+    if (n <= 1) return n;
+    const Eigen::Matrix3d R = geom_pose(g).linear();
+    // The pad's plane: a finger's local y, z (it closes along x); the palm's x, y.
+    const Eigen::Vector3d a = g == palm_geom_ ? R.col(0) : R.col(1);
+    const Eigen::Vector3d b = g == palm_geom_ ? R.col(1) : R.col(2);
+    std::array<int, 8> pick{};
+    int kept = 0;
+    for (int d = 0; d < 8; ++d) {
+      const double angle = d * std::numbers::pi / 4.0;
+      const Eigen::Vector3d dir = std::cos(angle) * a + std::sin(angle) * b;
+      int best = 0;
+      double best_s = -1e300;
+      for (int k = 0; k < n; ++k) {
+        const dContactGeom& c = contacts_[static_cast<std::size_t>(k)].geom;
+        const double sk = dir.dot(Eigen::Vector3d(c.pos[0], c.pos[1], c.pos[2]));
+        const dContactGeom& cb = contacts_[static_cast<std::size_t>(best)].geom;
+        if (sk > best_s || (sk == best_s && c.depth > cb.depth)) {
+          best = k;
+          best_s = sk;
+        }
+      }
+      if (std::find(pick.begin(), pick.begin() + kept, best) == pick.begin() + kept) {
+        pick[static_cast<std::size_t>(kept++)] = best;
+      }
+    }
+    std::array<dContact, 8> chosen{};
+    for (int k = 0; k < kept; ++k) {
+      chosen[static_cast<std::size_t>(k)] =
+          contacts_[static_cast<std::size_t>(pick[static_cast<std::size_t>(k)])];
+    }
+    std::copy(chosen.begin(), chosen.begin() + kept, contacts_.begin());
+    return kept;
   }
 
   /// A fixed direction in the gripper frame, off every axis and diagonal:
@@ -738,6 +831,33 @@ class OdeGraspSimulator {
       near += std::fabs(local[k]) > 0.5 * half[k] - params_.edge_margin ? 1 : 0;
     }
     return near >= 2;
+  }
+
+  /// Replaces the normal of contact @p c between the hand box @p g and the
+  /// object by the normal of @p g's face when the point lies inside exactly
+  /// one face (see SimulatorParams::pad_normals); returns whether it did.
+  bool pad_normal(dGeomID g, dContactGeom& c) const {
+    dVector3 full;
+    dGeomBoxGetLengths(g, full);
+    const Eigen::Isometry3d T = geom_pose(g);
+    const Eigen::Vector3d point(c.pos[0], c.pos[1], c.pos[2]);
+    const Eigen::Vector3d local = T.linear().transpose() * (point - T.translation());
+    int near = 0;
+    int axis = 0;
+    for (int k = 0; k < 3; ++k) {
+      if (std::fabs(local[k]) > 0.5 * full[k] - params_.edge_margin) {
+        ++near;
+        axis = k;
+      }
+    }
+    if (near != 1) return false;
+    // The face's outward normal; ODE's points into g1, i.e. against it when g1 is the hand.
+    Eigen::Vector3d n = (local[axis] > 0.0 ? 1.0 : -1.0) * T.linear().col(axis);
+    if (c.g1 == g) n = -n;
+    const Eigen::Vector3d reported(c.normal[0], c.normal[1], c.normal[2]);
+    if (!(n.dot(reported) > 0.0)) return false;
+    for (int k = 0; k < 3; ++k) c.normal[k] = n[k];
+    return true;
   }
 
   /// Replaces the normal of contact @p c between the hand box @p g and the
@@ -780,11 +900,18 @@ class OdeGraspSimulator {
     const double squeeze_norm = params_.pyramid_along_squeeze ? squeeze.norm() : 0.0;
     for (int k = 0; k < n; ++k) {
       dContact& c = contacts_[static_cast<std::size_t>(k)];
-      if (params_.object_normals_at_edges) object_normal(g, c.geom);
+      if (!(params_.pad_normals && pad_normal(g, c.geom)) && params_.object_normals_at_edges) {
+        object_normal(g, c.geom);
+      }
       c.surface.mode = dContactApprox1 | dContactSoftERP | dContactSoftCFM;
       c.surface.mu = mu_axis;
       c.surface.soft_erp = params_.contact_erp;
       c.surface.soft_cfm = params_.contact_cfm;
+      if (params_.friction_slip > 0.0) {
+        c.surface.mode |= dContactSlip1 | dContactSlip2;
+        c.surface.slip1 = params_.friction_slip;
+        c.surface.slip2 = params_.friction_slip;
+      }
       const Eigen::Vector3d normal(c.geom.normal[0], c.geom.normal[1], c.geom.normal[2]);
       const auto tangential = [&normal](const Eigen::Vector3d& v) -> Eigen::Vector3d {
         return v - v.dot(normal) * normal;
@@ -891,6 +1018,59 @@ class OdeGraspSimulator {
     return std::max(0.0, lo - params_.approach_margin);
   }
 
+  /// The inward travel of finger @p i alone at which its swept box first
+  /// touches the object (bisection to quasi_static_resolution), searched
+  /// over [0, @p range]; a negative value when it touches nothing there.
+  /// The finger geom is restored to its open pose.
+  double first_touch(std::size_t i, const Eigen::Vector3d& centre, double range) {
+    const GripperGeometry& hand = params_.grippers[current_];
+    const std::lock_guard<std::mutex> lock(collision_mutex());
+    double lo = 0.0;
+    double hi = range;
+    double found = -1.0;
+    if (swept_touches(finger_geom_[i], i, centre, 0.0)) {
+      found = 0.0;
+    } else if (swept_touches(finger_geom_[i], i, centre, hi)) {
+      while (hi - lo > params_.quasi_static_resolution) {
+        const double mid = 0.5 * (lo + hi);
+        (swept_touches(finger_geom_[i], i, centre, mid) ? hi : lo) = mid;
+      }
+      found = lo;
+    }
+    dGeomBoxSetLengths(finger_geom_[i], hand.finger_thickness, hand.finger_width,
+                       hand.finger_length);
+    dGeomSetPosition(finger_geom_[i], centre.x(), centre.y(), centre.z());
+    return found;
+  }
+
+  /// Quasi-static closing (SimulatorParams::quasi_static_closing): moves
+  /// @p object_position (and the object geom) along x so that both fingers
+  /// meet the object after the same travel, and returns the fingers' start
+  /// travel (approach_margin short of it); nothing when the fingers would
+  /// meet first, a finger meets nothing, or the moved object cuts the palm
+  /// (then the object is left where it was).
+  std::optional<double> quasi_static_start(const std::array<Eigen::Vector3d, 2>& centre,
+                                           double travel, Eigen::Vector3d& object_position) {
+    // A finger alone may travel up to the other's open pose (the object
+    // slides); the pair meets after `travel` each.
+    const double range = 2.0 * travel;
+    const double g0 = first_touch(0, centre[0], range);
+    const double g1 = first_touch(1, centre[1], range);
+    if (g0 < 0.0 || g1 < 0.0) return std::nullopt;
+    const double common = 0.5 * (g0 + g1);
+    if (common > travel - params_.approach_margin) return std::nullopt;
+    const Eigen::Vector3d moved = object_position + Eigen::Vector3d(0.5 * (g1 - g0), 0.0, 0.0);
+    dGeomSetPosition(object_geom_, moved.x(), moved.y(), moved.z());
+    double palm_depth = 0.0;
+    collide(palm_geom_, false, &palm_depth);
+    if (palm_depth > params_.precheck_tolerance) {
+      dGeomSetPosition(object_geom_, object_position.x(), object_position.y(), object_position.z());
+      return std::nullopt;
+    }
+    object_position = moved;
+    return std::max(0.0, common - params_.approach_margin);
+  }
+
   struct StepState {
     std::array<int, 2> finger_contacts{0, 0};
     bool failed = false;
@@ -991,7 +1171,7 @@ class OdeGraspSimulator {
       set_rotation(finger_geom_[i], Eigen::Matrix3d::Identity());
     }
     // Object pose in the gripper frame: the centred mesh keeps world axes.
-    const Eigen::Vector3d object_position = T_gripper_world * obj.mass.centroid;
+    Eigen::Vector3d object_position = T_gripper_world * obj.mass.centroid;
     const Eigen::Matrix3d object_rotation = T_gripper_world.linear();
     dGeomSetPosition(object_geom_, object_position.x(), object_position.y(), object_position.z());
     set_rotation(object_geom_, object_rotation);
@@ -1020,6 +1200,14 @@ class OdeGraspSimulator {
       }
     }
 
+    // Full closure: the fingers stop 0.2 mm short of each other.
+    const double travel = 0.5 * g.opening - 0.0001;
+    // Quasi-static closing: the object slid to where both fingers meet it.
+    std::optional<double> quasi_start;
+    if (params_.quasi_static_closing) {
+      quasi_start = quasi_static_start(finger_centre, travel, object_position);
+    }
+
     // 2. Bodies and joints.
     object_body_ = dBodyCreate(world_);
     dMass m;
@@ -1034,12 +1222,12 @@ class OdeGraspSimulator {
       dBodySetLinearDamping(object_body_, params_.closing_damping);
       dBodySetAngularDamping(object_body_, params_.closing_damping);
     }
-    // Full closure: the fingers stop 0.2 mm short of each other.
-    const double travel = 0.5 * g.opening - 0.0001;
     // The fingers start where their free travel ends (less approach_margin):
     // moving through free space nothing touches the object, so this only
     // skips steps in which nothing happens.
-    const double start = params_.skip_free_travel ? free_travel(finger_centre, travel) : 0.0;
+    const double start = quasi_start                ? *quasi_start
+                         : params_.skip_free_travel ? free_travel(finger_centre, travel)
+                                                    : 0.0;
     for (std::size_t i = 0; i < 2; ++i) {
       finger_body_[i] = dBodyCreate(world_);
       dMass fm;

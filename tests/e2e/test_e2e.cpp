@@ -621,6 +621,27 @@ TEST_CASE("e2e: commands refuse bad outputs and unbounded work before they start
                                                "10000", "--out", (root / "s.csv").string()}),
                     Catch::Contains("pass --force"));
   CHECK_FALSE(fs::exists(root / "s.csv"));
+  // simulate's second output, GRASPS.csv.meta.txt, is checked before the work too.
+  fs::create_directories(root / "m.csv.meta.txt");
+  CHECK_THROWS_WITH(afford::cli::cmd_simulate({"--mesh", mesh.string(), "--out",
+                                               (root / "m.csv").string(), "--no-cache", "--quiet"}),
+                    Catch::Contains("m.csv.meta.txt"));
+  CHECK_FALSE(fs::exists(root / "m.csv"));
+  // --density weighs user meshes (built-in objects carry their category's) ...
+  CHECK_THROWS_AS(afford::cli::cmd_simulate(
+                      {"--set", "box", "--density", "800", "--out", (root / "s.csv").string()}),
+                  usage_error);
+  const std::string dense = (root / "d.csv").string();
+  captured_stderr([&] {
+    CHECK(afford::cli::cmd_simulate({"--mesh", mesh.string(), "--density", "800",
+                                     "--candidate-frames", "1", "--threads", "1", "--out", dense,
+                                     "--no-cache", "--quiet"}) == 0);
+  });
+  // ... and the meta file states the density each object was weighed with.
+  std::ifstream meta(dense + ".meta.txt");
+  std::stringstream meta_text;
+  meta_text << meta.rdbuf();
+  CHECK(meta_text.str().find("\ndensity.cube=800\n") != std::string::npos);
   CHECK_THROWS_AS(
       afford::cli::cmd_objects({"--set", "box", "--out", (root / "o").string(), "--threads", "2"}),
       usage_error);

@@ -158,6 +158,53 @@ TEST_CASE("OdeGraspSimulator: the reference grasps", "[ode]") {
   }
 }
 
+TEST_CASE("OdeGraspSimulator: the quasi-static closing slides the object between the pads",
+          "[ode]") {
+  // A 6 x 8 x 5 cm box 2.5 cm off the grasp's centre along the closing axis:
+  // finger 1 would reach it 5 cm before finger 0. The quasi-static start
+  // slides it to the middle, so both fingers meet it at once and it is held
+  // there, not shoved across by one finger.
+  afford::ode::OdeGraspSimulator sim;
+  const auto box = make_box({0.06, 0.08, 0.05});
+  const auto object = sim.prepare(box);
+  Grasp g = candidate({0, 0, 0.025}, Z, X, GripperTemplate::top);
+  g.T_world_gripper.translation() -= 0.025 * g.T_world_gripper.linear().col(0);
+  afford::ode::GraspTrace trace;
+  const auto r = sim.evaluate(object, g, &trace);
+  INFO(r.reason << " steps " << r.steps);
+  CHECK(r.outcome == GraspOutcome::success);
+  // The box ends centred between the fingers (x of the grasp frame), not
+  // turned, and closing took a few steps only (both pads 1 mm away at the start).
+  const Eigen::Isometry3d T_gripper_object =
+      afford::rigid_inverse(g.T_world_gripper) * trace.T_world_object;
+  CHECK(std::abs(T_gripper_object.translation().x()) < 0.001);
+  CHECK(Eigen::AngleAxisd(trace.T_world_object.linear()).angle() < 0.01);
+  // Off: the dynamic closing from the free travel reaches the same verdict.
+  afford::ode::SimulatorParams dynamic;
+  dynamic.quasi_static_closing = false;
+  afford::ode::OdeGraspSimulator old(dynamic);
+  const auto r_old = old.evaluate(old.prepare(box), g);
+  CHECK(r_old.outcome == GraspOutcome::success);
+  CHECK(r.steps < r_old.steps);
+}
+
+TEST_CASE("OdeGraspSimulator: the experimental contact options keep the reference grasp", "[ode]") {
+  // Options measured in docs/simulator.md ("Label noise") and left off: each
+  // still holds the centred Top grasp of a 6 cm cube.
+  const auto cube = make_box({0.06, 0.06, 0.06});
+  const Grasp top = candidate({0, 0, 0.03}, Z, X, GripperTemplate::top);
+  for (int option = 0; option < 3; ++option) {
+    afford::ode::SimulatorParams p;
+    p.friction_slip = option == 0 ? 1e-4 : 0.0;
+    p.support_contacts = option == 1;
+    p.pad_normals = option == 2;
+    afford::ode::OdeGraspSimulator sim(p);
+    const auto r = sim.evaluate(sim.prepare(cube), top);
+    INFO("option " << option << ": " << r.reason);
+    CHECK(r.outcome == GraspOutcome::success);
+  }
+}
+
 TEST_CASE("OdeGraspSimulator: a SidePinch across a cup's 4 mm rim holds", "[ode]") {
   afford::ode::OdeGraspSimulator sim;
   const double R = 0.04, t = 0.004, H = 0.10;
@@ -406,6 +453,12 @@ TEST_CASE("OdeGraspSimulator rejects bad input", "[ode]") {
   afford::ode::SimulatorParams fine;
   fine.closing_time_step = 2.0 * fine.time_step;
   CHECK_THROWS_AS(afford::ode::OdeGraspSimulator(fine), afford::invalid_argument);
+  afford::ode::SimulatorParams slip;
+  slip.friction_slip = -1.0;
+  CHECK_THROWS_AS(afford::ode::OdeGraspSimulator(slip), afford::invalid_argument);
+  afford::ode::SimulatorParams coarse;
+  coarse.quasi_static_resolution = 0.0;
+  CHECK_THROWS_AS(afford::ode::OdeGraspSimulator(coarse), afford::invalid_argument);
   afford::ode::OracleParams op;
   op.rays_y = 1;
   CHECK_THROWS_AS(op.validate(), afford::invalid_argument);
@@ -521,7 +574,8 @@ TEST_CASE("geometric oracle agrees with the simulator on the built-in sets", "[o
       std::vector<Grasp> grasps;
       const auto all = afford::make_candidates(std::span<const Eigen::Isometry3d>(poses));
       for (std::size_t i = 0; i < all.size(); i += stride) grasps.push_back(all[i]);
-      const auto prepared = sim.prepare(object.mesh);
+      // Weighed as the pipeline weighs it: its category's density.
+      const auto prepared = sim.prepare(object.mesh, object.info.mass_hint / object.mesh.volume());
       const auto oracle = oracle_for(object.mesh, prepared);
       const auto results = afford::evaluate_batch(sim, prepared, std::span<const Grasp>(grasps), 2);
       for (std::size_t i = 0; i < grasps.size(); ++i) {

@@ -44,6 +44,9 @@ struct PipelineObject {
   std::vector<Grasp> grasps;                               ///< candidates with verdicts
   std::size_t dropped_grasps = 0;                          ///< candidates without a verdict
   bool grasps_from_cache = false;                          ///< outcomes came from the cache
+  /// kg/m³ the simulator weighs the object with (a built-in object: its
+  /// category's, object_sets.hpp); 0: the simulator's default.
+  double density = 0.0;
 
   /// Stream key of this object (set and id), for every random choice about it.
   [[nodiscard]] std::uint64_t key() const {
@@ -79,6 +82,8 @@ inline std::vector<PipelineObject> builtin_objects(ObjectSet set, std::size_t ma
     p.category = o.info.category;
     p.id = o.info.id;
     p.fold = o.info.fold;
+    const double volume = o.mesh.volume();
+    p.density = volume > 0.0 ? o.info.mass_hint / volume : 0.0;  // the recipe's density
     p.mesh = std::move(o.mesh);
     out.push_back(std::move(p));
   }

@@ -393,11 +393,12 @@ struct Pipeline {
 
   /// The cache key of simulating @p grasps on @p mesh; nullopt when the
   /// simulator cannot name its parameters (then nothing is cached).
-  std::optional<std::uint64_t> grasp_key(const TriangleMesh& mesh,
-                                         std::span<const Grasp> grasps) const {
+  std::optional<std::uint64_t> grasp_key(const TriangleMesh& mesh, std::span<const Grasp> grasps,
+                                         double density = 0.0) const {
     if constexpr (DescribedSimulator<Simulator>) {
       Fnv1a h;
       h.str("grasps-v2").str(describe_simulator(simulator));
+      if (density > 0.0) h.str("density").f64(density);
       detail::pipeline::hash_mesh(h, mesh);
       detail::pipeline::hash_grasps(h, grasps);
       return h.value();
@@ -406,13 +407,24 @@ struct Pipeline {
     }
   }
 
+  /// The simulator's object for @p mesh, weighed with @p density (kg/m³)
+  /// where the simulator takes one and @p density > 0.
+  [[nodiscard]] auto prepare_object(const TriangleMesh& mesh, double density = 0.0) const {
+    if constexpr (requires { simulator.prepare(mesh, density); }) {
+      if (density > 0.0) return simulator.prepare(mesh, density);
+    }
+    return simulator.prepare(mesh);
+  }
+
   /// Simulates @p grasps on @p mesh (outcomes written in place) over
   /// @p threads threads, through the cache.
   /// @param reasons when given, receives each grasp's GraspResult::reason
+  /// @param density kg/m³ of the object (0: the simulator's default), for a
+  ///        simulator with prepare(mesh, density)
   /// @return true when the outcomes came from the cache.
   bool simulate(const TriangleMesh& mesh, std::vector<Grasp>& grasps, unsigned threads,
-                std::vector<std::string>* reasons = nullptr) const {
-    const auto key = grasp_key(mesh, grasps);
+                std::vector<std::string>* reasons = nullptr, double density = 0.0) const {
+    const auto key = grasp_key(mesh, grasps, density);
     std::vector<std::string> why;
     if (key) {
       if (auto bytes = cache.load("grasps", *key)) {
@@ -424,7 +436,7 @@ struct Pipeline {
     }
     ScopedStage stage(times, "simulate");
     if (!grasps.empty()) {
-      const auto prepared = simulator.prepare(mesh);
+      const auto prepared = prepare_object(mesh, density);
       const auto results =
           evaluate_in_place(simulator, prepared, std::span<Grasp>(grasps), threads);
       why.reserve(results.size());
@@ -446,7 +458,7 @@ struct Pipeline {
       object.grasps = std::move(grasps);
       return;
     }
-    object.grasps_from_cache = simulate(object.mesh, grasps, threads);
+    object.grasps_from_cache = simulate(object.mesh, grasps, threads, nullptr, object.density);
     for (const auto& g : grasps) {
       if (usable_for_training(g.outcome)) {
         object.grasps.push_back(g);
