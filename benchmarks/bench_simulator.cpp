@@ -85,14 +85,21 @@ BENCHMARK(BM_batch)
 /// every object of the box set (2 surface samples × 2 templates × 32
 /// rotations each), with T threads; grasps/s wall (items_per_second, real
 /// time) and CPU seconds per grasp (cpu_ms_per_grasp, all threads).
-void BM_box_set(benchmark::State& state) {
+/// BM_box_set: the default simulator, each object weighed with its
+/// category's density (as the pipeline does); BM_box_set_sim4: the
+/// ode-grasp-sim-4 setting (dynamic closing, 500 kg/m³ for all), the
+/// baseline in the same run.
+void box_set(benchmark::State& state, bool sim4) {
   const auto threads = static_cast<unsigned>(state.range(0));
   const auto objects = afford::make_object_set(afford::ObjectSet::box, 1);
-  afford::ode::OdeGraspSimulator sim;
+  afford::ode::SimulatorParams params;
+  params.quasi_static_closing = !sim4;
+  afford::ode::OdeGraspSimulator sim(params);
   std::vector<afford::ode::OdeObject> prepared;
   std::vector<std::vector<afford::Grasp>> grasps;
   for (const auto& o : objects) {
-    prepared.push_back(sim.prepare(o.mesh));
+    prepared.push_back(sim4 ? sim.prepare(o.mesh)
+                            : sim.prepare(o.mesh, o.info.mass_hint / o.mesh.volume()));
     grasps.push_back(candidates_for(o.mesh, 2));
   }
   std::size_t n = 0;
@@ -113,7 +120,10 @@ void BM_box_set(benchmark::State& state) {
   state.counters["success_rate"] =
       static_cast<double>(successes) / static_cast<double>(std::max<std::size_t>(n, 1));
 }
+void BM_box_set(benchmark::State& state) { box_set(state, false); }
+void BM_box_set_sim4(benchmark::State& state) { box_set(state, true); }
 BENCHMARK(BM_box_set)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_box_set_sim4)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 
