@@ -386,8 +386,9 @@ inline std::string describe_in_words(const SimulatorParams& p) {
   char buf[1024];
   std::string out;
   std::snprintf(buf, sizeof buf,
-                "# mass: density %g kg/m^3 x the mesh volume (closed mesh: solid; open or "
-                "non-manifold mesh: a shell of %g m x its area)\n",
+                "# mass: the object's density (density.<object> below; default %g kg/m^3) x the "
+                "mesh volume (closed mesh: solid; open or non-manifold mesh: a shell of %g m x "
+                "its area)\n",
                 p.density, p.shell_thickness);
   out += buf;
   std::snprintf(buf, sizeof buf,
