@@ -92,7 +92,7 @@ SimulatedCandidates spread_simulation(const Ranks& ranks, const P& config,
         std::vector<Grasp> grasps = candidates(objects[i]);
         std::vector<std::string> why;
         bool cached = false;
-        if (const auto key = config.grasp_key(objects[i].mesh, grasps)) {
+        if (const auto key = config.grasp_key(objects[i].mesh, grasps, objects[i].density)) {
           if (auto bytes = config.cache.load("grasps", *key)) {
             cached = afford::detail::pipeline::read_verdicts(*bytes, std::span<Grasp>(grasps), why);
           }
@@ -123,7 +123,7 @@ SimulatedCandidates spread_simulation(const Ranks& ranks, const P& config,
   // Step 2: the chunks, each simulated on one thread of its rank; an object
   // is prepared for the simulator once per rank, when first needed.
   const std::vector<GraspChunk> chunks = grasp_chunks(out, std::max<std::size_t>(chunk, 1));
-  using Object = std::decay_t<decltype(config.simulator.prepare(objects[0].mesh))>;
+  using Object = std::decay_t<decltype(config.prepare_object(objects[0].mesh))>;
   std::vector<std::optional<Object>> prepared(n);
   std::vector<std::once_flag> once(n);
   const std::vector<std::string> second = spread(
@@ -131,7 +131,8 @@ SimulatedCandidates spread_simulation(const Ranks& ranks, const P& config,
       [&](std::size_t j) {
         const GraspChunk& c = chunks[j];
         std::call_once(once[c.object], [&] {
-          prepared[c.object].emplace(config.simulator.prepare(objects[c.object].mesh));
+          prepared[c.object].emplace(
+              config.prepare_object(objects[c.object].mesh, objects[c.object].density));
         });
         const auto results = evaluate_batch(
             config.simulator, *prepared[c.object],
@@ -167,7 +168,7 @@ SimulatedCandidates spread_simulation(const Ranks& ranks, const P& config,
   if (ranks.root()) {
     for (std::size_t i = 0; i < n; ++i) {
       if (out.from_cache[i]) continue;
-      if (const auto key = config.grasp_key(objects[i].mesh, out.grasps[i])) {
+      if (const auto key = config.grasp_key(objects[i].mesh, out.grasps[i], objects[i].density)) {
         config.cache.store(
             "grasps", *key,
             afford::detail::pipeline::verdict_bytes(std::span<const Grasp>(out.grasps[i]),
