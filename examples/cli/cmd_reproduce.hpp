@@ -48,6 +48,7 @@ inline constexpr const char* help_text =
     R"(usage: afford reproduce --out DIR [--quick] [--cache DIR] [--no-cache]
                         [--sets box,round,open] [--sigmas LIST] [--seed N]
                         [--threads N] [--multipliers LIST] [--voting-particles LIST]
+                        [--paper-scale] [--candidate-frames N] [--particles N]
 
 Runs the paper's experiment matrix on the built-in object sets with 2-fold
 cross-validation (learn on fold 0, test on fold 1, and back; every object is
@@ -98,6 +99,16 @@ flags:
   --voting-particles LIST
                    the voting-particle grid of the inner selection
                    (default 16,48,96; --quick: 12,36,72)
+  --paper-scale    the paper's scale (full run only): 40000 particles per
+                   training object (every DB >= 250k particles after the
+                   two-stage analysis) and candidates on every sigma = 3
+                   surfling; measured not to fit 30 min on 2 cores
+                   (docs/benchmarks.md, "Paper scale")
+  --candidate-frames N
+                   sigma = 3 surflings carrying candidates per object, 0 =
+                   every one (default 24; --quick: 10; --paper-scale: 0)
+  --particles N    particles per training object, Alg. 1 (default 10000;
+                   --quick: 5000; --paper-scale: 40000)
   --cache DIR      cache directory (default DIR/.cache)
   --no-cache       neither read nor write the cache
   --seed N         base seed (default 1)
@@ -1050,8 +1061,8 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   namespace fs = std::filesystem;
   Args args("reproduce",
             {"--out", "--cache", "--sets", "--sigmas", "--seed", "--threads", "--multipliers",
-             "--voting-particles", "--objects"},
-            {"--quick", "--no-cache", "--quiet"});
+             "--voting-particles", "--objects", "--candidate-frames", "--particles"},
+            {"--quick", "--no-cache", "--quiet", "--paper-scale"});
   args.parse(words);
   if (args.help()) {
     std::fputs(help_text, stdout);
@@ -1063,8 +1074,14 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   run.quick = args.has("--quick");
   const fs::path& out = run.out;
   const bool quick = run.quick;
+  const bool paper_scale = args.has("--paper-scale");
+  if (quick && paper_scale)
+    throw usage_error("reproduce: --quick and --paper-scale exclude each other");
   run.config = make_pipeline(quick ? PipelineOptions::quick() : PipelineOptions{});
   CliPipeline& config = run.config;
+  config.options.candidate_frames = static_cast<std::size_t>(args.get_int(
+      "--candidate-frames",
+      paper_scale ? 0 : static_cast<std::int64_t>(config.options.candidate_frames), 0, 100000));
   config.options.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
   config.options.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
   config.times = &run.times;
@@ -1074,7 +1091,11 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   // cross-validation on its training fold (select_parameters()); the first
   // grid value is the one a tie keeps (docs/results.md).
   LearnConfig& learn = run.learn;
-  learn.particles_per_object = quick ? 5000 : 10000;
+  learn.particles_per_object = static_cast<std::size_t>(args.get_int("--particles",
+                                                                     quick         ? 5000
+                                                                     : paper_scale ? 40000
+                                                                                   : 10000,
+                                                                     1, 10000000));
   learn.voting_particles = quick ? 12 : 16;
   learn.direct.min_probability = 0.7;
   learn.direct.min_support_quantile = 0.5;

@@ -16,6 +16,7 @@
 #include <concepts>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <span>
 #include <string>
@@ -149,10 +150,15 @@ std::vector<std::uint32_t> local_relations(std::span<const R> relations,
 }
 
 /// What the draws of one object share: the relations' origins as structure
-/// of arrays (the fixed scheme's locality test, one vectorisable loop per
-/// candidate) or their inverse frames (Alg. 1's test), computed once per object.
+/// of arrays (the fixed scheme's locality test), also as floats relative to
+/// their centre (its conservative pre-test, four at a time), or their
+/// inverse frames (Alg. 1's test), computed once per object.
 struct PairingContext {
   std::array<std::vector<double>, 3> origin;  ///< x, y, z of each relation's origin
+  /// float(origin − centre) per axis, padded with NaN to a multiple of 4.
+  std::array<std::vector<float>, 3> offset;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< middle of the finite origins' box
+  double extent = 0.0;  ///< max |origin_d − centre_d| over finite coordinates
   std::vector<Eigen::Isometry3d> T_relation_world;
 };
 
@@ -160,10 +166,31 @@ template <FeatureRelation R>
 PairingContext pairing_context(std::span<const R> relations, VotePairing pairing) {
   PairingContext c;
   if (pairing == VotePairing::fixed_local) {
-    for (auto& v : c.origin) v.resize(relations.size());
-    for (std::size_t i = 0; i < relations.size(); ++i) {
+    const std::size_t n = relations.size();
+    for (auto& v : c.origin) v.resize(n);
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+    Eigen::Vector3d hi = -lo;
+    for (std::size_t i = 0; i < n; ++i) {
       const Eigen::Vector3d o = relation_traits<R>::frame(relations[i]).translation();
-      for (Eigen::Index d = 0; d < 3; ++d) c.origin[static_cast<std::size_t>(d)][i] = o[d];
+      for (Eigen::Index d = 0; d < 3; ++d) {
+        c.origin[static_cast<std::size_t>(d)][i] = o[d];
+        if (std::isfinite(o[d])) {
+          lo[d] = std::min(lo[d], o[d]);
+          hi[d] = std::max(hi[d], o[d]);
+        }
+      }
+    }
+    for (Eigen::Index d = 0; d < 3; ++d) {
+      c.centre[d] = lo[d] <= hi[d] ? 0.5 * lo[d] + 0.5 * hi[d] : 0.0;
+    }
+    const std::size_t padded = (n + 3) / 4 * 4;
+    for (std::size_t d = 0; d < 3; ++d) {
+      c.offset[d].assign(padded, std::numeric_limits<float>::quiet_NaN());
+      for (std::size_t i = 0; i < n; ++i) {
+        const double v = c.origin[d][i] - c.centre[static_cast<Eigen::Index>(d)];
+        if (std::isfinite(v)) c.extent = std::max(c.extent, std::fabs(v));
+        c.offset[d][i] = static_cast<float>(v);
+      }
     }
   } else {
     c.T_relation_world.resize(relations.size());
@@ -181,10 +208,13 @@ struct DrawScratch {
 
 /// local_relations() from the context's origins into the first m entries
 /// of s.local, returning m (s.local keeps its size: no refill per
-/// candidate). The same list: two origins at a time, every origin whose
-/// squared distance is clear of r² by a relative 1e-12 (far more than the
-/// rounding of any evaluation order, fused or not) is decided at once, and
-/// the reference test, Eigen's squaredNorm() <= r², decides the rest.
+/// candidate). The same list: four origins at a time in float, relative to
+/// the centre, every origin whose float squared distance is clear of r² by
+/// M = 64·2⁻²⁴·(E + r)² (E bounds every coordinate's distance from the
+/// centre; M exceeds the error of the float rounding of the offsets and of
+/// the float arithmetic, fused or not, several times) is decided at once,
+/// and the reference test, Eigen's squaredNorm() <= r², decides the rest
+/// (all of them where E is not below 1e30).
 inline std::size_t local_relations_into(const PairingContext& context,
                                         const Eigen::Vector3d& position, double radius,
                                         DrawScratch& s) {
@@ -208,25 +238,37 @@ inline std::size_t local_relations_into(const PairingContext& context,
     for (; in != 0; in &= in - 1)
       local[m++] = static_cast<std::uint32_t>(w0 + simd::lowest_bit(in));
   };
-  const simd::D2 px = simd::splat(position.x());
-  const simd::D2 py = simd::splat(position.y());
-  const simd::D2 pz = simd::splat(position.z());
-  const simd::D2 sure_in = simd::splat(r2 * (1.0 - 1e-12));
-  const simd::D2 sure_out = simd::splat(r2 * (1.0 + 1e-12));
+  const Eigen::Vector3d b = position - context.centre;
+  const double e = std::max(context.extent, b.cwiseAbs().maxCoeff());
+  if (!(e < 1e30)) {  // NaN, infinite or huge: the reference test for every origin
+    for (std::size_t w0 = 0; w0 < n; w0 += 64) {
+      const std::size_t len = std::min<std::size_t>(64, n - w0);
+      flush(w0, 0, ~std::uint64_t{0} >> (64 - len));
+    }
+    return m;
+  }
+  const double margin = 64.0 * 0x1p-24 * (e + radius) * (e + radius);
+  const simd::F4 sure_in = simd::splat(std::nextafter(static_cast<float>(r2 - margin), -1.0F));
+  const simd::F4 sure_out = simd::splat(
+      std::nextafter(static_cast<float>(r2 + margin), std::numeric_limits<float>::infinity()));
+  const simd::F4 bx = simd::splat(static_cast<float>(b.x()));
+  const simd::F4 by = simd::splat(static_cast<float>(b.y()));
+  const simd::F4 bz = simd::splat(static_cast<float>(b.z()));
+  const float* fx = context.offset[0].data();
+  const float* fy = context.offset[1].data();
+  const float* fz = context.offset[2].data();
   for (std::size_t w0 = 0; w0 < n; w0 += 64) {
-    const std::size_t e = std::min(n, w0 + 64);
+    const std::size_t e4 = std::min((n + 3) / 4 * 4, w0 + 64);  // the NaN padding: never local
     std::uint64_t in = 0;
     std::uint64_t maybe = 0;
-    std::size_t i = w0;
-    for (; i + 2 <= e; i += 2) {
-      const simd::D2 dx = simd::load(ox + i) - px;
-      const simd::D2 dy = simd::load(oy + i) - py;
-      const simd::D2 dz = simd::load(oz + i) - pz;
-      const simd::D2 d2 = (dx * dx + dy * dy) + dz * dz;
+    for (std::size_t i = w0; i < e4; i += 4) {
+      const simd::F4 dx = simd::load(fx + i) - bx;
+      const simd::F4 dy = simd::load(fy + i) - by;
+      const simd::F4 dz = simd::load(fz + i) - bz;
+      const simd::F4 d2 = (dx * dx + dy * dy) + dz * dz;
       in |= static_cast<std::uint64_t>(simd::bits(d2 < sure_in)) << (i - w0);
       maybe |= static_cast<std::uint64_t>(simd::bits(d2 <= sure_out)) << (i - w0);
     }
-    if (i < e) maybe |= std::uint64_t{1} << (i - w0);  // the odd last one: exact test
     flush(w0, in, maybe);
   }
   return m;

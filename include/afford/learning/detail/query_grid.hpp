@@ -31,6 +31,16 @@ class QueryGrid {
   /// Most interior cells along one axis.
   static constexpr std::size_t max_cells = 32;
 
+  /// Interior cells along one axis for @p n queries: about 2·√n (at least
+  /// 2, at most max_cells), so a small group does not pay for clearing and
+  /// summing a large grid (every cell is touched three times per build;
+  /// a coarser grid only lists more candidates, never fewer).
+  static constexpr std::size_t cells_for(std::size_t n) {
+    std::size_t c = 2;
+    while (c < max_cells && (c / 2) * (c / 2) < n) c += 2;
+    return c;
+  }
+
   /// The entries of one cell (an even count).
   struct Entries {
     const double* x;
@@ -49,7 +59,7 @@ class QueryGrid {
              std::span<const std::uint32_t> slot, std::size_t slots,
              const std::array<double, 2>& t) {
     const std::size_t n = x.size();
-    for (std::size_t d = 0; d < 2; ++d) layout_axis(d, d == 0 ? x : y, t[d]);
+    for (std::size_t d = 0; d < 2; ++d) layout_axis(d, d == 0 ? x : y, t[d], cells_for(n));
     stride_ = cells_[0] + 2;
     const std::size_t per_block = stride_ * (cells_[1] + 2);
     // A block per slot that has a query, then one empty block for the rest.
@@ -153,7 +163,7 @@ class QueryGrid {
     }
   }
 
-  void layout_axis(std::size_t d, std::span<const double> v, double t) {
+  void layout_axis(std::size_t d, std::span<const double> v, double t, std::size_t most) {
     lo_[d] = 0.0;
     inv_w_[d] = 0.0;
     cells_[d] = 1;
@@ -168,11 +178,11 @@ class QueryGrid {
     }
     const double span = hi - lo;
     if (!(span > 0.0) || !std::isfinite(span)) return;  // no finite query, or overflow
-    const double w = std::max(1.02 * t, span / static_cast<double>(max_cells - 1));
+    const double w = std::max(1.02 * t, span / static_cast<double>(most - 1));
     lo_[d] = lo;
     inv_w_[d] = 1.0 / w;
     const double top = std::floor(span * inv_w_[d]) + 1.0;
-    cells_[d] = static_cast<std::size_t>(std::min(top, static_cast<double>(max_cells)));
+    cells_[d] = static_cast<std::size_t>(std::min(top, static_cast<double>(most)));
     top_[d] = static_cast<double>(cells_[d]);
   }
 

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// Internal: two doubles at a time for the hot comparison loops (the query
-/// index's leaf tests, the voting draw's locality test). SSE2 where the
+/// Internal: two doubles (or four floats) at a time for the hot comparison
+/// loops (the query index's leaf tests, the voting draw's locality test). SSE2 where the
 /// compiler targets it (every x86-64), two scalars otherwise; both give the
 /// IEEE results of the scalar expressions they replace (no fused
 /// operations), so a comparison decides exactly as the reference does.
@@ -14,6 +14,7 @@
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
+#include <xmmintrin.h>
 #endif
 
 namespace afford::detail::simd {
@@ -46,7 +47,46 @@ inline M2 all_true() { return {_mm_castsi128_pd(_mm_set1_epi32(-1))}; }
 /// Bit k set iff lane k is true.
 inline unsigned bits(M2 m) { return static_cast<unsigned>(_mm_movemask_pd(m.v)); }
 
+/// Four floats (the voting draw's conservative pre-test).
+struct F4 {
+  __m128 v;
+};
+/// Four lane predicates.
+struct M4 {
+  __m128 v;
+};
+
+inline F4 load(const float* p) { return {_mm_loadu_ps(p)}; }
+inline F4 splat(float x) { return {_mm_set1_ps(x)}; }
+inline F4 operator-(F4 a, F4 b) { return {_mm_sub_ps(a.v, b.v)}; }
+inline F4 operator+(F4 a, F4 b) { return {_mm_add_ps(a.v, b.v)}; }
+inline F4 operator*(F4 a, F4 b) { return {_mm_mul_ps(a.v, b.v)}; }
+/// a < b per lane (false for NaN).
+inline M4 operator<(F4 a, F4 b) { return {_mm_cmplt_ps(a.v, b.v)}; }
+/// a <= b per lane (false for NaN).
+inline M4 operator<=(F4 a, F4 b) { return {_mm_cmple_ps(a.v, b.v)}; }
+/// Bit k set iff lane k is true.
+inline unsigned bits(M4 m) { return static_cast<unsigned>(_mm_movemask_ps(m.v)); }
+
 #else
+
+struct F4 {
+  float a, b, c, d;
+};
+struct M4 {
+  bool a, b, c, d;
+};
+
+inline F4 load(const float* p) { return {p[0], p[1], p[2], p[3]}; }
+inline F4 splat(float x) { return {x, x, x, x}; }
+inline F4 operator-(F4 x, F4 y) { return {x.a - y.a, x.b - y.b, x.c - y.c, x.d - y.d}; }
+inline F4 operator+(F4 x, F4 y) { return {x.a + y.a, x.b + y.b, x.c + y.c, x.d + y.d}; }
+inline F4 operator*(F4 x, F4 y) { return {x.a * y.a, x.b * y.b, x.c * y.c, x.d * y.d}; }
+inline M4 operator<(F4 x, F4 y) { return {x.a < y.a, x.b < y.b, x.c < y.c, x.d < y.d}; }
+inline M4 operator<=(F4 x, F4 y) { return {x.a <= y.a, x.b <= y.b, x.c <= y.c, x.d <= y.d}; }
+inline unsigned bits(M4 m) {
+  return (m.a ? 1U : 0U) | (m.b ? 2U : 0U) | (m.c ? 4U : 0U) | (m.d ? 8U : 0U);
+}
 
 struct D2 {
   double a, b;
