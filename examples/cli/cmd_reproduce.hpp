@@ -99,16 +99,16 @@ flags:
   --voting-particles LIST
                    the voting-particle grid of the inner selection
                    (default 16,48,96; --quick: 12,36,72)
-  --paper-scale    the paper's scale (full run only): 40000 particles per
-                   training object (every DB >= 250k particles after the
-                   two-stage analysis) and candidates on every sigma = 3
-                   surfling; measured not to fit 30 min on 2 cores
-                   (docs/benchmarks.md, "Paper scale")
+  --paper-scale    the paper's scale (full run only): 45000 particles per
+                   training object (>= 250k particles in every DB when a
+                   training fold has >= 6 objects) and candidates on every
+                   sigma = 3 surfling; measured not to fit 30 min on 2
+                   cores (docs/benchmarks.md, "Paper scale")
   --candidate-frames N
                    sigma = 3 surflings carrying candidates per object, 0 =
                    every one (default 24; --quick: 10; --paper-scale: 0)
   --particles N    particles per training object, Alg. 1 (default 10000;
-                   --quick: 5000; --paper-scale: 40000)
+                   --quick: 5000; --paper-scale: 45000)
   --cache DIR      cache directory (default DIR/.cache)
   --no-cache       neither read nor write the cache
   --seed N         base seed (default 1)
@@ -1093,7 +1093,7 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   LearnConfig& learn = run.learn;
   learn.particles_per_object = static_cast<std::size_t>(args.get_int("--particles",
                                                                      quick         ? 5000
-                                                                     : paper_scale ? 40000
+                                                                     : paper_scale ? 45000
                                                                                    : 10000,
                                                                      1, 10000000));
   learn.voting_particles = quick ? 12 : 16;

@@ -536,15 +536,31 @@ TEMPLATE_TEST_CASE("database queries by the query index equal brute force and th
                    CurvatureRelation) {
   using R = TestType;
   using P = Particle<R, PoseAction>;
-  for (int scenario = 0; scenario < 2; ++scenario) {
+  for (int scenario = 0; scenario < 3; ++scenario) {
     std::vector<P> train;
     std::vector<P> others;
     afford::threshold_vector<R> t;
-    if (scenario == 0) {
+    if (scenario != 1) {
       train = lattice_particles<R>(900, 3);
       others = lattice_particles<R>(300, 4);
       t = lattice_thresholds<R>();
-    } else {
+    }
+    if (scenario == 2) {
+      // Lengths far from 0 and off the lattice by < 1e-3 (differences a
+      // float could not resolve: its spacing at 65536 is 0.0078): the
+      // answers stay exact at any magnitude.
+      afford::RandomStream jitter(11);
+      for (auto* set : {&train, &others}) {
+        for (auto& p : *set) {
+          for (std::size_t j = 0; j < afford::relation_traits<R>::parameter_count; ++j) {
+            if (afford::relation_traits<R>::parameter_kinds[j] == afford::ParameterKind::length) {
+              p.parameters[static_cast<Eigen::Index>(j)] += 65536.0 + jitter.uniform(0.0, 1e-3);
+            }
+          }
+        }
+      }
+    }
+    if (scenario == 1) {
       auto all = random_particles<R>(2400, 5);
       others.assign(all.begin() + 2000, all.end());
       all.resize(2000);

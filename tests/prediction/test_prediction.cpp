@@ -6,6 +6,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "afford/core/random.hpp"
@@ -676,4 +677,54 @@ TEST_CASE("the voting draw equals the reference draw, origins exactly at the loc
     }
   }
   CHECK(ties > 100);
+}
+
+TEST_CASE("the voting draw's float pre-test equals the reference draw far from the origin",
+          "[prediction]") {
+  // Origins near a sphere of radius r around each candidate (within a
+  // relative 1e-6 .. 1e-12 of r, on both sides), objects placed at 0, 10 m
+  // and 10 km, one origin NaN and one infinite, and a candidate at 1e31 m
+  // (the reference test for every origin): the local lists must be the ones
+  // of Eigen's squaredNorm() <= r², so the draws are equal.
+  afford::RandomStream rng(41);
+  const double r = 0.12;
+  for (const double offset : {0.0, 10.0, 1e4}) {
+    const Eigen::Vector3d base(offset, -0.5 * offset, 0.25 * offset);
+    std::vector<afford::PoseAction> candidates;
+    for (int l = 0; l < 12; ++l) {
+      candidates.push_back(action_at(
+          base + Eigen::Vector3d(rng.uniform(0, 0.2), rng.uniform(0, 0.2), rng.uniform(0, 0.2)), 0,
+          0.0));
+    }
+    std::vector<afford::U2> relations;
+    for (int i = 0; i < 301; ++i) {
+      const Eigen::Vector3d c =
+          candidates[static_cast<std::size_t>(i) % candidates.size()].T_world_action.translation();
+      Eigen::Vector3d u(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+      u.normalize();
+      const double rel = i % 3 == 0 ? 1e-12 : i % 3 == 1 ? 1e-9 : 1e-6;
+      const double scale = r * (1.0 + (i % 2 == 0 ? rel : -rel));
+      const Eigen::Vector3d origin =
+          i % 5 == 0 ? Eigen::Vector3d(base + Eigen::Vector3d(rng.uniform(0, 0.2), 0.1, 0.1))
+                     : Eigen::Vector3d(c + scale * u);
+      relations.push_back(relation_at(origin, 0.05));
+    }
+    relations[7].T_world_relation.translation().x() = std::numeric_limits<double>::quiet_NaN();
+    relations[11].T_world_relation.translation().y() = std::numeric_limits<double>::infinity();
+    candidates.push_back(action_at({1e31, 0, 0}, 0, 0.0));
+    afford::VotingParams vp;
+    vp.locality_radius = r;
+    vp.particles_per_candidate = 400;  // the whole local list, in draw order
+    vp.object_id = 3;
+    std::size_t local = 0;
+    for (std::uint32_t l = 0; l < candidates.size(); ++l) {
+      const auto ps =
+          afford::voting_particles<afford::U2, afford::PoseAction>(relations, candidates[l], l, vp);
+      const auto ref = reference_draw(relations, candidates[l], l, vp);
+      REQUIRE(ps.size() == ref.size());
+      for (std::size_t i = 0; i < ps.size(); ++i) CHECK(ps[i].relation_index == ref[i]);
+      local += ref.size();
+    }
+    CHECK(local > 300);  // about half the near-sphere origins are inside
+  }
 }
