@@ -102,8 +102,8 @@ flags:
   --paper-scale    the paper's scale (full run only): 45000 particles per
                    training object (>= 250k particles in every DB when a
                    training fold has >= 6 objects) and candidates on every
-                   sigma = 3 surfling; measured not to fit 30 min on 2
-                   cores (docs/benchmarks.md, "Paper scale")
+                   sigma = 3 surfling; far beyond 30 min on 2 cores
+                   (measured on the box set, docs/benchmarks.md)
   --candidate-frames N
                    sigma = 3 surflings carrying candidates per object, 0 =
                    every one (default 24; --quick: 10; --paper-scale: 0)
