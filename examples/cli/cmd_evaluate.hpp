@@ -3,13 +3,17 @@
 /// `afford evaluate`: a learned database on the user's own meshes. Each
 /// mesh's candidate grasps are simulated (the ground truth E) and predicted
 /// by voting (Alg. 3); the selection-threshold curves (§6.2), a per-object
-/// table, summary.csv and a short report are written.
+/// table, summary.csv and a short report are written, with the geometric
+/// rule scored beside random chance and, when asked, the result at a
+/// selection fixed in advance (a rank level ρ or a threshold τ).
 #pragma once
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -18,6 +22,7 @@
 #include "afford/core/csv.hpp"
 #include "afford/core/output_check.hpp"
 #include "afford/evaluation/curves.hpp"
+#include "afford/evaluation/rank_selection.hpp"
 #include "afford/learning/database.hpp"
 #include "args.hpp"
 #include "db_options.hpp"
@@ -38,6 +43,7 @@ inline constexpr const char* help_text =
     R"(usage: afford evaluate --db DB --meshes DIR --out DIR2 [--scale S] [--sigma S]
                        [--candidate-frames F] [--voting-particles K] [--cache DIR]
                        [--no-cache] [--seed N] [--threads N] [--quiet]
+                       [--select-level RHO | --select-tau T]
 
 For each mesh in DIR (*.obj, *.stl, *.ply, *.off, sorted by name; metres after
 --scale): the four simulated depth sensors, sub-features, candidate grasps
@@ -48,8 +54,13 @@ voting (Alg. 3). Writes
   DIR2/curve.png     Avg-1 (full), Avg-2 (dashed), random (dashed black)
   DIR2/objects.csv   object,candidates,predicted,random,success_at_top
   DIR2/summary.csv   set,relation,sigma,method,top_avg1,top_avg2,tau_at_top,random,coverage_at_top
-                     (set = the name of DIR)
+                     (set = the name of DIR); methods voting, rule_baseline (the
+                     geometric rule's top point on these meshes, no learning), and
+                     selected (with --select-level / --select-tau: Avg-1, Avg-2 and
+                     coverage at that fixed selection; tau_at_top = RHO or T)
+  DIR2/rule_curve.csv the geometric rule's curve (its score as the prediction)
   DIR2/REPORT.md     a short report
+A second line prints the rule and the fixed selection as key=value.
 
 flags:
   --db DB                a database written by `afford learn` (required)
@@ -65,6 +76,11 @@ flags:
   --quiet                no progress lines on stderr
   --db-probability       voting: P_k = mean learned P of the DB neighbours
                          (default: their mean E, Alg. 3)
+  --select-level RHO     also score a selection fixed in advance: each mesh keeps
+                         its top 1 - RHO fraction of candidates by P (at least one,
+                         ties by candidate index); RHO in [0, 1], e.g. the rank level
+                         `afford reproduce` chose on training (chosen_on_training.csv)
+  --select-tau T         also score the absolute threshold P >= T, T in [0, 1]
   --seed N               base seed (default 1)
   --threads N            worker threads, 0 = all cores (default 0)
   --help                 this text
@@ -72,6 +88,40 @@ flags:
 example:
   afford evaluate --db open_u2b.afdb --meshes ycb_containers/ --out eval_ycb --scale 1
 )";
+
+/// A selection fixed before the meshes are seen (--select-level ρ: per-mesh
+/// rank, RankScope::per_object; --select-tau T: P ≥ T), or none.
+struct FixedSelection {
+  bool rank = false;                                        ///< ρ (true) or τ (false)
+  double value = std::numeric_limits<double>::quiet_NaN();  ///< NaN: no selection asked
+
+  [[nodiscard]] bool active() const { return !std::isnan(value); }
+  /// The point of @p preds at this selection (NaN figures when inactive).
+  [[nodiscard]] CurvePoint apply(const std::vector<ObjectPredictions>& preds) const {
+    if (!active()) return nan_point();
+    if (rank) return rank_point(preds, value, RankScope::per_object);
+    return held_out_point(preds, std::vector<double>(preds.size(), value));
+  }
+  [[nodiscard]] std::string describe() const {
+    return (rank ? "rank level ρ = " : "τ = ") + csv_number(value);
+  }
+};
+
+/// --select-level / --select-tau, at most one of them.
+/// @throws usage_error for both or a value outside [0, 1].
+inline FixedSelection fixed_selection_flags(const Args& args) {
+  FixedSelection f;
+  if (args.has("--select-level") && args.has("--select-tau")) {
+    throw usage_error("evaluate: give --select-level or --select-tau, not both");
+  }
+  if (args.has("--select-level")) {
+    f.rank = true;
+    f.value = args.get_double("--select-level", 0.0, 0.0, 1.0);
+  } else if (args.has("--select-tau")) {
+    f.value = args.get_double("--select-tau", 0.0, 0.0, 1.0);
+  }
+  return f;
+}
 
 }  // namespace detail_evaluate
 
@@ -81,7 +131,7 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   namespace fs = std::filesystem;
   Args args("evaluate",
             {"--db", "--meshes", "--out", "--scale", "--sigma", "--candidate-frames", "--cache",
-             "--seed", "--threads", "--voting-particles"},
+             "--seed", "--threads", "--voting-particles", "--select-level", "--select-tau"},
             {"--no-cache", "--db-probability", "--quiet"});
   args.parse(words);
   if (args.help()) {
@@ -93,6 +143,7 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   const fs::path out = args.required("--out");
   check_output_directory(out);
   const double scale = args.get_double("--scale", 1.0, 1e-9, 1e9);
+  const FixedSelection fixed = fixed_selection_flags(args);
   const DatabaseRun run = read_database_run(args, db_path);
   CliPipeline config = run.config;
   const std::string& relation = run.relation;
@@ -135,6 +186,13 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
     const SelectionCurve curve = selection_curve(preds);
     const TopPoint top = top_point(curve);
     write_curve_csv(out / "curve.csv", curve);
+    std::vector<ObjectPredictions> rule;
+    for (const auto& o : objects)
+      rule.push_back(rule_predictions(o, config.simulator.params().grippers));
+    const SelectionCurve rule_curve = selection_curve(rule);
+    const TopPoint rule_top = top_point(rule_curve);
+    write_curve_csv(out / "rule_curve.csv", rule_curve);
+    const CurvePoint at_fixed = fixed.apply(preds);
     const PlotResult plot = plot_curves(
         out / "curve.png", set + ": " + relation + ", sigma " + std::to_string(sigma) + " (voting)",
         {{relation, out / "curve.csv"}});
@@ -161,7 +219,15 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
       o << summary_header << '\n'
         << set << ',' << relation << ',' << sigma << ",voting," << csv_number(top.avg1) << ','
         << csv_number(top.avg2) << ',' << csv_number(top.tau) << ',' << csv_number(curve.random)
-        << ',' << csv_number(top.coverage) << '\n';
+        << ',' << csv_number(top.coverage) << '\n'
+        << set << ",rule,nan,rule_baseline," << csv_number(rule_top.avg1) << ','
+        << csv_number(rule_top.avg2) << ',' << csv_number(rule_top.tau) << ','
+        << csv_number(rule_curve.random) << ',' << csv_number(rule_top.coverage) << '\n';
+      if (fixed.active()) {
+        o << set << ',' << relation << ',' << sigma << ",selected," << csv_number(at_fixed.avg1)
+          << ',' << csv_number(at_fixed.avg2) << ',' << csv_number(fixed.value) << ','
+          << csv_number(curve.random) << ',' << csv_number(at_fixed.coverage) << '\n';
+      }
     });
     std::ostringstream r;
     r << "# afford evaluate: " << set << "\n\n"
@@ -173,7 +239,17 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
       << " |\n| top Avg-1 | " << csv_number(top.avg1) << " |\n| Avg-2 at top | "
       << csv_number(top.avg2) << " |\n| τ at top | " << csv_number(top.tau)
       << " |\n| coverage at top | " << csv_number(top.coverage) << " |\n| max Avg-2 (τ) | "
-      << csv_number(top.max_avg2) << " (" << csv_number(top.tau_max_avg2) << ") |\n\n"
+      << csv_number(top.max_avg2) << " (" << csv_number(top.tau_max_avg2) << ") |\n"
+      << "| geometric rule, top Avg-1 (τ) — no learning, τ read off these meshes | "
+      << csv_number(rule_top.avg1) << " (" << csv_number(rule_top.tau) << ") |\n";
+    if (fixed.active()) {
+      r << "| Avg-1 / Avg-2 / coverage at " << fixed.describe() << " (fixed in advance) | "
+        << csv_number(at_fixed.avg1) << " / " << csv_number(at_fixed.avg2) << " / "
+        << csv_number(at_fixed.coverage) << " |\n";
+    }
+    r << "\n"
+      << "The top points read τ off these meshes (optimistic); a selection fixed in advance "
+         "(--select-level, --select-tau) is the honest figure.\n\n"
       << "Per object: objects.csv; curve: curve.csv"
       << (plot.made ? ", curve.png" : " (no PNG: " + plot.message + ")") << ".\n";
     write_file_atomically(out / "REPORT.md", [&](std::ostream& o) { o << r.str(); });
@@ -182,6 +258,16 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
         objects.size(), csv_number(curve.random).c_str(), csv_number(top.avg1).c_str(),
         csv_number(top.avg2).c_str(), csv_number(top.tau).c_str(), csv_number(top.coverage).c_str(),
         out.string().c_str());
+    std::printf("evaluate: rule_top_avg1=%s rule_tau=%s rule_coverage=%s",
+                csv_number(rule_top.avg1).c_str(), csv_number(rule_top.tau).c_str(),
+                csv_number(rule_top.coverage).c_str());
+    if (fixed.active()) {
+      std::printf(" %s=%s selected_avg1=%s selected_avg2=%s selected_coverage=%s",
+                  fixed.rank ? "select_level" : "select_tau", csv_number(fixed.value).c_str(),
+                  csv_number(at_fixed.avg1).c_str(), csv_number(at_fixed.avg2).c_str(),
+                  csv_number(at_fixed.coverage).c_str());
+    }
+    std::printf("\n");
     if (!plot.made) std::fprintf(stderr, "evaluate: %s\n", plot.message.c_str());
     return 0;
   });

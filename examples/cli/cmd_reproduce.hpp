@@ -69,15 +69,22 @@ Outputs, under DIR:
   selection.csv                          M and voting particles chosen per split
   curves/<set>_rule_baseline.csv         the geometric rule scored as a predictor
   curves/<set>_agnostic_U2_beta_s5.csv   one DB learned on every set (several sets)
-  chosen_on_training.csv                 best relation, sigma and tau per set, chosen
-                                         per split on its training fold
+  chosen_on_training.csv                 best relation, sigma, tau and rank levels per
+                                         set, chosen per split on its training fold
   summary.csv                            set,relation,sigma,method,top_avg1,top_avg2,
                                          tau_at_top,random,coverage_at_top,
                                          rule_baseline,template_prior,db_particles,
                                          candidates_per_object; methods voting, direct,
-                                         chosen (everything, tau included, chosen on
-                                         training: the headline), rule_baseline,
-                                         template_prior, template (each one alone)
+                                         chosen (everything, the selection included,
+                                         chosen on training: the headline; each test
+                                         object keeps its top 1-rho of candidates by P,
+                                         tau_at_top = rho), rule_baseline,
+                                         template_prior, template (each one alone),
+                                         chosen_tau / chosen_rank / chosen_pooled (the
+                                         chosen cells at an absolute tau, a per-object
+                                         and a pooled rank level), rule_then_learned /
+                                         rule_then_learned_rank (the rule's gate, then
+                                         the learned P), agnostic_rank
   REPORT.md                              our numbers next to the paper's
 Parameters are fixed in advance or chosen per split by an inner
 cross-validation on its training fold (M, voting particles, relation, sigma
@@ -181,6 +188,7 @@ struct AgnosticRow {
   std::size_t sigma = 0;
   SelectionCurve curve;       ///< the set's objects, each predicted by the DB of its split
   CurvePoint point;           ///< at the τ chosen per split on all sets' training objects
+  CurvePoint rank_point;      ///< at the per-object rank level ρ chosen the same way
   std::vector<double> tau;    ///< per test fold
   double db_particles = 0.0;  ///< mean over the splits
 };
@@ -193,6 +201,13 @@ struct ThresholdRow {
   std::string scott_thresholds;
   std::vector<SelectedParameters> scott_selected;
 };
+
+/// The selection policy of the headline (`chosen` rows): each test object
+/// keeps its top 1 − ρ fraction of candidates by P, ρ chosen per split on its
+/// training fold (TrainingChoice::rank_point). Adopted over the absolute τ
+/// (`chosen_tau`) and the pooled rank (`chosen_pooled`) after the seventh
+/// session's measurements (docs/results.md); all three stay in summary.csv.
+inline const CurvePoint& headline_point(const TrainingChoice& tc) { return tc.rank_point; }
 
 /// A run of the experiment matrix: its settings (fixed before it starts),
 /// what each phase produced, and the phases themselves.
@@ -426,8 +441,12 @@ struct Reproduction {
         if (c.set == set) of_set.push_back(&c);
       }
       std::map<std::string, int> fold_of;
-      for (const auto& o : objects[set]) fold_of[o.name] = o.fold;
-      TrainingChoice tc = choose_cells_on_training(of_set, fold_of);
+      std::map<std::string, std::vector<unsigned char>> gate_of;
+      for (const auto& o : objects[set]) {
+        fold_of[o.name] = o.fold;
+        gate_of[o.name] = rule_gate(o, config.simulator.params().grippers);
+      }
+      TrainingChoice tc = choose_cells_on_training(of_set, fold_of, gate_of);
       write_curve_csv(out / "curves" / (set + "_chosen_on_training.csv"), tc.curve);
       choices.emplace_back(set, std::move(tc));
     }
@@ -463,22 +482,28 @@ struct Reproduction {
       co.grid = grid;
       co.inner_score = true;
       const CellResult c = run_cell_named(rel, all, "all", sigma, config, learn, co);
-      std::vector<double> tau(2, std::nan(""));
-      for (const auto& sel : c.selected) tau[sel.test_fold == 0 ? 0 : 1] = sel.inner_tau;
+      std::vector<double> tau(2, std::nan("")), rank(2, std::nan(""));
+      for (const auto& sel : c.selected) {
+        tau[sel.test_fold == 0 ? 0 : 1] = sel.inner_tau;
+        rank[sel.test_fold == 0 ? 0 : 1] = sel.inner_rank_level;
+      }
       std::map<std::string, int> fold_of;
       for (const auto& o : all) fold_of[o.name] = o.fold;
       for (const auto& set : matrix.sets) {
-        AgnosticRow row{set, rel, sigma, {}, {}, tau, mean_db_particles(c)};
+        AgnosticRow row{set, rel, sigma, {}, {}, nan_point(), tau, mean_db_particles(c)};
         std::vector<ObjectPredictions> preds;
         std::vector<double> taus;
+        std::vector<std::size_t> group;
         for (const auto& p : c.predictions) {
           if (p.name.rfind(set + "/", 0) != 0) continue;
           preds.push_back(p);
-          taus.push_back(tau[fold_of.at(p.name) == 0 ? 0 : 1]);
+          group.push_back(fold_of.at(p.name) == 0 ? 0 : 1);
+          taus.push_back(tau[group.back()]);
         }
         row.curve = selection_curve(preds);
-        if (std::all_of(taus.begin(), taus.end(), [](double t) { return std::isfinite(t); })) {
-          row.point = held_out_point(preds, taus);
+        if (all_finite(taus)) row.point = held_out_point(preds, taus);
+        if (all_finite(rank)) {
+          row.rank_point = grouped_rank_point(preds, group, rank, RankScope::per_object);
         }
         write_curve_csv(
             out / "curves" / (set + "_agnostic_" + rel + "_s" + std::to_string(sigma) + ".csv"),
@@ -603,8 +628,8 @@ struct Reproduction {
         rels.push_back(c.relation);
         if (static_cast<double>(c.sigma) != sigma) sigma = std::nan("");
       }
-      s += summary_row(set, joined(rels), csv_number(sigma), "chosen", tc.point, tc.curve.random,
-                       chosen_db_particles(set, tc));
+      s += summary_row(set, joined(rels), csv_number(sigma), "chosen", headline_point(tc),
+                       tc.curve.random, chosen_db_particles(set, tc));
     }
     for (const auto& a : agnostic) {
       s += summary_row(a.set, a.relation, std::to_string(a.sigma), "agnostic", a.point,
@@ -628,7 +653,42 @@ struct Reproduction {
                          "nan", "template", p, random, std::nan(""));
       }
     }
+    s += selection_policy_rows(joined);
     write_text(out / "summary.csv", s);
+  }
+
+  /// The rows appended in the seventh session (docs/cli.md), per set: the
+  /// chosen cells under each selection policy (chosen_tau: absolute τ, the
+  /// sixth session's headline; chosen_rank: per-object rank ρ; chosen_pooled:
+  /// pooled rank), the rule's gate then the learned P (rule_then_learned:
+  /// τ; rule_then_learned_rank: ρ), all chosen on training, and the
+  /// class-agnostic DB at its ρ (agnostic_rank). tau_at_top holds the τ or ρ
+  /// applied (nan when the splits differ).
+  template <class Joined>
+  [[nodiscard]] std::string selection_policy_rows(const Joined& joined) const {
+    std::string s;
+    for (const auto& [set, tc] : choices) {
+      std::vector<std::string> rels;
+      double sigma = tc.chosen.empty() ? std::nan("") : static_cast<double>(tc.chosen[0].sigma);
+      for (const auto& c : tc.chosen) {
+        rels.push_back(c.relation);
+        if (static_cast<double>(c.sigma) != sigma) sigma = std::nan("");
+      }
+      const double db = chosen_db_particles(set, tc);
+      const std::string rel = joined(rels);
+      const std::string sg = csv_number(sigma);
+      s += summary_row(set, rel, sg, "chosen_tau", tc.point, tc.curve.random, db);
+      s += summary_row(set, rel, sg, "chosen_rank", tc.rank_point, tc.curve.random, db);
+      s += summary_row(set, rel, sg, "chosen_pooled", tc.pooled_point, tc.curve.random, db);
+      s += summary_row(set, rel, sg, "rule_then_learned", tc.gated_point, tc.curve.random, db);
+      s += summary_row(set, rel, sg, "rule_then_learned_rank", tc.gated_rank_point, tc.curve.random,
+                       db);
+    }
+    for (const auto& a : agnostic) {
+      s += summary_row(a.set, a.relation, std::to_string(a.sigma), "agnostic_rank", a.rank_point,
+                       a.curve.random, a.db_particles);
+    }
+    return s;
   }
 
   /// 5. summary.csv, table1_direct.csv, selection.csv, chosen_on_training.csv.
@@ -661,7 +721,9 @@ struct Reproduction {
       write_text(out / "selection.csv", sel.str());
       std::ostringstream ch;
       ch << "set,test_fold,relation,sigma,inner_avg1,top_avg1,top_avg2,tau_at_top,random,"
-            "coverage_at_top,tau_chosen,chosen_avg1,chosen_avg2,chosen_coverage\n";
+            "coverage_at_top,tau_chosen,chosen_avg1,chosen_avg2,chosen_coverage,rank_level,"
+            "rank_avg1,rank_coverage,pooled_level,pooled_avg1,pooled_coverage,gated_tau,"
+            "gated_avg1,gated_coverage,gated_rank_level,gated_rank_avg1,gated_rank_coverage\n";
       for (const auto& [set, tc] : choices) {
         const TopPoint top = top_point(tc.curve);
         for (const auto& c : tc.chosen) {
@@ -670,7 +732,14 @@ struct Reproduction {
              << csv_number(top.avg2) << ',' << csv_number(top.tau) << ','
              << csv_number(tc.curve.random) << ',' << csv_number(top.coverage) << ','
              << csv_number(c.tau) << ',' << csv_number(tc.point.avg1) << ','
-             << csv_number(tc.point.avg2) << ',' << csv_number(tc.point.coverage) << '\n';
+             << csv_number(tc.point.avg2) << ',' << csv_number(tc.point.coverage) << ','
+             << csv_number(c.rank_level) << ',' << csv_number(tc.rank_point.avg1) << ','
+             << csv_number(tc.rank_point.coverage) << ',' << csv_number(c.pooled_level) << ','
+             << csv_number(tc.pooled_point.avg1) << ',' << csv_number(tc.pooled_point.coverage)
+             << ',' << csv_number(c.gated_tau) << ',' << csv_number(tc.gated_point.avg1) << ','
+             << csv_number(tc.gated_point.coverage) << ',' << csv_number(c.gated_rank_level) << ','
+             << csv_number(tc.gated_rank_point.avg1) << ','
+             << csv_number(tc.gated_rank_point.coverage) << '\n';
         }
       }
       write_text(out / "chosen_on_training.csv", ch.str());
@@ -736,10 +805,16 @@ struct Reproduction {
   void report_headline(std::ostringstream& r) const {
     r << "## Headline: everything chosen on the training folds\n\n"
          "Per set and outer split, the relation, σ, M, voting particles **and the selection "
-         "threshold τ** are chosen by the inner cross-validation on the split's training fold "
-         "(τ = the τ of the chosen cell's inner top point, ties: the smaller τ) and applied "
-         "unchanged to its test fold; Avg-1 is measured over all test objects of both splits, "
-         "each at its split's τ. No outcome of a test object enters any choice. Beside it: the "
+         "level ρ** are chosen by the inner cross-validation on the split's training fold and "
+         "applied unchanged to its test fold: each test object keeps its top 1 − ρ fraction of "
+         "candidates by P (at least one; ties by candidate index), ρ = the level of the chosen "
+         "cell's inner top point of the same rank curve (ties: the smaller ρ). Avg-1 is "
+         "measured over all test objects of both splits. No outcome of a test object enters any "
+         "choice. 'abs. τ' is the same choice with an absolute threshold P ≥ τ chosen the same "
+         "way (the sixth session's headline), which transfers badly from the inner, half-size "
+         "databases; 'rule then learned' keeps only the candidates that pass the geometric "
+         "rule's gate (the hand fits and something lies between the fingers) and ranks them by "
+         "the learned P, ρ chosen on training. Beside them: the "
          "geometric rule (`include/afford/evaluation/geometric_rule.hpp`: the open hand fits and "
          "the closing line is antipodal, from the sensed sub-features; parameters fixed a "
          "priori, τ chosen on the training fold the same way), the template prior (every "
@@ -748,15 +823,19 @@ struct Reproduction {
          "off the test folds (optimistic). Voting: "
       << pairing_text()
       << ".\n\n"
-         "| set | **chosen Avg-1** | Avg-2 | coverage | chosen (fold 0 / 1) | τ (fold 0 / 1) | "
+         "| set | **chosen Avg-1** | Avg-2 | coverage | chosen (fold 0 / 1) | ρ (fold 0 / 1) | "
+         "abs. τ: Avg-1 (coverage; τ) | rule then learned (ρ) | "
          "rule Avg-1 (τ) | template prior | random | best cell on test folds (τ) | paper "
-         "|\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+         "|\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& [set, tc] : choices) {
-      std::vector<std::string> rels, taus;
+      std::vector<std::string> rels, taus, levels, gated_levels;
       for (const auto& c : tc.chosen) {
         rels.push_back(c.relation + " σ" + std::to_string(c.sigma));
         taus.push_back(fmt(c.tau));
+        levels.push_back(fmt(c.rank_level));
+        gated_levels.push_back(fmt(c.gated_rank_level));
       }
+      const CurvePoint& h = headline_point(tc);
       const SetBaselines& b = baselines.at(set);
       std::vector<std::string> rule_taus;
       for (const double t : b.rule.tau) rule_taus.push_back(fmt(t));
@@ -765,8 +844,10 @@ struct Reproduction {
         if (c.set == set && (!best || top_point(c.curve).avg1 > top_point(best->curve).avg1))
           best = &c;
       }
-      r << "| " << set << " | **" << fmt(tc.point.avg1) << "** | " << fmt(tc.point.avg2) << " | "
-        << fmt(tc.point.coverage) << " | " << per_split(rels) << " | " << per_split(taus) << " | "
+      r << "| " << set << " | **" << fmt(h.avg1) << "** | " << fmt(h.avg2) << " | "
+        << fmt(h.coverage) << " | " << per_split(rels) << " | " << per_split(levels) << " | "
+        << fmt(tc.point.avg1) << " (" << fmt(tc.point.coverage) << "; " << per_split(taus) << ") | "
+        << fmt(tc.gated_rank_point.avg1) << " (" << per_split(gated_levels) << ") | "
         << fmt(b.rule.point.avg1) << " (" << per_split(rule_taus) << ") | " << fmt(b.prior.prior)
         << " | " << fmt(tc.curve.random) << " | ";
       if (best) {
@@ -788,13 +869,18 @@ struct Reproduction {
       << (quick ? "; with 8 objects per set one object moves Avg-1 by 0.125" : "") << "):\n\n";
     for (const auto& [set, tc] : choices) {
       const SetBaselines& b = baselines.at(set);
-      const double lift = tc.point.avg1 - b.rule.point.avg1;
-      const double over_prior = tc.point.avg1 - b.prior.prior;
+      const double lift = headline_point(tc).avg1 - b.rule.point.avg1;
+      const double over_prior = headline_point(tc).avg1 - b.prior.prior;
+      const double on_top = tc.gated_rank_point.avg1 - b.rule.point.avg1;
       r << "- " << set << ": chosen − rule = " << fmt(lift)
         << ", chosen − template prior = " << fmt(over_prior) << " → "
         << (std::isfinite(lift) && lift >= clear_margin
                 ? "learning beats the rule clearly."
                 : "**learning does not beat the rule baseline clearly on this set.**")
+        << " Rule then learned − rule = " << fmt(on_top) << " → "
+        << (std::isfinite(on_top) && on_top >= clear_margin
+                ? "learning adds clearly to the rule's gate."
+                : "learning adds nothing clear on top of the rule.")
         << "\n";
     }
     r << "\n";
@@ -837,21 +923,25 @@ struct Reproduction {
          "For each outer split, the (relation, σ) with the best inner top Avg-1 on that split's "
          "training fold is chosen, with the τ of that inner top point; its predictions of the "
          "split's test objects make one curve (`curves/<set>_chosen_on_training.csv`). "
-         "**Chosen Avg-1** is that curve at the chosen τ (the headline); top Avg-1 is the "
+         "**Chosen Avg-1** is the headline: each test object at its split's rank level ρ "
+         "(chosen on training); abs. τ is that curve at the chosen τ; top Avg-1 is the "
          "curve's own top, its τ read off the test folds (shown for comparison only).\n\n"
-         "| set | test fold 0: chosen (inner Avg-1, τ) | test fold 1: chosen (inner Avg-1, τ) | "
-         "**chosen Avg-1** | coverage | top Avg-1 (τ, test folds) | random | paper best "
-         "|\n|---|---|---|---|---|---|---|---|\n";
+         "| set | test fold 0: chosen (inner Avg-1, τ, ρ) | test fold 1: chosen (inner Avg-1, τ, "
+         "ρ) | **chosen Avg-1** | coverage | abs. τ Avg-1 (coverage) | pooled rank Avg-1 "
+         "(coverage) | top Avg-1 (τ, test folds) | random | paper best "
+         "|\n|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& [set, tc] : choices) {
       const TopPoint t = top_point(tc.curve);
       r << "| " << set;
       for (const auto& c : tc.chosen) {
         r << " | " << c.relation << " σ" << c.sigma << " (" << fmt(c.inner_avg1) << ", "
-          << fmt(c.tau) << ")";
+          << fmt(c.tau) << ", " << fmt(c.rank_level) << ")";
       }
-      r << " | **" << fmt(tc.point.avg1) << "** | " << fmt(tc.point.coverage) << " | "
-        << fmt(t.avg1) << " (" << fmt(t.tau) << ") | " << fmt(tc.curve.random) << " | "
-        << fmt(PaperNumbers::top(set)) << " |\n";
+      const CurvePoint& h = headline_point(tc);
+      r << " | **" << fmt(h.avg1) << "** | " << fmt(h.coverage) << " | " << fmt(tc.point.avg1)
+        << " (" << fmt(tc.point.coverage) << ") | " << fmt(tc.pooled_point.avg1) << " ("
+        << fmt(tc.pooled_point.coverage) << ") | " << fmt(t.avg1) << " (" << fmt(t.tau) << ") | "
+        << fmt(tc.curve.random) << " | " << fmt(PaperNumbers::top(set)) << " |\n";
     }
   }
 
@@ -868,25 +958,26 @@ struct Reproduction {
          "it: the per-class headline (chosen on training) and the per-class cell of the same "
          "relation where the set has one. Curves: `curves/<set>_agnostic_"
       << rel << "_s" << sigma
-      << ".csv`.\n\n| set | agnostic Avg-1 at τ chosen on training (τ) | coverage | agnostic top "
+      << ".csv`.\n\n| set | agnostic Avg-1 at ρ chosen on training (coverage) | agnostic Avg-1 "
+         "at τ chosen on training (τ) | coverage | agnostic top "
          "Avg-1 on test folds (τ) | DB particles (mean) | per-class chosen Avg-1 | per-class "
-      << rel << " top Avg-1 | random |\n|---|---|---|---|---|---|---|---|\n";
+      << rel << " top Avg-1 | random |\n|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& a : agnostic) {
       std::vector<std::string> taus;
       for (const double t : a.tau) taus.push_back(fmt(t));
       double per_class = std::nan(""), same_rel = std::nan("");
       for (const auto& [set, tc] : choices) {
-        if (set == a.set) per_class = tc.point.avg1;
+        if (set == a.set) per_class = headline_point(tc).avg1;
       }
       for (const auto& c : cells) {
         if (c.set == a.set && c.relation == a.relation && c.sigma == a.sigma)
           same_rel = top_point(c.curve).avg1;
       }
       const TopPoint t = top_point(a.curve);
-      r << "| " << a.set << " | " << fmt(a.point.avg1) << " (" << per_split(taus) << ") | "
-        << fmt(a.point.coverage) << " | " << fmt(t.avg1) << " (" << fmt(t.tau) << ") | "
-        << fmt(a.db_particles, 0) << " | " << fmt(per_class) << " | " << fmt(same_rel) << " | "
-        << fmt(a.curve.random) << " |\n";
+      r << "| " << a.set << " | " << fmt(a.rank_point.avg1) << " (" << fmt(a.rank_point.coverage)
+        << ") | " << fmt(a.point.avg1) << " (" << per_split(taus) << ") | " << fmt(a.point.coverage)
+        << " | " << fmt(t.avg1) << " (" << fmt(t.tau) << ") | " << fmt(a.db_particles, 0) << " | "
+        << fmt(per_class) << " | " << fmt(same_rel) << " | " << fmt(a.curve.random) << " |\n";
     }
   }
 
@@ -914,7 +1005,13 @@ struct Reproduction {
     if (sweeps.empty()) return;
     {
       r << "\n## Support-filter sweep, open, σ = 5 (Figs. 27–28)\n\n"
-           "| relation | level | DB particles (both folds) | top Avg-1 | τ | max Avg-2 |\n"
+           "Level q keeps each training object's top 1 − q fraction of stage-1 particles by "
+           "support (ties by particle index), so every level is a different database. ";
+      for (const auto& [rel, sweep] : sweeps) {
+        r << rel << ": the DB " << (strictly_shrinking(sweep) ? "shrinks" : "does **not** shrink")
+          << " strictly with the level. ";
+      }
+      r << "\n\n| relation | level | DB particles (both folds) | top Avg-1 | τ | max Avg-2 |\n"
            "|---|---|---|---|---|---|\n";
       for (const auto& [rel, sweep] : sweeps) {
         for (const auto& e : sweep) {

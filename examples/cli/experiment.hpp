@@ -27,6 +27,7 @@
 #include "afford/evaluation/geometric_rule.hpp"
 #include "afford/evaluation/held_out.hpp"
 #include "afford/evaluation/histogram.hpp"
+#include "afford/evaluation/rank_selection.hpp"
 #include "afford/evaluation/relative_action_map.hpp"
 #include "afford/evaluation/template_prior.hpp"
 #include "pipeline.hpp"
@@ -55,6 +56,16 @@ struct SelectedParameters {
   /// threshold chosen on the training fold, applied unchanged to the test
   /// fold (choose_cells_on_training()).
   double inner_tau = std::numeric_limits<double>::quiet_NaN();
+  /// The rank level ρ of the choice's inner per-object rank curve at its top
+  /// (rank_curve(), RankScope::per_object; ties: the smaller ρ): each test
+  /// object keeps its top 1 − ρ fraction by P.
+  double inner_rank_level = std::numeric_limits<double>::quiet_NaN();
+  /// The same with RankScope::pooled, each inner DB's test objects pooled.
+  double inner_pooled_level = std::numeric_limits<double>::quiet_NaN();
+  /// rule_then_learned: τ (absolute) and per-object ρ of the inner curves of
+  /// the choice's predictions restricted to the geometric rule's gate.
+  double inner_gated_tau = std::numeric_limits<double>::quiet_NaN();
+  double inner_gated_rank_level = std::numeric_limits<double>::quiet_NaN();
   std::string scores;  ///< every grid point's inner top Avg-1
   bool from_cache = false;
 };
@@ -122,6 +133,100 @@ inline ObjectPredictions unpredicted(const PipelineObject& object) {
   return o;
 }
 
+/// The hand of @p g as the geometric rule sees it.
+inline RuleHand rule_hand(const GripperGeometry& g) {
+  RuleHand h;
+  h.opening = g.opening;
+  h.finger_length = g.finger_length;
+  h.finger_width = g.finger_width;
+  h.finger_thickness = g.finger_thickness;
+  h.palm_width = g.palm_width;
+  h.palm_depth = g.palm_depth;
+  h.palm_thickness = g.palm_thickness;
+  return h;
+}
+
+/// The sub-features of @p object as the geometric rule's oriented points.
+inline std::pair<std::vector<Eigen::Vector3d>, std::vector<Eigen::Vector3d>> rule_surface(
+    const PipelineObject& object) {
+  std::pair<std::vector<Eigen::Vector3d>, std::vector<Eigen::Vector3d>> pn;
+  pn.first.reserve(object.subfeatures.size());
+  pn.second.reserve(object.subfeatures.size());
+  for (const auto& f : object.subfeatures.features) {
+    pn.first.push_back(f.position);
+    pn.second.push_back(f.normal);
+  }
+  return pn;
+}
+
+/// The geometric rule's gate (RuleVerdict::gate: the open hand fits and
+/// something lies between the fingers) of every candidate of a prepared
+/// @p object, from its sub-features: 1 = passes.
+inline std::vector<unsigned char> rule_gate(const PipelineObject& object,
+                                            const GripperSet& grippers,
+                                            const GeometricRuleParams& params = {}) {
+  const auto [points, normals] = rule_surface(object);
+  const std::array<RuleHand, 2> hands{rule_hand(grippers[GripperTemplate::side_pinch]),
+                                      rule_hand(grippers[GripperTemplate::top])};
+  std::vector<unsigned char> gate;
+  gate.reserve(object.grasps.size());
+  for (const auto& g : object.grasps) {
+    const RuleHand& hand = hands[static_cast<std::size_t>(g.gripper)];
+    gate.push_back(geometric_rule(g.T_world_gripper, hand, points, normals, params).gate ? 1 : 0);
+  }
+  return gate;
+}
+
+/// The geometric rule's score (geometric_rule_score()) of every candidate of
+/// a prepared @p object as its prediction, from the object's sub-features
+/// (what the sensors saw), next to the simulated outcomes.
+inline ObjectPredictions rule_predictions(const PipelineObject& object, const GripperSet& grippers,
+                                          const GeometricRuleParams& params = {}) {
+  std::vector<Eigen::Vector3d> points, normals;
+  points.reserve(object.subfeatures.size());
+  normals.reserve(object.subfeatures.size());
+  for (const auto& f : object.subfeatures.features) {
+    points.push_back(f.position);
+    normals.push_back(f.normal);
+  }
+  const std::array<RuleHand, 2> hands{rule_hand(grippers[GripperTemplate::side_pinch]),
+                                      rule_hand(grippers[GripperTemplate::top])};
+  ObjectPredictions o;
+  o.name = object.name;
+  for (const auto& g : object.grasps) {
+    const RuleHand& hand = hands[static_cast<std::size_t>(g.gripper)];
+    o.predicted.emplace_back(
+        geometric_rule_score(g.T_world_gripper, hand, points, normals, params));
+    o.evaluated.push_back(g.evaluation());
+  }
+  return o;
+}
+
+/// The rank levels and the rule-gated thresholds of an inner choice
+/// (SelectedParameters), from the inner test predictions of its grid point:
+/// @p predictions[k] of training object @p object[k], voted by inner split
+/// @p split[k]'s database; pooled ranks pool within an inner split.
+inline void choose_inner_levels(SelectedParameters& best,
+                                const std::vector<ObjectPredictions>& predictions,
+                                const std::vector<std::size_t>& object,
+                                const std::vector<std::size_t>& split, std::size_t splits,
+                                const std::vector<PipelineObject*>& train,
+                                const CliPipeline& config) {
+  if (predictions.empty()) return;
+  best.inner_rank_level =
+      choose_threshold(grouped_rank_curve(predictions, split, splits, RankScope::per_object));
+  best.inner_pooled_level =
+      choose_threshold(grouped_rank_curve(predictions, split, splits, RankScope::pooled));
+  std::vector<ObjectPredictions> gated_predictions;
+  const GripperSet& grippers = config.simulator.params().grippers;
+  for (std::size_t k = 0; k < predictions.size(); ++k) {
+    gated_predictions.push_back(gated(predictions[k], rule_gate(*train[object[k]], grippers)));
+  }
+  best.inner_gated_tau = choose_threshold(selection_curve(gated_predictions));
+  best.inner_gated_rank_level =
+      choose_threshold(grouped_rank_curve(gated_predictions, split, splits, RankScope::per_object));
+}
+
 /// Chooses the multiplier and the voting particles for one outer split from
 /// its training objects alone: they are split in two (alternating within
 /// each category), a database is learned on each half for every grid
@@ -149,7 +254,7 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
   Fnv1a h;
   // learn.key() covers the policy, r_loc and the particle count; the rest
   // is what changes the inner votes.
-  h.str("afford-select-v2").str(relation_traits<R>::name).u64(sigma).str(learn.key());
+  h.str("afford-select-v3").str(relation_traits<R>::name).u64(sigma).str(learn.key());
   h.u64(learn.database_probability ? 1 : 0);
   for (const double m : ms) h.f64(m);
   for (const auto v : vps) h.u64(v);
@@ -158,7 +263,9 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
   if (const auto text = config.cache.load("select", h.value())) {
     std::istringstream in(*text);
     SelectedParameters c;
-    if (in >> c.multiplier >> c.voting_particles >> c.inner_avg1 >> c.inner_tau &&
+    if (in >> c.multiplier >> c.voting_particles >> c.inner_avg1 >> c.inner_tau >>
+            c.inner_rank_level >> c.inner_pooled_level >> c.inner_gated_tau >>
+            c.inner_gated_rank_level &&
         std::getline(in >> std::ws, c.scores)) {
       c.from_cache = true;
       return c;
@@ -191,10 +298,15 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
     auto& sub = split_particles.emplace_back();
     for (const auto i : split.train) sub.push_back(particles[i]);
   }
+  std::vector<ObjectPredictions> best_predictions;
+  std::vector<std::size_t> inner_object;  // train index of each prediction (same for every m, v)
+  std::vector<std::size_t> inner_split;   // its inner split
   for (const double m : ms) {
     LearnConfig l = learn;
     l.multiplier = m;
     std::vector<std::vector<ObjectPredictions>> predictions(vps.size());
+    inner_object.clear();
+    inner_split.clear();
     for (std::size_t k = 0; k < splits.size(); ++k) {
       std::optional<LearnedModel<R>> model;
       try {
@@ -206,6 +318,8 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
       if (model) voter.emplace(model->db, l.database_probability);
       // Every particle count from one draw (the smaller draws are prefixes).
       for (const auto i : splits[k].test) {
+        inner_object.push_back(i);
+        inner_split.push_back(k);
         if (!voter) {
           for (auto& p : predictions) p.push_back(unpredicted(*train[i]));
           continue;
@@ -228,12 +342,16 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
         best.inner_tau = top.tau;
         best.multiplier = m;
         best.voting_particles = vps[v];
+        best_predictions = predictions[v];
       }
     }
   }
-  char buf[96];
-  std::snprintf(buf, sizeof buf, "%.17g %zu %.17g %.17g\n", best.multiplier, best.voting_particles,
-                best.inner_avg1, best.inner_tau);
+  choose_inner_levels(best, best_predictions, inner_object, inner_split, splits.size(), train,
+                      config);
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%.17g %zu %.17g %.17g %.17g %.17g %.17g %.17g\n", best.multiplier,
+                best.voting_particles, best.inner_avg1, best.inner_tau, best.inner_rank_level,
+                best.inner_pooled_level, best.inner_gated_tau, best.inner_gated_rank_level);
   config.cache.store("select", h.value(), std::string(buf) + best.scores + "\n");
   return best;
 }
@@ -351,6 +469,10 @@ struct ChosenCell {
   /// τ chosen on that split's training fold (SelectedParameters::inner_tau;
   /// NaN when nothing was chosen), applied unchanged to its test objects.
   double tau = std::numeric_limits<double>::quiet_NaN();
+  double rank_level = std::numeric_limits<double>::quiet_NaN();        ///< inner_rank_level
+  double pooled_level = std::numeric_limits<double>::quiet_NaN();      ///< inner_pooled_level
+  double gated_tau = std::numeric_limits<double>::quiet_NaN();         ///< inner_gated_tau
+  double gated_rank_level = std::numeric_limits<double>::quiet_NaN();  ///< inner_gated_rank_level
 };
 
 /// The "best relation" of a set chosen without looking at the test fold.
@@ -361,7 +483,67 @@ struct TrainingChoice {
   /// (held_out_point()); Avg-1, Avg-2 and coverage NaN when some split has
   /// no τ chosen on training (a single fixed cell).
   CurvePoint point;
+  /// The same predictions, each test object keeping its top 1 − ρ fraction
+  /// by P at its split's ρ chosen on training (RankScope::per_object).
+  CurvePoint rank_point;
+  /// The top 1 − ρ of each split's test candidates pooled (RankScope::pooled).
+  CurvePoint pooled_point;
+  /// rule_then_learned: the predictions restricted to the geometric rule's
+  /// gate, at the split's gated τ (absolute) / gated ρ (per object), both
+  /// chosen on training; NaN without gates.
+  CurvePoint gated_point;
+  CurvePoint gated_rank_point;
 };
+
+/// A point whose every figure is NaN (nothing was chosen on training).
+inline CurvePoint nan_point() {
+  CurvePoint p;
+  p.tau = p.avg1 = p.avg2 = p.coverage = std::numeric_limits<double>::quiet_NaN();
+  return p;
+}
+
+/// True when every value of @p levels is finite.
+inline bool all_finite(const std::vector<double>& levels) {
+  return std::all_of(levels.begin(), levels.end(), [](double t) { return std::isfinite(t); });
+}
+
+/// Fills @p out's rank and gated points (TrainingChoice) from the chosen
+/// cells' @p predictions, entry k belonging to out.chosen[group[k]].
+inline void apply_training_levels(
+    TrainingChoice& out, const std::vector<ObjectPredictions>& predictions,
+    const std::vector<std::size_t>& group,
+    const std::map<std::string, std::vector<unsigned char>>& gate_of) {
+  std::vector<double> rank, pooled, gated_tau, gated_rank;
+  for (const auto& c : out.chosen) {
+    rank.push_back(c.rank_level);
+    pooled.push_back(c.pooled_level);
+    gated_tau.push_back(c.gated_tau);
+    gated_rank.push_back(c.gated_rank_level);
+  }
+  out.rank_point = all_finite(rank)
+                       ? grouped_rank_point(predictions, group, rank, RankScope::per_object)
+                       : nan_point();
+  out.pooled_point = all_finite(pooled)
+                         ? grouped_rank_point(predictions, group, pooled, RankScope::pooled)
+                         : nan_point();
+  out.gated_point = out.gated_rank_point = nan_point();
+  if (gate_of.empty()) return;
+  std::vector<ObjectPredictions> g;
+  std::vector<double> taus;
+  for (std::size_t k = 0; k < predictions.size(); ++k) {
+    const auto it = gate_of.find(predictions[k].name);
+    if (it == gate_of.end()) {
+      throw invalid_argument("choose_cells_on_training: object '" + predictions[k].name +
+                             "' has no gate");
+    }
+    g.push_back(gated(predictions[k], it->second));
+    taus.push_back(gated_tau[group[k]]);
+  }
+  if (all_finite(gated_tau)) out.gated_point = held_out_point(g, taus);
+  if (all_finite(gated_rank)) {
+    out.gated_rank_point = grouped_rank_point(g, group, gated_rank, RankScope::per_object);
+  }
+}
 
 /// For each outer split, picks among the @p cells of one set the cell
 /// (relation, σ) whose inner cross-validation scored best on that split's
@@ -374,24 +556,32 @@ struct TrainingChoice {
 /// no outcome of a test object enters any choice.
 /// Cells without a selection (trivial grid) are ignored, except a single
 /// cell, which is the only choice there is (its inner_avg1 is NaN).
+/// The rank and gated points (TrainingChoice) apply the split's other
+/// choices (ChosenCell) to the same predictions.
 /// @param fold_of object name → fold, for the objects of the set
+/// @param gate_of object name → the geometric rule's gate (rule_gate()); empty:
+///        the gated points are NaN
 /// @throws afford::invalid_argument when several cells exist and none carries
 ///         an inner selection (nothing to choose with).
-inline TrainingChoice choose_cells_on_training(const std::vector<const CellResult*>& cells,
-                                               const std::map<std::string, int>& fold_of) {
+inline TrainingChoice choose_cells_on_training(
+    const std::vector<const CellResult*>& cells, const std::map<std::string, int>& fold_of,
+    const std::map<std::string, std::vector<unsigned char>>& gate_of = {}) {
   TrainingChoice out;
   std::vector<ObjectPredictions> predictions;
-  std::vector<double> taus;  // per entry of predictions: its split's chosen τ
+  std::vector<double> taus;        // per entry of predictions: its split's chosen τ
+  std::vector<std::size_t> group;  // per entry: index of its split in out.chosen
   for (int fold = 0; fold < 2; ++fold) {
     const CellResult* best = nullptr;
     double best_score = -1.0;
     double best_tau = std::numeric_limits<double>::quiet_NaN();
+    const SelectedParameters* best_sel = nullptr;
     for (const CellResult* c : cells) {
       for (const auto& sel : c->selected) {
         if (sel.test_fold == fold && sel.inner_avg1 > best_score) {
           best = c;
           best_score = sel.inner_avg1;
           best_tau = sel.inner_tau;
+          best_sel = &sel;
         }
       }
     }
@@ -401,7 +591,14 @@ inline TrainingChoice choose_cells_on_training(const std::vector<const CellResul
       best_score = std::numeric_limits<double>::quiet_NaN();
     }
     if (best == nullptr) continue;
-    out.chosen.push_back({fold, best->relation, best->sigma, best_score, best_tau});
+    ChosenCell chosen{fold, best->relation, best->sigma, best_score, best_tau};
+    if (best_sel != nullptr) {
+      chosen.rank_level = best_sel->inner_rank_level;
+      chosen.pooled_level = best_sel->inner_pooled_level;
+      chosen.gated_tau = best_sel->inner_gated_tau;
+      chosen.gated_rank_level = best_sel->inner_gated_rank_level;
+    }
+    out.chosen.push_back(chosen);
     for (const auto& o : best->predictions) {
       const auto it = fold_of.find(o.name);
       if (it == fold_of.end()) {
@@ -410,6 +607,7 @@ inline TrainingChoice choose_cells_on_training(const std::vector<const CellResul
       if (it->second == fold) {
         predictions.push_back(o);
         taus.push_back(best_tau);
+        group.push_back(out.chosen.size() - 1);
       }
     }
   }
@@ -420,9 +618,9 @@ inline TrainingChoice choose_cells_on_training(const std::vector<const CellResul
   if (std::all_of(taus.begin(), taus.end(), [](double t) { return std::isfinite(t); })) {
     out.point = held_out_point(predictions, taus);
   } else {
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    out.point.tau = out.point.avg1 = out.point.avg2 = out.point.coverage = nan;
+    out.point = nan_point();
   }
+  apply_training_levels(out, predictions, group, gate_of);
   return out;
 }
 
@@ -446,44 +644,6 @@ inline double set_random_chance(const std::vector<PipelineObject>& objects) {
     ++n;
   }
   return n > 0 ? s / static_cast<double>(n) : std::numeric_limits<double>::quiet_NaN();
-}
-
-/// The hand of @p g as the geometric rule sees it.
-inline RuleHand rule_hand(const GripperGeometry& g) {
-  RuleHand h;
-  h.opening = g.opening;
-  h.finger_length = g.finger_length;
-  h.finger_width = g.finger_width;
-  h.finger_thickness = g.finger_thickness;
-  h.palm_width = g.palm_width;
-  h.palm_depth = g.palm_depth;
-  h.palm_thickness = g.palm_thickness;
-  return h;
-}
-
-/// The geometric rule's score (geometric_rule_score()) of every candidate of
-/// a prepared @p object as its prediction, from the object's sub-features
-/// (what the sensors saw), next to the simulated outcomes.
-inline ObjectPredictions rule_predictions(const PipelineObject& object, const GripperSet& grippers,
-                                          const GeometricRuleParams& params = {}) {
-  std::vector<Eigen::Vector3d> points, normals;
-  points.reserve(object.subfeatures.size());
-  normals.reserve(object.subfeatures.size());
-  for (const auto& f : object.subfeatures.features) {
-    points.push_back(f.position);
-    normals.push_back(f.normal);
-  }
-  const std::array<RuleHand, 2> hands{rule_hand(grippers[GripperTemplate::side_pinch]),
-                                      rule_hand(grippers[GripperTemplate::top])};
-  ObjectPredictions o;
-  o.name = object.name;
-  for (const auto& g : object.grasps) {
-    const RuleHand& hand = hands[static_cast<std::size_t>(g.gripper)];
-    o.predicted.emplace_back(
-        geometric_rule_score(g.T_world_gripper, hand, points, normals, params));
-    o.evaluated.push_back(g.evaluation());
-  }
-  return o;
 }
 
 /// The baselines of one set beside every learned result: the geometric rule

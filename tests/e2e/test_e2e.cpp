@@ -218,6 +218,11 @@ TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fo
     CHECK(s.inner_avg1 <= 1.0);
     CHECK(s.inner_tau >= 0.0);  // the τ of the inner top point, on the 0.05 grid
     CHECK(s.inner_tau <= 1.0);
+    for (const double level :
+         {s.inner_rank_level, s.inner_pooled_level, s.inner_gated_tau, s.inner_gated_rank_level}) {
+      CHECK(level >= 0.0);  // rank levels and the gated τ, on the 0.05 grid
+      CHECK(level <= 1.0);
+    }
     CHECK(std::count(s.scores.begin(), s.scores.end(), ';') == 3);  // 4 grid points scored
   }
   CHECK(a.predictions.size() == objects.size());
@@ -242,6 +247,10 @@ TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fo
     CHECK(b.selected[k].scores == a.selected[k].scores);
     // ... and the selection threshold of the headline with it.
     CHECK(b.selected[k].inner_tau == a.selected[k].inner_tau);
+    CHECK(b.selected[k].inner_rank_level == a.selected[k].inner_rank_level);
+    CHECK(b.selected[k].inner_pooled_level == a.selected[k].inner_pooled_level);
+    CHECK(b.selected[k].inner_gated_tau == a.selected[k].inner_gated_tau);
+    CHECK(b.selected[k].inner_gated_rank_level == a.selected[k].inner_gated_rank_level);
   }
 
   // The choice is cached by its inputs and read back unchanged.
@@ -259,6 +268,8 @@ TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fo
     CHECK(c2.selected[k].multiplier == c1.selected[k].multiplier);
     CHECK(c2.selected[k].voting_particles == c1.selected[k].voting_particles);
     CHECK(c2.selected[k].inner_tau == c1.selected[k].inner_tau);
+    CHECK(c2.selected[k].inner_rank_level == c1.selected[k].inner_rank_level);
+    CHECK(c2.selected[k].inner_gated_rank_level == c1.selected[k].inner_gated_rank_level);
     CHECK(c2.selected[k].scores == a.selected[k].scores);
   }
   CHECK(c2.curve.points.size() == c1.curve.points.size());
@@ -282,6 +293,7 @@ TEST_CASE("e2e: the best relation is chosen per split from its training fold", "
     s.test_fold = fold;
     s.inner_avg1 = inner;
     s.inner_tau = tau;
+    s.inner_rank_level = s.inner_pooled_level = 0.5;
     return s;
   };
   // Objects a, b in fold 0; c in fold 1. Cell U1 predicts all perfectly on the
@@ -320,6 +332,21 @@ TEST_CASE("e2e: the best relation is chosen per split from its training fold", "
   const auto th = afford::cli::choose_cells_on_training({&high, &u2}, folds);
   CHECK(th.chosen[0].tau == 0.95);
   CHECK(th.point.avg1 == 0.0);
+  // A rank level chosen on training selects on every test object whatever
+  // the scale of its P: each keeps its best candidate here.
+  CHECK(th.chosen[0].rank_level == 0.5);
+  CHECK(th.rank_point.coverage == 1.0);
+  CHECK(th.rank_point.avg1 == Approx(1.0));  // U1 on both splits: a, b, c succeed
+  CHECK(std::isnan(th.gated_point.avg1));    // no gates given
+  // With gates: a gate that shuts c leaves fold 1 nothing; gated τ, ρ per split.
+  CellResult gh = high;
+  for (auto& s : gh.selected) s.inner_gated_tau = s.inner_gated_rank_level = 0.0;
+  const auto tg = afford::cli::choose_cells_on_training({&gh, &u2}, folds,
+                                                        {{"a", {1}}, {"b", {1}}, {"c", {0}}});
+  CHECK(tg.gated_point.coverage == Approx(2.0 / 3.0));
+  CHECK(tg.gated_rank_point.avg1 == Approx(2.0 / 3.0));
+  CHECK_THROWS_AS(afford::cli::choose_cells_on_training({&gh, &u2}, folds, {{"a", {1}}}),
+                  afford::invalid_argument);
   CHECK(afford::top_point(th.curve).avg1 == Approx(1.0));
   CellResult flipped = u1;
   for (auto& o : flipped.predictions) o.evaluated = {0.0};

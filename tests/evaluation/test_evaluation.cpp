@@ -2,7 +2,9 @@
 // Tests of the evaluation headers: selection curves (Avg-1, Avg-2, random,
 // coverage), the 2-fold split, the support × probability histogram, the
 // support sweep levels, the relative-action map, thresholds chosen on
-// training folds, the template prior and the geometric-rule baseline.
+// training folds, the template prior, the geometric-rule baseline and its
+// gate, and selection by rank (per object, pooled, per group).
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <sstream>
@@ -14,9 +16,11 @@
 #include "afford/evaluation/geometric_rule.hpp"
 #include "afford/evaluation/held_out.hpp"
 #include "afford/evaluation/histogram.hpp"
+#include "afford/evaluation/rank_selection.hpp"
 #include "afford/evaluation/relative_action_map.hpp"
 #include "afford/evaluation/support_sweep.hpp"
 #include "afford/evaluation/template_prior.hpp"
+#include "afford/learning/two_stage.hpp"
 
 using afford::ObjectPredictions;
 
@@ -214,6 +218,32 @@ TEST_CASE("support levels are the deciles", "[evaluation]") {
   CHECK(std::count(text.begin(), text.end(), '\n') == 1 + 42);
 }
 
+TEST_CASE("support sweep by rank: every decile a different, smaller DB", "[evaluation]") {
+  // The sweep's DB at level q holds, per training object, the rank filter's
+  // n − ⌊q·n⌋ particles (the filter itself: tests/learning, rank support
+  // filter); with every support tied, as for order-2 relations, the deciles
+  // still differ, where a filter by value kept levels 0 and 0.5 equal.
+  std::vector<afford::Neighbourhood> tied(120, afford::Neighbourhood{2, 0.5});
+  std::vector<afford::SupportSweepEntry> sweep;
+  for (const double level : afford::support_levels()) {
+    const afford::SupportFilter f{afford::SupportFilterKind::rank, level};
+    const auto keep = f.keep(tied);
+    afford::SupportSweepEntry e;
+    e.level = level;
+    e.db_particles = static_cast<std::size_t>(std::count(keep.begin(), keep.end(), 1)) +
+                     f.rank_kept(37) + f.rank_kept(11);
+    sweep.push_back(e);
+  }
+  CHECK(sweep.front().db_particles == 120 + 37 + 11);
+  CHECK(sweep.back().db_particles == 3);  // one particle per object
+  CHECK(afford::strictly_shrinking(sweep));
+  const afford::SupportFilter q{afford::SupportFilterKind::quantile, 0.5};
+  CHECK(q.keep(tied) == afford::SupportFilter{afford::SupportFilterKind::quantile, 0.0}.keep(tied));
+  auto flat = sweep;
+  flat[5].db_particles = flat[4].db_particles;  // two levels, one DB
+  CHECK_FALSE(afford::strictly_shrinking(flat));
+}
+
 TEST_CASE("relative action map averages P per tangent-plane cell", "[evaluation]") {
   std::vector<afford::RelativeAction> actions(3);
   actions[0].T_relation_action.translation() = Eigen::Vector3d(0.01, 0.01, 0.05);
@@ -382,4 +412,202 @@ TEST_CASE("geometric rule: fits and antipodal scores high, collisions and misses
   CHECK(afford::geometric_rule_score(R, hand, p, n) == 0.0);
   CHECK_THROWS_AS(afford::geometric_rule_score(grasp_at(0.0), hand, p, n1),
                   afford::invalid_argument);
+  // The gate (fits, something between the fingers) is what rule_then_learned
+  // keeps: it passes the antipodal grasp and the one-face grasp (score 0 but
+  // the hand fits around a sensed point), and fails collisions and misses.
+  CHECK(afford::geometric_rule(grasp_at(0.02), hand, p, n).gate);
+  CHECK(afford::geometric_rule(grasp_at(0.02), hand, p1, n1).gate);
+  CHECK(afford::geometric_rule(grasp_at(0.02), hand, p1, n1).score == 0.0);
+  CHECK_FALSE(afford::geometric_rule(grasp_at(0.05), hand, p, n).gate);
+  CHECK_FALSE(afford::geometric_rule(grasp_at(0.02), hand, pw, nw).gate);
+  CHECK_FALSE(afford::geometric_rule(grasp_at(-0.2), hand, p, n).gate);
+  CHECK(afford::geometric_rule(grasp_at(0.02), hand, pt, nt).score ==
+        afford::geometric_rule_score(grasp_at(0.02), hand, pt, nt));
+}
+
+TEST_CASE("rank selection: kept counts, hand-computed points per object and pooled",
+          "[evaluation]") {
+  CHECK(afford::rank_kept(30, 0.3) == 21);  // 0.3·30 drops 9 despite rounding
+  CHECK(afford::rank_kept(10, 0.0) == 10);
+  CHECK(afford::rank_kept(10, 1.0) == 1);  // at least one
+  CHECK(afford::rank_kept(0, 0.5) == 0);
+  // A: four predicted (0.9, 0.5, 0.5, 0.1) and one not; B: 0.2, 0.8.
+  const std::vector<ObjectPredictions> objects{
+      make_object("A", {0.9, 0.5, 0.5, std::nullopt, 0.1}, {1, 0, 1, 1, 0}),
+      make_object("B", {0.2, 0.8}, {0, 1})};
+  using afford::RankScope;
+  // Per object, ρ = 0.5: A keeps 2 (0.9, then the tie 0.5 by index: i1), B 1.
+  const auto m = afford::rank_masks(objects, 0.5, RankScope::per_object);
+  CHECK(m[0] == std::vector<unsigned char>{1, 1, 0, 0, 0});
+  CHECK(m[1] == std::vector<unsigned char>{0, 1});
+  const auto p = afford::rank_point(objects, 0.5, RankScope::per_object);
+  CHECK(p.tau == 0.5);
+  CHECK(p.avg1 == Approx(0.75));  // (0.5 + 1) / 2
+  CHECK(p.coverage == 1.0);
+  CHECK(p.candidates_selected == 3);
+  // ρ = 1: each object keeps its best one: both succeed.
+  CHECK(afford::rank_point(objects, 1.0, RankScope::per_object).avg1 == Approx(1.0));
+  // Pooled over 6 predicted: ρ = 2/3 keeps 2 (A0, B1), ρ = 1 keeps A0 only.
+  const auto q = afford::rank_point(objects, 2.0 / 3.0, RankScope::pooled);
+  CHECK(q.avg1 == Approx(1.0));
+  CHECK(q.candidates_selected == 2);
+  const auto q1 = afford::rank_point(objects, 1.0, RankScope::pooled);
+  CHECK(q1.avg1 == Approx(0.5));
+  CHECK(q1.coverage == 0.5);
+  CHECK(std::isnan(
+      afford::rank_point({make_object("none", {std::nullopt}, {1})}, 0.5, RankScope::per_object)
+          .avg2));
+  CHECK_THROWS_AS(afford::rank_masks(objects, 1.5, RankScope::per_object),
+                  afford::invalid_argument);
+  CHECK_THROWS_AS(afford::rank_masks(objects, std::nan(""), RankScope::pooled),
+                  afford::invalid_argument);
+  CHECK_THROWS_AS(afford::masked_point(objects, {{1}}), afford::invalid_argument);
+}
+
+namespace {
+std::vector<ObjectPredictions> random_objects(std::uint64_t seed, std::size_t count) {
+  afford::RandomStream rng(seed);
+  std::vector<ObjectPredictions> objects;
+  for (std::size_t k = 0; k < count; ++k) {
+    ObjectPredictions o;
+    o.name = "o" + std::to_string(k);
+    const auto n = 1 + rng.below(40);
+    for (std::uint64_t i = 0; i < n; ++i) {
+      if (rng.uniform() < 0.2) {
+        o.predicted.emplace_back(std::nullopt);
+      } else {
+        o.predicted.emplace_back(rng.uniform());
+      }
+      o.evaluated.push_back(rng.uniform() < 0.4 ? 1.0 : 0.0);
+    }
+    objects.push_back(std::move(o));
+  }
+  return objects;
+}
+
+void check_same(const afford::CurvePoint& a, const afford::CurvePoint& b) {
+  CHECK(a.avg1 == b.avg1);
+  CHECK(a.coverage == b.coverage);
+  CHECK(a.objects_selected == b.objects_selected);
+  CHECK(a.candidates_selected == b.candidates_selected);
+  if (std::isnan(a.avg2)) {
+    CHECK(std::isnan(b.avg2));
+  } else {
+    CHECK(a.avg2 == b.avg2);
+  }
+}
+}  // namespace
+
+TEST_CASE("rank selection equals threshold selection at the matching threshold", "[evaluation]") {
+  // With distinct P (uniform doubles), keeping the top k of an object is
+  // selecting P ≥ its k-th largest P: the same sums in the same order.
+  const auto objects = random_objects(11, 15);
+  using afford::RankScope;
+  for (const double rho : {0.0, 0.1, 0.35, 0.5, 0.9, 1.0}) {
+    std::vector<double> taus;
+    std::vector<double> pool;
+    for (const auto& o : objects) {
+      std::vector<double> ps;
+      for (const auto& x : o.predicted) {
+        if (x) ps.push_back(*x);
+      }
+      pool.insert(pool.end(), ps.begin(), ps.end());
+      std::sort(ps.rbegin(), ps.rend());
+      taus.push_back(ps.empty() ? 2.0 : ps[afford::rank_kept(ps.size(), rho) - 1]);
+    }
+    check_same(afford::rank_point(objects, rho, RankScope::per_object),
+               afford::held_out_point(objects, taus, 0.0));
+    std::sort(pool.rbegin(), pool.rend());
+    const double t = pool[afford::rank_kept(pool.size(), rho) - 1];
+    check_same(afford::rank_point(objects, rho, RankScope::pooled),
+               afford::held_out_point(objects, std::vector<double>(objects.size(), t), 0.0));
+  }
+}
+
+TEST_CASE("rank selection: invariant to the scale of P, unlike an absolute threshold",
+          "[evaluation]") {
+  // The transfer problem: a DB whose votes are all lower (here P/2) selects
+  // nothing at a τ chosen on another DB, but the same candidates by rank.
+  auto objects = random_objects(5, 10);
+  auto halved = objects;
+  for (auto& o : halved) {
+    for (auto& x : o.predicted) {
+      if (x) *x *= 0.5;
+    }
+  }
+  using afford::RankScope;
+  const auto curve = afford::rank_curve(objects, RankScope::per_object);
+  const auto curve_h = afford::rank_curve(halved, RankScope::per_object);
+  REQUIRE(curve.points.size() == curve_h.points.size());
+  for (std::size_t i = 0; i < curve.points.size(); ++i) {
+    check_same(curve.points[i], curve_h.points[i]);
+    CHECK(curve.points[i].coverage == 1.0);  // every object has a prediction
+  }
+  const auto at_high = afford::held_out_point(halved, std::vector<double>(halved.size(), 0.75));
+  CHECK(at_high.coverage == 0.0);
+  // Laws: ρ = 0 keeps every prediction (the τ = 0 point), ties go to the smaller ρ.
+  check_same(curve.points.front(), afford::selection_curve(objects).points.front());
+  const auto pooled = afford::rank_curve(objects, RankScope::pooled);
+  double last = 2.0;
+  for (const auto& p : pooled.points) {
+    CHECK(p.coverage <= last);
+    last = p.coverage;
+  }
+  CHECK(pooled.random == curve.random);
+}
+
+TEST_CASE("rank selection: ties broken by index, never by the outcome", "[evaluation]") {
+  // Every P equal: the first candidates by index are kept, whatever E is.
+  auto o = make_object("t", {0.5, 0.5, 0.5, 0.5}, {0, 0, 1, 1});
+  auto flipped = make_object("t", {0.5, 0.5, 0.5, 0.5}, {1, 1, 0, 0});
+  using afford::RankScope;
+  CHECK(afford::rank_masks({o}, 0.5, RankScope::per_object)[0] ==
+        std::vector<unsigned char>{1, 1, 0, 0});
+  CHECK(afford::rank_masks({flipped}, 0.5, RankScope::per_object)[0] ==
+        std::vector<unsigned char>{1, 1, 0, 0});
+  // Pooled ties go to the earlier object.
+  const auto m = afford::rank_masks({o, o}, 0.75, RankScope::pooled);
+  CHECK(m[0] == std::vector<unsigned char>{1, 1, 0, 0});
+  CHECK(m[1] == std::vector<unsigned char>{0, 0, 0, 0});
+}
+
+TEST_CASE("grouped rank point: each group at its own level, pooled within a group",
+          "[evaluation]") {
+  const auto objects = random_objects(23, 12);
+  using afford::RankScope;
+  std::vector<std::size_t> group;
+  std::vector<ObjectPredictions> g0, g1;
+  for (std::size_t j = 0; j < objects.size(); ++j) {
+    group.push_back(j % 2);
+    (j % 2 ? g1 : g0).push_back(objects[j]);
+  }
+  const auto m0 = afford::rank_masks(g0, 0.3, RankScope::pooled);
+  const auto m1 = afford::rank_masks(g1, 0.8, RankScope::pooled);
+  std::vector<std::vector<unsigned char>> masks;
+  for (std::size_t j = 0; j < objects.size(); ++j) masks.push_back(j % 2 ? m1[j / 2] : m0[j / 2]);
+  const auto p = afford::grouped_rank_point(objects, group, {0.3, 0.8}, RankScope::pooled);
+  check_same(p, afford::masked_point(objects, masks));
+  CHECK(std::isnan(p.tau));  // the groups' levels differ
+  const auto same = afford::grouped_rank_point(objects, group, {0.4, 0.4}, RankScope::per_object);
+  CHECK(same.tau == 0.4);
+  check_same(same, afford::rank_point(objects, 0.4, RankScope::per_object));
+  // With one group the grouped curve is the rank curve.
+  const auto c1 = afford::grouped_rank_curve(objects, std::vector<std::size_t>(objects.size(), 0),
+                                             1, RankScope::pooled);
+  const auto c2 = afford::rank_curve(objects, RankScope::pooled);
+  for (std::size_t i = 0; i < c1.points.size(); ++i) check_same(c1.points[i], c2.points[i]);
+  CHECK_THROWS_AS(afford::grouped_rank_point(objects, group, {0.3}, RankScope::pooled),
+                  afford::invalid_argument);  // group 1 has no level
+  CHECK_THROWS_AS(afford::grouped_rank_point(objects, {0}, {0.3}, RankScope::pooled),
+                  afford::invalid_argument);
+}
+
+TEST_CASE("gated predictions: candidates outside the gate are never selected", "[evaluation]") {
+  const auto o = make_object("g", {0.9, 0.8, 0.1}, {0, 1, 1});
+  const auto g = afford::gated(o, {0, 1, 1});
+  CHECK_FALSE(g.predicted[0].has_value());
+  CHECK(*g.predicted[1] == 0.8);
+  CHECK(afford::rank_point({g}, 1.0, afford::RankScope::per_object).avg1 == 1.0);
+  CHECK(afford::rank_point({o}, 1.0, afford::RankScope::per_object).avg1 == 0.0);
+  CHECK_THROWS_AS(afford::gated(o, {1}), afford::invalid_argument);
 }

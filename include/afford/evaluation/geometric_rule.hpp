@@ -62,7 +62,15 @@ struct GeometricRuleParams {
   double contact_band = 0.005;
 };
 
-/// The rule's score s ∈ [0, 1] of a grasp at @p T_world_grasp with @p hand
+/// The rule's verdict on one candidate: whether it passes the gate (steps
+/// 1 and 2 of geometric_rule(): the open hand fits and something lies
+/// between the fingers) and its score s ∈ [0, 1] (0 whenever gate is false).
+struct RuleVerdict {
+  bool gate = false;   ///< the hand fits and the closing region holds a point
+  double score = 0.0;  ///< s of geometric_rule(); 0 when !gate
+};
+
+/// The rule's verdict (gate and score s ∈ [0, 1]) on a grasp at @p T_world_grasp with @p hand
 /// on a surface sensed as @p points with outward unit @p normals (world
 /// frame). With q = T⁻¹p and m = R⁻¹n the points in the grasp frame:
 ///  1. the open hand fits: no q inside a finger box or the palm box
@@ -79,13 +87,13 @@ struct GeometricRuleParams {
 ///     antipodal test for friction μ).
 /// The score is continuous, so a threshold τ on it gives a selection curve.
 /// @throws afford::invalid_argument when the spans differ in size.
-inline double geometric_rule_score(const Eigen::Isometry3d& T_world_grasp, const RuleHand& hand,
-                                   std::span<const Eigen::Vector3d> points,
-                                   std::span<const Eigen::Vector3d> normals,
-                                   const GeometricRuleParams& params = {}) {
+inline RuleVerdict geometric_rule(const Eigen::Isometry3d& T_world_grasp, const RuleHand& hand,
+                                  std::span<const Eigen::Vector3d> points,
+                                  std::span<const Eigen::Vector3d> normals,
+                                  const GeometricRuleParams& params = {}) {
   if (points.size() != normals.size()) {
-    throw invalid_argument("geometric_rule_score: " + std::to_string(points.size()) +
-                           " points but " + std::to_string(normals.size()) + " normals");
+    throw invalid_argument("geometric_rule: " + std::to_string(points.size()) + " points but " +
+                           std::to_string(normals.size()) + " normals");
   }
   const double half_open = 0.5 * hand.opening;
   const double outer = half_open + hand.finger_thickness;
@@ -106,7 +114,7 @@ inline double geometric_rule_score(const Eigen::Isometry3d& T_world_grasp, const
     const double ax = std::fabs(q.x());
     const double ay = std::fabs(q.y());
     if (ay <= half_w && q.z() >= -L && q.z() <= 0.0) {
-      if (ax >= half_open && ax <= outer) return 0.0;  // inside a finger
+      if (ax >= half_open && ax <= outer) return {};  // inside a finger
       if (ax < half_open) {
         any = true;
         x_max = std::max(x_max, q.x());
@@ -115,10 +123,10 @@ inline double geometric_rule_score(const Eigen::Isometry3d& T_world_grasp, const
     }
     if (ax <= 0.5 * hand.palm_width && ay <= 0.5 * hand.palm_depth && q.z() >= palm_bottom &&
         q.z() <= -L) {
-      return 0.0;  // inside the palm
+      return {};  // inside the palm
     }
   }
-  if (!any) return 0.0;
+  if (!any) return {};
   Eigen::Vector3d n_plus = Eigen::Vector3d::Zero(), n_minus = Eigen::Vector3d::Zero();
   const Eigen::Matrix3d R_grasp_world = T_grasp_world.linear();
   for (std::size_t i = 0; i < points.size(); ++i) {
@@ -130,9 +138,18 @@ inline double geometric_rule_score(const Eigen::Isometry3d& T_world_grasp, const
     if (q.x() >= x_max - params.contact_band) n_plus += m;
     if (q.x() <= x_min + params.contact_band) n_minus += m;
   }
-  if (n_plus.norm() == 0.0 || n_minus.norm() == 0.0) return 0.0;
+  if (n_plus.norm() == 0.0 || n_minus.norm() == 0.0) return {true, 0.0};
   const double s = std::min(n_plus.normalized().x(), -n_minus.normalized().x());
-  return std::clamp(s, 0.0, 1.0);
+  return {true, std::clamp(s, 0.0, 1.0)};
+}
+
+/// The rule's score alone (geometric_rule().score; see there).
+/// @throws afford::invalid_argument when the spans differ in size.
+inline double geometric_rule_score(const Eigen::Isometry3d& T_world_grasp, const RuleHand& hand,
+                                   std::span<const Eigen::Vector3d> points,
+                                   std::span<const Eigen::Vector3d> normals,
+                                   const GeometricRuleParams& params = {}) {
+  return geometric_rule(T_world_grasp, hand, points, normals, params).score;
 }
 
 }  // namespace afford

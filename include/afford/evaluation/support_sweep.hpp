@@ -21,7 +21,10 @@
 namespace afford {
 
 /// Support levels 0, step, …, 1 (the paper's deciles for step = 0.1).
-/// Level q keeps the stage-1 particles at or above the q-quantile of support.
+/// Level q keeps each training object's top (1 − q) fraction of stage-1
+/// particles by support, ties broken by particle index (SupportFilterKind::rank,
+/// learning/two_stage.hpp), so every level keeps a different number of
+/// particles (level 1: the single best-supported particle of each object).
 /// @throws afford::invalid_argument unless 1/step is a positive integer.
 inline std::vector<double> support_levels(double step = 0.1) {
   if (!(step > 0.0) || step > 1.0 || std::fabs(std::round(1.0 / step) * step - 1.0) > 1e-9) {
@@ -42,6 +45,20 @@ struct SupportSweepEntry {
   std::size_t db_particles = 0;  ///< particles in the stage-2 database at this level
   SelectionCurve curve;          ///< voting curve on the test objects
 };
+
+/// True when the database shrinks strictly from each level of @p sweep to
+/// the next (sorted by level): what the rank filter guarantees whenever every
+/// object has more particles than levels, unlike a filter by support value,
+/// whose ties made levels 0 and 0.5 one database.
+inline bool strictly_shrinking(const std::vector<SupportSweepEntry>& sweep) {
+  for (std::size_t i = 1; i < sweep.size(); ++i) {
+    if (!(sweep[i].level > sweep[i - 1].level) ||
+        !(sweep[i].db_particles < sweep[i - 1].db_particles)) {
+      return false;
+    }
+  }
+  return true;
+}
 
 /// Writes a sweep as one long CSV:
 /// `level,db_particles,tau,avg1,avg2,random,coverage`.
