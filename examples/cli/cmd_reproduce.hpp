@@ -49,6 +49,7 @@ inline constexpr const char* help_text =
                         [--sets box,round,open] [--sigmas LIST] [--seed N]
                         [--threads N] [--multipliers LIST] [--voting-particles LIST]
                         [--paper-scale] [--candidate-frames N] [--particles N]
+                        [--sweep-levels LIST]
 
 Runs the paper's experiment matrix on the built-in object sets with 2-fold
 cross-validation (learn on fold 0, test on fold 1, and back; every object is
@@ -116,6 +117,9 @@ flags:
                    every one (default 24; --quick: 10; --paper-scale: 0)
   --particles N    particles per training object, Alg. 1 (default 10000;
                    --quick: 5000; --paper-scale: 45000)
+  --sweep-levels LIST
+                   the support levels of the sweep (Figs. 27-28; default the
+                   deciles 0,0.1,...,1; --quick: 0,0.5,0.9)
   --cache DIR      cache directory (default DIR/.cache)
   --no-cache       neither read nor write the cache
   --seed N         base seed (default 1)
@@ -662,7 +666,8 @@ struct Reproduction {
   /// sixth session's headline; chosen_rank: per-object rank ρ; chosen_pooled:
   /// pooled rank), the rule's gate then the learned P (rule_then_learned:
   /// τ; rule_then_learned_rank: ρ), all chosen on training, and the
-  /// class-agnostic DB at its ρ (agnostic_rank). tau_at_top holds the τ or ρ
+  /// class-agnostic DB at its ρ (agnostic_rank), then the geometric rule at a
+  /// per-object ρ chosen on training (rule_baseline_rank). tau_at_top holds the τ or ρ
   /// applied (nan when the splits differ).
   template <class Joined>
   [[nodiscard]] std::string selection_policy_rows(const Joined& joined) const {
@@ -687,6 +692,11 @@ struct Reproduction {
     for (const auto& a : agnostic) {
       s += summary_row(a.set, a.relation, std::to_string(a.sigma), "agnostic_rank", a.rank_point,
                        a.curve.random, a.db_particles);
+    }
+    for (const auto& set : matrix.sets) {
+      const SetBaselines& b = baselines.at(set);
+      s += summary_row(set, "rule", "nan", "rule_baseline_rank", b.rule_rank.point,
+                       b.rule.curve.random, std::nan(""));
     }
     return s;
   }
@@ -877,7 +887,7 @@ struct Reproduction {
         << (std::isfinite(lift) && lift >= clear_margin
                 ? "learning beats the rule clearly."
                 : "**learning does not beat the rule baseline clearly on this set.**")
-        << " Rule then learned − rule = " << fmt(on_top) << " → "
+        << " Rule then learned (ρ) − rule = " << fmt(on_top) << " → "
         << (std::isfinite(on_top) && on_top >= clear_margin
                 ? "learning adds clearly to the rule's gate."
                 : "learning adds nothing clear on top of the rule.")
@@ -896,8 +906,9 @@ struct Reproduction {
          "(grey, dash-dotted) with the template prior (grey, dotted) on the curve plots; its "
          "top point on the test folds is the paper's protocol applied to the rule.\n\n"
          "| set | SidePinch alone | Top alone | template chosen (fold 0 / 1) | template prior | "
-         "rule Avg-1 at τ chosen on training (τ) | rule coverage | rule top on test folds (τ) | "
-         "random |\n|---|---|---|---|---|---|---|---|---|\n";
+         "rule Avg-1 at τ chosen on training (τ) | rule coverage | rule Avg-1 at ρ chosen on "
+         "training (ρ) | rule top on test folds (τ) | "
+         "random |\n|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& set : matrix.sets) {
       const SetBaselines& b = baselines.at(set);
       std::vector<std::string> chosen, taus;
@@ -905,6 +916,8 @@ struct Reproduction {
         chosen.emplace_back(k >= 0 ? name(static_cast<GripperTemplate>(k)) : "–");
       }
       for (const double t : b.rule.tau) taus.push_back(fmt(t));
+      std::vector<std::string> levels;
+      for (const double t : b.rule_rank.tau) levels.push_back(fmt(t));
       double rate[2] = {std::nan(""), std::nan("")};
       for (std::size_t k = 0; k < b.prior.kinds.size() && k < 2; ++k) {
         rate[b.prior.kinds[k] == static_cast<int>(GripperTemplate::top) ? 1 : 0] = b.prior.rate[k];
@@ -912,8 +925,9 @@ struct Reproduction {
       const TopPoint t = top_point(b.rule.curve);
       r << "| " << set << " | " << fmt(rate[0]) << " | " << fmt(rate[1]) << " | "
         << per_split(chosen) << " | " << fmt(b.prior.prior) << " | " << fmt(b.rule.point.avg1)
-        << " (" << per_split(taus) << ") | " << fmt(b.rule.point.coverage) << " | " << fmt(t.avg1)
-        << " (" << fmt(t.tau) << ") | " << fmt(b.rule.curve.random) << " |\n";
+        << " (" << per_split(taus) << ") | " << fmt(b.rule.point.coverage) << " | "
+        << fmt(b.rule_rank.point.avg1) << " (" << per_split(levels) << ") | " << fmt(t.avg1) << " ("
+        << fmt(t.tau) << ") | " << fmt(b.rule.curve.random) << " |\n";
     }
   }
 
@@ -1156,10 +1170,11 @@ struct Reproduction {
 inline int cmd_reproduce(const std::vector<std::string>& words) {
   using namespace detail_reproduce;
   namespace fs = std::filesystem;
-  Args args("reproduce",
-            {"--out", "--cache", "--sets", "--sigmas", "--seed", "--threads", "--multipliers",
-             "--voting-particles", "--objects", "--candidate-frames", "--particles"},
-            {"--quick", "--no-cache", "--quiet", "--paper-scale"});
+  Args args(
+      "reproduce",
+      {"--out", "--cache", "--sets", "--sigmas", "--seed", "--threads", "--multipliers",
+       "--voting-particles", "--objects", "--candidate-frames", "--particles", "--sweep-levels"},
+      {"--quick", "--no-cache", "--quiet", "--paper-scale"});
   args.parse(words);
   if (args.help()) {
     std::fputs(help_text, stdout);
@@ -1224,6 +1239,10 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   }
   if (args.has("--objects")) {
     matrix.objects_per_set = static_cast<std::size_t>(args.get_int("--objects", 8, 2, 100000));
+  }
+  if (args.has("--sweep-levels")) {
+    matrix.sweep_levels = args.get_double_list("--sweep-levels", {}, 0.0, 1.0);
+    std::sort(matrix.sweep_levels.begin(), matrix.sweep_levels.end());
   }
   if (args.has("--sigmas")) {
     matrix.sigmas.clear();

@@ -650,8 +650,9 @@ inline double set_random_chance(const std::vector<PipelineObject>& objects) {
 /// and the template prior, both with their choices (τ, template) made on
 /// the training fold of each split.
 struct SetBaselines {
-  HeldOutResult rule;  ///< the rule scored like a predictor (τ chosen per training fold)
-  KindPrior prior;     ///< per template and the better one chosen per training fold
+  HeldOutResult rule;       ///< the rule scored like a predictor (τ chosen per training fold)
+  HeldOutResult rule_rank;  ///< the same with a per-object rank level ρ chosen per training fold
+  KindPrior prior;          ///< per template and the better one chosen per training fold
   double candidates_per_object = 0.0;  ///< mean over the set's objects
 };
 
@@ -677,6 +678,7 @@ inline SetBaselines set_baselines(const std::vector<PipelineObject>& objects,
     candidates += o.grasps.size();
   }
   b.rule = held_out_by_folds(rule, folds);
+  b.rule_rank = held_out_rank_by_folds(rule, folds);
   std::vector<int> kinds;
   for (const auto t : all_gripper_templates) kinds.push_back(static_cast<int>(t));
   b.prior = kind_prior(kinded, folds, kinds);

@@ -611,3 +611,32 @@ TEST_CASE("gated predictions: candidates outside the gate are never selected", "
   CHECK(afford::rank_point({o}, 1.0, afford::RankScope::per_object).avg1 == 0.0);
   CHECK_THROWS_AS(afford::gated(o, {1}), afford::invalid_argument);
 }
+
+TEST_CASE("held out by folds, by rank: the level comes from the training fold only",
+          "[evaluation]") {
+  auto objects = random_objects(31, 10);
+  std::vector<int> folds;
+  for (std::size_t j = 0; j < objects.size(); ++j) folds.push_back(static_cast<int>(j % 2));
+  const auto a = afford::held_out_rank_by_folds(objects, folds);
+  REQUIRE(a.tau.size() == 2);
+  for (int f = 0; f < 2; ++f) {
+    std::vector<ObjectPredictions> train;
+    for (std::size_t j = 0; j < objects.size(); ++j) {
+      if (folds[j] != f) train.push_back(objects[j]);
+    }
+    CHECK(a.tau[static_cast<std::size_t>(f)] ==
+          afford::choose_threshold(afford::rank_curve(train, afford::RankScope::per_object)));
+  }
+  CHECK(a.point.coverage == 1.0);
+  // Flip the outcomes of fold 1: the level of the split testing fold 1 stays.
+  for (std::size_t j = 0; j < objects.size(); ++j) {
+    if (folds[j] == 1) {
+      for (auto& e : objects[j].evaluated) e = 1.0 - e;
+    }
+  }
+  const auto b = afford::held_out_rank_by_folds(objects, folds);
+  CHECK(b.tau[1] == a.tau[1]);
+  CHECK_THROWS_AS(afford::held_out_rank_by_folds(objects, {0}), afford::invalid_argument);
+  CHECK_THROWS_AS(afford::held_out_rank_by_folds(objects, std::vector<int>(objects.size(), 0)),
+                  afford::invalid_argument);
+}

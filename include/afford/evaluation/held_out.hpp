@@ -14,6 +14,7 @@
 #include "afford/core/error.hpp"
 #include "afford/evaluation/curves.hpp"
 #include "afford/evaluation/folds.hpp"
+#include "afford/evaluation/rank_selection.hpp"
 
 namespace afford {
 
@@ -102,6 +103,46 @@ inline HeldOutResult held_out_by_folds(const std::vector<ObjectPredictions>& obj
   }
   r.point = held_out_point(objects, taus);
   r.curve = selection_curve(objects);
+  return r;
+}
+
+/// held_out_by_folds() with selection by rank: for each split the per-object
+/// rank level ρ (RankScope::per_object) at the top of its training objects'
+/// rank_curve() (ties: the smaller ρ), applied unchanged to its test objects
+/// (each keeps its top 1 − ρ fraction by P). tau holds ρ per test fold;
+/// curve is the rank curve over all objects (the protocol read off the test
+/// folds). Only the training objects decide a split's ρ (tested).
+/// @throws afford::invalid_argument as held_out_by_folds().
+inline HeldOutResult held_out_rank_by_folds(const std::vector<ObjectPredictions>& objects,
+                                            const std::vector<int>& folds) {
+  if (folds.size() != objects.size()) {
+    throw invalid_argument("held_out_rank_by_folds: " + std::to_string(folds.size()) +
+                           " fold labels for " + std::to_string(objects.size()) + " objects");
+  }
+  HeldOutResult r;
+  r.tau.assign(2, std::numeric_limits<double>::quiet_NaN());
+  std::vector<std::size_t> group(objects.size(), 0);
+  for (const FoldSplit& split : fold_splits(folds)) {
+    if (split.train.empty()) {
+      throw invalid_argument("held_out_rank_by_folds: test fold " +
+                             std::to_string(split.test_fold) +
+                             " has no training object to choose its level on");
+    }
+    std::vector<ObjectPredictions> train;
+    for (const auto i : split.train) train.push_back(objects[i]);
+    const auto f = static_cast<std::size_t>(split.test_fold);
+    r.tau[f] = choose_threshold(rank_curve(train, RankScope::per_object));
+    for (const auto i : split.test) group[i] = f;
+  }
+  std::vector<double> levels = r.tau;
+  for (auto& l : levels) {
+    if (std::isnan(l)) l = 0.0;  // a fold without test objects: no object uses it
+  }
+  r.point = grouped_rank_point(objects, group, levels, RankScope::per_object);
+  if (std::isnan(r.tau[0]) || std::isnan(r.tau[1]) || r.tau[0] != r.tau[1]) {
+    r.point.tau = std::numeric_limits<double>::quiet_NaN();
+  }
+  r.curve = rank_curve(objects, RankScope::per_object);
   return r;
 }
 
