@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -592,6 +593,20 @@ TEST_CASE("e2e: learn --meshes and evaluate on folders of the user's own meshes 
   std::getline(summary, row);
   CHECK(header.rfind("set,relation,sigma,method,top_avg1", 0) == 0);
   CHECK(row.rfind("test,U2,5,voting,", 0) == 0);
+  std::getline(summary, row);
+  CHECK(row.rfind("test,rule,nan,rule_baseline,", 0) == 0);  // the rule beside random
+  // A selection fixed in advance is scored too (a `selected` row with its level).
+  std::vector<std::string> fixed = evaluate;
+  fixed.insert(fixed.end(), {"--select-level", "0.5", "--quiet"});
+  fixed[7] = (root / "eval_fixed").string();
+  CHECK(afford::cli::cmd_evaluate(fixed) == 0);
+  std::ifstream fixed_summary(root / "eval_fixed" / "summary.csv");
+  std::string text((std::istreambuf_iterator<char>(fixed_summary)),
+                   std::istreambuf_iterator<char>());
+  CHECK(text.find("\ntest,U2,5,selected,") != std::string::npos);
+  std::vector<std::string> both = fixed;
+  both.insert(both.end(), {"--select-tau", "0.5"});
+  CHECK_THROWS_WITH(afford::cli::cmd_evaluate(both), Catch::Contains("not both"));
   // A folder without meshes is refused by name.
   fs::create_directories(root / "empty");
   std::vector<std::string> bad = learn;
