@@ -11,7 +11,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -601,9 +600,11 @@ TEST_CASE("e2e: learn --meshes and evaluate on folders of the user's own meshes 
   fixed[7] = (root / "eval_fixed").string();
   CHECK(afford::cli::cmd_evaluate(fixed) == 0);
   std::ifstream fixed_summary(root / "eval_fixed" / "summary.csv");
-  std::string text((std::istreambuf_iterator<char>(fixed_summary)),
-                   std::istreambuf_iterator<char>());
-  CHECK(text.find("\ntest,U2,5,selected,") != std::string::npos);
+  bool selected_row = false;
+  for (std::string line; std::getline(fixed_summary, line);) {
+    selected_row = selected_row || line.rfind("test,U2,5,selected,", 0) == 0;
+  }
+  CHECK(selected_row);
   std::vector<std::string> both = fixed;
   both.insert(both.end(), {"--select-tau", "0.5"});
   CHECK_THROWS_WITH(afford::cli::cmd_evaluate(both), Catch::Contains("not both"));
