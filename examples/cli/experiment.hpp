@@ -182,13 +182,7 @@ inline std::vector<unsigned char> rule_gate(const PipelineObject& object,
 /// (what the sensors saw), next to the simulated outcomes.
 inline ObjectPredictions rule_predictions(const PipelineObject& object, const GripperSet& grippers,
                                           const GeometricRuleParams& params = {}) {
-  std::vector<Eigen::Vector3d> points, normals;
-  points.reserve(object.subfeatures.size());
-  normals.reserve(object.subfeatures.size());
-  for (const auto& f : object.subfeatures.features) {
-    points.push_back(f.position);
-    normals.push_back(f.normal);
-  }
+  const auto [points, normals] = rule_surface(object);
   const std::array<RuleHand, 2> hands{rule_hand(grippers[GripperTemplate::side_pinch]),
                                       rule_hand(grippers[GripperTemplate::top])};
   ObjectPredictions o;
