@@ -34,7 +34,9 @@ inline void write_cell(ByteWriter& w, const CellResult& c) {
   w.str(c.thresholds).u64(c.selected.size());
   for (const auto& s : c.selected) {
     w.i64(s.test_fold).f64(s.multiplier).u64(s.voting_particles).f64(s.inner_avg1);
-    w.f64(s.inner_tau).str(s.scores).u64(s.from_cache ? 1U : 0U);
+    w.f64(s.inner_tau).f64(s.inner_rank_level).f64(s.inner_pooled_level);
+    w.f64(s.inner_gated_tau).f64(s.inner_gated_rank_level);
+    w.str(s.scores).u64(s.from_cache ? 1U : 0U);
   }
   w.f64(c.seconds).u64(c.supports.size());
   for (const double v : c.supports) w.f64(v);
@@ -87,6 +89,10 @@ inline CellResult read_cell(ByteReader& r) {
     s.voting_particles = static_cast<std::size_t>(r.u64());
     s.inner_avg1 = r.f64();
     s.inner_tau = r.f64();
+    s.inner_rank_level = r.f64();
+    s.inner_pooled_level = r.f64();
+    s.inner_gated_tau = r.f64();
+    s.inner_gated_rank_level = r.f64();
     s.scores = r.str();
     s.from_cache = r.u64() != 0;
   }
