@@ -89,6 +89,33 @@ example:
   afford evaluate --db open_u2b.afdb --meshes ycb_containers/ --out eval_ycb --scale 1
 )";
 
+/// @p votes with @p rule's predictions appended as further candidates (the
+/// same outcomes): one blob carries both from the rank that prepared the
+/// object under mpirun; split_rule() takes them apart again.
+inline ObjectPredictions with_rule(ObjectPredictions votes, const ObjectPredictions& rule) {
+  votes.predicted.insert(votes.predicted.end(), rule.predicted.begin(), rule.predicted.end());
+  votes.evaluated.insert(votes.evaluated.end(), rule.evaluated.begin(), rule.evaluated.end());
+  return votes;
+}
+
+/// Undoes with_rule(): leaves the votes in @p packed and returns the rule's.
+/// @throws afford::io_error when the halves cannot match.
+inline ObjectPredictions split_rule(ObjectPredictions& packed) {
+  const std::size_t n = packed.predicted.size() / 2;
+  if (packed.predicted.size() != 2 * n || packed.evaluated.size() != 2 * n) {
+    throw io_error("evaluate: object '" + packed.name + "': rule scores missing from the blob");
+  }
+  ObjectPredictions rule;
+  rule.name = packed.name;
+  rule.predicted.assign(packed.predicted.begin() + static_cast<std::ptrdiff_t>(n),
+                        packed.predicted.end());
+  rule.evaluated.assign(packed.evaluated.begin() + static_cast<std::ptrdiff_t>(n),
+                        packed.evaluated.end());
+  packed.predicted.resize(n);
+  packed.evaluated.resize(n);
+  return rule;
+}
+
 /// A selection fixed before the meshes are seen (--select-level ρ: per-mesh
 /// rank, RankScope::per_object; --select-tau T: P ≥ T), or none.
 struct FixedSelection {
@@ -172,13 +199,19 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
           ranks, objects,
           [&](std::size_t i) {
             config.prepare(objects[i], 1, true);
-            return config.predict<R>(voter, objects[i], sigma, learn, config.options.threads);
+            // The rule needs the prepared object, which only this rank has:
+            // its scores travel behind the votes (with_rule()).
+            return with_rule(
+                config.predict<R>(voter, objects[i], sigma, learn, config.options.threads),
+                rule_predictions(objects[i], config.simulator.params().grippers));
           },
           [&](std::size_t i, std::size_t done, std::size_t of) {
             progress.update("vote", done, of, objects[i].name);
           });
       if (!ranks.root()) return 0;
     }
+    std::vector<ObjectPredictions> rule;
+    for (auto& p : preds) rule.push_back(split_rule(p));
     for (std::size_t i = 0; i < objects.size() && !ranks.distributed(); ++i) {
       preds.push_back(config.predict<R>(voter, objects[i], sigma, learn, config.options.threads));
       progress.update("vote", i + 1, objects.size(), objects[i].name);
@@ -186,9 +219,11 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
     const SelectionCurve curve = selection_curve(preds);
     const TopPoint top = top_point(curve);
     write_curve_csv(out / "curve.csv", curve);
-    std::vector<ObjectPredictions> rule;
-    for (const auto& o : objects)
-      rule.push_back(rule_predictions(o, config.simulator.params().grippers));
+    if (!ranks.distributed()) {
+      for (const auto& o : objects) {
+        rule.push_back(rule_predictions(o, config.simulator.params().grippers));
+      }
+    }
     const SelectionCurve rule_curve = selection_curve(rule);
     const TopPoint rule_top = top_point(rule_curve);
     write_curve_csv(out / "rule_curve.csv", rule_curve);
