@@ -164,12 +164,18 @@ struct MapCache {
 struct FakeConfig {
   FakeSimulator simulator;
   MapCache cache;
-  [[nodiscard]] std::optional<std::uint64_t> grasp_key(
-      const afford::TriangleMesh& mesh, std::span<const afford::Grasp> grasps) const {
+  [[nodiscard]] std::optional<std::uint64_t> grasp_key(const afford::TriangleMesh& mesh,
+                                                       std::span<const afford::Grasp> grasps,
+                                                       double density = 0.0) const {
     afford::Fnv1a h;
     h.u64(mesh.vertices.size());
+    if (density > 0.0) h.f64(density);
     afford::detail::pipeline::hash_grasps(h, grasps);
     return h.value();
+  }
+  /// The fake simulator ignores the density, as a simulator without one does.
+  [[nodiscard]] double prepare_object(const afford::TriangleMesh& mesh, double = 0.0) const {
+    return simulator.prepare(mesh);
   }
 };
 
