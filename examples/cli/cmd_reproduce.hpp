@@ -92,7 +92,7 @@ cross-validation on its training fold (M, voting particles, relation, sigma
 and the selection threshold tau of the headline; see REPORT.md), never on a
 test fold; the best cell on the test folds is the paper's protocol.
 Simulated grasps and learned databases are cached under --cache
-(default DIR/.cache), keyed by their inputs.
+(default $XDG_CACHE_HOME/afford, else ~/.cache/afford), keyed by their inputs.
 
 flags:
   --out DIR        output directory (required; created)
@@ -120,7 +120,8 @@ flags:
   --sweep-levels LIST
                    the support levels of the sweep (Figs. 27-28; default the
                    deciles 0,0.1,...,1; --quick: 0,0.5,0.9)
-  --cache DIR      cache directory (default DIR/.cache)
+  --cache DIR      cache directory (default $XDG_CACHE_HOME/afford, else
+                   ~/.cache/afford)
   --no-cache       neither read nor write the cache
   --seed N         base seed (default 1)
   --threads N      worker threads, 0 = all cores (default 0)
