@@ -19,6 +19,7 @@
 #include <string>
 #include <thread>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "afford/core/atomic_file.hpp"
@@ -619,22 +620,10 @@ struct Reproduction {
   void write_summary() const {
     std::string s = std::string(summary_header) + "," + summary_extra_header + "\n";
     for (const auto& c : cells) s += summary_rows(c, true, &baselines.at(c.set));
-    const auto joined = [](const std::vector<std::string>& v) {
-      if (std::all_of(v.begin(), v.end(), [&](const std::string& x) { return x == v.front(); }))
-        return v.empty() ? std::string() : v.front();
-      std::string j;
-      for (const auto& x : v) j += (j.empty() ? "" : "/") + x;
-      return j;
-    };
     for (const auto& [set, tc] : choices) {
-      std::vector<std::string> rels;
-      double sigma = tc.chosen.empty() ? std::nan("") : static_cast<double>(tc.chosen[0].sigma);
-      for (const auto& c : tc.chosen) {
-        rels.push_back(c.relation);
-        if (static_cast<double>(c.sigma) != sigma) sigma = std::nan("");
-      }
-      s += summary_row(set, joined(rels), csv_number(sigma), "chosen", headline_point(tc),
-                       tc.curve.random, chosen_db_particles(set, tc));
+      const auto [rel, sigma] = chosen_fields(tc);
+      s += summary_row(set, rel, sigma, "chosen", headline_point(tc), tc.curve.random,
+                       chosen_db_particles(set, tc));
     }
     for (const auto& a : agnostic) {
       s += summary_row(a.set, a.relation, std::to_string(a.sigma), "agnostic", a.point,
@@ -648,7 +637,7 @@ struct Reproduction {
       for (const int k : b.prior.chosen) {
         if (k >= 0) templates.emplace_back(name(static_cast<GripperTemplate>(k)));
       }
-      s += summary_row(set, joined(templates), "nan", "template_prior", b.prior.point, random,
+      s += summary_row(set, joined_field(templates), "nan", "template_prior", b.prior.point, random,
                        std::nan(""));
       for (std::size_t k = 0; k < b.prior.kinds.size(); ++k) {
         CurvePoint p;
@@ -658,8 +647,30 @@ struct Reproduction {
                          "nan", "template", p, random, std::nan(""));
       }
     }
-    s += selection_policy_rows(joined);
+    s += selection_policy_rows();
     write_text(out / "summary.csv", s);
+  }
+
+  /// A summary field that may differ between the splits: the one value, or
+  /// every split's joined by '/', fold 0's first.
+  static std::string joined_field(const std::vector<std::string>& v) {
+    if (std::all_of(v.begin(), v.end(), [&](const std::string& x) { return x == v.front(); }))
+      return v.empty() ? std::string() : v.front();
+    std::string j;
+    for (const auto& x : v) j += (j.empty() ? "" : "/") + x;
+    return j;
+  }
+
+  /// The relation and σ fields of a set's chosen rows (σ nan when the splits
+  /// chose different ones).
+  static std::pair<std::string, std::string> chosen_fields(const TrainingChoice& tc) {
+    std::vector<std::string> rels;
+    double sigma = tc.chosen.empty() ? std::nan("") : static_cast<double>(tc.chosen[0].sigma);
+    for (const auto& c : tc.chosen) {
+      rels.push_back(c.relation);
+      if (static_cast<double>(c.sigma) != sigma) sigma = std::nan("");
+    }
+    return {joined_field(rels), csv_number(sigma)};
   }
 
   /// The rows appended in the seventh session (docs/cli.md), per set: the
@@ -670,19 +681,11 @@ struct Reproduction {
   /// class-agnostic DB at its ρ (agnostic_rank), then the geometric rule at a
   /// per-object ρ chosen on training (rule_baseline_rank). tau_at_top holds the τ or ρ
   /// applied (nan when the splits differ).
-  template <class Joined>
-  [[nodiscard]] std::string selection_policy_rows(const Joined& joined) const {
+  [[nodiscard]] std::string selection_policy_rows() const {
     std::string s;
     for (const auto& [set, tc] : choices) {
-      std::vector<std::string> rels;
-      double sigma = tc.chosen.empty() ? std::nan("") : static_cast<double>(tc.chosen[0].sigma);
-      for (const auto& c : tc.chosen) {
-        rels.push_back(c.relation);
-        if (static_cast<double>(c.sigma) != sigma) sigma = std::nan("");
-      }
       const double db = chosen_db_particles(set, tc);
-      const std::string rel = joined(rels);
-      const std::string sg = csv_number(sigma);
+      const auto [rel, sg] = chosen_fields(tc);
       s += summary_row(set, rel, sg, "chosen_tau", tc.point, tc.curve.random, db);
       s += summary_row(set, rel, sg, "chosen_rank", tc.rank_point, tc.curve.random, db);
       s += summary_row(set, rel, sg, "chosen_pooled", tc.pooled_point, tc.curve.random, db);

@@ -81,17 +81,7 @@ std::vector<std::vector<Particle<R, Grasp>>> spread_particles(const Ranks& ranks
       done, threads, 2 * config.options.candidates.rotations, true);
   // As Pipeline::prepare(): the grasps with a verdict usable for training.
   for (std::size_t i = 0; i < objects.size(); ++i) {
-    PipelineObject& o = objects[i];
-    o.grasps.clear();
-    o.dropped_grasps = 0;
-    o.grasps_from_cache = sim.from_cache[i];
-    for (const auto& g : sim.grasps[i]) {
-      if (usable_for_training(g.outcome)) {
-        o.grasps.push_back(g);
-      } else {
-        ++o.dropped_grasps;
-      }
-    }
+    objects[i].keep_simulated(sim.grasps[i], sim.from_cache[i]);
   }
   const std::vector<std::string> blobs = spread(
       ranks, objects.size(), [&](std::size_t i) { return "object '" + objects[i].name + "'"; },

@@ -33,17 +33,7 @@ void prepare_everywhere(const Ranks& ranks, const P& config, std::vector<Pipelin
       ranks, config, objects, [&](PipelineObject& o) { return config.candidates(o); }, done,
       threads, 2 * config.options.candidates.rotations, true);
   for (std::size_t i = 0; i < objects.size(); ++i) {
-    PipelineObject& o = objects[i];
-    o.grasps.clear();
-    o.dropped_grasps = 0;
-    o.grasps_from_cache = sim.from_cache[i];
-    for (const auto& g : sim.grasps[i]) {
-      if (usable_for_training(g.outcome)) {
-        o.grasps.push_back(g);
-      } else {
-        ++o.dropped_grasps;
-      }
-    }
+    objects[i].keep_simulated(sim.grasps[i], sim.from_cache[i]);
   }
 }
 

@@ -95,22 +95,21 @@ inline double random_chance(const ObjectPredictions& o) {
 }
 
 namespace detail {
-/// Avg-1, Avg-2, coverage and counts when object i's candidates are selected
-/// at threshold tau_of(i) (P ≥ τ − tolerance): the one selection rule of
-/// selection_curve() and held_out_point(). Leaves tau at 0; objects must be
-/// valid (validate()).
-template <class TauOf>
-CurvePoint selection_point(const std::vector<ObjectPredictions>& objects, TauOf&& tau_of,
-                           double tolerance) {
+/// Avg-1, Avg-2, coverage and counts when object j's candidate i is selected
+/// iff select_of(j)(i): the one aggregation of every selection rule
+/// (thresholds here, rank masks in rank_selection.hpp). Leaves tau at 0.
+template <class SelectOf>
+CurvePoint aggregate_selection(const std::vector<ObjectPredictions>& objects,
+                               SelectOf&& select_of) {
   CurvePoint pt;
   double rate_sum = 0.0;
   for (std::size_t j = 0; j < objects.size(); ++j) {
     const ObjectPredictions& o = objects[j];
-    const double tau = tau_of(j);
+    const auto selected = select_of(j);
     double sum = 0.0;
     std::size_t n = 0;
-    for (std::size_t i = 0; i < o.predicted.size(); ++i) {
-      if (o.predicted[i] && *o.predicted[i] >= tau - tolerance) {
+    for (std::size_t i = 0; i < o.evaluated.size(); ++i) {
+      if (selected(i)) {
         sum += o.evaluated[i];
         ++n;
       }
@@ -127,6 +126,22 @@ CurvePoint selection_point(const std::vector<ObjectPredictions>& objects, TauOf&
                                     : std::numeric_limits<double>::quiet_NaN();
   pt.coverage = objects.empty() ? 0.0 : static_cast<double>(pt.objects_selected) / n_objects;
   return pt;
+}
+
+/// Avg-1, Avg-2, coverage and counts when object i's candidates are selected
+/// at threshold tau_of(i) (P ≥ τ − tolerance): the one selection rule of
+/// selection_curve() and held_out_point(). Leaves tau at 0; objects must be
+/// valid (validate()).
+template <class TauOf>
+CurvePoint selection_point(const std::vector<ObjectPredictions>& objects, TauOf&& tau_of,
+                           double tolerance) {
+  return aggregate_selection(objects, [&](std::size_t j) {
+    const double tau = tau_of(j);
+    const ObjectPredictions& o = objects[j];
+    return [&o, tau, tolerance](std::size_t i) {
+      return o.predicted[i] && *o.predicted[i] >= tau - tolerance;
+    };
+  });
 }
 }  // namespace detail
 

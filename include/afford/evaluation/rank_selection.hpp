@@ -88,42 +88,24 @@ inline std::vector<std::vector<unsigned char>> rank_masks(
 }
 
 /// Avg-1, Avg-2, coverage and counts when the candidates of @p masks are
-/// selected (the sums of detail::selection_point(), in the same order; tau
-/// left at 0). @throws afford::invalid_argument when a mask's size differs.
+/// selected (detail::aggregate_selection(), the sums of the threshold rule in
+/// the same order; tau left at 0). @throws afford::invalid_argument when a mask's size differs.
 inline CurvePoint masked_point(const std::vector<ObjectPredictions>& objects,
                                const std::vector<std::vector<unsigned char>>& masks) {
   if (masks.size() != objects.size()) {
     throw invalid_argument("masked_point: " + std::to_string(masks.size()) + " masks for " +
                            std::to_string(objects.size()) + " objects");
   }
-  CurvePoint pt;
-  double rate_sum = 0.0;
   for (std::size_t j = 0; j < objects.size(); ++j) {
     if (masks[j].size() != objects[j].evaluated.size()) {
       throw invalid_argument("masked_point: object '" + objects[j].name + "': mask of " +
                              std::to_string(masks[j].size()) + " for " +
                              std::to_string(objects[j].evaluated.size()) + " candidates");
     }
-    double sum = 0.0;
-    std::size_t n = 0;
-    for (std::size_t i = 0; i < masks[j].size(); ++i) {
-      if (masks[j][i]) {
-        sum += objects[j].evaluated[i];
-        ++n;
-      }
-    }
-    if (n > 0) {
-      rate_sum += sum / static_cast<double>(n);
-      ++pt.objects_selected;
-      pt.candidates_selected += n;
-    }
   }
-  const auto n_objects = static_cast<double>(objects.size());
-  pt.avg1 = objects.empty() ? 0.0 : rate_sum / n_objects;
-  pt.avg2 = pt.objects_selected > 0 ? rate_sum / static_cast<double>(pt.objects_selected)
-                                    : std::numeric_limits<double>::quiet_NaN();
-  pt.coverage = objects.empty() ? 0.0 : static_cast<double>(pt.objects_selected) / n_objects;
-  return pt;
+  return detail::aggregate_selection(objects, [&](std::size_t j) {
+    return [&mask = masks[j]](std::size_t i) { return mask[i] != 0; };
+  });
 }
 
 /// The point of @p objects at rank level @p rho (rank_masks(), masked_point());

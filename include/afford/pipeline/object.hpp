@@ -48,6 +48,22 @@ struct PipelineObject {
   /// category's, object_sets.hpp); 0: the simulator's default.
   double density = 0.0;
 
+  /// Takes @p simulated (candidates with their outcomes) as this object's
+  /// grasps: those usable_for_training() accepts are kept, the others counted
+  /// in dropped_grasps (the invariant above).
+  void keep_simulated(const std::vector<Grasp>& simulated, bool from_cache) {
+    grasps.clear();
+    dropped_grasps = 0;
+    grasps_from_cache = from_cache;
+    for (const auto& g : simulated) {
+      if (usable_for_training(g.outcome)) {
+        grasps.push_back(g);
+      } else {
+        ++dropped_grasps;
+      }
+    }
+  }
+
   /// Stream key of this object (set and id), for every random choice about it.
   [[nodiscard]] std::uint64_t key() const {
     return Fnv1a().str(set).u64(static_cast<std::uint64_t>(id)).value();

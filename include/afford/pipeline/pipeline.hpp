@@ -452,20 +452,13 @@ struct Pipeline {
   void prepare(PipelineObject& object, unsigned threads = 1, bool simulate_grasps = true) const {
     sense_and_extract(object);
     std::vector<Grasp> grasps = candidates(object);
-    object.grasps.clear();
-    object.dropped_grasps = 0;
     if (!simulate_grasps) {
       object.grasps = std::move(grasps);
+      object.dropped_grasps = 0;
       return;
     }
-    object.grasps_from_cache = simulate(object.mesh, grasps, threads, nullptr, object.density);
-    for (const auto& g : grasps) {
-      if (usable_for_training(g.outcome)) {
-        object.grasps.push_back(g);
-      } else {
-        ++object.dropped_grasps;
-      }
-    }
+    const bool from_cache = simulate(object.mesh, grasps, threads, nullptr, object.density);
+    object.keep_simulated(grasps, from_cache);
   }
 
   /// prepare() on every object, in parallel over objects (one thread each),
