@@ -53,7 +53,8 @@ class Progress {
     last_ = now;
     const double elapsed = seconds(task_t0_, now);
     std::string eta = "";
-    if (done > 0 && total > done) {
+    // An ETA from under a second of work (often one cached item) is noise.
+    if (done > 0 && total > done && elapsed >= min_eta_seconds) {
       const double rest = elapsed * static_cast<double>(total - done) / static_cast<double>(done);
       eta = ", eta " + clock_text(rest);
     }
@@ -87,6 +88,7 @@ class Progress {
 
  private:
   using clock = std::chrono::steady_clock;
+  static constexpr double min_eta_seconds = 1.0;  ///< no ETA before this much of a task
 
   static double seconds(clock::time_point a, clock::time_point b) {
     return std::chrono::duration<double>(b - a).count();
