@@ -56,8 +56,9 @@ voting (Alg. 3). Writes
   DIR2/summary.csv   set,relation,sigma,method,top_avg1,top_avg2,tau_at_top,random,coverage_at_top
                      (set = the name of DIR); methods voting, rule_baseline (the
                      geometric rule's top point on these meshes, no learning), and
-                     selected (with --select-level / --select-tau: Avg-1, Avg-2 and
-                     coverage at that fixed selection; tau_at_top = RHO or T)
+                     selected (the selection recorded in the database, or the one of
+                     --select-level / --select-tau: Avg-1, Avg-2 and coverage at that
+                     fixed selection; tau_at_top = RHO or T)
   DIR2/rule_curve.csv the geometric rule's curve (its score as the prediction)
   DIR2/REPORT.md     a short report
 A second line prints the rule and the fixed selection as key=value.
@@ -76,11 +77,13 @@ flags:
   --quiet                no progress lines on stderr
   --db-probability       voting: P_k = mean learned P of the DB neighbours
                          (default: their mean E, Alg. 3)
-  --select-level RHO     also score a selection fixed in advance: each mesh keeps
-                         its top 1 - RHO fraction of candidates by P (at least one,
-                         ties by candidate index); RHO in [0, 1], e.g. the rank level
+  --select-level RHO     score this selection fixed in advance instead of the one
+                         recorded in the database (afford learn --select-level,
+                         --select-tau, --choose-selection): each mesh keeps its top
+                         1 - RHO fraction of candidates by P (at least one, ties by
+                         candidate index); RHO in [0, 1], e.g. the rank level
                          `afford reproduce` chose on training (chosen_on_training.csv)
-  --select-tau T         also score the absolute threshold P >= T, T in [0, 1]
+  --select-tau T         the same with the absolute threshold P >= T, T in [0, 1]
   --seed N               base seed (default 1)
   --threads N            worker threads, 0 = all cores (default 0)
   --help                 this text
@@ -117,10 +120,14 @@ inline ObjectPredictions split_rule(ObjectPredictions& packed) {
 }
 
 /// A selection fixed before the meshes are seen (--select-level ρ: per-mesh
-/// rank, RankScope::per_object; --select-tau T: P ≥ T), or none.
+/// rank, RankScope::per_object; --select-tau T: P ≥ T; else the one recorded
+/// in the database), or none.
 struct FixedSelection {
   bool rank = false;                                        ///< ρ (true) or τ (false)
   double value = std::numeric_limits<double>::quiet_NaN();  ///< NaN: no selection asked
+  /// Where it comes from: "flag", or the record's source ("given",
+  /// "chosen_on_training").
+  std::string source = "none";
 
   [[nodiscard]] bool active() const { return !std::isnan(value); }
   /// The point of @p preds at this selection (NaN figures when inactive).
@@ -130,22 +137,28 @@ struct FixedSelection {
     return held_out_point(preds, std::vector<double>(preds.size(), value));
   }
   [[nodiscard]] std::string describe() const {
-    return (rank ? "rank level ρ = " : "τ = ") + csv_number(value);
+    const std::string how = source == "flag"                 ? "given on the command line"
+                            : source == "chosen_on_training" ? "stored in the database, chosen "
+                                                               "on its training objects"
+                                                             : "stored in the database";
+    return (rank ? "rank level ρ = " : "τ = ") + csv_number(value) + ", " + how;
   }
 };
 
-/// --select-level / --select-tau, at most one of them.
-/// @throws usage_error for both or a value outside [0, 1].
-inline FixedSelection fixed_selection_flags(const Args& args) {
+/// --select-level / --select-tau (at most one of them), else the selection
+/// recorded in the database (@p record), else none.
+/// @throws usage_error for both flags or a value outside [0, 1].
+inline FixedSelection fixed_selection(const Args& args, const LearningRecord& record) {
+  const auto [kind, value] = selection_flags(args, "evaluate");
   FixedSelection f;
-  if (args.has("--select-level") && args.has("--select-tau")) {
-    throw usage_error("evaluate: give --select-level or --select-tau, not both");
-  }
-  if (args.has("--select-level")) {
-    f.rank = true;
-    f.value = args.get_double("--select-level", 0.0, 0.0, 1.0);
-  } else if (args.has("--select-tau")) {
-    f.value = args.get_double("--select-tau", 0.0, 0.0, 1.0);
+  if (kind != SelectionKind::none) {
+    f.rank = kind == SelectionKind::rank;
+    f.value = value;
+    f.source = "flag";
+  } else if (record.selection != SelectionKind::none) {
+    f.rank = record.selection == SelectionKind::rank;
+    f.value = record.selection_value;
+    f.source = std::string(format_selection_source(record.selection_source));
   }
   return f;
 }
@@ -170,8 +183,8 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   const fs::path out = args.required("--out");
   check_output_directory(out);
   const double scale = args.get_double("--scale", 1.0, 1e-9, 1e9);
-  const FixedSelection fixed = fixed_selection_flags(args);
   const DatabaseRun run = read_database_run(args, db_path);
+  const FixedSelection fixed = fixed_selection(args, run.record);
   CliPipeline config = run.config;
   const std::string& relation = run.relation;
   const std::size_t sigma = run.sigma;
@@ -297,10 +310,11 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
                 csv_number(rule_top.avg1).c_str(), csv_number(rule_top.tau).c_str(),
                 csv_number(rule_top.coverage).c_str());
     if (fixed.active()) {
-      std::printf(" %s=%s selected_avg1=%s selected_avg2=%s selected_coverage=%s",
-                  fixed.rank ? "select_level" : "select_tau", csv_number(fixed.value).c_str(),
-                  csv_number(at_fixed.avg1).c_str(), csv_number(at_fixed.avg2).c_str(),
-                  csv_number(at_fixed.coverage).c_str());
+      std::printf(
+          " %s=%s selected_avg1=%s selected_avg2=%s selected_coverage=%s selection_source=%s",
+          fixed.rank ? "select_level" : "select_tau", csv_number(fixed.value).c_str(),
+          csv_number(at_fixed.avg1).c_str(), csv_number(at_fixed.avg2).c_str(),
+          csv_number(at_fixed.coverage).c_str(), fixed.source.c_str());
     }
     std::printf("\n");
     if (!plot.made) std::fprintf(stderr, "evaluate: %s\n", plot.message.c_str());

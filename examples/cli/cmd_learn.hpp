@@ -15,6 +15,8 @@
 #include "afford/core/output_check.hpp"
 #include "afford/learning/particle_csv.hpp"
 #include "args.hpp"
+#include "db_options.hpp"
+#include "experiment.hpp"
 #include "mpi/learn.hpp"
 #include "mpi/ranks.hpp"
 #include "pipeline.hpp"
@@ -32,6 +34,7 @@ inline constexpr const char* help_text =
                     [--support-level Q] [--particles N] [--candidate-frames F]
                     [--voting-particles K] [--cache DIR] [--no-cache] [--seed N]
                     [--threads N] [--quiet] [--force]
+                    [--select-level RHO | --select-tau T | --choose-selection]
 
 Learns from every object of the built-in set(s), or from every mesh (OBJ,
 STL, PLY, OFF; metres after --scale) in the folder DIR (no fold is held out; use
@@ -62,6 +65,18 @@ flags:
                          each gives 2 templates x 32 rotations)
   --voting-particles K   voting particles per candidate recorded in the DB as the
                          default of predict and evaluate (default 16)
+  --select-level RHO     record a selection in the DB: each object keeps its top
+                         1 - RHO fraction of candidates by P (at least one, ties by
+                         candidate index); RHO in [0, 1]. predict marks the selected
+                         candidates, evaluate scores it
+  --select-tau T         record the absolute selection P >= T instead, T in [0, 1]
+  --choose-selection     record a rank level RHO chosen on the training objects
+                         themselves: they are split in two (alternating within each
+                         category), a DB learned on each half votes on the other, and
+                         the RHO with the highest Avg-1 of the per-object rank curve
+                         over both halves wins (ties: the smaller), the inner
+                         cross-validation of reproduce's `chosen` rows; needs at
+                         least 2 objects (not under mpirun)
   --cache DIR            cache of simulated grasps and databases (default
                          $XDG_CACHE_HOME/afford, else ~/.cache/afford)
   --no-cache             neither read nor write the cache
@@ -78,14 +93,37 @@ example:
 
 }  // namespace detail_learn
 
+/// The per-object rank level ρ chosen on the @p training objects alone by
+/// the inner cross-validation of reproduce's `chosen` rows
+/// (select_parameters() with the given M and voting particles:
+/// SelectedParameters::inner_rank_level).
+/// @throws usage_error with fewer than 2 objects; afford::invalid_argument
+///         when no inner database votes on any object.
+template <FeatureRelation R>
+double chosen_rank_level(const std::vector<PipelineObject*>& training,
+                         const std::vector<std::vector<Particle<R, Grasp>>>& particles,
+                         std::size_t sigma, const CliPipeline& config, const LearnConfig& learn) {
+  if (training.size() < 2) {
+    throw usage_error("learn: --choose-selection needs at least 2 training objects, got " +
+                      std::to_string(training.size()));
+  }
+  const SelectedParameters sel =
+      select_parameters<R>(training, particles, sigma, config, learn, SelectionGrid{});
+  if (!std::isfinite(sel.inner_rank_level)) {
+    throw invalid_argument("learn: --choose-selection: no inner database voted on any object");
+  }
+  return sel.inner_rank_level;
+}
+
 /// `afford learn` (see the help text).
 inline int cmd_learn(const std::vector<std::string>& words) {
   using namespace detail_learn;
-  Args args("learn",
-            {"--set", "--objects", "--relation", "--sigma", "--db", "--dump-particles",
-             "--threshold", "--support-level", "--particles", "--candidate-frames", "--cache",
-             "--seed", "--threads", "--meshes", "--scale", "--voting-particles"},
-            {"--no-cache", "--quiet", "--force"});
+  Args args(
+      "learn",
+      {"--set", "--objects", "--relation", "--sigma", "--db", "--dump-particles", "--threshold",
+       "--support-level", "--particles", "--candidate-frames", "--cache", "--seed", "--threads",
+       "--meshes", "--scale", "--voting-particles", "--select-level", "--select-tau"},
+      {"--no-cache", "--quiet", "--force", "--choose-selection"});
   args.parse(words);
   if (args.help()) {
     std::fputs(help_text, stdout);
@@ -103,6 +141,17 @@ inline int cmd_learn(const std::vector<std::string>& words) {
   const std::string relation = args.required("--relation");
   const auto sigma = static_cast<std::size_t>(args.get_int("--sigma", 5, 1, 1000));
   if (!args.has("--sigma")) throw usage_error("learn: --sigma is required");
+  const std::pair<SelectionKind, double> given = selection_flags(args, "learn");
+  const SelectionKind select_kind = given.first;
+  const double select_value = given.second;
+  const bool choose_selection = args.has("--choose-selection");
+  if (choose_selection && select_kind != SelectionKind::none) {
+    throw usage_error(
+        "learn: --choose-selection chooses the level; drop --select-level/--select-tau");
+  }
+  if (choose_selection && mpi::world().distributed()) {
+    throw usage_error("learn: --choose-selection is not available under mpirun yet");
+  }
   const std::filesystem::path db_path = args.required("--db");
   check_output(db_path);  // before the work: an unwritable DB is found in a second
   if (args.has("--dump-particles")) {
@@ -153,6 +202,10 @@ inline int cmd_learn(const std::vector<std::string>& words) {
     objects =
         folder_objects(args.get("--meshes"), args.get_double("--scale", 1.0, 1e-9, 1e9), set_name);
   }
+  if (choose_selection && objects.size() < 2) {
+    throw usage_error("learn: --choose-selection needs at least 2 training objects, got " +
+                      std::to_string(objects.size()));
+  }
   // Costs announced: the stage-1 analysis of one object grows up to
   // quadratically with its particles when neighbourhoods are dense (measured:
   // 100k particles ≈ 6.5 s per object on a 2-core VM; 1M did not finish in
@@ -199,10 +252,19 @@ inline int cmd_learn(const std::vector<std::string>& words) {
     }
     progress.note("two-stage analysis of " + std::to_string(objects.size()) + " objects");
     LearnedModel<R> model = config.learn_from_particles<R>(particles, learn);
-    model.db.set_record(learning_record(sigma, learn,
-                                        "set=" + set_name +
-                                            " objects=" + std::to_string(objects.size()) +
-                                            " support_level=" + csv_number(learn.support_level)));
+    LearningRecord record =
+        learning_record(sigma, learn,
+                        "set=" + set_name + " objects=" + std::to_string(objects.size()) +
+                            " support_level=" + csv_number(learn.support_level));
+    record.selection = select_kind;
+    record.selection_value = select_value;
+    if (choose_selection) {
+      progress.note("choosing the selection on the training objects");
+      record.selection_value = chosen_rank_level<R>(training, particles, sigma, config, learn);
+      record.selection = SelectionKind::rank;
+      record.selection_source = SelectionSource::chosen_on_training;
+    }
+    model.db.set_record(record);
     model.db.save(db_path);
     std::size_t candidates = 0;
     double random = 0.0;
@@ -212,7 +274,7 @@ inline int cmd_learn(const std::vector<std::string>& words) {
     }
     std::printf(
         "db=%s relation=%s sigma=%zu objects=%zu candidates=%zu random=%.3f "
-        "particles=%zu db_particles=%zu thresholds=%s\n",
+        "particles=%zu db_particles=%zu thresholds=%s selection=%s selection_source=%s\n",
         db_path.string().c_str(), relation.c_str(), sigma, objects.size(), candidates,
         objects.empty() ? 0.0 : random / static_cast<double>(objects.size()),
         model.stage1_particles, model.db.size(),
@@ -223,7 +285,11 @@ inline int cmd_learn(const std::vector<std::string>& words) {
           }
           return t;
         }()
-            .c_str());
+            .c_str(),
+        selection_text(record.selection, record.selection_value).c_str(),
+        record.selection == SelectionKind::none
+            ? "none"
+            : std::string(format_selection_source(record.selection_source)).c_str());
     return 0;
   });
 }

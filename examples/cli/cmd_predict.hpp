@@ -13,6 +13,7 @@
 
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/output_check.hpp"
+#include "afford/evaluation/rank_selection.hpp"
 #include "afford/geometry/io.hpp"
 #include "afford/learning/database.hpp"
 #include "args.hpp"
@@ -37,7 +38,13 @@ predicts every candidate by voting (Alg. 3): the mean over its particles of
 the mean E of their database neighbours. Writes PRED.ply: the mesh (grey)
 and each candidate as a 2 cm segment along its approach ending at the grasp
 centre, red (P = 0) to green (P = 1), dark grey when no particle voted.
-Coordinates are the mesh's own.
+Coordinates are the mesh's own. The selection recorded in the database
+(`afford learn --select-level`, `--select-tau` or `--choose-selection`) is
+applied: the CSV's `selected` column marks the candidates it keeps (1) —
+the top 1 - RHO fraction of the predicted ones by P (at least one, ties by
+candidate index), or those with P >= T; without a recorded selection every
+predicted candidate — and the printed line says how many and how the level
+was set.
 
 flags:
   --db DB                a database written by `afford learn` (required)
@@ -45,7 +52,7 @@ flags:
   --out PRED.ply         output PLY (required)
   --scale S              multiplies the mesh coordinates (default 1; mm -> m: 0.001)
   --sigma S              relation granularity (default: the database's)
-  --csv PRED.csv         also write candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes
+  --csv PRED.csv         also write candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes,selected
   --candidate-frames F   sigma=3 surflings that carry candidates (default 24)
   --voting-particles K   voting particles per candidate (default: the database's)
   --db-probability       voting: P_k = mean learned P of the DB neighbours
@@ -97,7 +104,13 @@ inline int cmd_predict(const std::vector<std::string>& words) {
     const auto db = ActionPerceptionDB<R, Grasp>::load(db_path);
     const DatabaseVoter<R> voter(db, learn.database_probability);
     std::vector<CandidatePrediction> details;
-    config.predict<R>(voter, object, sigma, learn, config.options.threads, &details);
+    const ObjectPredictions votes =
+        config.predict<R>(voter, object, sigma, learn, config.options.threads, &details);
+    const LearningRecord& record = run.record;
+    const std::vector<unsigned char> selected =
+        selection_masks({votes}, record.selection, record.selection_value).front();
+    std::size_t n_selected = 0;
+    for (const auto s : selected) n_selected += s;
     // Back to the mesh's own coordinates.
     Eigen::Isometry3d back = Eigen::Isometry3d::Identity();
     back.translation() = -shift;
@@ -108,7 +121,7 @@ inline int cmd_predict(const std::vector<std::string>& words) {
     std::size_t predicted = 0;
     double sum = 0.0;
     std::ostringstream csv;
-    csv << "candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes\n";
+    csv << "candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes,selected\n";
     for (std::size_t i = 0; i < object.grasps.size(); ++i) {
       const Eigen::Isometry3d T = back * object.grasps[i].T_world_gripper;
       const Eigen::Vector3d p = T.translation();
@@ -126,17 +139,22 @@ inline int cmd_predict(const std::vector<std::string>& words) {
           << ',' << csv_number(f.rotation.x()) << ',' << csv_number(f.rotation.y()) << ','
           << csv_number(f.rotation.z()) << ','
           << (d.probability ? csv_number(*d.probability) : std::string("nan")) << ',' << d.votes
-          << '\n';
+          << ',' << (selected[i] ? 1 : 0) << '\n';
     }
     write_ply(out, scene);
     if (args.has("--csv")) {
       write_file_atomically(args.get("--csv"), [&](std::ostream& o) { o << csv.str(); });
     }
-    std::printf("predict: %s relation=%s sigma=%zu candidates=%zu predicted=%zu mean_P=%s -> %s\n",
-                mesh_path.string().c_str(), relation.c_str(), sigma, object.grasps.size(),
-                predicted,
-                predicted ? csv_number(sum / static_cast<double>(predicted)).c_str() : "nan",
-                out.string().c_str());
+    std::printf(
+        "predict: %s relation=%s sigma=%zu candidates=%zu predicted=%zu mean_P=%s -> %s "
+        "selected=%zu selection=%s selection_source=%s\n",
+        mesh_path.string().c_str(), relation.c_str(), sigma, object.grasps.size(), predicted,
+        predicted ? csv_number(sum / static_cast<double>(predicted)).c_str() : "nan",
+        out.string().c_str(), n_selected,
+        selection_text(record.selection, record.selection_value).c_str(),
+        record.selection == SelectionKind::none
+            ? "none"
+            : std::string(format_selection_source(record.selection_source)).c_str());
     return 0;
   });
 }

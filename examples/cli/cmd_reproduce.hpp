@@ -70,7 +70,7 @@ Outputs, under DIR:
   objects.csv                            per object: candidates, random chance
   selection.csv                          M and voting particles chosen per split
   curves/<set>_rule_baseline.csv         the geometric rule scored as a predictor
-  curves/<set>_agnostic_U2_beta_s5.csv   one DB learned on every set (several sets)
+  curves/<set>_agnostic_U2_s5.csv        one DB learned on every set (several sets)
   chosen_on_training.csv                 best relation, sigma, tau and rank levels per
                                          set, chosen per split on its training fold
   summary.csv                            set,relation,sigma,method,top_avg1,top_avg2,
@@ -459,10 +459,14 @@ struct Reproduction {
   }
 
   /// The relation and σ of the class-agnostic database, fixed in advance.
+  /// U2, not a β relation: a database for every object must vote on every
+  /// object, and β relations are built from boundary surflings only, which
+  /// smooth closed objects (the spheres and ellipsoids of the round set) do
+  /// not have (docs/results.md: U2_beta left 5 of 16 round objects unvoted).
   [[nodiscard]] std::pair<std::string, std::size_t> agnostic_cell() const {
     const bool has5 =
         std::find(matrix.sigmas.begin(), matrix.sigmas.end(), 5) != matrix.sigmas.end();
-    return {"U2_beta", has5 ? std::size_t{5} : matrix.sigmas.front()};
+    return {"U2", has5 ? std::size_t{5} : matrix.sigmas.front()};
   }
 
   /// 2c. One database learned per outer split on the training objects of

@@ -221,6 +221,81 @@ inline void choose_inner_levels(SelectedParameters& best,
       choose_threshold(grouped_rank_curve(gated_predictions, split, splits, RankScope::per_object));
 }
 
+namespace detail {
+
+/// Hashes what the inner selection sees of one training object: its
+/// identity (name, category, id, set: the inner folds and the random
+/// streams), its candidates with their poses, templates and outcomes (what
+/// the inner votes are scored against), its sensed sub-features (the
+/// geometric rule's gate) and its relations of type R at @p sigma (what
+/// votes), so that a change anywhere upstream (sensor, perception, candidate
+/// generation, simulator, densities, relation sampling) misses the cache.
+template <FeatureRelation R>
+void hash_select_object(Fnv1a& h, PipelineObject& o, std::size_t sigma, const CliPipeline& config) {
+  h.str(o.name).str(o.category).str(o.set).u64(static_cast<std::uint64_t>(o.id)).u64(o.key());
+  h.f64(o.density);
+  afford::detail::pipeline::hash_grasps(h, o.grasps);
+  for (const auto& g : o.grasps) h.u64(static_cast<std::uint64_t>(g.outcome));
+  h.u64(o.subfeatures.size());
+  for (const auto& f : o.subfeatures.features) {
+    h.f64(f.position.x()).f64(f.position.y()).f64(f.position.z());
+    h.f64(f.normal.x()).f64(f.normal.y()).f64(f.normal.z());
+  }
+  const std::vector<R> rel = config.relations<R>(o, sigma);
+  h.u64(rel.size());
+  for (const R& r : rel) {
+    const Eigen::Matrix4d m = relation_traits<R>::frame(r).matrix();
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 4; ++j) h.f64(m(i, j));
+    }
+    const auto par = relation_traits<R>::parameters(r);
+    for (Eigen::Index j = 0; j < par.size(); ++j) h.f64(par[j]);
+  }
+}
+
+}  // namespace detail
+
+/// The cache key of select_parameters(): every input that changes its
+/// choice — the relation, σ, the learning parameters (LearnOptions::key(),
+/// exact), the voting value and the voting parameters the pipeline uses
+/// (aggregation, pairing, prior, seed), the grid (@p ms, @p vps), the
+/// simulator's description and the hands the geometric rule's gate sees,
+/// @p rule's parameters, the τ sweep of the inner curves (@p curve), every
+/// training object (detail::hash_select_object()) and the training particles.
+template <FeatureRelation R>
+std::uint64_t select_key(const std::vector<PipelineObject*>& train,
+                         const std::vector<std::vector<Particle<R, Grasp>>>& particles,
+                         std::size_t sigma, const CliPipeline& config, const LearnConfig& learn,
+                         const std::vector<double>& ms, const std::vector<std::size_t>& vps,
+                         const GeometricRuleParams& rule = {}, const CurveOptions& curve = {}) {
+  Fnv1a h;
+  h.str("afford-select-v4").str(relation_traits<R>::name).u64(sigma).str(learn.key());
+  h.u64(learn.database_probability ? 1 : 0);
+  h.u64(ms.size());
+  for (const double m : ms) h.f64(m);
+  h.u64(vps.size());
+  for (const auto v : vps) h.u64(v);
+  h.u64(config.options.seed);
+  h.str(describe_simulator(config.simulator));
+  for (const auto t : all_gripper_templates) {
+    const RuleHand hand = rule_hand(config.simulator.params().grippers[t]);
+    h.f64(hand.opening).f64(hand.finger_length).f64(hand.finger_width).f64(hand.finger_thickness);
+    h.f64(hand.palm_width).f64(hand.palm_depth).f64(hand.palm_thickness);
+  }
+  h.f64(rule.contact_band);
+  h.f64(curve.step).f64(curve.tolerance);
+  h.u64(train.size());
+  for (auto* o : train) {
+    const VotingParams vp = config.voting_params(*o, learn, 1);
+    h.f64(vp.locality_radius).u64(vp.seed).u64(vp.object_id);
+    h.u64(static_cast<std::uint64_t>(vp.aggregation)).f64(vp.prior).f64(vp.prior_weight);
+    h.u64(static_cast<std::uint64_t>(vp.pairing)).u64(vp.max_attempts);
+    detail::hash_select_object<R>(h, *o, sigma, config);
+  }
+  afford::detail::pipeline::hash_particles<R>(h, particles);
+  return h.value();
+}
+
 /// Chooses the multiplier and the voting particles for one outer split from
 /// its training objects alone: they are split in two (alternating within
 /// each category), a database is learned on each half for every grid
@@ -229,7 +304,7 @@ inline void choose_inner_levels(SelectedParameters& best,
 /// wins (ties: the earlier grid point); the τ of its inner top point (ties:
 /// the smaller τ) is the split's selection threshold. The test objects of the outer split
 /// are never seen. The choice is cached under config.cache.directory/select keyed
-/// by the training particles, the learning parameters and the grid.
+/// by select_key(): every input that changes it.
 /// @param particles per training object, aligned with @p train
 template <FeatureRelation R>
 SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
@@ -245,16 +320,8 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
   best.multiplier = ms.front();
   best.voting_particles = vps.front();
   best.inner_avg1 = -1.0;
-  Fnv1a h;
-  // learn.key() covers the policy, r_loc and the particle count; the rest
-  // is what changes the inner votes.
-  h.str("afford-select-v3").str(relation_traits<R>::name).u64(sigma).str(learn.key());
-  h.u64(learn.database_probability ? 1 : 0);
-  for (const double m : ms) h.f64(m);
-  for (const auto v : vps) h.u64(v);
-  for (const auto* o : train) h.str(o->name).str(o->category);
-  afford::detail::pipeline::hash_particles<R>(h, particles);
-  if (const auto text = config.cache.load("select", h.value())) {
+  const std::uint64_t key = select_key<R>(train, particles, sigma, config, learn, ms, vps);
+  if (const auto text = config.cache.load("select", key)) {
     std::istringstream in(*text);
     SelectedParameters c;
     if (in >> c.multiplier >> c.voting_particles >> c.inner_avg1 >> c.inner_tau >>
@@ -346,7 +413,7 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
   std::snprintf(buf, sizeof buf, "%.17g %zu %.17g %.17g %.17g %.17g %.17g %.17g\n", best.multiplier,
                 best.voting_particles, best.inner_avg1, best.inner_tau, best.inner_rank_level,
                 best.inner_pooled_level, best.inner_gated_tau, best.inner_gated_rank_level);
-  config.cache.store("select", h.value(), std::string(buf) + best.scores + "\n");
+  config.cache.store("select", key, std::string(buf) + best.scores + "\n");
   return best;
 }
 

@@ -499,19 +499,21 @@ TEST_CASE("e2e: list flags parse every field and name the bad one", "[e2e][cli]"
 
 namespace {
 
-/// Runs @p fn with stderr sent to a file; returns what it printed there.
+/// Runs @p fn with @p stream (file descriptor @p fd) sent to a file; returns
+/// what it printed there.
 template <class Fn>
-std::string captured_stderr(Fn&& fn) {
-  const auto path = std::filesystem::temp_directory_path() /
-                    ("afford_e2e_stderr_" + std::to_string(getpid()) + ".txt");
-  std::fflush(stderr);
-  const int saved = ::dup(STDERR_FILENO);
+std::string captured(std::FILE* stream, int fd, Fn&& fn) {
+  const auto path =
+      std::filesystem::temp_directory_path() /
+      ("afford_e2e_fd" + std::to_string(fd) + "_" + std::to_string(getpid()) + ".txt");
+  std::fflush(stream);
+  const int saved = ::dup(fd);
   std::FILE* f = std::fopen(path.c_str(), "w");
   REQUIRE(f != nullptr);
-  ::dup2(::fileno(f), STDERR_FILENO);
+  ::dup2(::fileno(f), fd);
   fn();
-  std::fflush(stderr);
-  ::dup2(saved, STDERR_FILENO);
+  std::fflush(stream);
+  ::dup2(saved, fd);
   ::close(saved);
   std::fclose(f);
   std::ifstream in(path);
@@ -521,6 +523,18 @@ std::string captured_stderr(Fn&& fn) {
   std::error_code ec;
   std::filesystem::remove(path, ec);  // one file per process id: do not leave it behind
   return text.str();
+}
+
+/// Runs @p fn with stderr sent to a file; returns what it printed there.
+template <class Fn>
+std::string captured_stderr(Fn&& fn) {
+  return captured(stderr, STDERR_FILENO, std::forward<Fn>(fn));
+}
+
+/// Runs @p fn with stdout sent to a file; returns what it printed there.
+template <class Fn>
+std::string captured_stdout(Fn&& fn) {
+  return captured(stdout, STDOUT_FILENO, std::forward<Fn>(fn));
 }
 
 }  // namespace
@@ -719,5 +733,300 @@ TEST_CASE("e2e: commands refuse bad outputs and unbounded work before they start
   CHECK_THAT(warned, Catch::Contains("mm.obj is 80 m across") && Catch::Contains("--scale 0.001"));
   CHECK(
       captured_stderr([&] { (void)afford::cli::load_user_mesh(root / "mm.obj", 0.001); }).empty());
+  fs::remove_all(root);
+}
+
+TEST_CASE("e2e: the inner selection's cache key names every input that changes the choice",
+          "[e2e][cache]") {
+  using afford::U2;
+  Tiny& t = tiny();
+  auto objects = t.objects;  // copies: changed below
+  std::vector<afford::PipelineObject*> train;
+  for (auto& o : objects) train.push_back(&o);
+  auto config = t.config;
+  const auto particles = config.training_particles<U2>(train, 5, t.learn);
+  const std::vector<double> ms{2.0, 3.0};
+  const std::vector<std::size_t> vps{8, 16};
+  const auto key = [&](const afford::cli::CliPipeline& c, const afford::cli::LearnConfig& l,
+                       const afford::GeometricRuleParams& rule = {},
+                       const afford::CurveOptions& curve = {}) {
+    return afford::cli::select_key<U2>(train, particles, 5, c, l, ms, vps, rule, curve);
+  };
+  const std::uint64_t base = key(config, t.learn);
+  CHECK(key(config, t.learn) == base);  // deterministic
+  {
+    auto c = config;
+    c.options.threads = 1;  // the choice does not depend on the thread count
+    CHECK(key(c, t.learn) == base);
+  }
+  // Learning and voting parameters, to the last digit.
+  const auto learn_changed = [&](auto change) {
+    auto l = t.learn;
+    change(l);
+    return key(config, l) != base;
+  };
+  CHECK(learn_changed([](auto& l) { l.multiplier += 1e-7; }));
+  CHECK(learn_changed([](auto& l) { l.locality_radius += 1e-7; }));
+  CHECK(learn_changed([](auto& l) { l.support_level = 1e-6; }));
+  CHECK(learn_changed([](auto& l) { l.particles_per_object += 1; }));
+  CHECK(learn_changed([](auto& l) { l.scott = true; }));
+  CHECK(learn_changed([](auto& l) { l.database_probability = true; }));
+  // The grid.
+  CHECK(afford::cli::select_key<U2>(train, particles, 5, config, t.learn, {2.0}, vps) != base);
+  CHECK(afford::cli::select_key<U2>(train, particles, 5, config, t.learn, ms, {8, 48}) != base);
+  CHECK(afford::cli::select_key<U2>(train, particles, 15, config, t.learn, ms, vps) != base);
+  // The geometric rule's parameters, the hand it sees and the τ sweep.
+  afford::GeometricRuleParams rule;
+  rule.contact_band = 0.006;
+  CHECK(key(config, t.learn, rule) != base);
+  afford::CurveOptions curve;
+  curve.step = 0.1;
+  CHECK(key(config, t.learn, {}, curve) != base);
+  {
+    auto params = config.simulator.params();
+    params.grippers[afford::GripperTemplate::top].opening += 0.001;
+    auto c = config;
+    c.simulator = afford::ode::OdeGraspSimulator(params);
+    CHECK(key(c, t.learn) != base);
+    params = config.simulator.params();
+    params.friction += 0.01;  // the simulator's parameters and version
+    c.simulator = afford::ode::OdeGraspSimulator(params);
+    CHECK(key(c, t.learn) != base);
+  }
+  // Seed and relation sampling.
+  {
+    auto c = config;
+    c.options.seed = 2;
+    CHECK(key(c, t.learn) != base);
+    c = config;
+    c.options.relations.max_pairs = 400;
+    CHECK(key(c, t.learn) != base);
+  }
+  // Each training object: identity, density, candidates, outcomes, sub-features.
+  const auto object_changed = [&](auto change) {
+    auto& o = objects[1];
+    const auto saved = o;
+    change(o);
+    const bool changed = key(config, t.learn) != base;
+    o = saved;
+    return changed;
+  };
+  CHECK(object_changed([](auto& o) { o.category += "x"; }));
+  CHECK(object_changed([](auto& o) { o.id += 100; }));
+  CHECK(object_changed([](auto& o) { o.density += 1.0; }));
+  CHECK(object_changed([](auto& o) {
+    o.grasps[3].outcome = o.grasps[3].outcome == afford::GraspOutcome::success
+                              ? afford::GraspOutcome::missed
+                              : afford::GraspOutcome::success;
+  }));
+  CHECK(object_changed([](auto& o) { o.grasps[5].T_world_gripper.translation().x() += 1e-6; }));
+  CHECK(object_changed([](auto& o) { o.grasps.pop_back(); }));
+  CHECK(object_changed([](auto& o) { o.subfeatures.features[0].normal.x() += 1e-6; }));
+  CHECK(key(config, t.learn) == base);  // every change undone
+  // The training particles, every stored field.
+  auto other = particles;
+  other[0][0].object += 1;
+  CHECK(afford::cli::select_key<U2>(train, other, 5, config, t.learn, ms, vps) != base);
+
+  // The database cache: a multiplier that a rounded key confused, and a
+  // stored field outside the distance, both miss.
+  namespace fs = std::filesystem;
+  config.cache.directory =
+      fs::temp_directory_path() / ("afford_e2e_dbkey_" + std::to_string(getpid()));
+  fs::remove_all(config.cache.directory);
+  const auto m1 = config.learn_from_particles<U2>(particles, t.learn);
+  CHECK_FALSE(m1.from_cache);
+  CHECK(config.learn_from_particles<U2>(particles, t.learn).from_cache);
+  auto near = t.learn;
+  near.multiplier += 1e-5;
+  CHECK_FALSE(config.learn_from_particles<U2>(particles, near).from_cache);
+  CHECK_FALSE(config.learn_from_particles<U2>(other, t.learn).from_cache);
+  fs::remove_all(config.cache.directory);
+}
+
+TEST_CASE("e2e: the selection travels with the database (learn, predict, evaluate)", "[e2e][cli]") {
+  namespace fs = std::filesystem;
+  using afford::SelectionKind;
+  const fs::path root =
+      fs::temp_directory_path() / ("afford_e2e_selection_" + std::to_string(getpid()));
+  fs::remove_all(root);
+  fs::create_directories(root / "train");
+  fs::create_directories(root / "test");
+  afford::write_obj(root / "train" / "carton.obj", afford::shapes::box({0.06, 0.09, 0.14}));
+  afford::write_obj(root / "train" / "can.obj", afford::shapes::cylinder(0.033, 0.12));
+  afford::write_obj(root / "test" / "flat.obj", afford::shapes::box({0.10, 0.07, 0.03}));
+  const std::string cache = (root / "cache").string();
+  const auto learn_args = [&](const std::string& db, std::vector<std::string> extra) {
+    std::vector<std::string> a{"--meshes",
+                               (root / "train").string(),
+                               "--relation",
+                               "U2",
+                               "--sigma",
+                               "5",
+                               "--db",
+                               (root / db).string(),
+                               "--candidate-frames",
+                               "3",
+                               "--particles",
+                               "1500",
+                               "--cache",
+                               cache,
+                               "--threads",
+                               "2",
+                               "--quiet"};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  using DB = afford::ActionPerceptionDB<afford::U2, afford::Grasp>;
+
+  // --select-level: stored as given, printed.
+  std::string out = captured_stdout([&] {
+    CHECK(afford::cli::cmd_learn(learn_args("rank.afdb", {"--select-level", "0.7"})) == 0);
+  });
+  CHECK_THAT(out, Catch::Contains(" selection=rank:0.7 selection_source=given"));
+  afford::LearningRecord rec = DB::load(root / "rank.afdb").record();
+  CHECK(rec.selection == SelectionKind::rank);
+  CHECK(rec.selection_value == 0.7);
+  CHECK(rec.selection_source == afford::SelectionSource::given);
+
+  // predict applies it: the top 1 - 0.7 of the predicted candidates by P.
+  const auto predict = [&](const std::string& db) {
+    const fs::path csv = root / (db + ".csv");
+    const std::string line = captured_stdout([&] {
+      CHECK(afford::cli::cmd_predict({"--db", (root / db).string(), "--mesh",
+                                      (root / "test" / "flat.obj").string(), "--out",
+                                      (root / (db + ".ply")).string(), "--csv", csv.string(),
+                                      "--candidate-frames", "3", "--threads", "2"}) == 0);
+    });
+    std::ifstream in(csv);
+    std::string header;
+    std::getline(in, header);
+    CHECK(header == "candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes,selected");
+    std::vector<std::pair<double, int>> rows;  // P (NaN: none), selected
+    for (std::string row; std::getline(in, row);) {
+      const auto p = row.find_last_of(',');
+      const auto q = row.rfind(',', p - 1);
+      const auto r = row.rfind(',', q - 1);
+      rows.emplace_back(std::stod(row.substr(r + 1, q - r - 1)), std::stoi(row.substr(p + 1)));
+    }
+    return std::make_pair(line, rows);
+  };
+  auto [line, rows] = predict("rank.afdb");
+  std::size_t predicted = 0, selected = 0;
+  double lowest_selected = 2.0, highest_unselected = -1.0;
+  for (const auto& [p, sel] : rows) {
+    if (std::isnan(p)) {
+      CHECK(sel == 0);  // no prediction: never selected
+      continue;
+    }
+    ++predicted;
+    selected += static_cast<std::size_t>(sel);
+    if (sel) lowest_selected = std::min(lowest_selected, p);
+    if (!sel) highest_unselected = std::max(highest_unselected, p);
+  }
+  REQUIRE(predicted > 10);
+  CHECK(selected == afford::rank_kept(predicted, 0.7));
+  CHECK(lowest_selected >= highest_unselected);
+  CHECK_THAT(line, Catch::Contains(" selected=" + std::to_string(selected) +
+                                   " selection=rank:0.7 selection_source=given"));
+
+  // --select-tau: P >= T.
+  CHECK(afford::cli::cmd_learn(learn_args("tau.afdb", {"--select-tau", "0.4"})) == 0);
+  CHECK(DB::load(root / "tau.afdb").record().selection == SelectionKind::tau);
+  auto [tau_line, tau_rows] = predict("tau.afdb");
+  std::size_t tau_selected = 0;
+  for (const auto& [p, sel] : tau_rows) {
+    CHECK(sel == (!std::isnan(p) && p >= 0.4 - 1e-12 ? 1 : 0));
+    tau_selected += static_cast<std::size_t>(sel);
+  }
+  CHECK_THAT(tau_line, Catch::Contains(" selected=" + std::to_string(tau_selected) +
+                                       " selection=tau:0.4 selection_source=given"));
+
+  // evaluate scores the stored selection unless a flag overrides it.
+  const auto evaluate_selected_row = [&](const std::string& db, std::vector<std::string> extra) {
+    const fs::path dir = root / ("eval_" + db + std::to_string(extra.size()));
+    std::vector<std::string> a{"--db",
+                               (root / db).string(),
+                               "--meshes",
+                               (root / "test").string(),
+                               "--out",
+                               dir.string(),
+                               "--candidate-frames",
+                               "3",
+                               "--cache",
+                               cache,
+                               "--threads",
+                               "2",
+                               "--quiet"};
+    a.insert(a.end(), extra.begin(), extra.end());
+    const std::string printed = captured_stdout([&] { CHECK(afford::cli::cmd_evaluate(a) == 0); });
+    std::ifstream summary(dir / "summary.csv");
+    std::string found;
+    for (std::string row; std::getline(summary, row);) {
+      if (row.rfind("test,U2,5,selected,", 0) == 0) found = row;
+    }
+    return std::make_pair(found, printed);
+  };
+  auto [row, printed] = evaluate_selected_row("rank.afdb", {});
+  CHECK(afford::cli::split_list(row, ',').at(6) == "0.7");
+  CHECK_THAT(printed,
+             Catch::Contains("select_level=0.7 ") && Catch::Contains("selection_source=given"));
+  auto [over, over_printed] = evaluate_selected_row("rank.afdb", {"--select-tau", "0.5"});
+  CHECK(afford::cli::split_list(over, ',').at(6) == "0.5");
+  CHECK_THAT(over_printed,
+             Catch::Contains("select_tau=0.5 ") && Catch::Contains("selection_source=flag"));
+
+  // --choose-selection: ρ chosen on the training objects by the inner
+  // cross-validation of reproduce's chosen rows (select_parameters()).
+  out = captured_stdout([&] {
+    CHECK(afford::cli::cmd_learn(learn_args("chosen.afdb", {"--choose-selection"})) == 0);
+  });
+  rec = DB::load(root / "chosen.afdb").record();
+  CHECK(rec.selection == SelectionKind::rank);
+  CHECK(rec.selection_source == afford::SelectionSource::chosen_on_training);
+  {
+    auto config = afford::cli::make_pipeline();
+    config.options.threads = 2;
+    config.options.candidate_frames = 3;
+    config.cache.directory = cache;
+    afford::cli::LearnConfig learn;
+    learn.particles_per_object = 1500;
+    auto objects = afford::cli::folder_objects(root / "train", 1.0, "train");
+    config.prepare(objects);
+    std::vector<afford::PipelineObject*> train;
+    for (auto& o : objects) train.push_back(&o);
+    const auto particles = config.training_particles<afford::U2>(train, 5, learn);
+    const auto sel = afford::cli::select_parameters<afford::U2>(train, particles, 5, config, learn,
+                                                                afford::cli::SelectionGrid{});
+    CHECK(sel.from_cache);  // the command stored its choice under the same key
+    CHECK(rec.selection_value == sel.inner_rank_level);
+    config.cache.directory.clear();
+    const auto fresh = afford::cli::select_parameters<afford::U2>(
+        train, particles, 5, config, learn, afford::cli::SelectionGrid{});
+    CHECK_FALSE(fresh.from_cache);
+    CHECK(fresh.inner_rank_level == sel.inner_rank_level);  // and recomputed, the same
+  }
+  CHECK_THAT(out, Catch::Contains(" selection=rank:" + afford::csv_number(rec.selection_value) +
+                                  " selection_source=chosen_on_training"));
+  auto [chosen_row, chosen_printed] = evaluate_selected_row("chosen.afdb", {});
+  CHECK(afford::cli::split_list(chosen_row, ',').at(6) == afford::csv_number(rec.selection_value));
+  CHECK_THAT(chosen_printed, Catch::Contains("selection_source=chosen_on_training"));
+
+  // Refusals, before any work.
+  using afford::cli::usage_error;
+  CHECK_THROWS_WITH(
+      afford::cli::cmd_learn(learn_args("x.afdb", {"--choose-selection", "--select-level", "0.5"})),
+      Catch::Contains("--choose-selection"));
+  CHECK_THROWS_WITH(afford::cli::cmd_learn(
+                        learn_args("x.afdb", {"--select-level", "0.5", "--select-tau", "0.5"})),
+                    Catch::Contains("not both"));
+  CHECK_THROWS_AS(afford::cli::cmd_learn(learn_args("x.afdb", {"--select-level", "1.5"})),
+                  usage_error);
+  fs::create_directories(root / "one");
+  afford::write_obj(root / "one" / "carton.obj", afford::shapes::box({0.06, 0.09, 0.14}));
+  auto one = learn_args("x.afdb", {"--choose-selection"});
+  one[1] = (root / "one").string();
+  CHECK_THROWS_WITH(afford::cli::cmd_learn(one), Catch::Contains("at least 2 training objects"));
+  CHECK_FALSE(fs::exists(root / "x.afdb"));
   fs::remove_all(root);
 }

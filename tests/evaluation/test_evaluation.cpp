@@ -524,6 +524,37 @@ TEST_CASE("rank selection equals threshold selection at the matching threshold",
   }
 }
 
+TEST_CASE("recorded selection masks: the rank and threshold rules of the curves", "[evaluation]") {
+  using afford::SelectionKind;
+  const auto objects = random_objects(23, 12);
+  for (const double v : {0.0, 0.2, 0.5, 0.85, 1.0}) {
+    const auto rank = afford::selection_masks(objects, SelectionKind::rank, v);
+    CHECK(rank == afford::rank_masks(objects, v, afford::RankScope::per_object));
+    check_same(afford::masked_point(objects, rank),
+               afford::rank_point(objects, v, afford::RankScope::per_object));
+    const auto tau = afford::selection_masks(objects, SelectionKind::tau, v);
+    check_same(afford::masked_point(objects, tau),
+               afford::held_out_point(objects, std::vector<double>(objects.size(), v)));
+    for (std::size_t j = 0; j < objects.size(); ++j) {
+      for (std::size_t i = 0; i < objects[j].predicted.size(); ++i) {
+        const auto& p = objects[j].predicted[i];
+        CHECK(tau[j][i] == (p && *p >= v - 1e-12 ? 1 : 0));
+      }
+    }
+  }
+  // none: every candidate with a prediction.
+  const auto all = afford::selection_masks(objects, SelectionKind::none, 0.0);
+  for (std::size_t j = 0; j < objects.size(); ++j) {
+    for (std::size_t i = 0; i < objects[j].predicted.size(); ++i) {
+      CHECK(all[j][i] == (objects[j].predicted[i] ? 1 : 0));
+    }
+  }
+  CHECK_THROWS_AS(afford::selection_masks(objects, SelectionKind::tau, 1.5),
+                  afford::invalid_argument);
+  CHECK_THROWS_AS(afford::selection_masks(objects, static_cast<SelectionKind>(7), 0.5),
+                  afford::invalid_argument);
+}
+
 TEST_CASE("rank selection: invariant to the scale of P, unlike an absolute threshold",
           "[evaluation]") {
   // The transfer problem: a DB whose votes are all lower (here P/2) selects

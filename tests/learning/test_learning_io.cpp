@@ -102,8 +102,8 @@ TEST_CASE("database refuses wrong type, version, truncation, corruption",
   CHECK_THAT(message_of([&] { (void)DBk::from_bytes(bytes, "f.apdb"); }),
              Catch::Contains("expected 'U2_bhat'"));
   std::string v = bytes;
-  v[8] = 4;
-  CHECK_THAT(message_of([&] { (void)DB::from_bytes(v, "f.apdb"); }), Catch::Contains("version 4"));
+  v[8] = 5;
+  CHECK_THAT(message_of([&] { (void)DB::from_bytes(v, "f.apdb"); }), Catch::Contains("version 5"));
   CHECK_THAT(
       message_of([&] { (void)DB::from_bytes(bytes.substr(0, bytes.size() - 100), "f.apdb"); }),
       Catch::Contains("truncated"));
@@ -143,7 +143,7 @@ void fix_checksum(std::string& b) {
   }
 }
 
-/// Offsets into a format-3 file of relation R whose record has @p training bytes.
+/// Offsets into a format-4 file of relation R whose record has @p training bytes.
 template <class R>
 struct DbLayout {
   static constexpr std::size_t K = afford::relation_traits<R>::parameter_count;
@@ -158,7 +158,9 @@ struct DbLayout {
   [[nodiscard]] std::size_t policy() const { return record() + 12; }
   [[nodiscard]] std::size_t multiplier() const { return record() + 13; }
   [[nodiscard]] std::size_t voting() const { return record() + 21; }
-  [[nodiscard]] std::size_t particles() const { return record() + 29 + training + 8; }
+  /// The selection fields of format 4 (u8 kind, f64 value, u8 source).
+  [[nodiscard]] std::size_t selection() const { return record() + 29 + training; }
+  [[nodiscard]] std::size_t particles() const { return selection() + 10 + 8; }
   static constexpr std::size_t record_size = 8 * (K + 7) + 4 + 8 + 4 * 4 + 8;
   // Within particle i: parameters, x y z, qw qx qy qz, kind, E, …, support, P.
   [[nodiscard]] std::size_t x(std::size_t i) const { return particles() + i * record_size + 8 * K; }
@@ -171,7 +173,7 @@ struct DbLayout {
 
 }  // namespace
 
-TEST_CASE("database format 3: the learning record is saved, loaded and read from the header",
+TEST_CASE("database format 4: the learning record is saved, loaded and read from the header",
           "[learning][database][io]") {
   using R = afford::U2;
   using DB = afford::ActionPerceptionDB<R, PoseAction>;
@@ -184,6 +186,9 @@ TEST_CASE("database format 3: the learning record is saved, loaded and read from
   rec.multiplier = 1.75;
   rec.voting_particles = 48;
   rec.training_objects = "set=open objects=4, \"quoted\"\nsecond line";
+  rec.selection = afford::SelectionKind::rank;
+  rec.selection_value = 0.85;
+  rec.selection_source = afford::SelectionSource::chosen_on_training;
   db.set_record(rec);
   const fs::path path = temp_dir() / "record.apdb";
   db.save(path);
@@ -191,8 +196,8 @@ TEST_CASE("database format 3: the learning record is saved, loaded and read from
   CHECK(back.record() == rec);
   CHECK(back.to_bytes() == db.to_bytes());
   const afford::DatabaseHeader h = afford::read_database_header(path);
-  CHECK(h.version == 3);
-  CHECK(DB::format_version == 3);
+  CHECK(h.version == 4);
+  CHECK(DB::format_version == 4);
   CHECK(h.relation == "U2");
   CHECK(h.parameters == afford::relation_traits<R>::parameter_count);
   CHECK(h.record == rec);
@@ -229,7 +234,27 @@ TEST_CASE("database format 3: the learning record is saved, loaded and read from
   bad([](afford::LearningRecord& r) { r.voting_particles = 0; }, "voting_particles");
   bad([](afford::LearningRecord& r) { r.voting_particles = 100001; }, "voting_particles");
   bad([](afford::LearningRecord& r) { r.training_objects.assign(65537, 'x'); }, "training_objects");
+  bad([](afford::LearningRecord& r) { r.selection_value = 1.5; }, "selection_value");
+  bad([](afford::LearningRecord& r) { r.selection_value = std::nan(""); }, "selection_value");
+  bad(
+      [](afford::LearningRecord& r) {
+        r.selection = afford::SelectionKind::none;  // a value without a selection
+      },
+      "selection_value");
+  bad([](afford::LearningRecord& r) { r.selection = static_cast<afford::SelectionKind>(3); },
+      "selection");
+  bad(
+      [](afford::LearningRecord& r) {
+        r.selection_source = static_cast<afford::SelectionSource>(2);
+      },
+      "selection_source");
   CHECK(db.record() == rec);  // unchanged by the refusals
+  CHECK(afford::format_selection_kind(afford::SelectionKind::none) == "none");
+  CHECK(afford::format_selection_kind(afford::SelectionKind::rank) == "rank");
+  CHECK(afford::format_selection_kind(afford::SelectionKind::tau) == "tau");
+  CHECK(afford::format_selection_source(afford::SelectionSource::given) == "given");
+  CHECK(afford::format_selection_source(afford::SelectionSource::chosen_on_training) ==
+        "chosen_on_training");
 
   // Truncated and oversized headers.
   const std::string v3 = db.to_bytes();
@@ -266,9 +291,106 @@ TEST_CASE("database formats 1 and 2 are refused with a message saying what to do
                Catch::Contains("re-learn it"));
   }
   std::string future = v3;
-  put_u32(future, 8, 4);
+  put_u32(future, 8, 5);
   CHECK_THAT(message_of([&] { (void)DB::from_bytes(future, "f.apdb"); }),
-             Catch::Contains("version 4"));
+             Catch::Contains("version 5"));
+}
+
+namespace {
+
+/// A format-3 file (the layout before the selection fields), written field
+/// by field as the format-3 writer did: magic, version 3, name, kinds,
+/// thresholds, the record without the selection, the particles, checksum.
+template <class R>
+std::string format3_bytes(const afford::ActionPerceptionDB<R, PoseAction>& db) {
+  std::string b;
+  const auto u8 = [&](std::uint8_t v) { b.push_back(static_cast<char>(v)); };
+  const auto u32 = [&](std::uint32_t v) {
+    for (int i = 0; i < 4; ++i) b.push_back(static_cast<char>((v >> (8 * i)) & 0xffU));
+  };
+  const auto u64 = [&](std::uint64_t v) {
+    for (int i = 0; i < 8; ++i) b.push_back(static_cast<char>((v >> (8 * i)) & 0xffU));
+  };
+  const auto f64 = [&](double v) { u64(std::bit_cast<std::uint64_t>(v)); };
+  b += "AFFORDDB";
+  u32(3);
+  const std::string_view name = afford::relation_traits<R>::name;
+  u32(static_cast<std::uint32_t>(name.size()));
+  b += name;
+  constexpr std::size_t K = afford::relation_traits<R>::parameter_count;
+  u32(static_cast<std::uint32_t>(K));
+  for (std::size_t j = 0; j < K; ++j) {
+    u8(static_cast<std::uint8_t>(afford::relation_traits<R>::parameter_kinds[j]));
+  }
+  u32(static_cast<std::uint32_t>(afford::distance_dimension<R>));
+  for (Eigen::Index d = 0; d < db.thresholds().size(); ++d) f64(db.thresholds()[d]);
+  const afford::LearningRecord& rec = db.record();
+  u32(rec.granularity);
+  f64(rec.locality_radius);
+  u8(static_cast<std::uint8_t>(rec.policy));
+  f64(rec.multiplier);
+  u32(rec.voting_particles);
+  u32(static_cast<std::uint32_t>(rec.training_objects.size()));
+  b += rec.training_objects;
+  u64(db.size());
+  for (std::size_t i = 0; i < db.size(); ++i) {
+    const auto& p = db.particles()[i];
+    for (std::size_t j = 0; j < K; ++j) f64(p.parameters[static_cast<Eigen::Index>(j)]);
+    f64(p.position.x());
+    f64(p.position.y());
+    f64(p.position.z());
+    f64(p.rotation.w());
+    f64(p.rotation.x());
+    f64(p.rotation.y());
+    f64(p.rotation.z());
+    u32(static_cast<std::uint32_t>(p.kind));
+    f64(p.evaluation);
+    u32(p.relation_index);
+    u32(p.action_index);
+    u32(static_cast<std::uint32_t>(p.object));
+    u32(db.neighbourhoods()[i].support);
+    f64(db.neighbourhoods()[i].probability);
+  }
+  u64(0);  // checksum placeholder
+  fix_checksum(b);
+  return b;
+}
+
+}  // namespace
+
+TEST_CASE("database format 3 files still load, with no selection recorded",
+          "[learning][database][io]") {
+  using R = afford::U2Boundary;
+  using DB = afford::ActionPerceptionDB<R, PoseAction>;
+  auto db = small_db<R>(150);
+  afford::LearningRecord rec;
+  rec.granularity = 15;
+  rec.multiplier = 1.5;
+  rec.voting_particles = 12;
+  rec.training_objects = "set=box objects=4";
+  db.set_record(rec);
+  const fs::path path = temp_dir() / "format3.apdb";
+  write_text(path, format3_bytes(db));
+  const afford::DatabaseHeader h = afford::read_database_header(path);
+  CHECK(h.version == 3);
+  CHECK(h.record == rec);
+  CHECK(h.record.selection == afford::SelectionKind::none);
+  CHECK(h.record.selection_value == 0.0);
+  const DB back = DB::load(path);
+  CHECK(back.record() == rec);
+  REQUIRE(back.size() == db.size());
+  CHECK(back.thresholds() == db.thresholds());
+  for (std::size_t i = 0; i < db.size(); ++i) {
+    CHECK(back.particles()[i].position == db.particles()[i].position);
+    CHECK(back.neighbourhoods()[i].probability == db.neighbourhoods()[i].probability);
+  }
+  // Saved again, it is a format-4 file with the same content.
+  CHECK(back.to_bytes() == db.to_bytes());
+  // A damaged format-3 file is still refused.
+  std::string bad = format3_bytes(db);
+  bad[bad.size() / 2] = static_cast<char>(bad[bad.size() / 2] ^ 0x10);
+  CHECK_THAT(message_of([&] { (void)DB::from_bytes(bad, "old.apdb"); }),
+             Catch::Contains("checksum"));
 }
 
 TEST_CASE("database values that mean nothing are refused even with a valid checksum",
@@ -300,6 +422,20 @@ TEST_CASE("database values that mean nothing are refused even with a valid check
              Catch::Contains("field 'multiplier'"));
   CHECK_THAT(crafted([&](std::string& b) { put_u32(b, at.voting(), 0); }),
              Catch::Contains("field 'voting_particles'"));
+  CHECK_THAT(crafted([&](std::string& b) { b[at.selection()] = 9; }),
+             Catch::Contains("c.apdb: field 'selection': must be none (0), rank (1) or tau (2)"));
+  CHECK_THAT(crafted([&](std::string& b) {
+               b[at.selection()] = 1;
+               put_f64(b, at.selection() + 1, -0.5);
+             }),
+             Catch::Contains("field 'selection_value'"));
+  CHECK_THAT(crafted([&](std::string& b) { b[at.selection() + 9] = 4; }),
+             Catch::Contains("field 'selection_source'"));
+  CHECK_THAT(crafted([&](std::string& b) {
+               b[at.selection()] = 1;
+               put_f64(b, at.selection() + 1, 0.75);
+             }),
+             Catch::Contains("no io_error"));
   // Per-particle values.
   CHECK_THAT(crafted([&](std::string& b) { put_f64(b, at.p(7), 2.0); }),
              Catch::Contains("particle 7: field 'probability' must be in [0, 1], got 2"));

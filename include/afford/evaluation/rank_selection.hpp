@@ -17,6 +17,7 @@
 
 #include "afford/core/error.hpp"
 #include "afford/evaluation/curves.hpp"
+#include "afford/learning/learning_record.hpp"
 
 namespace afford {
 
@@ -106,6 +107,35 @@ inline CurvePoint masked_point(const std::vector<ObjectPredictions>& objects,
   return detail::aggregate_selection(objects, [&](std::size_t j) {
     return [&mask = masks[j]](std::size_t i) { return mask[i] != 0; };
   });
+}
+
+/// The masks (1 = selected) of @p objects under a selection recorded with a
+/// database (LearningRecord::selection and selection_value): SelectionKind::rank
+/// is rank_masks() at ρ = @p value per object (RankScope::per_object);
+/// SelectionKind::tau selects every candidate with P ≥ @p value − @p tolerance
+/// (the rule of selection_curve() and held_out_point()); SelectionKind::none
+/// every candidate with a prediction. masked_point() of these masks equals
+/// rank_point() and held_out_point() at that level (tested).
+/// @throws afford::invalid_argument for a value outside [0, 1], an unknown kind
+///         or an invalid object.
+inline std::vector<std::vector<unsigned char>> selection_masks(
+    const std::vector<ObjectPredictions>& objects, SelectionKind kind, double value,
+    double tolerance = 1e-12) {
+  if (!(value >= 0.0 && value <= 1.0)) {
+    throw invalid_argument("selection_masks: level must be in [0, 1], got " + format_number(value));
+  }
+  if (kind == SelectionKind::rank) return rank_masks(objects, value, RankScope::per_object);
+  if (kind != SelectionKind::tau && kind != SelectionKind::none) {
+    throw invalid_argument("selection_masks: unknown selection kind " +
+                           std::to_string(static_cast<unsigned>(kind)));
+  }
+  const double tau = kind == SelectionKind::tau ? value - tolerance : -HUGE_VAL;
+  std::vector<std::vector<unsigned char>> masks(objects.size());
+  for (std::size_t j = 0; j < objects.size(); ++j) {
+    validate(objects[j]);
+    for (const auto& p : objects[j].predicted) masks[j].push_back(p && *p >= tau ? 1 : 0);
+  }
+  return masks;
 }
 
 /// The point of @p objects at rank level @p rho (rank_masks(), masked_point());

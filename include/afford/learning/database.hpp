@@ -6,17 +6,21 @@
 /// alone (the direct action proposition, §4.3.1), and saved to / loaded from a
 /// versioned, checksummed binary file.
 ///
-/// File format (version 3, all numbers little-endian):
+/// File format (version 4, all numbers little-endian):
 /// @code
 ///   "AFFORDDB"                   8 bytes magic
-///   u32 version                  = 3 (versions 1 and 2 are refused: re-learn)
+///   u32 version                  = 4 (3 is read: no selection; 1 and 2 are
+///                                refused: re-learn)
 ///   u32 name_length, bytes       relation_traits<R>::name, e.g. "U2_beta"
 ///   u32 K, K × u8                parameter kinds (0 length, 1 angle, 2 azimuth)
 ///   u32 D, D × f64               thresholds in distance order (D = 4 + K)
 ///   LearningRecord               u32 granularity σ, f64 locality radius r_loc,
 ///                                u8 threshold policy (0 manual, 1 scott),
 ///                                f64 multiplier, u32 voting particles,
-///                                u32 T, T bytes training objects (T ≤ 64 KiB)
+///                                u32 T, T bytes training objects (T ≤ 64 KiB),
+///                                format 4 only: u8 selection (0 none, 1 rank,
+///                                2 tau), f64 its value, u8 its source (0
+///                                given, 1 chosen on training)
 ///   u64 count                    number of particles
 ///   count × record               K f64 parameters, f64 x y z, f64 qw qx qy qz,
 ///                                i32 kind, f64 E, u32 relation_index,
@@ -139,7 +143,9 @@ struct ByteReader {
 
 inline constexpr std::string_view db_magic = "AFFORDDB";
 /// The file format version save() writes and load() reads.
-inline constexpr std::uint32_t db_format_version = 3;
+inline constexpr std::uint32_t db_format_version = 4;
+/// The oldest format load() still reads (its record has no selection).
+inline constexpr std::uint32_t db_oldest_readable_version = 3;
 /// Header limits: a field beyond them means a corrupted file.
 inline constexpr std::uint32_t db_max_name = 256;
 inline constexpr std::uint32_t db_max_parameters = 64;
@@ -147,7 +153,7 @@ inline constexpr std::uint32_t db_max_thresholds = 128;
 /// The largest header a database file may have (magic to the learning record).
 inline constexpr std::size_t db_max_header =
     db_magic.size() + 4 + 4 + db_max_name + 4 + db_max_parameters + 4 + 8 * db_max_thresholds +
-    (4 + 8 + 1 + 8 + 4) + 4 + LearningRecord::max_training_objects;
+    (4 + 8 + 1 + 8 + 4) + 4 + LearningRecord::max_training_objects + (1 + 8 + 1);
 
 }  // namespace detail
 
@@ -181,9 +187,10 @@ inline DatabaseHeader parse_database_header_unchecked(std::string_view bytes,
                    "format " +
                    std::to_string(db_format_version) + ": re-learn it with `afford learn`");
   }
-  if (h.version != db_format_version) {
+  if (h.version < db_oldest_readable_version || h.version > db_format_version) {
     throw io_error(source + ": file format version " + std::to_string(h.version) +
-                   ", this build reads version " + std::to_string(db_format_version));
+                   ", this build reads versions " + std::to_string(db_oldest_readable_version) +
+                   " to " + std::to_string(db_format_version));
   }
   const std::uint32_t name_len = r.u32("relation name length");
   if (name_len == 0 || name_len > db_max_name) {
@@ -214,11 +221,17 @@ inline DatabaseHeader parse_database_header_unchecked(std::string_view bytes,
                    " exceeds " + std::to_string(LearningRecord::max_training_objects));
   }
   rec.training_objects = std::string(r.bytes(m, "training objects"));
+  if (h.version >= 4) {
+    // Kept as read; LearningRecord::validate() refuses bad values after the checksum.
+    rec.selection = static_cast<SelectionKind>(r.u8("selection"));
+    rec.selection_value = r.f64("selection value");
+    rec.selection_source = static_cast<SelectionSource>(r.u8("selection source"));
+  }
   h.records_offset = r.pos;
   return h;
 }
 
-/// Writes @p rec as the format 3 header fields.
+/// Writes @p rec as the format 4 header fields.
 inline void write_learning_record(ByteWriter& w, const LearningRecord& rec) {
   w.u32(rec.granularity);
   w.f64(rec.locality_radius);
@@ -227,6 +240,9 @@ inline void write_learning_record(ByteWriter& w, const LearningRecord& rec) {
   w.u32(rec.voting_particles);
   w.u32(static_cast<std::uint32_t>(rec.training_objects.size()));
   w.bytes(rec.training_objects);
+  w.u8(static_cast<std::uint8_t>(rec.selection));
+  w.f64(rec.selection_value);
+  w.u8(static_cast<std::uint8_t>(rec.selection_source));
 }
 
 /// Checks stored thresholds: every one finite and > 0.

@@ -96,11 +96,13 @@ struct LearnOptions {
   std::size_t voting_particles = 16;  ///< particles combined per candidate (Alg. 3)
   DirectParams direct{};              ///< direct proposition (§4.3.1)
 
-  /// A short text key of everything that changes a learned database.
+  /// A short text key of everything that changes a learned database, every
+  /// number to 17 significant digits (a rounded key let M = 2.00001 reuse
+  /// the database of M = 2).
   [[nodiscard]] std::string key() const {
     char buf[160];
-    std::snprintf(buf, sizeof buf, "n%zu_r%.4f_%s%.4f_s%.3f", particles_per_object, locality_radius,
-                  scott ? "scott" : "manual", multiplier, support_level);
+    std::snprintf(buf, sizeof buf, "n%zu_r%.17g_%s%.17g_s%.17g", particles_per_object,
+                  locality_radius, scott ? "scott" : "manual", multiplier, support_level);
     return buf;
   }
 };
@@ -230,6 +232,8 @@ void hash_particles(Fnv1a& h, const std::vector<std::vector<Particle<R, Grasp>>>
       h.f64(p.position.x()).f64(p.position.y()).f64(p.position.z());
       h.f64(p.rotation.w()).f64(p.rotation.x()).f64(p.rotation.y()).f64(p.rotation.z());
       h.u64(static_cast<std::uint64_t>(p.kind)).f64(p.evaluation);
+      // Stored in the database (and used by voting's back-projection).
+      h.u64(p.relation_index).u64(p.action_index).u64(static_cast<std::uint64_t>(p.object));
     }
   }
 }
@@ -526,8 +530,13 @@ struct Pipeline {
                              format_number(learn.support_level));
     }
     LearnedModel<R> model = stage1_summary<R>(objects, learn);
+    TwoStageOptions two_stage;
+    two_stage.filter = SupportFilter{SupportFilterKind::rank, learn.support_level};
+    two_stage.threads = options.threads;  // the result does not depend on it
     Fnv1a h;
-    h.str("afford-db-v2-rank").str(relation_traits<R>::name).str(learn.key());
+    h.str("afford-db-v3").str(relation_traits<R>::name).str(learn.key());
+    h.u64(static_cast<std::uint64_t>(two_stage.filter.kind)).f64(two_stage.filter.value);
+    h.u64(static_cast<std::uint64_t>(two_stage.scope));
     detail::pipeline::hash_particles<R>(h, objects);
     if (auto bytes = cache.load("db", h.value())) {
       try {
@@ -539,9 +548,6 @@ struct Pipeline {
       }
     }
     ScopedStage stage(times, "learn");
-    TwoStageOptions two_stage;
-    two_stage.filter = SupportFilter{SupportFilterKind::rank, learn.support_level};
-    two_stage.threads = options.threads;
     const auto span = std::span<const std::vector<Particle<R, Grasp>>>(objects);
     model.db = learn.scott
                    ? two_stage_analysis<R, Grasp>(span, scott_policy(learn), two_stage).database
