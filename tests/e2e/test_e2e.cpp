@@ -844,7 +844,7 @@ TEST_CASE("e2e: the inner selection's cache key names every input that changes t
   fs::remove_all(config.cache.directory);
 }
 
-TEST_CASE("e2e: the selection travels with the database (learn, predict, evaluate)", "[e2e][cli]") {
+TEST_CASE("e2e: the selection travels with the database to predict and evaluate", "[e2e][cli]") {
   namespace fs = std::filesystem;
   using afford::SelectionKind;
   const fs::path root =
@@ -931,7 +931,9 @@ TEST_CASE("e2e: the selection travels with the database (learn, predict, evaluat
                                    " selection=rank:0.7 selection_source=given"));
 
   // --select-tau: P >= T.
-  CHECK(afford::cli::cmd_learn(learn_args("tau.afdb", {"--select-tau", "0.4"})) == 0);
+  captured_stdout([&] {
+    CHECK(afford::cli::cmd_learn(learn_args("tau.afdb", {"--select-tau", "0.4"})) == 0);
+  });
   CHECK(DB::load(root / "tau.afdb").record().selection == SelectionKind::tau);
   auto [tau_line, tau_rows] = predict("tau.afdb");
   std::size_t tau_selected = 0;
