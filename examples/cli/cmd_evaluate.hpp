@@ -43,7 +43,7 @@ inline constexpr const char* help_text =
     R"(usage: afford evaluate --db DB --meshes DIR --out DIR2 [--scale S] [--sigma S]
                        [--candidate-frames F] [--voting-particles K] [--cache DIR]
                        [--no-cache] [--seed N] [--threads N] [--quiet]
-                       [--select-level RHO | --select-tau T]
+                       [--select-level RHO | --select-tau T] [--density D]
 
 For each mesh in DIR (*.obj, *.stl, *.ply, *.off, sorted by name; metres after
 --scale): the four simulated depth sensors, sub-features, candidate grasps
@@ -68,6 +68,8 @@ flags:
   --meshes DIR           folder of meshes (required)
   --out DIR2             output folder (required; created)
   --scale S              multiplies mesh coordinates (default 1; mm -> m: 0.001)
+  --density D            kg/m^3 of the meshes in the simulated hold test (default 500;
+                         stated in REPORT.md)
   --sigma S              relation granularity (default: the database's)
   --candidate-frames F   sigma=3 surflings per object that carry candidates (default 24)
   --voting-particles K   voting particles per candidate (default: the database's)
@@ -169,10 +171,11 @@ inline FixedSelection fixed_selection(const Args& args, const LearningRecord& re
 inline int cmd_evaluate(const std::vector<std::string>& words) {
   using namespace detail_evaluate;
   namespace fs = std::filesystem;
-  Args args("evaluate",
-            {"--db", "--meshes", "--out", "--scale", "--sigma", "--candidate-frames", "--cache",
-             "--seed", "--threads", "--voting-particles", "--select-level", "--select-tau"},
-            {"--no-cache", "--db-probability", "--quiet"});
+  Args args(
+      "evaluate",
+      {"--db", "--meshes", "--out", "--scale", "--sigma", "--candidate-frames", "--cache", "--seed",
+       "--threads", "--voting-particles", "--select-level", "--select-tau", "--density"},
+      {"--no-cache", "--db-probability", "--quiet"});
   args.parse(words);
   if (args.help()) {
     std::fputs(help_text, stdout);
@@ -193,6 +196,8 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   std::error_code ec;
   const std::string set = folder_set_name(dir);
   std::vector<PipelineObject> objects = folder_objects(dir, scale, set);
+  const double density = args.get_double("--density", config.simulator.params().density, 1e-3, 1e6);
+  for (auto& o : objects) o.density = args.has("--density") ? density : 0.0;
   // Under mpirun: object i prepared and voted on by rank i mod N; rank 0
   // alone makes the folder and writes (mpi/evaluate.hpp).
   const mpi::Ranks& ranks = mpi::world();
@@ -281,7 +286,7 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
     r << "# afford evaluate: " << set << "\n\n"
       << "Database `" << db_path.string() << "` (" << relation << ", σ = " << sigma << ", "
       << db.size() << " particles) on " << objects.size() << " meshes from `" << dir.string()
-      << "` (scale " << scale << ").\n\n"
+      << "` (scale " << scale << ", weighed at " << csv_number(density) << " kg/m³).\n\n"
       << "| measure | value |\n|---|---|\n"
       << "| random chance (mean E of all candidates, per object) | " << csv_number(curve.random)
       << " |\n| top Avg-1 | " << csv_number(top.avg1) << " |\n| Avg-2 at top | "

@@ -29,7 +29,7 @@ namespace detail_learn {
 
 inline constexpr const char* help_text =
     R"(usage: afford learn (--set box|round|open|all [--objects K] | --meshes DIR [--scale S])
-                    --relation R --sigma S --db DB
+                    [--density D] --relation R --sigma S --db DB
                     [--dump-particles P.csv] [--threshold manual:M|scott:M]
                     [--support-level Q] [--particles N] [--candidate-frames F]
                     [--voting-particles K] [--cache DIR] [--no-cache] [--seed N]
@@ -52,6 +52,8 @@ flags:
                          the folds (default all)
   --meshes DIR           learn from every mesh file directly in DIR (or --set)
   --scale S              multiplies mesh coordinates (default 1; mm -> m: 0.001)
+  --density D            kg/m^3 of the --meshes objects in the simulated hold test (default
+                         500; a built-in object weighs its category's density, docs/objects.md)
   --relation R           U1, U1_bhat, U1_beta, U2, U2_bhat or U2_beta (required)
   --sigma S              surfling granularity of the relations (required; paper: 5, 15, 30)
   --db DB                the database file to write (required)
@@ -122,7 +124,7 @@ inline int cmd_learn(const std::vector<std::string>& words) {
       "learn",
       {"--set", "--objects", "--relation", "--sigma", "--db", "--dump-particles", "--threshold",
        "--support-level", "--particles", "--candidate-frames", "--cache", "--seed", "--threads",
-       "--meshes", "--scale", "--voting-particles", "--select-level", "--select-tau"},
+       "--meshes", "--scale", "--voting-particles", "--select-level", "--select-tau", "--density"},
       {"--no-cache", "--quiet", "--force", "--choose-selection"});
   args.parse(words);
   if (args.help()) {
@@ -136,6 +138,8 @@ inline int cmd_learn(const std::vector<std::string>& words) {
     throw usage_error("learn: --objects needs --set");
   if (args.has("--scale") && !args.has("--meshes"))
     throw usage_error("learn: --scale needs --meshes");
+  if (args.has("--density") && !args.has("--meshes"))
+    throw usage_error("learn: --density applies to --meshes only");
   const std::string set_name =
       args.has("--set") ? args.get("--set") : folder_set_name(args.get("--meshes"));
   const std::string relation = args.required("--relation");
@@ -201,11 +205,17 @@ inline int cmd_learn(const std::vector<std::string>& words) {
   if (args.has("--meshes")) {
     objects =
         folder_objects(args.get("--meshes"), args.get_double("--scale", 1.0, 1e-9, 1e9), set_name);
+    for (auto& o : objects) o.density = args.get_double("--density", 0.0, 1e-3, 1e6);
   }
   if (choose_selection && objects.size() < 2) {
     throw usage_error("learn: --choose-selection needs at least 2 training objects, got " +
                       std::to_string(objects.size()));
   }
+  const std::string density =  // the user meshes' mass model, in the DB's record
+      args.has("--meshes")
+          ? " density=" + csv_number(args.get_double("--density", config.simulator.params().density,
+                                                     1e-3, 1e6))
+          : std::string();
   // Costs announced: the stage-1 analysis of one object grows up to
   // quadratically with its particles when neighbourhoods are dense (measured:
   // 100k particles ≈ 6.5 s per object on a 2-core VM; 1M did not finish in
@@ -255,7 +265,7 @@ inline int cmd_learn(const std::vector<std::string>& words) {
     LearningRecord record =
         learning_record(sigma, learn,
                         "set=" + set_name + " objects=" + std::to_string(objects.size()) +
-                            " support_level=" + csv_number(learn.support_level));
+                            " support_level=" + csv_number(learn.support_level) + density);
     record.selection = select_kind;
     record.selection_value = select_value;
     if (choose_selection) {

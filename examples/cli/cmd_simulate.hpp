@@ -81,6 +81,11 @@ also simulated at K poses perturbed in the gripper frame by Gaussian noise
   robust_success_rate=<p> flip_rate=<f> flip_rate_noncolliding=<f>
 (flip_rate: share of perturbed verdicts whose E differs from the
 unperturbed one; _noncolliding: over candidates not rejected as collision).
+Last on the line (and in the meta file):
+  lcp_failures=<n> lcp_failure_grasps=<n>
+the steps whose LCP solve ODE silently gave up on (forces zeroed for that
+step) while simulating the verdicts, and the grasps with any; nan when
+verdicts came from the cache or were simulated in chunks over MPI ranks.
 
 flags:
   --set NAME                  box, round or open (or --mesh, --meshes)
@@ -223,6 +228,12 @@ struct ObjectRows {
   std::string csv;
   std::vector<Verdict> verdicts;
   ode::RobustResult flips;  ///< counts only (robust_e is in verdicts)
+  /// ODE's silent LCP failures while simulating the verdicts (not the
+  /// perturbed poses): failed solves and grasps with any; `counted` false
+  /// when the verdicts came from the cache (no count exists).
+  std::uint64_t lcp_steps = 0;
+  std::uint64_t lcp_grasps = 0;
+  bool counted = true;
 
   [[nodiscard]] std::string to_bytes() const {
     mpi::ByteWriter w;
@@ -232,6 +243,7 @@ struct ObjectRows {
     }
     w.u64(flips.compared).u64(flips.flips).u64(flips.compared_noncolliding);
     w.u64(flips.flips_noncolliding);
+    w.u64(lcp_steps).u64(lcp_grasps).u64(counted ? 1U : 0U);
     return w.take();
   }
   [[nodiscard]] static ObjectRows from_bytes(std::string_view bytes) {
@@ -250,6 +262,9 @@ struct ObjectRows {
     o.flips.flips = static_cast<std::size_t>(r.u64());
     o.flips.compared_noncolliding = static_cast<std::size_t>(r.u64());
     o.flips.flips_noncolliding = static_cast<std::size_t>(r.u64());
+    o.lcp_steps = r.u64();
+    o.lcp_grasps = r.u64();
+    o.counted = r.u64() != 0;
     return o;
   }
 };
@@ -297,9 +312,21 @@ inline ObjectRows simulate_object(const CliPipeline& config, PipelineObject& obj
                                   const std::optional<ode::PoseNoise>& noise, unsigned threads) {
   std::vector<Grasp> grasps = object_candidates(config, object, cap);
   std::vector<std::string> reasons;
-  config.simulate(object.mesh, grasps, threads, &reasons, object.density);
+  // The object's grasps run in this process alone, so the tally's change
+  // is theirs (ode::LcpFailureTally).
+  const std::uint64_t steps0 = ode::lcp_failure_tally().steps.load();
+  const std::uint64_t grasps0 = ode::lcp_failure_tally().grasps.load();
+  const bool cached = config.simulate(object.mesh, grasps, threads, &reasons, object.density);
+  const std::uint64_t lcp_steps = ode::lcp_failure_tally().steps.load() - steps0;
+  const std::uint64_t lcp_grasps = ode::lcp_failure_tally().grasps.load() - grasps0;
+  const auto count = [&](ObjectRows rows) {
+    rows.lcp_steps = lcp_steps;
+    rows.lcp_grasps = lcp_grasps;
+    rows.counted = !cached;
+    return rows;
+  };
   if (!noise || grasps.empty()) {
-    return object_rows(object.name, grasps, reasons, shift, nullptr);
+    return count(object_rows(object.name, grasps, reasons, shift, nullptr));
   }
   std::vector<GraspOutcome> base(grasps.size());
   for (std::size_t i = 0; i < grasps.size(); ++i) base[i] = grasps[i].outcome;
@@ -308,7 +335,7 @@ inline ObjectRows simulate_object(const CliPipeline& config, PipelineObject& obj
                            std::span<const Grasp>(grasps), std::span<const GraspOutcome>(base),
                            *noise, config.options.seed, oi, threads);
   const std::vector<double> robust_e = std::move(rr.robust_e);
-  ObjectRows rows = object_rows(object.name, grasps, reasons, shift, &robust_e);
+  ObjectRows rows = count(object_rows(object.name, grasps, reasons, shift, &robust_e));
   rows.flips = std::move(rr);
   return rows;
 }
@@ -328,8 +355,10 @@ std::vector<std::string> spread_rows(const mpi::Ranks& ranks, const CliPipeline&
   std::vector<std::string> blobs;
   if (!ranks.root()) return blobs;
   for (std::size_t i = 0; i < objects.size(); ++i) {
-    blobs.push_back(
-        object_rows(objects[i].name, sim.grasps[i], sim.reasons[i], shifts[i], nullptr).to_bytes());
+    ObjectRows rows =
+        object_rows(objects[i].name, sim.grasps[i], sim.reasons[i], shifts[i], nullptr);
+    rows.counted = false;  // the chunks ran on several ranks: no count here
+    blobs.push_back(rows.to_bytes());
   }
   return blobs;
 }
@@ -435,6 +464,9 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
   std::size_t total = 0;
   double robust_sum = 0.0;
   ode::RobustResult flips;
+  std::uint64_t lcp_steps = 0;  // ODE's silent LCP failures (ode::LcpFailureTally)
+  std::uint64_t lcp_grasps = 0;
+  bool lcp_counted = true;
   ds::Tally all;
   std::array<ds::Tally, 2> per_template{};
   for (const std::string& blob : blobs) {
@@ -444,6 +476,9 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
     flips.flips += rows.flips.flips;
     flips.compared_noncolliding += rows.flips.compared_noncolliding;
     flips.flips_noncolliding += rows.flips.flips_noncolliding;
+    lcp_steps += rows.lcp_steps;
+    lcp_grasps += rows.lcp_grasps;
+    lcp_counted = lcp_counted && rows.counted;
     for (const ds::Verdict& v : rows.verdicts) {
       ++total;
       if (!v.usable) continue;
@@ -471,6 +506,13 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
       o << "density." << obj.name << "="
         << (obj.density > 0.0 ? obj.density : config.simulator.params().density) << "\n";
     }
+    // Steps whose LCP solve ODE gave up on (forces zeroed for that step),
+    // and grasps with any; nan where verdicts came from the cache or MPI chunks.
+    if (lcp_counted) {
+      o << "lcp_failures=" << lcp_steps << "\nlcp_failure_grasps=" << lcp_grasps << "\n";
+    } else {
+      o << "lcp_failures=nan\nlcp_failure_grasps=nan\n";
+    }
     if (noise) {
       o << "pose_noise_translation=" << noise->translation
         << "\npose_noise_rotation=" << noise->rotation << "\npose_noise_trials=" << noise->trials
@@ -492,6 +534,13 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
                 all.usable > 0 ? robust_sum / static_cast<double>(all.usable) : 0.0,
                 rate(flips.flips, flips.compared),
                 rate(flips.flips_noncolliding, flips.compared_noncolliding));
+  }
+  if (lcp_counted) {
+    std::printf(" lcp_failures=%llu lcp_failure_grasps=%llu",
+                static_cast<unsigned long long>(lcp_steps),
+                static_cast<unsigned long long>(lcp_grasps));
+  } else {
+    std::printf(" lcp_failures=nan lcp_failure_grasps=nan");
   }
   std::printf("\n");
   return 0;

@@ -13,18 +13,23 @@
 ///     The object is free to slide along x, so both fingers close until
 ///     g₀ = min g over pad 0 and g₁ = min g over pad 1 are consumed; the
 ///     grasp misses if a pad sees nothing or g₀ + g₁ exceeds the free travel.
-///     A pad's contact patch is its rays within `patch_depth` of its minimum
-///     gap (soft contacts and the object's settling conform that much).
+///     A pad's contact patch is its rays — and the nearest points of the
+///     mesh edges over the pad (edge_contacts: a rim or ridge the rays step
+///     over) — within `patch_depth` of its minimum gap (how far pad and
+///     object interpenetrate under the grip in the simulator's contacts).
 ///  2. Antipodal. Each patch's contact normal n (facing its finger; on a
 ///     ridge against the flat pad, the pad's normal) must lie within atan μ
 ///     of the finger's closing direction: the finger that touches first
 ///     pushes the object instead of sliding along it.
 ///  3. Wrench capacity. Each finger squeezes with F (max_finger_force). The
 ///     load is W = pull_factor · m · g at the centre of mass c along ±x, ±y,
-///     ±z. With p the midpoint of the two patch centroids, r = c − p, the
+///     ±z. Each pad presses along its contact normal with N = F / cos α
+///     (α its angle from x); the part ⊥ x of both, the wedge force, and its
+///     torque add to the load (wedge_forces), and friction is μN per pad.
+///     With p the midpoint of the two patch centroids, r = c − p, the
 ///     load's tangential part f_t (⊥ x) and its torque about the grasp axis
 ///     τ_x = x · (r × f) share the pads' friction (an elliptic limit
-///     surface): (|f_t| / 2μF)² + (|τ_x| / 2μFρ)² ≤ 1, ρ the patches' mean
+///     surface): (|f_t| / μΣN)² + (|τ_x| / μΣNρ)² ≤ 1, ρ the patches' mean
 ///     distance from their centroids (uniform pressure). The torque about
 ///     the other axes, τ_⊥, is carried by moving the pads' centres of
 ///     pressure: for τ_⊥ along e, v = x × e, it must lie within
@@ -46,7 +51,9 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -68,9 +75,37 @@ struct OracleParams {
   double gravity_reference = 9.81;  ///< m/s²
   int rays_y = 7;                   ///< pad grid across the finger width (≥ 2)
   int rays_z = 13;                  ///< pad grid along the finger length (≥ 2)
-  double patch_depth = 0.002;       ///< m: rays this close to a pad's minimum gap are its patch
+  /// m: surface points this close to a pad's minimum gap are its patch:
+  /// how far pad and object interpenetrate at rest under the grip in the
+  /// simulator's contact model, ODE's surface layer (0.5 mm) plus the soft
+  /// contact's give at 15 N (F · h · cfm / erp = 15 · 0.005 · 1e-3 / 0.2 =
+  /// 0.375 mm), rounded up: 0.9 mm. (2 mm until ode-grasp-sim-5's test: on
+  /// a 3.3 cm can that made the patch a 2.3 cm wide strip, more than the
+  /// 2 cm pad, where 0.9 mm gives 1.5 cm, and overstated the torsional grip.)
+  double patch_depth = 0.0009;
   double ray_backoff = 0.0005;      ///< m: rays start this far behind the pad (touching pads)
   double closure_margin = 0.0003;   ///< m: fingers closer than this have met (missed)
+  /// Mesh edges are contact candidates too: the point of each edge nearest
+  /// to the pad (clipped to the pad) joins the patch when within
+  /// patch_depth of its gap, with the normals of the edge's faces (those
+  /// not facing away from the finger), so a rim or ridge the ray grid steps
+  /// over — whose second face the rays never hit, e.g. a container's rim
+  /// top parallel to the rays — presses on the flat pad along the pad's
+  /// normal where that lies in the edge's normal cone. A boundary edge of
+  /// an open mesh may press along the pad's normal. false: rays only (until
+  /// ode-grasp-sim-5's test).
+  bool edge_contacts = true;
+  /// The tangential part of the normal forces (the wedge force) in the
+  /// friction budget: a pad pressing with F along its closing axis on a
+  /// surface whose contact normal is α off that axis has the normal force
+  /// F / cos α, of which F tan α pushes the object along the surface; the
+  /// two pads' wedge forces and their torque add to the load's. false: the
+  /// load alone against friction μF per pad (until ode-grasp-sim-5's test).
+  bool wedge_forces = true;
+  /// With wedge_forces: also the wedge forces' torque about the patches'
+  /// midpoint (false: the free object is taken to settle, as for the load's
+  /// torque ⊥ x, until the wedge forces pass through it).
+  bool wedge_torque = true;
 
   /// @throws afford::invalid_argument naming the first bad field.
   void validate() const {
@@ -112,7 +147,85 @@ struct OraclePatch {
   /// normal, or the pad's own on a ridge (contact_normal()).
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();
   double gap = std::numeric_limits<double>::infinity();  ///< minimum gap, m
+  /// Every candidate contact (ray hits and edge points) with its gap and
+  /// the surface normals there (facing the finger), from which the patch is
+  /// made (make_patch()).
+  std::vector<Eigen::Vector3d> candidates;
+  std::vector<double> candidate_gaps;
+  std::vector<std::vector<Eigen::Vector3d>> candidate_normals;
 };
+
+namespace detail {
+
+/// An edge of a mesh with its one or two faces.
+struct MeshEdge {
+  std::uint32_t a = 0;
+  std::uint32_t b = 0;
+  std::array<std::uint32_t, 2> faces{0, 0};
+  std::uint8_t count = 0;
+};
+
+/// A mesh's vertices, face normals and unique edges (faces of zero area
+/// left out); closed as validate() says.
+struct MeshEdges {
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<Eigen::Vector3d> normals;  ///< per face
+  std::vector<MeshEdge> edges;
+  bool closed = false;
+};
+
+inline MeshEdges mesh_edges(const TriangleMesh& mesh) {
+  MeshEdges out;
+  out.vertices = mesh.vertices;
+  out.closed = validate(mesh, "oracle mesh").closed();
+  out.normals.resize(mesh.faces.size(), Eigen::Vector3d::Zero());
+  std::unordered_map<std::uint64_t, std::size_t> index;
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+    if (!(mesh.face_area(f) > 0.0)) continue;
+    out.normals[f] = mesh.face_normal(f);
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t u = mesh.faces[f][static_cast<std::size_t>(k)];
+      const std::uint32_t v = mesh.faces[f][static_cast<std::size_t>((k + 1) % 3)];
+      const std::uint64_t key = (static_cast<std::uint64_t>(std::min(u, v)) << 32) | std::max(u, v);
+      const auto [it, fresh] = index.try_emplace(key, out.edges.size());
+      if (fresh) out.edges.push_back({std::min(u, v), std::max(u, v), {0, 0}, 0});
+      MeshEdge& e = out.edges[it->second];
+      if (e.count < 2) e.faces[e.count] = static_cast<std::uint32_t>(f);
+      if (e.count < 255) ++e.count;
+    }
+  }
+  // Non-manifold edges (more than two faces) keep their first two.
+  for (auto& e : out.edges) e.count = std::min<std::uint8_t>(e.count, 2);
+  return out;
+}
+
+/// The parameter interval [t0, t1] of the segment a + t (b − a), t in
+/// [0, 1], whose (y, z) lies in the pad rectangle |y| ≤ half_w,
+/// −length ≤ z ≤ 0 (Liang–Barsky); nothing when it misses.
+inline std::optional<std::pair<double, double>> clip_to_rectangle(const Eigen::Vector3d& a,
+                                                                  const Eigen::Vector3d& b,
+                                                                  double half_w, double length) {
+  double t0 = 0.0;
+  double t1 = 1.0;
+  const auto clip = [&](double p, double q) {  // p t <= q
+    if (p == 0.0) return q >= 0.0;
+    const double t = q / p;
+    if (p < 0.0) {
+      t0 = std::max(t0, t);
+    } else {
+      t1 = std::min(t1, t);
+    }
+    return t0 <= t1;
+  };
+  const Eigen::Vector3d d = b - a;
+  if (!clip(d.y(), half_w - a.y()) || !clip(-d.y(), half_w + a.y()) || !clip(d.z(), -a.z()) ||
+      !clip(-d.z(), length + a.z())) {
+    return std::nullopt;
+  }
+  return std::make_pair(t0, t1);
+}
+
+}  // namespace detail
 
 /// The oracle's finding for one grasp.
 struct OracleResult {
@@ -138,6 +251,7 @@ class GeometricOracle {
     if (!(mass > 0.0) || !std::isfinite(mass) || !centre_of_mass.allFinite()) {
       throw invalid_argument("GeometricOracle: mass must be positive, centre of mass finite");
     }
+    if (params_.edge_contacts) edges_ = detail::mesh_edges(mesh);
   }
 
   [[nodiscard]] const OracleParams& params() const { return params_; }
@@ -150,6 +264,10 @@ class GeometricOracle {
     const Eigen::Isometry3d& T = grasp.T_world_gripper;
     OracleResult r;
     for (std::size_t i = 0; i < 2; ++i) r.patch[i] = cast_pad(T, g, i);
+    if (params_.edge_contacts) {
+      const Eigen::Isometry3d Tinv = rigid_inverse(T);
+      for (std::size_t i = 0; i < 2; ++i) add_edge_contacts(Tinv, g, i, r.patch[i]);
+    }
     const double free = g.opening - params_.closure_margin;
     if (!(r.patch[0].gap + r.patch[1].gap < free)) return r;  // missed
     // Antipodal: each finger, touching first, must push the object along its
@@ -197,18 +315,73 @@ class GeometricOracle {
       }
     }
     OraclePatch patch;
-    if (gap.empty()) return patch;
-    patch.gap = *std::min_element(gap.begin(), gap.end());
-    std::vector<Eigen::Vector3d> patch_normals;
     for (std::size_t k = 0; k < gap.size(); ++k) {
-      if (gap[k] > patch.gap + params_.patch_depth) continue;
-      patch.points.push_back(point[k]);
-      patch.centroid += point[k];
-      patch_normals.push_back(normal[k]);
+      patch.candidates.push_back(point[k]);
+      patch.candidate_gaps.push_back(gap[k]);
+      patch.candidate_normals.push_back({normal[k]});
+    }
+    make_patch(patch, -dir_g);
+    return patch;
+  }
+
+  /// The patch of @p patch's candidates: those within patch_depth of the
+  /// smallest gap, their centroid and contact normal (@p pad: the pad's
+  /// normal, towards the finger).
+  void make_patch(OraclePatch& patch, const Eigen::Vector3d& pad) const {
+    patch.points.clear();
+    patch.centroid.setZero();
+    if (patch.candidates.empty()) return;
+    patch.gap = *std::min_element(patch.candidate_gaps.begin(), patch.candidate_gaps.end());
+    std::vector<Eigen::Vector3d> patch_normals;
+    for (std::size_t k = 0; k < patch.candidates.size(); ++k) {
+      if (patch.candidate_gaps[k] > patch.gap + params_.patch_depth) continue;
+      patch.points.push_back(patch.candidates[k]);
+      patch.centroid += patch.candidates[k];
+      for (const auto& n : patch.candidate_normals[k]) patch_normals.push_back(n);
     }
     patch.centroid /= static_cast<double>(patch.points.size());
-    patch.normal = contact_normal(patch_normals, -dir_g);
-    return patch;
+    patch.normal = contact_normal(patch_normals, pad);
+  }
+
+  /// Edge contact candidates of pad @p i (see OracleParams::edge_contacts):
+  /// each mesh edge clipped to the pad's rectangle, its point nearest to
+  /// the pad (the gap is linear along the edge), if in front of the pad
+  /// and within patch_depth of the patch's gap; then the patch is remade.
+  void add_edge_contacts(const Eigen::Isometry3d& Tinv, const GripperGeometry& g, std::size_t i,
+                         OraclePatch& patch) const {
+    const double side = i == 0 ? -1.0 : 1.0;
+    const Eigen::Vector3d pad(side, 0.0, 0.0);  // the pad's normal, towards finger i
+    const double half_w = 0.5 * g.finger_width;
+    const auto gap_of = [&](const Eigen::Vector3d& q) { return 0.5 * g.opening - side * q.x(); };
+    const double limit = (patch.candidates.empty() ? g.opening : patch.gap) + params_.patch_depth;
+    bool added = false;
+    for (const detail::MeshEdge& e : edges_.edges) {
+      const Eigen::Vector3d a = Tinv * edges_.vertices[e.a];
+      const Eigen::Vector3d b = Tinv * edges_.vertices[e.b];
+      const auto clipped = detail::clip_to_rectangle(a, b, half_w, g.finger_length);
+      if (!clipped) continue;
+      const Eigen::Vector3d pa = a + clipped->first * (b - a);
+      const Eigen::Vector3d pb = a + clipped->second * (b - a);
+      const Eigen::Vector3d q = gap_of(pa) <= gap_of(pb) ? pa : pb;
+      const double gq = gap_of(q);
+      if (gq < -params_.ray_backoff || gq > limit) continue;
+      std::vector<Eigen::Vector3d> normals;
+      for (std::uint8_t k = 0; k < e.count; ++k) {
+        Eigen::Vector3d n = Tinv.linear() * edges_.normals[e.faces[k]];
+        if (n.dot(pad) < -1e-9) {
+          if (edges_.closed) continue;  // faces away from the finger: not touched
+          n = -n;                       // a shell: either side
+        }
+        normals.push_back(n);
+      }
+      if (e.count == 1 && !edges_.closed) normals.push_back(pad);  // an open edge
+      if (normals.empty()) continue;
+      patch.candidates.push_back(q);
+      patch.candidate_gaps.push_back(gq);
+      patch.candidate_normals.push_back(std::move(normals));
+      added = true;
+    }
+    if (added) make_patch(patch, pad);
   }
 
   /// The contact normal of a patch with surface normals @p normals against
@@ -262,14 +435,32 @@ class GeometricOracle {
     const double F = g.max_finger_force;
     const double mu = params_.friction;
     const double W = params_.pull_factor * mass_ * params_.gravity_reference;
+    // Normal forces N_i = F / cos α_i and their tangential parts (the wedge
+    // forces) at the patch centroids, with their torque about p.
+    double normal_sum = 2.0 * F;
+    Eigen::Vector3d wedge = Eigen::Vector3d::Zero();
+    Eigen::Vector3d wedge_torque = Eigen::Vector3d::Zero();
+    if (params_.wedge_forces) {
+      normal_sum = 0.0;
+      for (const auto& patch : r.patch) {
+        const double cos_a = std::max(std::fabs(patch.normal.x()), 1e-6);
+        const double N = F / cos_a;
+        normal_sum += N;
+        // The pad presses the object along −normal; its part ⊥ x.
+        const Eigen::Vector3d w(0.0, -N * patch.normal.y(), -N * patch.normal.z());
+        wedge += w;
+        if (params_.wedge_torque) wedge_torque += (patch.centroid - p).cross(w);
+      }
+    }
     static constexpr std::array<std::array<double, 3>, 6> directions{
         {{0, 0, 1}, {0, 0, -1}, {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}}};
     const double width = std::fabs(r.patch[1].centroid.x() - r.patch[0].centroid.x());
     OracleVerdict verdict = OracleVerdict::holds;
     for (const auto& d : directions) {
-      const Eigen::Vector3d f = W * Eigen::Vector3d(d[0], d[1], d[2]);
+      const Eigen::Vector3d load = W * Eigen::Vector3d(d[0], d[1], d[2]);
+      const Eigen::Vector3d f = load + wedge;
       const double ft = Eigen::Vector2d(f.y(), f.z()).norm();
-      const Eigen::Vector3d tau = lever.cross(f);
+      const Eigen::Vector3d tau = lever.cross(load) + wedge_torque;
       const double tx = std::fabs(tau.x());
       const double tn = Eigen::Vector2d(tau.y(), tau.z()).norm();
       double excess = 0.0;  // τ_⊥ beyond what the normal forces carry
@@ -294,9 +485,9 @@ class GeometricOracle {
       }
       // Friction shared by the tangential load, the torsion about x and the
       // rest of τ_⊥ (opposite friction forces at the two pads, width apart).
-      const double a = ft / (2.0 * mu * F);
-      const double b = tx / std::max(2.0 * mu * F * rho, 1e-12);
-      const double c = excess / std::max(mu * F * width, 1e-12);
+      const double a = ft / (mu * normal_sum);
+      const double b = tx / std::max(mu * normal_sum * rho, 1e-12);
+      const double c = excess / std::max(0.5 * mu * normal_sum * width, 1e-12);
       const double use = a * a + b * b + c * c;
       r.friction_use = std::max(r.friction_use, use);
       if (use > 1.0 && verdict == OracleVerdict::holds) {
@@ -308,6 +499,7 @@ class GeometricOracle {
 
   OracleParams params_;
   TriangleBvh bvh_;
+  detail::MeshEdges edges_;
   double mass_;
   Eigen::Vector3d com_;
 };

@@ -210,6 +210,21 @@ struct SimulatorParams {
   /// (ode-grasp-sim-4).
   bool pad_normals = false;
   double quasi_static_resolution = 0.00002;  ///< m, bisection tolerance of g₀, g₁
+  /// Verdict on the whole hold (an experiment; 0: off, the first crossing of
+  /// a tolerance fails at once). With slip_margin = m > 0 the hold fails
+  /// early only beyond (1 + m) × a tolerance; after the ramp down it fails
+  /// if the object's final displacement or rotation in the hand exceeds the
+  /// tolerance itself. A transient excursion that settles back is held.
+  double slip_margin = 0.0;
+  /// rad/s (an experiment; 0: off): while both fingers touch the closing
+  /// object, finger 1 is driven at turning_closing_speed instead of
+  /// closing_speed whenever the object turned faster than this in the step
+  /// before, and the closing has not stalled while it turns (a
+  /// self-aligning object is squeezed gently while it turns into line with
+  /// the pads). Not while one finger touches: the free object keeps its
+  /// spin, and slower fingers only catch it later.
+  double turning_speed_limit = 0.0;
+  double turning_closing_speed = 0.03;  ///< m/s, see turning_speed_limit
   /// Rest exit of the hold test: once the object has been at rest in the
   /// hand under the full load for rest_steps steps (moved less than
   /// rest_distance and turned less than rest_angle over them), the rest of
@@ -255,6 +270,13 @@ struct SimulatorParams {
     pos(approach_margin, "approach_margin");
     pos(sweep_resolution, "sweep_resolution");
     pos(quasi_static_resolution, "quasi_static_resolution");
+    pos(turning_closing_speed, "turning_closing_speed");
+    if (!(slip_margin >= 0.0) || !std::isfinite(slip_margin) || !(turning_speed_limit >= 0.0) ||
+        !std::isfinite(turning_speed_limit)) {
+      throw invalid_argument(
+          "SimulatorParams: fields 'slip_margin' and 'turning_speed_limit' must be >= 0 and "
+          "finite");
+    }
     if (rest_steps < 1 || rest_steps >= 64) {
       throw invalid_argument("SimulatorParams: field 'rest_steps' must be in [1, 63]");
     }
@@ -369,6 +391,9 @@ inline std::string describe(const SimulatorParams& p) {
   put("friction_slip", p.friction_slip);
   put("support_contacts", p.support_contacts ? 1.0 : 0.0);
   put("pad_normals", p.pad_normals ? 1.0 : 0.0);
+  put("slip_margin", p.slip_margin);
+  put("turning_speed_limit", p.turning_speed_limit);
+  put("turning_closing_speed", p.turning_closing_speed);
   put("friction_pyramid_inscribed", 1.0);
   put("rest_exit", p.rest_exit ? 1.0 : 0.0);
   put("rest_steps", p.rest_steps);
@@ -618,11 +643,18 @@ class OdeGraspSimulator {
     if (object.empty()) throw invalid_argument("OdeGraspSimulator::evaluate: empty object");
     ensure_ode_thread();
     use_object(object);
+    const std::uint64_t lcp_before = detail::thread_lcp_failures();
     GraspResult result = run(object.data(), grasp);
+    last_lcp_failures_ = detail::thread_lcp_failures() - lcp_before;
+    if (last_lcp_failures_ > 0) lcp_failure_tally().grasps.fetch_add(1, std::memory_order_relaxed);
     if (trace != nullptr) fill_trace(object.data(), grasp, *trace);
     teardown();
     return result;
   }
+
+  /// Steps of the last evaluate() whose LCP solve failed silently (see
+  /// LcpFailureTally; process-wide sums: lcp_failure_tally()).
+  [[nodiscard]] std::uint64_t last_lcp_failures() const { return last_lcp_failures_; }
 
  private:
   // ---- ODE resources ------------------------------------------------------
@@ -1085,12 +1117,16 @@ class OdeGraspSimulator {
     // finger 1's position, with the closing speed fed forward while finger 1
     // moves freely (feeding finger 1's measured rate forward instead makes
     // the squeeze oscillate).
+    const double drive = finger_speed();
+    if (closing_ && params_.turning_speed_limit > 0.0) {
+      dJointSetSliderParam(slider_[1], dParamVel, drive);
+    }
     if (approach_) {  // fixed_until_both_touch: finger 0 closes on its own
       dJointSetSliderParam(slider_[0], dParamVel, params_.closing_speed);
     } else {
       const double lag = dJointGetSliderPosition(slider_[1]) - dJointGetSliderPosition(slider_[0]) -
                          mirror_offset_;
-      const double feed = last_contacts_[1] == 0 ? params_.closing_speed : 0.0;
+      const double feed = last_contacts_[1] == 0 ? drive : 0.0;
       const double correction =
           std::clamp(params_.mirror_gain * lag / dt_, -2.0 * params_.closing_speed,
                      2.0 * params_.closing_speed);
@@ -1131,6 +1167,22 @@ class OdeGraspSimulator {
     return s;
   }
 
+  /// Finger 1's closing speed this step: turning_closing_speed while the
+  /// closing object turns faster than turning_speed_limit, else closing_speed.
+  [[nodiscard]] double finger_speed() const {
+    return turning() ? params_.turning_closing_speed : params_.closing_speed;
+  }
+
+  /// Whether the closing object turns faster than turning_speed_limit (never
+  /// when that is 0): the closing has not come to rest while it does.
+  [[nodiscard]] bool turning() const {
+    if (!closing_ || !(params_.turning_speed_limit > 0.0)) return false;
+    if (last_contacts_[0] == 0 || last_contacts_[1] == 0) return false;  // the squeeze only
+    const dReal* w = dBodyGetAngularVel(object_body_);
+    return w[0] * w[0] + w[1] * w[1] + w[2] * w[2] >
+           params_.turning_speed_limit * params_.turning_speed_limit;
+  }
+
   static GraspResult make_result(GraspOutcome o, const char* reason) {
     GraspResult r;
     r.outcome = o;
@@ -1139,6 +1191,7 @@ class OdeGraspSimulator {
   }
 
   GraspResult run(const detail::ObjectData& obj, const Grasp& grasp) {
+    closing_ = false;
     steps_ = 0;
     simulated_ = 0.0;
     dt_ = params_.time_step;
@@ -1272,6 +1325,7 @@ class OdeGraspSimulator {
       dBodySetKinematic(object_body_);
       dJointSetSliderParam(slider_[0], dParamFMax, g.max_finger_force);
     }
+    closing_ = true;
     for (std::uint32_t k = 0; k < close_steps; ++k) {
       s = step(Eigen::Vector3d::Zero());
       if (s.failed) return failure();
@@ -1304,7 +1358,7 @@ class OdeGraspSimulator {
         const Eigen::Vector3d then = history_[(k - window) % history_.size()];
         const double limit = params_.stall_speed * static_cast<double>(window) * dt_;
         const bool still = (now - then).cwiseAbs().maxCoeff() < limit;
-        stalled = both && still;
+        stalled = both && still && !turning();
       }
       history_[slot] = now;
       if (stalled) {
@@ -1324,6 +1378,10 @@ class OdeGraspSimulator {
     }
 
     // 4. Hold test.
+    closing_ = false;
+    if (params_.turning_speed_limit > 0.0) {
+      dJointSetSliderParam(slider_[1], dParamVel, params_.closing_speed);
+    }
     dt_ = params_.time_step;
     dBodySetLinearDamping(object_body_, 0.0);
     dBodySetAngularDamping(object_body_, 0.0);
@@ -1342,6 +1400,10 @@ class OdeGraspSimulator {
     const auto window = static_cast<std::uint32_t>(params_.rest_steps);
     std::array<Eigen::Vector3d, 64> rest_p{};
     std::array<Eigen::Quaterniond, 64> rest_q{};
+    // Early failure beyond (1 + slip_margin) x the tolerances (slip_margin 0:
+    // the tolerances themselves, the default first-crossing verdict).
+    const double early_d = (1.0 + params_.slip_margin) * params_.slip_distance_tolerance;
+    const double early_a = (1.0 + params_.slip_margin) * params_.slip_angle_tolerance;
     // One load step: simulate, then the verdict checks. Returns a decided
     // failure, or nothing while the grasp holds.
     const auto load_step = [&](const Eigen::Vector3d& load) -> std::optional<GraspResult> {
@@ -1349,10 +1411,9 @@ class OdeGraspSimulator {
       if (s.failed) return failure();
       slip_d = std::max(slip_d, (position(object_body_) - p_ref).norm());
       slip_a = std::max(slip_a, orientation(object_body_).angularDistance(q_ref));
-      if (slip_d > params_.slip_distance_tolerance || slip_a > params_.slip_angle_tolerance) {
+      if (slip_d > early_d || slip_a > early_a) {
         GraspResult r =
-            make_result(GraspOutcome::slipped,
-                        slip_d > params_.slip_distance_tolerance ? "slip_distance" : "slip_angle");
+            make_result(GraspOutcome::slipped, slip_d > early_d ? "slip_distance" : "slip_angle");
         r.slip_distance = slip_d;
         r.slip_angle = slip_a;
         return finish(r, s);
@@ -1405,6 +1466,14 @@ class OdeGraspSimulator {
     GraspResult r = make_result(GraspOutcome::success, "held");
     if (s.finger_contacts[0] == 0 || s.finger_contacts[1] == 0) {
       r = make_result(GraspOutcome::dropped, "no_contact_at_end");
+    } else if (params_.slip_margin > 0.0) {  // the verdict on where the object ended
+      const double final_d = (position(object_body_) - p_ref).norm();
+      const double final_a = orientation(object_body_).angularDistance(q_ref);
+      if (final_d > params_.slip_distance_tolerance) {
+        r = make_result(GraspOutcome::slipped, "final_slip_distance");
+      } else if (final_a > params_.slip_angle_tolerance) {
+        r = make_result(GraspOutcome::slipped, "final_slip_angle");
+      }
     }
     r.slip_distance = slip_d;
     r.slip_angle = slip_a;
@@ -1474,10 +1543,12 @@ class OdeGraspSimulator {
   std::array<int, 2> last_contacts_{0, 0};
   GripperTemplate current_ = GripperTemplate::side_pinch;
   std::array<Eigen::Vector3d, 64> history_{};
-  bool approach_ = false;       ///< fixed_until_both_touch: the object is still held
-  double mirror_offset_ = 0.0;  ///< finger 1 − finger 0 travel the mirror drive keeps
-  double dt_ = 0.005;           ///< the current step (closing_time_step while closing)
-  double simulated_ = 0.0;      ///< s simulated in this grasp
+  bool approach_ = false;                ///< fixed_until_both_touch: the object is still held
+  bool closing_ = false;                 ///< the fingers are closing (not yet the hold test)
+  double mirror_offset_ = 0.0;           ///< finger 1 − finger 0 travel the mirror drive keeps
+  double dt_ = 0.005;                    ///< the current step (closing_time_step while closing)
+  double simulated_ = 0.0;               ///< s simulated in this grasp
+  std::uint64_t last_lcp_failures_ = 0;  ///< failed LCP solves in the last evaluate()
 };
 
 static_assert(GraspSimulator<OdeGraspSimulator>, "OdeGraspSimulator must model GraspSimulator");

@@ -9,17 +9,49 @@
 
 #include <ode/ode.h>
 
+#include <atomic>
 #include <cstdarg>
+#include <cstdint>
 #include <mutex>
 
 #include "afford/core/error.hpp"
 
 namespace afford::ode {
 
+/// Process-wide tallies of ODE's silent LCP failures: dWorldStep's Dantzig
+/// solver sometimes gives up on a step ("LCP internal error, s <= 0",
+/// reported through dMessage with d_ERR_LCP) and zeroes the remaining
+/// constraint forces of that step. `steps` counts such messages (failed
+/// solves), `grasps` the simulated grasps with at least one (incremented by
+/// OdeGraspSimulator::evaluate). Sums over threads: the same total for any
+/// thread count, since each grasp's count depends on the grasp only.
+struct LcpFailureTally {
+  std::atomic<std::uint64_t> steps{0};
+  std::atomic<std::uint64_t> grasps{0};
+};
+
+/// The process's LcpFailureTally.
+inline LcpFailureTally& lcp_failure_tally() {
+  static LcpFailureTally t;
+  return t;
+}
+
 namespace detail {
-/// ODE prints messages (not errors) through this handler; we silence them:
-/// the library never prints, outcomes are data.
-inline void silent_message_handler(int /*errnum*/, const char* /*msg*/, va_list /*ap*/) {}
+/// Failed LCP solves on this thread since it started (read before and after
+/// a grasp for the grasp's own count: stepping never leaves the thread).
+inline std::uint64_t& thread_lcp_failures() {
+  thread_local std::uint64_t n = 0;
+  return n;
+}
+
+/// ODE prints messages (not errors) through this handler; we silence them
+/// (the library never prints, outcomes are data) but count the LCP
+/// failures (d_ERR_LCP) per thread and process-wide.
+inline void silent_message_handler(int errnum, const char* /*msg*/, va_list /*ap*/) {
+  if (errnum != d_ERR_LCP) return;
+  ++thread_lcp_failures();
+  lcp_failure_tally().steps.fetch_add(1, std::memory_order_relaxed);
+}
 }  // namespace detail
 
 /// The process-wide lock around ODE collision detection.

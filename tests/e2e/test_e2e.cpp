@@ -583,6 +583,19 @@ TEST_CASE("e2e: learn --meshes and evaluate on folders of the user's own meshes 
   const std::string loud = captured_stderr([&] { CHECK(afford::cli::cmd_learn(learn) == 0); });
   CHECK(loud.find("learn: prepare 2/2") != std::string::npos);
   CHECK(afford::ActionPerceptionDB<afford::U2, afford::Grasp>::load(db).size() == loaded.size());
+  // learn --density weighs the user meshes (stated in the database's record);
+  // built-in objects carry their category's density.
+  CHECK(loaded.record().training_objects.find(" density=500") != std::string::npos);
+  std::vector<std::string> heavy = quiet;
+  heavy[9] = (root / "heavy.afdb").string();
+  heavy.insert(heavy.end(), {"--density", "2000"});
+  CHECK(afford::cli::cmd_learn(heavy) == 0);
+  CHECK(afford::ActionPerceptionDB<afford::U2, afford::Grasp>::load(heavy[9])
+            .record()
+            .training_objects.find(" density=2000") != std::string::npos);
+  CHECK_THROWS_AS(afford::cli::cmd_learn({"--set", "box", "--density", "800", "--relation", "U2",
+                                          "--sigma", "5", "--db", heavy[9], "--no-cache"}),
+                  afford::cli::usage_error);
 
   const std::vector<std::string> evaluate{"--db",
                                           db,
@@ -608,11 +621,34 @@ TEST_CASE("e2e: learn --meshes and evaluate on folders of the user's own meshes 
   CHECK(row.rfind("test,U2,5,voting,", 0) == 0);
   std::getline(summary, row);
   CHECK(row.rfind("test,rule,nan,rule_baseline,", 0) == 0);  // the rule beside random
+  const auto random_of = [](const fs::path& summary_csv) {   // the voting row's random chance
+    std::ifstream in(summary_csv);
+    std::string line;
+    std::getline(in, line);
+    std::getline(in, line);
+    std::stringstream fields(line);
+    std::string field;
+    for (int k = 0; k < 8; ++k) std::getline(fields, field, ',');
+    return std::stod(field);
+  };
   // A selection fixed in advance is scored too (a `selected` row with its level).
   std::vector<std::string> fixed = evaluate;
   fixed.insert(fixed.end(), {"--select-level", "0.5", "--quiet"});
   fixed[7] = (root / "eval_fixed").string();
+  fixed.insert(fixed.end(), {"--density", "5000"});  // a 2 kg can: heavier than the grip holds
   CHECK(afford::cli::cmd_evaluate(fixed) == 0);
+  const double light = random_of(root / "eval" / "summary.csv");
+  CHECK(light > 0.0);
+  CHECK(random_of(root / "eval_fixed" / "summary.csv") < light);
+  const auto report_of = [](const fs::path& report) {
+    std::ifstream in(report);
+    std::stringstream text;
+    text << in.rdbuf();
+    return text.str();
+  };
+  CHECK(report_of(root / "eval" / "REPORT.md").find("weighed at 500 kg/m³") != std::string::npos);
+  CHECK(report_of(root / "eval_fixed" / "REPORT.md").find("weighed at 5000 kg/m³") !=
+        std::string::npos);
   std::ifstream fixed_summary(root / "eval_fixed" / "summary.csv");
   bool selected_row = false;
   for (std::string line; std::getline(fixed_summary, line);) {

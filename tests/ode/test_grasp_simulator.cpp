@@ -496,6 +496,29 @@ constexpr bool sanitized = false;
 #endif
 
 /// The oracle for @p mesh with the simulator's mass model.
+/// A closed prism: the convex polygon @p xz (in the x-z plane, any winding)
+/// extruded over |y| <= @p half_depth; faces oriented outwards.
+TriangleMesh make_prism(const std::vector<Eigen::Vector2d>& xz, double half_depth) {
+  TriangleMesh m;
+  const auto n = static_cast<std::uint32_t>(xz.size());
+  for (const double y : {-half_depth, half_depth}) {
+    for (const auto& q : xz) m.vertices.emplace_back(q.x(), y, q.y());
+  }
+  for (std::uint32_t k = 1; k + 1 < n; ++k) {
+    m.faces.push_back({0, k + 1, k});
+    m.faces.push_back({n, n + k, n + k + 1});
+  }
+  for (std::uint32_t k = 0; k < n; ++k) {
+    const std::uint32_t j = (k + 1) % n;
+    m.faces.push_back({k, j, n + j});
+    m.faces.push_back({k, n + j, n + k});
+  }
+  if (m.volume() < 0.0) {
+    for (auto& f : m.faces) std::swap(f[1], f[2]);
+  }
+  return m;
+}
+
 afford::ode::GeometricOracle oracle_for(const TriangleMesh& mesh,
                                         const afford::ode::OdeObject& object) {
   return {mesh, object.mass_properties().mass, object.mass_properties().centroid};
@@ -539,6 +562,57 @@ TEST_CASE("geometric oracle: known answers", "[ode][oracle]") {
     const auto oracle = oracle_for(box, sim.prepare(box));
     CHECK(oracle.evaluate(candidate({0, 0.2, 0.025}, Z, X, GripperTemplate::top)).verdict ==
           afford::ode::OracleVerdict::missed);
+  }
+  SECTION("a ridge the rays step over presses along the pad's normal (edge contacts)") {
+    // A trapezoid prism, 10 cm wide at z = -3 cm (its face towards the palm),
+    // 4 cm at z = 0, sides inclined 45 degrees: each pad first meets the
+    // convex edge where a side meets the palm-side face. The rays along the
+    // closing axis never hit that face (it is parallel to them), only the
+    // inclined sides. The edge pushes the flat pad along the pad's normal.
+    const TriangleMesh prism =
+        make_prism({{-0.05, -0.03}, {0.05, -0.03}, {0.02, 0.0}, {-0.02, 0.0}}, 0.03);
+    REQUIRE(afford::validate(prism).closed());
+    const auto object = sim.prepare(prism);
+    Grasp g;
+    g.gripper = GripperTemplate::top;
+    const auto with_edges = oracle_for(prism, object).evaluate(g);
+    CHECK(with_edges.cone_angle < 1e-6);
+    CHECK(with_edges.patch[0].gap == Approx(0.02).margin(1e-9));
+    CHECK(with_edges.patch[1].gap == Approx(0.02).margin(1e-9));
+    afford::ode::OracleParams rays_only;
+    rays_only.edge_contacts = false;
+    const afford::ode::GeometricOracle old(prism, object.mass_properties().mass,
+                                           object.mass_properties().centroid, rays_only);
+    const auto without = old.evaluate(g);
+    CHECK(without.verdict == afford::ode::OracleVerdict::not_antipodal);
+    CHECK(without.cone_angle == Approx(afford::pi / 4.0).margin(1e-6));
+  }
+  SECTION("the wedge force of inclined contacts uses up friction (wedge forces)") {
+    // A prism widening beyond the fingertips, sides 25 degrees off the
+    // closing axis (inside the 38.7 degree cone), 6 cm wide at the
+    // fingertips: each fingertip edge presses on a side with
+    // N = F / cos 25 deg, whose part F tan 25 deg = 7 N per pad pushes the
+    // prism out of the hand. At 1 kg the load 1.5 m g = 14.7 N out of the
+    // hand plus 14 N of wedge force exceeds mu (N0 + N1) = 26.5 N; the load
+    // alone would not exceed 2 mu F = 24 N.
+    const double t = std::tan(25.0 * afford::pi / 180.0);
+    const TriangleMesh wedge = make_prism({{-0.03 + 0.03 * t, -0.03},
+                                           {0.03 - 0.03 * t, -0.03},
+                                           {0.03 + 0.03 * t, 0.03},
+                                           {-0.03 - 0.03 * t, 0.03}},
+                                          0.03);
+    const auto object = sim.prepare(wedge, 1.0 / wedge.volume());
+    Grasp g;
+    g.gripper = GripperTemplate::top;
+    const auto r = oracle_for(wedge, object).evaluate(g);
+    INFO("cone " << r.cone_angle << " friction use " << r.friction_use);
+    CHECK(r.cone_angle == Approx(25.0 * afford::pi / 180.0).margin(1e-6));
+    CHECK(r.verdict == afford::ode::OracleVerdict::force);
+    afford::ode::OracleParams no_wedge;
+    no_wedge.wedge_forces = false;
+    const afford::ode::GeometricOracle old(wedge, object.mass_properties().mass,
+                                           object.mass_properties().centroid, no_wedge);
+    CHECK(old.evaluate(g).success());
   }
   SECTION("Cohen's kappa") {
     CHECK(afford::ode::cohens_kappa({{{10, 0}, {0, 10}}}) == Approx(1.0));
