@@ -283,6 +283,47 @@ TEST_CASE("OdeGraspSimulator: deterministic across reruns and thread counts", "[
   CHECK(once.steps == a[40].steps);
 }
 
+TEST_CASE("OdeGraspSimulator: ODE's silent LCP failures are counted per grasp", "[ode]") {
+  afford::ode::OdeGraspSimulator sim;  // initialises ODE and its message handler
+  auto& tally = afford::ode::lcp_failure_tally();
+  // Only d_ERR_LCP messages count.
+  const std::uint64_t steps0 = tally.steps.load();
+  dMessage(d_ERR_LCP, "LCP internal error, s <= 0 (s=%.4e)", -1e-9);
+  dMessage(d_ERR_UNKNOWN, "not an LCP failure");
+  CHECK(tally.steps.load() == steps0 + 1);
+  // A box-set grasp whose closing has one failed LCP solve (flat_box_1, the
+  // oracle test's seed-11 sample, candidate 38: `missed` after 99 steps).
+  const std::vector<afford::Object> objects = afford::make_object_set(afford::ObjectSet::box);
+  const afford::Object& object = objects.at(6);
+  REQUIRE(object.info.name == "flat_box_1");
+  afford::RandomStream rng(11, {0x6f7261636c65ULL /* "oracle" */, 6});
+  const auto samples = afford::sample_surface(object.mesh, 2, rng);
+  std::vector<Eigen::Isometry3d> poses;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (!(samples.normals[i].squaredNorm() > 0.5)) continue;
+    poses.push_back(afford::make_pose(samples.points[i], samples.normals[i],
+                                      afford::any_orthogonal(samples.normals[i])));
+  }
+  const auto all = afford::make_candidates(std::span<const Eigen::Isometry3d>(poses));
+  const auto prepared = sim.prepare(object.mesh, object.info.mass_hint / object.mesh.volume());
+  const std::uint64_t grasps0 = tally.grasps.load();
+  const auto r = sim.evaluate(prepared, all.at(38));
+  CHECK(r.outcome == GraspOutcome::missed);
+  CHECK(sim.last_lcp_failures() == 1);
+  CHECK(tally.grasps.load() == grasps0 + 1);
+  // The same counts for any thread count (each grasp's count is its own).
+  const std::vector<Grasp> batch(all.begin() + 32, all.begin() + 48);
+  std::array<std::uint64_t, 2> counted{};
+  for (const unsigned threads : {1U, 2U}) {
+    const std::uint64_t s0 = tally.steps.load();
+    const std::uint64_t g0 = tally.grasps.load();
+    afford::evaluate_batch(sim, prepared, std::span<const Grasp>(batch), threads);
+    counted[threads - 1] = (tally.steps.load() - s0) * 1000 + (tally.grasps.load() - g0);
+  }
+  CHECK(counted[0] >= 1001);  // candidate 38 is among them
+  CHECK(counted[0] == counted[1]);
+}
+
 /// Axis-aligned cube of edge @p edge centred at the origin whose faces are
 /// n × n grids of squares (two triangles each), as the object sets make them.
 TriangleMesh make_grid_cube(double edge, int n) {
