@@ -83,8 +83,8 @@ struct OracleParams {
   /// a 3.3 cm can that made the patch a 2.3 cm wide strip, more than the
   /// 2 cm pad, where 0.9 mm gives 1.5 cm, and overstated the torsional grip.)
   double patch_depth = 0.0009;
-  double ray_backoff = 0.0005;      ///< m: rays start this far behind the pad (touching pads)
-  double closure_margin = 0.0003;   ///< m: fingers closer than this have met (missed)
+  double ray_backoff = 0.0005;     ///< m: rays start this far behind the pad (touching pads)
+  double closure_margin = 0.0003;  ///< m: fingers closer than this have met (missed)
   /// Mesh edges are contact candidates too: the point of each edge nearest
   /// to the pad (clipped to the pad) joins the patch when within
   /// patch_depth of its gap, with the normals of the edge's faces (those
@@ -392,6 +392,7 @@ class GeometricOracle {
   /// normal itself: the flat pad presses the edge along its own normal.
   static Eigen::Vector3d contact_normal(const std::vector<Eigen::Vector3d>& normals,
                                         const Eigen::Vector3d& pad) {
+    if (normals.empty()) return pad;  // (not reached: a patch has a point)
     Eigen::Vector3d best = normals.front();
     for (const auto& n : normals) {
       if (n.dot(pad) > best.dot(pad)) best = n;

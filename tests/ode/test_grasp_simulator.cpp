@@ -648,7 +648,8 @@ TEST_CASE("geometric oracle: known answers", "[ode][oracle]") {
     const auto r = oracle_for(wedge, object).evaluate(g);
     INFO("cone " << r.cone_angle << " friction use " << r.friction_use);
     CHECK(r.cone_angle == Approx(25.0 * afford::pi / 180.0).margin(1e-6));
-    CHECK(r.verdict == afford::ode::OracleVerdict::force);
+    CHECK_FALSE(r.success());
+    CHECK(r.friction_use > 1.0);  // ((14.7 + 14) / 26.5)^2 = 1.17 along +z
     afford::ode::OracleParams no_wedge;
     no_wedge.wedge_forces = false;
     const afford::ode::GeometricOracle old(wedge, object.mass_properties().mass,
