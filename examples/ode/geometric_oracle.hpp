@@ -266,7 +266,9 @@ class GeometricOracle {
     for (std::size_t i = 0; i < 2; ++i) r.patch[i] = cast_pad(T, g, i);
     if (params_.edge_contacts) {
       const Eigen::Isometry3d Tinv = rigid_inverse(T);
-      for (std::size_t i = 0; i < 2; ++i) add_edge_contacts(Tinv, g, i, r.patch[i]);
+      std::vector<Eigen::Vector3d> local(edges_.vertices.size());
+      for (std::size_t v = 0; v < local.size(); ++v) local[v] = Tinv * edges_.vertices[v];
+      for (std::size_t i = 0; i < 2; ++i) add_edge_contacts(Tinv, local, g, i, r.patch[i]);
     }
     const double free = g.opening - params_.closure_margin;
     if (!(r.patch[0].gap + r.patch[1].gap < free)) return r;  // missed
@@ -347,8 +349,9 @@ class GeometricOracle {
   /// each mesh edge clipped to the pad's rectangle, its point nearest to
   /// the pad (the gap is linear along the edge), if in front of the pad
   /// and within patch_depth of the patch's gap; then the patch is remade.
-  void add_edge_contacts(const Eigen::Isometry3d& Tinv, const GripperGeometry& g, std::size_t i,
-                         OraclePatch& patch) const {
+  /// @p local: the mesh's vertices in the gripper frame (Tinv · v).
+  void add_edge_contacts(const Eigen::Isometry3d& Tinv, const std::vector<Eigen::Vector3d>& local,
+                         const GripperGeometry& g, std::size_t i, OraclePatch& patch) const {
     const double side = i == 0 ? -1.0 : 1.0;
     const Eigen::Vector3d pad(side, 0.0, 0.0);  // the pad's normal, towards finger i
     const double half_w = 0.5 * g.finger_width;
@@ -356,8 +359,9 @@ class GeometricOracle {
     const double limit = (patch.candidates.empty() ? g.opening : patch.gap) + params_.patch_depth;
     bool added = false;
     for (const detail::MeshEdge& e : edges_.edges) {
-      const Eigen::Vector3d a = Tinv * edges_.vertices[e.a];
-      const Eigen::Vector3d b = Tinv * edges_.vertices[e.b];
+      const Eigen::Vector3d& a = local[e.a];
+      const Eigen::Vector3d& b = local[e.b];
+      if (gap_of(a) > limit && gap_of(b) > limit) continue;  // the gap is linear along the edge
       const auto clipped = detail::clip_to_rectangle(a, b, half_w, g.finger_length);
       if (!clipped) continue;
       const Eigen::Vector3d pa = a + clipped->first * (b - a);
