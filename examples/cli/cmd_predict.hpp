@@ -29,7 +29,7 @@ namespace detail_predict {
 inline constexpr const char* help_text =
     R"(usage: afford predict --db DB --mesh FILE --out PRED.ply [--scale S] [--sigma S]
                       [--csv PRED.csv] [--candidate-frames F] [--voting-particles K]
-                      [--seed N] [--threads N]
+                      [--db-probability] [--seed N] [--threads N]
 
 Senses the mesh with the four simulated depth sensors, builds its candidate
 grasps (sigma=3 surflings x 2 templates x 32 rotations) and its relations of
@@ -48,7 +48,7 @@ was set.
 
 flags:
   --db DB                a database written by `afford learn` (required)
-  --mesh FILE            OBJ, STL or PLY, metres after --scale (required)
+  --mesh FILE            OBJ, STL, PLY or OFF, metres after --scale (required)
   --out PRED.ply         output PLY (required)
   --scale S              multiplies the mesh coordinates (default 1; mm -> m: 0.001)
   --sigma S              relation granularity (default: the database's)
