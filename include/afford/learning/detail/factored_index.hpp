@@ -79,19 +79,18 @@ class FactoredIndex {
     t_ = t;
     leaf_ = std::max<std::size_t>(leaf_size, 1);
     for (auto& v : par_) v.assign(n, 0.0);
-    for (auto& v : pos_) v.assign(n, 0.0);
-    for (auto& v : quat_) v.assign(n, 0.0);
-    kind_.assign(n, 0);
+    act_.assign(n, ActionPoint{});
     order_.resize(n);
     value_.assign(n, {});
     {
       std::array<double, L> l{};
       std::array<double, 4> q{};
       for (std::size_t i = 0; i < n; ++i) {
-        get(i, l, q, value_[i], kind_[i]);
+        ActionPoint& a = act_[i];
+        get(i, l, q, value_[i], a.kind);
         for (std::size_t j = 0; j < K; ++j) par_[j][i] = l[3 + j];
-        for (std::size_t d = 0; d < 3; ++d) pos_[d][i] = l[d];
-        for (std::size_t c = 0; c < 4; ++c) quat_[c][i] = q[c];
+        a.pos = {l[0], l[1], l[2]};
+        a.quat = q;
         order_[i] = static_cast<std::uint32_t>(i);
       }
     }
@@ -123,11 +122,20 @@ class FactoredIndex {
       nd.right = sn.right;
     }
     apply(shape.order);
-    kinds_ = kind_;
+    for (std::size_t j = 0; j < K; ++j) {
+      parf_[j].assign(n + 3, std::numeric_limits<float>::quiet_NaN());
+      max_abs_[j] = 0.0;
+      for (std::size_t i = 0; i < n; ++i) {
+        parf_[j][i] = static_cast<float>(par_[j][i]);
+        if (!std::isnan(par_[j][i])) max_abs_[j] = std::max(max_abs_[j], std::fabs(par_[j][i]));
+      }
+    }
+    kinds_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) kinds_[i] = act_[i].kind;
     std::sort(kinds_.begin(), kinds_.end());
     kinds_.erase(std::unique(kinds_.begin(), kinds_.end()), kinds_.end());
-    slot_.resize(n);
-    for (std::size_t i = 0; i < n; ++i) slot_[i] = slot_of(kind_[i]);
+    lattice_ = Lattice({t.linear[0], t.linear[1]});
+    for (ActionPoint& a : act_) a.key = lattice_.point_key(a.pos[0], a.pos[1], slot_of(a.kind));
   }
 
   [[nodiscard]] std::size_t size() const { return order_.size(); }
@@ -161,7 +169,7 @@ class FactoredIndex {
       s.qz[g] = group[g]->lin[2];
       s.qslot[g] = slot_of(group[g]->kind);
     }
-    s.grid.build(s.qx, s.qy, s.qz, s.qslot, slots(), {t_.linear[0], t_.linear[1]});
+    s.grid.build(s.qx, s.qy, s.qz, s.qslot, slots(), lattice_);
     if (s.grid.empty()) return;
     s.hits.clear();
     walk(group, s);
@@ -181,14 +189,24 @@ class FactoredIndex {
   SearchThresholds<L> t_{};
   std::size_t leaf_ = 32;
   /// The points in tree order (structure of arrays).
-  std::array<std::vector<double>, K> par_;   ///< relation parameters
-  std::array<std::vector<double>, 3> pos_;   ///< x, y, z
-  std::array<std::vector<double>, 4> quat_;  ///< raw w, x, y, z
-  std::vector<int> kind_;
+  std::array<std::vector<double>, K> par_;  ///< relation parameters
+  /// float(par_), padded with 3 NaN (the float pre-test reads 4 at a time).
+  std::array<std::vector<float>, K> parf_;
+  /// max |parameter| over the points' non-NaN values (the pre-test's margin).
+  std::array<double, K> max_abs_{};
+  /// What the action part of eq. 7 reads of a perception match, in one
+  /// cache line (a match costs one line, not one per coordinate).
+  struct alignas(64) ActionPoint {
+    std::array<double, 3> pos{};   ///< x, y, z
+    std::array<double, 4> quat{};  ///< raw w, x, y, z
+    int kind = 0;
+    std::uint32_t key = 0;  ///< Lattice::point_key of x, y and the kind slot
+  };
+  Lattice lattice_;  ///< the x–y cells of every group's QueryGrid
+  std::vector<ActionPoint> act_;
   std::vector<std::uint32_t> order_;  ///< tree position → original index
   std::vector<std::array<double, V>> value_;
-  std::vector<int> kinds_;           ///< the distinct kinds, sorted
-  std::vector<std::uint32_t> slot_;  ///< kind slot of each point (see slot_of())
+  std::vector<int> kinds_;  ///< the distinct kinds, sorted
 
   /// Most kinds with their own cells in the query grid; with more, all
   /// share slot 0 (visit() tests kinds anyway).
@@ -227,9 +245,7 @@ class FactoredIndex {
       v.swap(tmp);
     };
     for (auto& v : par_) move(v);
-    for (auto& v : pos_) move(v);
-    for (auto& v : quat_) move(v);
-    move(kind_);
+    move(act_);
     move(order_);
     move(value_);
   }
@@ -270,6 +286,7 @@ class FactoredIndex {
   void walk(std::span<const Query* const> group, Scratch& s) const {
     std::array<double, K> p{};
     for (std::size_t j = 0; j < K; ++j) p[j] = group.front()->lin[3 + j];
+    const FloatTest ft = float_test(p);
     s.stack.clear();
     s.stack.push_back(0);
     while (!s.stack.empty()) {
@@ -291,7 +308,9 @@ class FactoredIndex {
       // A leaf, or a node whose points all match: 64 points at a time.
       for (std::uint32_t c = nd.begin; c < nd.end; c += 64) {
         const std::uint32_t e = std::min<std::uint32_t>(nd.end, c + 64);
-        std::uint64_t w = all_in ? (~std::uint64_t{0} >> (64 - (e - c))) : leaf_matches(p, c, e);
+        std::uint64_t w = all_in      ? (~std::uint64_t{0} >> (64 - (e - c)))
+                          : ft.usable ? leaf_matches_float(p, ft, c, e)
+                                      : leaf_matches(p, c, e);
         for (; w != 0; w &= w - 1) visit(group, c + simd::lowest_bit(w), s);
       }
     }
@@ -335,13 +354,94 @@ class FactoredIndex {
     return w;
   }
 
+  /// The float pre-test of a group's parameters p: a point whose float
+  /// distance d_f (or, for an azimuth, 2π − d_f) is below in[j] on every
+  /// parameter surely matches, one at or above out[j] on some parameter
+  /// surely does not; in = t − M, out = t + M (rounded outwards), with
+  /// M = 16·2⁻²⁴·(max|a_j| + |p_j| + t_j + 2π), several times what rounding
+  /// the parameters to float and the float arithmetic can change a distance
+  /// by. Not usable (the exact test for every point) unless every |p_j| and
+  /// max|a_j| is below 1e30.
+  struct FloatTest {
+    std::array<float, K> p{};
+    std::array<float, K> in{};
+    std::array<float, K> out{};
+    bool usable = false;
+  };
+
+  [[nodiscard]] FloatTest float_test(const std::array<double, K>& p) const {
+    FloatTest f;
+    f.usable = true;
+    for (std::size_t j = 0; j < K; ++j) {
+      const double t = t_.linear[3 + j];
+      if (!(std::fabs(p[j]) < 1e30 && max_abs_[j] < 1e30 && t < 1e30)) f.usable = false;
+      const double m = 16.0 * 0x1p-24 * (max_abs_[j] + std::fabs(p[j]) + t + two_pi);
+      f.p[j] = static_cast<float>(p[j]);
+      f.in[j] = std::nextafter(static_cast<float>(t - m), -std::numeric_limits<float>::infinity());
+      f.out[j] = std::nextafter(static_cast<float>(t + m), std::numeric_limits<float>::infinity());
+    }
+    return f;
+  }
+
+  /// leaf_matches() by the float pre-test, four points at a time; the exact
+  /// component tests decide the points it leaves open (distances within M
+  /// of a threshold).
+  [[nodiscard]] std::uint64_t leaf_matches_float(const std::array<double, K>& p, const FloatTest& f,
+                                                 std::uint32_t begin, std::uint32_t end) const {
+    const std::uint32_t n = end - begin;
+    std::array<simd::F4, K> pv{};
+    std::array<simd::F4, K> in{};
+    std::array<simd::F4, K> out{};
+    for (std::size_t j = 0; j < K; ++j) {
+      pv[j] = simd::splat(f.p[j]);
+      in[j] = simd::splat(f.in[j]);
+      out[j] = simd::splat(f.out[j]);
+    }
+    const simd::F4 two_pi_v = simd::splat(static_cast<float>(two_pi));
+    std::uint64_t sure = 0;
+    std::uint64_t maybe = 0;
+    for (std::uint32_t i = 0; i < n; i += 4) {
+      simd::M4 s = simd::all_true4();
+      simd::M4 m = simd::all_true4();
+      for_each_parameter([&](auto jc) {
+        constexpr std::size_t j = decltype(jc)::value;
+        const simd::F4 dd = simd::abs(simd::load(parf_[j].data() + begin + i) - pv[j]);
+        simd::M4 sj = dd < in[j];
+        simd::M4 mj = dd < out[j];
+        if constexpr (wrapped_parameter(j)) {
+          const simd::F4 w = two_pi_v - dd;
+          sj = sj | (w < in[j]);
+          mj = mj | (w < out[j]);
+        }
+        s = s & sj;
+        m = m & mj;
+      });
+      sure |= static_cast<std::uint64_t>(simd::bits(s)) << i;
+      maybe |= static_cast<std::uint64_t>(simd::bits(m)) << i;
+    }
+    const std::uint64_t valid = ~std::uint64_t{0} >> (64 - n);
+    sure &= valid;
+    for (std::uint64_t u = maybe & valid & ~sure; u != 0; u &= u - 1) {
+      const unsigned b = simd::lowest_bit(u);
+      bool ok = true;
+      for_each_parameter([&](auto jc) {
+        constexpr std::size_t j = decltype(jc)::value;
+        ok = ok && component_within<wrapped_parameter(j)>(std::fabs(par_[j][begin + b] - p[j]),
+                                                          t_.linear[3 + j]) != 0U;
+      });
+      if (ok) sure |= std::uint64_t{1} << b;
+    }
+    return sure;
+  }
+
   /// The action part of eq. 7 between perception match @p i and the group's
   /// queries near it, two at a time; hits go to s.hits.
   void visit(std::span<const Query* const> group, std::uint32_t i, Scratch& s) const {
-    const QueryGrid::Entries near = s.grid.near(pos_[0][i], pos_[1][i], slot_[i]);
-    const simd::D2 px = simd::splat(pos_[0][i]);
-    const simd::D2 py = simd::splat(pos_[1][i]);
-    const simd::D2 pz = simd::splat(pos_[2][i]);
+    const ActionPoint& a = act_[i];
+    const QueryGrid::Entries near = s.grid.near(a.key);
+    const simd::D2 px = simd::splat(a.pos[0]);
+    const simd::D2 py = simd::splat(a.pos[1]);
+    const simd::D2 pz = simd::splat(a.pos[2]);
     const simd::D2 tx = simd::splat(t_.linear[0]);
     const simd::D2 ty = simd::splat(t_.linear[1]);
     const simd::D2 tz = simd::splat(t_.linear[2]);
@@ -352,17 +452,17 @@ class FactoredIndex {
                           (simd::abs(pz - simd::load(near.z + k)) < tz);
       for (unsigned m = simd::bits(in); m != 0; m &= m - 1) {
         const std::uint32_t g = near.query[k + simd::lowest_bit(m)];
-        if (action_rest_within(*group[g], i)) s.hits.push_back({g, order_[i], i});
+        if (action_rest_within(*group[g], a)) s.hits.push_back({g, order_[i], i});
       }
     }
   }
 
-  /// The kind and rotation parts of eq. 7 between query @p q and point @p i.
-  [[nodiscard]] bool action_rest_within(const Query& q, std::uint32_t i) const {
-    if (kind_[i] != q.kind) return false;
+  /// The kind and rotation parts of eq. 7 between query @p q and point @p a.
+  [[nodiscard]] bool action_rest_within(const Query& q, const ActionPoint& a) const {
+    if (a.kind != q.kind) return false;
     if (t_.rotation > pi) return true;
-    const double dot = quat_[0][i] * q.quat[0] + quat_[1][i] * q.quat[1] + quat_[2][i] * q.quat[2] +
-                       quat_[3][i] * q.quat[3];
+    const double dot = a.quat[0] * q.quat[0] + a.quat[1] * q.quat[1] + a.quat[2] * q.quat[2] +
+                       a.quat[3] * q.quat[3];
     const double ad = std::fabs(dot);
     return ad > t_.cos_in || (!(ad < t_.cos_out) && rotation_within(dot, t_.rotation));
   }

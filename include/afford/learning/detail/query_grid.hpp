@@ -1,19 +1,25 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// Internal: a small 2-D grid over the x and y of a group of queries, one
-/// per kind, so a database point is tested only against the queries of its
-/// kind whose threshold box can hold it. Conservative by construction: a
-/// point within t of a query (as |Δ| < t decides on doubles) always falls
-/// in a cell that lists the query; the caller's exact test decides. A
-/// lookup is branch-free: the grid has an empty border that takes every
-/// point outside it (NaN and infinities included). A cell holds copies of
-/// its queries' x, y, z in structure of arrays, padded to an even count
-/// (the padding is NaN, never within t), so the caller tests two at a time.
-/// No stability promise.
+/// Internal: the queries of a group listed by the cells of a fixed x–y
+/// lattice (Lattice, shared by the index and every group), so a database
+/// point, whose cell key the index computes once when it is built, is
+/// tested only against the queries of its kind whose threshold box can hold
+/// it. Conservative by construction: a point within t of a query (as
+/// |Δ| < t decides on doubles) always has the key of a cell that lists the
+/// query; the caller's exact test decides. A group lists its queries in a
+/// small hash table over the keys of the cells they cover (no clearing per
+/// group: entries carry the group's stamp), so a lookup is one multiply and
+/// usually one probe. Keys are 32-bit mixes of (kind slot, cell x, cell y):
+/// two cells sharing a key share their queries, which can only add
+/// candidates, never lose one. A table entry holds copies of its queries'
+/// x, y, z in structure of arrays, padded to an even count (the padding is
+/// NaN, never within t), so the caller tests two at a time. No stability
+/// promise.
 #pragma once
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -23,25 +29,76 @@
 
 namespace afford::detail {
 
-/// Cells over the x and y of a query group, one block of cells per kind
-/// slot: cell c holds entries start[c], …, start[c + 1] − 1, entry k being
-/// query query[k] at (x[k], y[k], z[k]).
-class QueryGrid {
+/// The fixed x–y lattice of cell width w = 2.1·t per axis (one cell on an
+/// axis whose t is not finite and positive): cell(v) = ⌊fl(v / w)⌋ clamped
+/// to ±2³⁰ (monotone in v, so a query's cover is a range of cells), and the
+/// 32-bit key of a cell with a kind slot.
+class Lattice {
  public:
-  /// Most interior cells along one axis.
-  static constexpr std::size_t max_cells = 32;
-
-  /// Interior cells along one axis for @p n queries: about 2·√n (at least
-  /// 2, at most max_cells), so a small group does not pay for clearing and
-  /// summing a large grid (every cell is touched three times per build;
-  /// a coarser grid only lists more candidates, never fewer).
-  static constexpr std::size_t cells_for(std::size_t n) {
-    std::size_t c = 2;
-    while (c < max_cells && (c / 2) * (c / 2) < n) c += 2;
-    return c;
+  Lattice() = default;
+  explicit Lattice(const std::array<double, 2>& t) {
+    for (std::size_t d = 0; d < 2; ++d) {
+      inv_w_[d] = (t[d] > 0.0 && std::isfinite(t[d])) ? 1.0 / (width * t[d]) : 0.0;
+      t_[d] = t[d];
+    }
   }
 
-  /// The entries of one cell (an even count).
+  /// The cell of coordinate @p v along @p d; NaN: −2³¹ (outside every cover).
+  [[nodiscard]] std::int32_t cell(std::size_t d, double v) const {
+    double c = v * inv_w_[d];
+    if (inv_w_[d] == 0.0) c = 0.0 * v;  // one cell (NaN stays NaN)
+    if (c != c) return std::numeric_limits<std::int32_t>::min();
+    c = std::clamp(c, -bound, bound);
+    return static_cast<std::int32_t>(std::floor(c));
+  }
+
+  /// The key of cell (@p cx, @p cy) of kind slot @p slot.
+  [[nodiscard]] static std::uint32_t key(std::uint32_t slot, std::int32_t cx, std::int32_t cy) {
+    std::uint32_t h = static_cast<std::uint32_t>(cx) * 0x85ebca6bU;
+    h ^= std::rotl(static_cast<std::uint32_t>(cy) * 0xc2b2ae35U, 13);
+    h ^= slot * 0x27d4eb2fU;
+    h ^= h >> 16U;
+    h *= 0x7feb352dU;
+    h ^= h >> 15U;
+    return h;
+  }
+
+  /// The key of a point at (@p x, @p y) of kind slot @p slot.
+  [[nodiscard]] std::uint32_t point_key(double x, double y, std::uint32_t slot) const {
+    return key(slot, cell(0, x), cell(1, y));
+  }
+
+  /// The cells [lo, hi] along @p d that a query at @p v must be listed in:
+  /// those of v ± (t by 2 % plus the rounding of coordinates of magnitude
+  /// |v|), so fl(|p − v|) < t implies cell(p) inside. False when v is not
+  /// finite (no point is within a finite t of it).
+  [[nodiscard]] bool cover(std::size_t d, double v, std::int32_t& lo, std::int32_t& hi) const {
+    if (!std::isfinite(v)) return false;
+    if (inv_w_[d] == 0.0) {
+      lo = hi = 0;
+      return true;
+    }
+    const double reach = 1.02 * t_[d] + 1e-15 * std::fabs(v);
+    lo = cell(d, v - reach);
+    hi = cell(d, v + reach);
+    return true;
+  }
+
+ private:
+  static constexpr double bound = 0x1p30;
+  /// Cell width in thresholds: a query's cover (2.04·t wide) spans two
+  /// cells per axis (measured best of 1.02, 2.1 and 3.1 on BM_Vote).
+  static constexpr double width = 2.1;
+  std::array<double, 2> inv_w_{};
+  std::array<double, 2> t_{};
+};
+
+/// The queries of a group by the lattice cells they cover: entries
+/// start, …, end − 1 of a table slot are the queries query[k] at
+/// (x[k], y[k], z[k]) listed under that slot's key.
+class QueryGrid {
+ public:
+  /// The entries of one cell key (an even count).
   struct Entries {
     const double* x;
     const double* y;
@@ -50,163 +107,133 @@ class QueryGrid {
     std::size_t size;
   };
 
-  /// Lays the grid over queries with coordinates @p x, @p y, @p z and kind
-  /// slot @p slot (one each per query; a slot >= @p slots: listed nowhere)
-  /// and thresholds @p t (x, y). A query with a non-finite coordinate on a
-  /// gridded axis is listed nowhere (no point is within a finite t of it).
-  /// A threshold that is not finite and positive leaves its axis one cell wide.
+  /// Lists queries with coordinates @p x, @p y, @p z and kind slot @p slot
+  /// (one each per query; a slot >= @p slots: listed nowhere) in the cells
+  /// of @p lattice they cover.
   void build(std::span<const double> x, std::span<const double> y, std::span<const double> z,
-             std::span<const std::uint32_t> slot, std::size_t slots,
-             const std::array<double, 2>& t) {
+             std::span<const std::uint32_t> slot, std::size_t slots, const Lattice& lattice) {
     const std::size_t n = x.size();
-    for (std::size_t d = 0; d < 2; ++d) layout_axis(d, d == 0 ? x : y, t[d], cells_for(n));
-    stride_ = cells_[0] + 2;
-    const std::size_t per_block = stride_ * (cells_[1] + 2);
-    // A block per slot that has a query, then one empty block for the rest.
-    base_.assign(slots, 0);
-    std::vector<std::uint32_t>& used = next_;
-    used.assign(slots, 0);
-    for (const std::uint32_t k : slot) {
-      if (k < slots) used[k] = 1;
-    }
-    std::size_t blocks = 0;
-    for (std::size_t k = 0; k < slots; ++k) {
-      if (used[k] != 0) base_[k] = static_cast<std::uint32_t>(blocks++ * per_block);
-    }
-    for (std::size_t k = 0; k < slots; ++k) {
-      if (used[k] == 0) base_[k] = static_cast<std::uint32_t>(blocks * per_block);
-    }
-    const std::size_t cells = (blocks + 1) * per_block;
-    start_.assign(cells + 1, 0);
-    range_.resize(n);
+    // The covers, and the table sized for them (load factor <= 1/4).
+    cover_.clear();
+    std::size_t cells = 0;
     for (std::size_t g = 0; g < n; ++g) {
-      range_[g] = slot[g] < slots ? cover(x[g], y[g], t) : Range{};
-      if (slot[g] < slots) range_[g].base = base_[slot[g]];
-      for_cells(range_[g], [&](std::size_t c) { ++start_[c + 1]; });
-    }
-    for (std::size_t c = 0; c < cells; ++c) start_[c + 1] += start_[c] + (start_[c + 1] & 1U);
-    const std::size_t total = start_[cells];
-    for (auto* v : {&x_, &y_, &z_}) v->resize(total);
-    query_.resize(total);
-    next_.assign(start_.begin(), start_.end() - 1);
-    for (std::size_t g = 0; g < n; ++g) {
-      for_cells(range_[g], [&](std::size_t c) {
-        const std::uint32_t k = next_[c]++;
-        x_[k] = x[g];
-        y_[k] = y[g];
-        z_[k] = z[g];
-        query_[k] = static_cast<std::uint32_t>(g);
-      });
-    }
-    // The padding entry of an odd cell (the one left unfilled): NaN, never within t.
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    for (std::size_t c = 0; c < cells; ++c) {
-      if (next_[c] < start_[c + 1]) {
-        const std::uint32_t k = next_[c];
-        x_[k] = y_[k] = z_[k] = nan;
-        query_[k] = 0;
+      Cover c{};
+      c.query = static_cast<std::uint32_t>(g);
+      c.slot = slot[g];
+      if (slot[g] >= slots || !lattice.cover(0, x[g], c.lo[0], c.hi[0]) ||
+          !lattice.cover(1, y[g], c.lo[1], c.hi[1])) {
+        continue;
       }
+      cells += static_cast<std::size_t>(c.hi[0] - c.lo[0] + 1) *
+               static_cast<std::size_t>(c.hi[1] - c.lo[1] + 1);
+      cover_.push_back(c);
     }
+    total_ = 0;
+    if (cover_.empty()) return;
+    const std::size_t size = std::bit_ceil(std::max<std::size_t>(16, 4 * cells));
+    if (table_.size() < size) table_.resize(size);
+    shift_ = 32U - static_cast<unsigned>(std::countr_zero(size));
+    if (++stamp_ == 0) {  // wrapped: every entry is stale
+      std::fill(table_.begin(), table_.end(), Slot{});
+      stamp_ = 1;
+    }
+    // Count the queries per key, then lay the entries out, padded to even.
+    live_.clear();
+    for_covers([&](Slot& s, std::uint32_t /*query*/) { ++s.end; });
+    std::uint32_t next = 0;
+    for (const std::uint32_t h : live_) {
+      Slot& s = table_[h];
+      const std::uint32_t count = s.end;
+      s.begin = s.fill = next;
+      s.last = 0;
+      next += count + (count & 1U);
+      s.end = next;
+    }
+    total_ = next;
+    for (auto* v : {&x_, &y_, &z_}) v->assign(total_, std::numeric_limits<double>::quiet_NaN());
+    query_.assign(total_, 0);
+    for_covers([&](Slot& s, std::uint32_t g) {
+      const std::uint32_t k = s.fill++;
+      x_[k] = x[g];
+      y_[k] = y[g];
+      z_[k] = z[g];
+      query_[k] = g;
+    });
   }
 
-  /// The queries that may hold a point of kind slot @p slot (< slots) at
-  /// (@p px, @p py); none outside the grid.
-  [[nodiscard]] Entries near(double px, double py, std::uint32_t slot) const {
-    const std::size_t c = base_[slot] + padded(1, py) * stride_ + padded(0, px);
-    const std::uint32_t b = start_[c];
-    return {x_.data() + b, y_.data() + b, z_.data() + b, query_.data() + b, start_[c + 1] - b};
+  /// The queries that may hold a point whose Lattice::point_key is @p key;
+  /// none when no query is listed under it.
+  [[nodiscard]] Entries near(std::uint32_t key) const {
+    std::size_t h = slot_of(key);
+    const std::size_t mask = (std::size_t{1} << (32U - shift_)) - 1;
+    while (table_[h].stamp == stamp_) {
+      const Slot& s = table_[h];
+      if (s.key == key) {
+        return {x_.data() + s.begin, y_.data() + s.begin, z_.data() + s.begin,
+                query_.data() + s.begin, s.end - s.begin};
+      }
+      h = (h + 1) & mask;
+    }
+    return {nullptr, nullptr, nullptr, nullptr, 0};
   }
 
   /// True when no query is listed anywhere.
-  [[nodiscard]] bool empty() const { return query_.empty(); }
+  [[nodiscard]] bool empty() const { return total_ == 0; }
 
  private:
-  struct Range {
-    std::array<std::uint32_t, 2> lo{};
-    std::array<std::uint32_t, 2> hi{};  ///< one past the last cell; lo == hi: none
-    std::uint32_t base = 0;             ///< first cell of the query's kind block
+  struct Cover {
+    std::array<std::int32_t, 2> lo{};
+    std::array<std::int32_t, 2> hi{};  ///< inclusive
+    std::uint32_t query = 0;
+    std::uint32_t slot = 0;
+  };
+  /// One key of the group: its entries [begin, end) (fill: the next free one
+  /// while they are written; last: 1 + the query listed last, so a query
+  /// whose cells share a key is listed once); live iff stamp is the group's.
+  struct Slot {
+    std::uint32_t key = 0;
+    std::uint32_t stamp = 0;
+    std::uint32_t begin = 0;
+    std::uint32_t end = 0;
+    std::uint32_t fill = 0;
+    std::uint32_t last = 0;
   };
 
-  std::array<double, 2> lo_{};
-  std::array<double, 2> inv_w_{};  ///< 0 on a one-cell axis
-  std::array<double, 2> top_{};    ///< interior cells, as a double
-  std::array<std::size_t, 2> cells_{1, 1};
-  std::size_t stride_ = 3;           ///< cells per padded row
-  std::vector<std::uint32_t> base_;  ///< first cell of each slot's block
-  std::vector<std::uint32_t> start_;
+  std::vector<Cover> cover_;
+  std::vector<Slot> table_;
+  std::vector<std::uint32_t> live_;  ///< the group's slots, in order of first use
+  std::uint32_t stamp_ = 0;
+  unsigned shift_ = 28;
+  std::uint32_t total_ = 0;
   std::vector<double> x_, y_, z_;     ///< entries' coordinates (NaN: padding)
   std::vector<std::uint32_t> query_;  ///< entries' queries
-  std::vector<std::uint32_t> next_;
-  std::vector<Range> range_;
 
-  /// Half-width of a query's cover: beyond t by 2 % plus the rounding of
-  /// coordinates of magnitude |v| (so fl(|p − v|) < t implies p inside).
-  static double reach(double v, double t) { return 1.02 * t + 1e-15 * std::fabs(v); }
-
-  /// Padded cell of coordinate @p v along @p d: 1 + the interior cell
-  /// (as cell() computes it) inside, 0 or cells + 1 beyond (NaN: 0; just
-  /// below the grid may give interior cell 0: one more candidate, never one
-  /// fewer). Branch-free (min/max selects).
-  [[nodiscard]] std::size_t padded(std::size_t d, double v) const {
-    double c = (v - lo_[d]) * inv_w_[d];
-    c = c >= -1.0 ? c : -1.0;  // NaN fails the comparison: -1
-    c = c <= top_[d] ? c : top_[d];
-    return static_cast<std::size_t>(static_cast<std::int64_t>(c) + 1);
+  [[nodiscard]] std::size_t slot_of(std::uint32_t key) const {
+    return static_cast<std::size_t>((key * 0x9e3779b1U) >> shift_);
   }
 
+  /// fn(slot, query) once per key of the cells of each cover, the key's
+  /// slot found (or claimed, count 0, into live_) in the table.
   template <class Fn>
-  void for_cells(const Range& r, Fn&& fn) const {
-    for (std::uint32_t cy = r.lo[1]; cy < r.hi[1]; ++cy) {
-      for (std::uint32_t cx = r.lo[0]; cx < r.hi[0]; ++cx) {
-        fn(r.base + (cy + 1) * stride_ + (cx + 1));
+  void for_covers(Fn&& fn) {
+    const std::size_t mask = (std::size_t{1} << (32U - shift_)) - 1;
+    for (const Cover& c : cover_) {
+      for (std::int32_t cy = c.lo[1]; cy <= c.hi[1]; ++cy) {
+        for (std::int32_t cx = c.lo[0]; cx <= c.hi[0]; ++cx) {
+          const std::uint32_t key = Lattice::key(c.slot, cx, cy);
+          std::size_t h = slot_of(key);
+          while (table_[h].stamp == stamp_ && table_[h].key != key) h = (h + 1) & mask;
+          Slot& s = table_[h];
+          if (s.stamp != stamp_) {
+            s = Slot{key, stamp_, 0, 0, 0, 0};
+            live_.push_back(static_cast<std::uint32_t>(h));
+          }
+          if (s.last == c.query + 1) continue;
+          s.last = c.query + 1;
+          fn(s, c.query);
+        }
       }
     }
-  }
-
-  void layout_axis(std::size_t d, std::span<const double> v, double t, std::size_t most) {
-    lo_[d] = 0.0;
-    inv_w_[d] = 0.0;
-    cells_[d] = 1;
-    top_[d] = 1.0;
-    if (!(t > 0.0) || !std::isfinite(t)) return;
-    double lo = std::numeric_limits<double>::infinity();
-    double hi = -lo;
-    for (const double c : v) {
-      if (!std::isfinite(c)) continue;
-      lo = std::min(lo, c - reach(c, t));
-      hi = std::max(hi, c + reach(c, t));
-    }
-    const double span = hi - lo;
-    if (!(span > 0.0) || !std::isfinite(span)) return;  // no finite query, or overflow
-    const double w = std::max(1.02 * t, span / static_cast<double>(most - 1));
-    lo_[d] = lo;
-    inv_w_[d] = 1.0 / w;
-    const double top = std::floor(span * inv_w_[d]) + 1.0;
-    cells_[d] = static_cast<std::size_t>(std::min(top, static_cast<double>(most)));
-    top_[d] = static_cast<double>(cells_[d]);
-  }
-
-  /// Interior cell of coordinate @p v along @p d, clamped (the arithmetic of padded()).
-  [[nodiscard]] std::uint32_t cell(std::size_t d, double v) const {
-    const double c = (v - lo_[d]) * inv_w_[d];
-    if (!(c > 0.0)) return 0;
-    return static_cast<std::uint32_t>(std::min(c, top_[d] - 1.0));
-  }
-
-  /// The interior cells a query at (@p qx, @p qy) must be listed in.
-  [[nodiscard]] Range cover(double qx, double qy, const std::array<double, 2>& t) const {
-    Range r;
-    const std::array<double, 2> q{qx, qy};
-    for (std::size_t d = 0; d < 2; ++d) {
-      if (cells_[d] == 1) {
-        r.hi[d] = 1;
-        continue;
-      }
-      if (!std::isfinite(q[d])) return Range{};
-      r.lo[d] = cell(d, q[d] - reach(q[d], t[d]));
-      r.hi[d] = cell(d, q[d] + reach(q[d], t[d])) + 1;
-    }
-    return r;
   }
 };
 

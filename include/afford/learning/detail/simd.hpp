@@ -65,6 +65,11 @@ inline F4 operator*(F4 a, F4 b) { return {_mm_mul_ps(a.v, b.v)}; }
 inline M4 operator<(F4 a, F4 b) { return {_mm_cmplt_ps(a.v, b.v)}; }
 /// a <= b per lane (false for NaN).
 inline M4 operator<=(F4 a, F4 b) { return {_mm_cmple_ps(a.v, b.v)}; }
+/// |a| (clears the sign bit, as std::fabs).
+inline F4 abs(F4 a) { return {_mm_andnot_ps(_mm_set1_ps(-0.0F), a.v)}; }
+inline M4 operator&(M4 a, M4 b) { return {_mm_and_ps(a.v, b.v)}; }
+inline M4 operator|(M4 a, M4 b) { return {_mm_or_ps(a.v, b.v)}; }
+inline M4 all_true4() { return {_mm_castsi128_ps(_mm_set1_epi32(-1))}; }
 /// Bit k set iff lane k is true.
 inline unsigned bits(M4 m) { return static_cast<unsigned>(_mm_movemask_ps(m.v)); }
 
@@ -84,6 +89,10 @@ inline F4 operator+(F4 x, F4 y) { return {x.a + y.a, x.b + y.b, x.c + y.c, x.d +
 inline F4 operator*(F4 x, F4 y) { return {x.a * y.a, x.b * y.b, x.c * y.c, x.d * y.d}; }
 inline M4 operator<(F4 x, F4 y) { return {x.a < y.a, x.b < y.b, x.c < y.c, x.d < y.d}; }
 inline M4 operator<=(F4 x, F4 y) { return {x.a <= y.a, x.b <= y.b, x.c <= y.c, x.d <= y.d}; }
+inline F4 abs(F4 x) { return {std::fabs(x.a), std::fabs(x.b), std::fabs(x.c), std::fabs(x.d)}; }
+inline M4 operator&(M4 x, M4 y) { return {x.a && y.a, x.b && y.b, x.c && y.c, x.d && y.d}; }
+inline M4 operator|(M4 x, M4 y) { return {x.a || y.a, x.b || y.b, x.c || y.c, x.d || y.d}; }
+inline M4 all_true4() { return {true, true, true, true}; }
 inline unsigned bits(M4 m) {
   return (m.a ? 1U : 0U) | (m.b ? 2U : 0U) | (m.c ? 4U : 0U) | (m.d ? 8U : 0U);
 }
