@@ -12,7 +12,6 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
-#include <bit>
 #include <cmath>
 #include <concepts>
 #include <cstddef>
@@ -204,30 +203,28 @@ PairingContext pairing_context(std::span<const R> relations, VotePairing pairing
 
 /// Per-thread buffers of the draw (reused from candidate to candidate).
 struct DrawScratch {
-  std::vector<std::uint32_t> local;   ///< the local relations, ascending
-  std::vector<std::uint64_t> words;   ///< bit i of word w: relation 64·w + i is local
-  std::vector<std::uint32_t> before;  ///< local relations in the words before word w
-  std::vector<std::array<std::uint32_t, 2>> moved;  ///< (position, relation) of the draw's swaps
+  std::vector<std::uint32_t> local;  ///< the local relations, ascending
 };
 
-/// The local relations of local_relations() as the bit set s.words (one
-/// word per 64 relations; s.words keeps its size), returning their count.
-/// Four origins at a time in float, relative to the centre: every origin
-/// whose float squared distance is clear of r² by M = 64·2⁻²⁴·(E + r)²
-/// (E bounds every coordinate's distance from the centre; M exceeds the
-/// error of the float rounding of the offsets and of the float arithmetic,
-/// fused or not, several times) is decided at once, and the reference test,
-/// Eigen's squaredNorm() <= r², decides the rest (all of them where E is not
-/// below 1e30).
-inline std::size_t local_words_into(const PairingContext& context, const Eigen::Vector3d& position,
-                                    double radius, DrawScratch& s) {
+/// local_relations() from the context's origins into the first m entries
+/// of s.local, returning m (s.local keeps its size: no refill per
+/// candidate). The same list: four origins at a time in float, relative to
+/// the centre, every origin whose float squared distance is clear of r² by
+/// M = 64·2⁻²⁴·(E + r)² (E bounds every coordinate's distance from the
+/// centre; M exceeds the error of the float rounding of the offsets and of
+/// the float arithmetic, fused or not, several times) is decided at once,
+/// and the reference test, Eigen's squaredNorm() <= r², decides the rest
+/// (all of them where E is not below 1e30).
+inline std::size_t local_relations_into(const PairingContext& context,
+                                        const Eigen::Vector3d& position, double radius,
+                                        DrawScratch& s) {
   const std::size_t n = context.origin[0].size();
   const double r2 = radius * radius;
   const double* ox = context.origin[0].data();
   const double* oy = context.origin[1].data();
   const double* oz = context.origin[2].data();
-  if (s.words.size() < (n + 63) / 64) s.words.resize((n + 63) / 64);
-  std::uint64_t* words = s.words.data();
+  if (s.local.size() < n) s.local.resize(n);
+  std::uint32_t* local = s.local.data();
   std::size_t m = 0;
   auto exact = [&](std::size_t i) {
     return (Eigen::Vector3d(ox[i], oy[i], oz[i]) - position).squaredNorm() <= r2;
@@ -238,8 +235,8 @@ inline std::size_t local_words_into(const PairingContext& context, const Eigen::
       const unsigned b = simd::lowest_bit(u);
       if (exact(w0 + b)) in |= std::uint64_t{1} << b;
     }
-    words[w0 / 64] = in;
-    m += static_cast<std::size_t>(std::popcount(in));
+    for (; in != 0; in &= in - 1)
+      local[m++] = static_cast<std::uint32_t>(w0 + simd::lowest_bit(in));
   };
   const Eigen::Vector3d b = position - context.centre;
   const double e = std::max(context.extent, b.cwiseAbs().maxCoeff());
@@ -277,69 +274,6 @@ inline std::size_t local_words_into(const PairingContext& context, const Eigen::
   return m;
 }
 
-/// local_relations() from the context's origins into the first m entries
-/// of s.local, returning m (s.local keeps its size: no refill per
-/// candidate): the bits of local_words_into(), in ascending order.
-inline std::size_t local_relations_into(const PairingContext& context,
-                                        const Eigen::Vector3d& position, double radius,
-                                        DrawScratch& s) {
-  const std::size_t n = context.origin[0].size();
-  const std::size_t m = local_words_into(context, position, radius, s);
-  if (s.local.size() < m) s.local.resize(m);
-  std::size_t k = 0;
-  for (std::size_t w = 0; w < (n + 63) / 64; ++w) {
-    for (std::uint64_t u = s.words[w]; u != 0; u &= u - 1) {
-      s.local[k++] = static_cast<std::uint32_t>(64 * w + simd::lowest_bit(u));
-    }
-  }
-  return m;
-}
-
-/// The partial Fisher–Yates shuffle of the fixed scheme (the first @p take
-/// draws, slot k swapping position k with k + below(m − k)) on the local
-/// list that s.words holds (m = @p m entries, ascending), without writing
-/// the list out: position i is the i-th set bit (found by the words' prefix
-/// counts) unless a swap moved another relation there. fn(k, relation) per
-/// draw. The same relations in the same order as the shuffle of the
-/// written list.
-template <class Fn>
-void shuffle_local_words(DrawScratch& s, std::size_t n, std::size_t m, std::size_t take,
-                         RandomStream& rng, Fn&& fn) {
-  const std::size_t nw = (n + 63) / 64;
-  s.before.resize(nw + 1);
-  s.before[0] = 0;
-  for (std::size_t w = 0; w < nw; ++w) {
-    s.before[w + 1] = s.before[w] + static_cast<std::uint32_t>(std::popcount(s.words[w]));
-  }
-  auto select = [&](std::size_t i) {  // the i-th set bit (i < m)
-    const auto it = std::upper_bound(s.before.begin() + 1,
-                                     s.before.begin() + static_cast<std::ptrdiff_t>(nw + 1),
-                                     static_cast<std::uint32_t>(i));
-    const auto w = static_cast<std::size_t>(it - (s.before.begin() + 1));
-    std::uint64_t u = s.words[w];
-    for (std::size_t r = i - s.before[w]; r > 0; --r) u &= u - 1;
-    return static_cast<std::uint32_t>(64 * w + simd::lowest_bit(u));
-  };
-  s.moved.clear();
-  auto at = [&](std::size_t i) {  // the relation now at position i
-    for (std::size_t k = s.moved.size(); k-- > 0;) {
-      if (s.moved[k][0] == i) return s.moved[k][1];
-    }
-    return select(i);
-  };
-  for (std::size_t k = 0; k < take; ++k) {
-    const std::size_t j = k + static_cast<std::size_t>(rng.below(m - k));
-    const std::uint32_t a = at(k);
-    const std::uint32_t b = j == k ? a : at(j);
-    if (j != k) s.moved.push_back({static_cast<std::uint32_t>(j), a});
-    fn(k, b);
-  }
-}
-
-/// Most particles per candidate drawn by shuffle_local_words(); a larger
-/// draw writes the local list out (its cost is then the smaller part).
-inline constexpr std::size_t max_unwritten_draw = 64;
-
 /// voting_particles() into @p out with the shared @p context and reused
 /// buffers @p scratch; @p slots (when not null) receives, per particle, the
 /// draw slot k < particles_per_candidate it filled (vote_counts() needs
@@ -367,20 +301,10 @@ void voting_particles_into(std::span<const R> relations, const PairingContext& c
     }
     return;
   }
-  RandomStream rng(params.seed, {0x766f7465ULL /* "vote" */, params.object_id, l});
-  if (params.particles_per_candidate <= max_unwritten_draw) {
-    const std::size_t m = local_words_into(context, position, params.locality_radius, scratch);
-    const std::size_t take = std::min(params.particles_per_candidate, m);
-    shuffle_local_words(scratch, relations.size(), m, take, rng,
-                        [&](std::size_t k, std::uint32_t j) {
-                          out.push_back(make_particle(relations[j], candidate, j, l, object));
-                          if (slots != nullptr) slots->push_back(static_cast<std::uint32_t>(k));
-                        });
-    return;
-  }
   const std::span<std::uint32_t> local(
       scratch.local.data(),
       local_relations_into(context, position, params.locality_radius, scratch));
+  RandomStream rng(params.seed, {0x766f7465ULL /* "vote" */, params.object_id, l});
   const std::size_t take = std::min(params.particles_per_candidate, local.size());
   for (std::size_t k = 0; k < take; ++k) {
     const std::size_t j = k + static_cast<std::size_t>(rng.below(local.size() - k));
