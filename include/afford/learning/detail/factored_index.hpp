@@ -287,6 +287,8 @@ class FactoredIndex {
     std::array<double, K> p{};
     for (std::size_t j = 0; j < K; ++j) p[j] = group.front()->lin[3 + j];
     const FloatTest ft = float_test(p);
+    const std::array<simd::D2, 3> tv{simd::splat(t_.linear[0]), simd::splat(t_.linear[1]),
+                                     simd::splat(t_.linear[2])};
     s.stack.clear();
     s.stack.push_back(0);
     while (!s.stack.empty()) {
@@ -311,7 +313,7 @@ class FactoredIndex {
         std::uint64_t w = all_in      ? (~std::uint64_t{0} >> (64 - (e - c)))
                           : ft.usable ? leaf_matches_float(p, ft, c, e)
                                       : leaf_matches(p, c, e);
-        for (; w != 0; w &= w - 1) visit(group, c + simd::lowest_bit(w), s);
+        for (; w != 0; w &= w - 1) visit(group, c + simd::lowest_bit(w), tv, s);
       }
     }
   }
@@ -435,23 +437,22 @@ class FactoredIndex {
   }
 
   /// The action part of eq. 7 between perception match @p i and the group's
-  /// queries near it, two at a time; hits go to s.hits.
-  void visit(std::span<const Query* const> group, std::uint32_t i, Scratch& s) const {
+  /// queries near it, two at a time (@p tv: t of x, y, z); hits go to s.hits.
+  void visit(std::span<const Query* const> group, std::uint32_t i,
+             const std::array<simd::D2, 3>& tv, Scratch& s) const {
     const ActionPoint& a = act_[i];
     const QueryGrid::Entries near = s.grid.near(a.key);
     const simd::D2 px = simd::splat(a.pos[0]);
     const simd::D2 py = simd::splat(a.pos[1]);
     const simd::D2 pz = simd::splat(a.pos[2]);
-    const simd::D2 tx = simd::splat(t_.linear[0]);
-    const simd::D2 ty = simd::splat(t_.linear[1]);
-    const simd::D2 tz = simd::splat(t_.linear[2]);
-    for (std::size_t k = 0; k < near.size; k += 2) {
+    for (std::size_t k = 0; k < near.pairs; ++k) {
       // The reference's |Δ| < t per axis (DB point minus query, as before).
-      const simd::M2 in = (simd::abs(px - simd::load(near.x + k)) < tx) &
-                          (simd::abs(py - simd::load(near.y + k)) < ty) &
-                          (simd::abs(pz - simd::load(near.z + k)) < tz);
+      const QueryGrid::Pair& e = near.pair[k];
+      const simd::M2 in = (simd::abs(px - simd::load(e.x.data())) < tv[0]) &
+                          (simd::abs(py - simd::load(e.y.data())) < tv[1]) &
+                          (simd::abs(pz - simd::load(e.z.data())) < tv[2]);
       for (unsigned m = simd::bits(in); m != 0; m &= m - 1) {
-        const std::uint32_t g = near.query[k + simd::lowest_bit(m)];
+        const std::uint32_t g = e.query[simd::lowest_bit(m)];
         if (action_rest_within(*group[g], a)) s.hits.push_back({g, order_[i], i});
       }
     }

@@ -12,8 +12,8 @@
 /// usually one probe. Keys are 32-bit mixes of (kind slot, cell x, cell y):
 /// two cells sharing a key share their queries, which can only add
 /// candidates, never lose one. A table entry holds copies of its queries'
-/// x, y, z in structure of arrays, padded to an even count (the padding is
-/// NaN, never within t), so the caller tests two at a time. No stability
+/// x, y, z two by two (Pair), padded to an even count (the padding is NaN,
+/// never within t), so the caller tests two at a time. No stability
 /// promise.
 #pragma once
 
@@ -98,13 +98,19 @@ class Lattice {
 /// (x[k], y[k], z[k]) listed under that slot's key.
 class QueryGrid {
  public:
-  /// The entries of one cell key (an even count).
+  /// Two entries: queries query[0], query[1] at (x[k], y[k], z[k]), k < 2
+  /// (a padding entry: NaN coordinates, query 0).
+  struct alignas(16) Pair {
+    std::array<double, 2> x;
+    std::array<double, 2> y;
+    std::array<double, 2> z;
+    std::array<std::uint32_t, 2> query;
+  };
+
+  /// The entries of one cell key: pairs [pair, pair + pairs).
   struct Entries {
-    const double* x;
-    const double* y;
-    const double* z;
-    const std::uint32_t* query;
-    std::size_t size;
+    const Pair* pair;
+    std::size_t pairs;
   };
 
   /// Lists queries with coordinates @p x, @p y, @p z and kind slot @p slot
@@ -150,14 +156,15 @@ class QueryGrid {
       s.end = next;
     }
     total_ = next;
-    for (auto* v : {&x_, &y_, &z_}) v->assign(total_, std::numeric_limits<double>::quiet_NaN());
-    query_.assign(total_, 0);
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    pair_.assign(total_ / 2, Pair{{nan, nan}, {nan, nan}, {nan, nan}, {0, 0}});
     for_covers([&](Slot& s, std::uint32_t g) {
       const std::uint32_t k = s.fill++;
-      x_[k] = x[g];
-      y_[k] = y[g];
-      z_[k] = z[g];
-      query_[k] = g;
+      Pair& e = pair_[k / 2];
+      e.x[k % 2] = x[g];
+      e.y[k % 2] = y[g];
+      e.z[k % 2] = z[g];
+      e.query[k % 2] = g;
     });
   }
 
@@ -168,13 +175,10 @@ class QueryGrid {
     const std::size_t mask = (std::size_t{1} << (32U - shift_)) - 1;
     while (table_[h].stamp == stamp_) {
       const Slot& s = table_[h];
-      if (s.key == key) {
-        return {x_.data() + s.begin, y_.data() + s.begin, z_.data() + s.begin,
-                query_.data() + s.begin, s.end - s.begin};
-      }
+      if (s.key == key) return {pair_.data() + s.begin / 2, (s.end - s.begin) / 2};
       h = (h + 1) & mask;
     }
-    return {nullptr, nullptr, nullptr, nullptr, 0};
+    return {nullptr, 0};
   }
 
   /// True when no query is listed anywhere.
@@ -205,8 +209,7 @@ class QueryGrid {
   std::uint32_t stamp_ = 0;
   unsigned shift_ = 28;
   std::uint32_t total_ = 0;
-  std::vector<double> x_, y_, z_;     ///< entries' coordinates (NaN: padding)
-  std::vector<std::uint32_t> query_;  ///< entries' queries
+  std::vector<Pair> pair_;  ///< the entries, two by two
 
   [[nodiscard]] std::size_t slot_of(std::uint32_t key) const {
     return static_cast<std::size_t>((key * 0x9e3779b1U) >> shift_);
