@@ -728,3 +728,41 @@ TEST_CASE("the voting draw's float pre-test equals the reference draw far from t
     CHECK(local > 300);  // about half the near-sphere origins are inside
   }
 }
+
+TEST_CASE("voting by the database index equals brute force off the fast paths",
+          "[prediction][database]") {
+  // The query index's float pre-test of the parameters is given up for a
+  // database holding a parameter of magnitude >= 1e30 (the exact test for
+  // every point); a candidate of a kind no database point has; one
+  // candidate alone (groups of one query).
+  using R = afford::U2Boundary;
+  std::size_t voted = 0;
+  for (const bool huge : {false, true}) {
+    RandomCase<R> c = random_case<R>(29, 1.0);
+    if (huge) c.brute.particles[5].parameters[4] = 1e31;
+    c.candidates[3].template_id = 7;
+    const auto ev =
+        afford::analyse_brute_force<R, afford::PoseAction>(c.brute.particles, c.brute.t);
+    const afford::ActionPerceptionDB<R, afford::PoseAction> db(c.brute.particles, ev, c.brute.t);
+    afford::VotingParams vp;
+    vp.locality_radius = 0.125;
+    vp.particles_per_candidate = 12;
+    vp.object_id = 29;
+    for (const std::size_t first : {std::size_t{0}, std::size_t{3}}) {
+      const std::size_t count = first == 0 ? c.candidates.size() : 1;
+      const std::span<const afford::PoseAction> cands(c.candidates.data() + first, count);
+      const auto want = afford::vote<R, afford::PoseAction>(c.brute, c.relations, cands, vp);
+      const auto got = afford::vote<R, afford::PoseAction>(db, c.relations, cands, vp);
+      REQUIRE(got.size() == want.size());
+      for (std::size_t l = 0; l < want.size(); ++l) {
+        INFO("huge " << huge << " first " << first << " candidate " << l);
+        CHECK(got[l].probability == want[l].probability);
+        CHECK(got[l].votes == want[l].votes);
+        CHECK(got[l].mean_support == want[l].mean_support);
+        voted += want[l].votes > 0 ? 1U : 0U;
+      }
+      if (first == 3) CHECK(got[0].votes == 0);  // kind 7: no neighbours
+    }
+  }
+  CHECK(voted > 40);
+}

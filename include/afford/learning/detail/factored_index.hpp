@@ -295,13 +295,16 @@ class FactoredIndex {
       const Node& nd = nodes_[s.stack.back()];
       s.stack.pop_back();
       bool out = false;
-      bool all_in = true;
       for_each_parameter([&](auto jc) {
         constexpr std::size_t j = decltype(jc)::value;
         out = out || !(gap_lower<j>(p[j], nd.lo[j], nd.hi[j]) < t_.linear[3 + j]);
-        all_in = all_in && gap_upper<j>(p[j], nd.lo[j], nd.hi[j]) + 1e-9 < t_.linear[3 + j];
       });
       if (out) continue;
+      bool all_in = true;
+      for_each_parameter([&](auto jc) {
+        constexpr std::size_t j = decltype(jc)::value;
+        all_in = all_in && gap_upper<j>(p[j], nd.lo[j], nd.hi[j]) + 1e-9 < t_.linear[3 + j];
+      });
       if (!all_in && nd.left != 0) {
         s.stack.push_back(nd.right);
         s.stack.push_back(nd.left);
