@@ -9,11 +9,14 @@
 /// relation with several candidates), so queries come in groups of
 /// bitwise-equal parameters: one tree walk per group, and each perception
 /// match is tested only against the group's queries whose threshold box can
-/// hold it (a small grid over the queries' x, y: QueryGrid). The points are
-/// stored in tree order as structure of arrays, so a walk reads leaves
-/// contiguously; a leaf's parameter tests are one vectorisable loop per
-/// parameter. Hits are summed in original index order, so an answer equals
-/// brute force in input order bit for bit. No stability promise.
+/// hold it (the queries listed by the cells of a fixed x–y lattice whose key
+/// every point carries: QueryGrid). The points are stored in tree order, the
+/// parameters as structure of arrays (a walk reads leaves contiguously) and
+/// the action part of each point in one cache line; a leaf's parameter tests
+/// run four points at a time in float, the exact double test deciding only
+/// the distances within a margin of a threshold. Hits are summed in original
+/// index order, so an answer equals brute force in input order bit for bit.
+/// No stability promise.
 #pragma once
 
 #include <algorithm>
