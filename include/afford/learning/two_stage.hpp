@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: MIT
 /// @file
 /// The two-stage neighbourhood analysis of §4.2.2: stage 1 analyses each
-/// training object's particles on their own (in parallel), a support filter
-/// keeps the "promising" ones, and stage 2 analyses the pooled survivors of all
-/// objects; its result is the ActionPerceptionDB.
+/// training object's particles on their own (stage_one(), in parallel), a
+/// support filter keeps the "promising" ones, and stage 2 analyses the pooled
+/// survivors of all objects (stage_two()); its result is the
+/// ActionPerceptionDB. two_stage_analysis() is the two in one call; apart,
+/// stage 1 can run where each object's particles are (the CLI's MPI ranks).
 #pragma once
 
 #include <algorithm>
@@ -147,6 +149,20 @@ struct TwoStageOptions {
   IndexOptions index{};
 };
 
+/// Stage 1 of one object (§4.2.2): its particles' neighbourhoods at the
+/// thresholds of its scope, and what the support filter keeps of them.
+/// Invariant: neighbourhoods.size() == keep.size() == the object's particle
+/// count; survivors == the number of 1s in keep; an object without particles
+/// has every vector empty, thresholds zero and no survivor.
+template <FeatureRelation R>
+struct StageOneResult {
+  threshold_vector<R> thresholds = threshold_vector<R>::Zero();  ///< t of Alg. 2 (eq. 14–16)
+  std::vector<Neighbourhood> neighbourhoods;  ///< {s_k, P_k} per particle (eq. 8–9)
+  double minimum_support = 0.0;               ///< the filter's minimum (rank: lowest kept s)
+  std::vector<unsigned char> keep;            ///< per particle: 1 = survives into stage 2
+  std::size_t survivors = 0;                  ///< particles kept
+};
+
 /// Result of two_stage_analysis().
 template <FeatureRelation R, Action A>
 struct TwoStageResult {
@@ -158,9 +174,118 @@ struct TwoStageResult {
   threshold_vector<R> stage_two_thresholds;
 };
 
-/// Two-stage analysis (§4.2.2, Fig. 9). Objects with no particles are
-/// skipped (their entries stay empty). Survivors are pooled in object order,
-/// each object's in particle order.
+/// The one threshold vector of ThresholdScope::global: @p policy on every
+/// particle of every object, pooled in object order before any filtering.
+/// @throws afford::invalid_argument from the policy.
+template <FeatureRelation R, Action A, class Policy>
+  requires ThresholdPolicy<Policy, R, A> threshold_vector<R> global_thresholds(
+      std::span<const std::vector<Particle<R, A>>> objects, const Policy& policy) {
+    std::vector<Particle<R, A>> all;
+    for (const auto& o : objects) all.insert(all.end(), o.begin(), o.end());
+    return policy.template thresholds<R, A>(std::span<const Particle<R, A>>(all));
+  }
+
+/// Stage 1 of one object at the thresholds @p t: Alg. 2 on its particles
+/// (over options.threads threads; the result does not depend on them), then
+/// options.filter's minimum and keep mask. No particles: an empty result.
+/// @throws afford::invalid_argument from the filter.
+template <FeatureRelation R, Action A>
+StageOneResult<R> stage_one_at(std::span<const Particle<R, A>> particles,
+                               const threshold_vector<R>& t, const TwoStageOptions& options) {
+  StageOneResult<R> r;
+  if (particles.empty()) return r;
+  AnalysisOptions inner;
+  inner.threads = options.threads;
+  inner.index = options.index;
+  r.thresholds = t;
+  r.neighbourhoods = analyse<R, A>(particles, t, inner);
+  r.minimum_support = options.filter.minimum(r.neighbourhoods);
+  r.keep = options.filter.keep(r.neighbourhoods);
+  r.survivors = static_cast<std::size_t>(std::count(r.keep.begin(), r.keep.end(), 1));
+  return r;
+}
+
+/// Stage 1 of one object (§4.2.2) at the thresholds of options.scope:
+/// per_stage, @p policy on this object's particles; global, @p *global
+/// (global_thresholds() of every object). Independent of every other object,
+/// so it can run wherever the object's particles are (a thread, an MPI rank).
+/// @throws afford::invalid_argument for global scope without @p global, from
+/// the policy (e.g. Scott on 1 particle) or the filter.
+template <FeatureRelation R, Action A, class Policy>
+  requires ThresholdPolicy<Policy, R, A> StageOneResult<R> stage_one(
+      std::span<const Particle<R, A>> particles, const Policy& policy,
+      const TwoStageOptions& options, const threshold_vector<R>* global = nullptr) {
+    if (options.scope == ThresholdScope::global && global == nullptr) {
+      throw invalid_argument("stage_one: global threshold scope needs the global thresholds");
+    }
+    if (particles.empty()) return {};
+    return stage_one_at<R, A>(particles,
+                              options.scope == ThresholdScope::global
+                                  ? *global
+                                  : policy.template thresholds<R, A>(particles),
+                              options);
+  }
+
+/// Stage 2 (§4.2.2): the survivors of @p first (stage_one() of each object
+/// of @p objects, same order) pooled object by object, each object's in
+/// particle order, and analysed at the thresholds of options.scope
+/// (per_stage: @p policy on the pool; global: @p *global) over
+/// options.threads threads; the result is the database. The stage-1 results
+/// are moved into the result. No survivor: an empty database, thresholds
+/// @p *global (global) or ones.
+/// @throws afford::invalid_argument when @p first does not match @p objects
+/// (count, or a keep mask of another length), for global scope without
+/// @p global, or from the policy.
+template <FeatureRelation R, Action A, class Policy>
+  requires ThresholdPolicy<Policy, R, A> TwoStageResult<R, A> stage_two(
+      std::span<const std::vector<Particle<R, A>>> objects, std::vector<StageOneResult<R>> first,
+      const Policy& policy, const TwoStageOptions& options,
+      const threshold_vector<R>* global = nullptr) {
+    const bool is_global = options.scope == ThresholdScope::global;
+    if (is_global && global == nullptr) {
+      throw invalid_argument("stage_two: global threshold scope needs the global thresholds");
+    }
+    if (first.size() != objects.size()) {
+      throw invalid_argument("stage_two: " + std::to_string(first.size()) +
+                             " stage-1 results for " + std::to_string(objects.size()) + " objects");
+    }
+    TwoStageResult<R, A> res;
+    std::vector<Particle<R, A>> pooled;
+    for (std::size_t o = 0; o < objects.size(); ++o) {
+      const auto& keep = first[o].keep;
+      if (keep.size() != objects[o].size() || first[o].neighbourhoods.size() != keep.size()) {
+        throw invalid_argument("stage_two: object " + std::to_string(o) + " has " +
+                               std::to_string(objects[o].size()) +
+                               " particles but a keep mask of " + std::to_string(keep.size()));
+      }
+      for (std::size_t i = 0; i < keep.size(); ++i) {
+        if (keep[i] != 0) pooled.push_back(objects[o][i]);
+      }
+      res.stage_one_thresholds.push_back(first[o].thresholds);
+      res.stage_one.push_back(std::move(first[o].neighbourhoods));
+      res.minimum_support.push_back(first[o].minimum_support);
+      res.survivors.push_back(first[o].survivors);
+    }
+    if (pooled.empty()) {
+      res.stage_two_thresholds = is_global ? *global : threshold_vector<R>::Ones();
+      return res;
+    }
+    const std::span<const Particle<R, A>> pool(pooled);
+    res.stage_two_thresholds = is_global ? *global : policy.template thresholds<R, A>(pool);
+    AnalysisOptions outer;
+    outer.threads = options.threads;
+    outer.index = options.index;
+    std::vector<Neighbourhood> ev = analyse<R, A>(pool, res.stage_two_thresholds, outer);
+    res.database = ActionPerceptionDB<R, A>(std::move(pooled), std::move(ev),
+                                            res.stage_two_thresholds, options.index);
+    return res;
+  }
+
+/// Two-stage analysis (§4.2.2, Fig. 9): stage_one() of every object (in
+/// parallel over objects, each on one thread; every object writes only its
+/// own slot, so the result is thread-independent), then stage_two(). Objects
+/// with no particles are skipped (their entries stay empty). Survivors are
+/// pooled in object order, each object's in particle order.
 /// @param objects the particles of each training object (from combine())
 /// @param policy the threshold policy (Scott, Manual or the user's)
 /// @throws afford::invalid_argument from the policy (e.g. Scott on fewer
@@ -169,62 +294,21 @@ template <FeatureRelation R, Action A, class Policy>
   requires ThresholdPolicy<Policy, R, A> TwoStageResult<R, A> two_stage_analysis(
       std::span<const std::vector<Particle<R, A>>> objects, const Policy& policy,
       const TwoStageOptions& options = {}) {
-    const std::size_t m = objects.size();
-    TwoStageResult<R, A> res;
-    res.stage_one_thresholds.resize(m);
-    res.stage_one.resize(m);
-    res.minimum_support.assign(m, 0.0);
-    res.survivors.assign(m, 0);
-    threshold_vector<R> global_t;
-    if (options.scope == ThresholdScope::global) {
-      std::vector<Particle<R, A>> all;
-      for (const auto& o : objects) all.insert(all.end(), o.begin(), o.end());
-      global_t = policy.template thresholds<R, A>(std::span<const Particle<R, A>>(all));
-    }
-    // Stage 1 (in parallel over objects, each analysis on one thread): every
-    // object writes only its own slots, so the result is thread-independent.
-    std::vector<std::vector<unsigned char>> keep(m);
-    AnalysisOptions inner;
+    threshold_vector<R> global_t = threshold_vector<R>::Zero();
+    const bool is_global = options.scope == ThresholdScope::global;
+    if (is_global) global_t = global_thresholds<R, A>(objects, policy);
+    const threshold_vector<R>* global = is_global ? &global_t : nullptr;
+    std::vector<StageOneResult<R>> first(objects.size());
+    TwoStageOptions inner = options;
     inner.threads = 1;  // parallel over objects instead
-    inner.index = options.index;
     parallel_for(
-        m,
+        objects.size(),
         [&](std::size_t o) {
-          const std::span<const Particle<R, A>> ps(objects[o]);
-          if (ps.empty()) return;
-          const threshold_vector<R> t = options.scope == ThresholdScope::global
-                                            ? global_t
-                                            : policy.template thresholds<R, A>(ps);
-          res.stage_one_thresholds[o] = t;
-          res.stage_one[o] = analyse<R, A>(ps, t, inner);
-          res.minimum_support[o] = options.filter.minimum(res.stage_one[o]);
-          keep[o] = options.filter.keep(res.stage_one[o]);
-          res.survivors[o] =
-              static_cast<std::size_t>(std::count(keep[o].begin(), keep[o].end(), 1));
+          first[o] =
+              stage_one<R, A>(std::span<const Particle<R, A>>(objects[o]), policy, inner, global);
         },
         options.threads, 1);
-    // Stage 2: the pooled survivors, object by object, in particle order.
-    std::vector<Particle<R, A>> pooled;
-    for (std::size_t o = 0; o < m; ++o) {
-      for (std::size_t i = 0; i < objects[o].size(); ++i) {
-        if (keep[o][i] != 0) pooled.push_back(objects[o][i]);
-      }
-    }
-    if (pooled.empty()) {
-      res.stage_two_thresholds =
-          options.scope == ThresholdScope::global ? global_t : threshold_vector<R>::Ones();
-      return res;
-    }
-    const std::span<const Particle<R, A>> pool(pooled);
-    res.stage_two_thresholds =
-        options.scope == ThresholdScope::global ? global_t : policy.template thresholds<R, A>(pool);
-    AnalysisOptions outer;
-    outer.threads = options.threads;
-    outer.index = options.index;
-    std::vector<Neighbourhood> ev = analyse<R, A>(pool, res.stage_two_thresholds, outer);
-    res.database = ActionPerceptionDB<R, A>(std::move(pooled), std::move(ev),
-                                            res.stage_two_thresholds, options.index);
-    return res;
+    return stage_two<R, A>(objects, std::move(first), policy, options, global);
   }
 
 }  // namespace afford
