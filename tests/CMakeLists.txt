@@ -37,7 +37,8 @@ afford_add_test(test_world SOURCES ode/test_world.cpp LIBS assimp::assimp)
 target_include_directories(test_world PRIVATE ${PROJECT_SOURCE_DIR}/examples)
 afford_add_test(test_scene SOURCES scene/test_scene.cpp LIBS assimp::assimp)
 target_include_directories(test_scene PRIVATE ${PROJECT_SOURCE_DIR}/examples)
-afford_add_test(test_learning SOURCES learning/test_learning.cpp learning/test_learning_io.cpp)
+afford_add_test(test_learning SOURCES learning/test_learning.cpp learning/test_learning_io.cpp
+  learning/test_two_stage.cpp)
 # End-to-end pipeline test (needs the ODE simulator from examples/).
 find_package(ODE REQUIRED)
 find_package(CCD REQUIRED)
@@ -62,6 +63,13 @@ if(AFFORD_MPI_ENABLED AND TARGET afford_cli)
       ${_mpi_work}/learn --db model.afdb --
       learn --set box --objects 3 --relation U2 --sigma 5 --particles 400 --candidate-frames 2
       --threads 1 --no-cache --quiet)
+  # Stage 1 on the ranks with a rank filter level (the survivors differ per
+  # object) and 3 ranks over 4 objects (rank 0 owns two).
+  add_test(NAME mpi_learn_identical_support_level
+    COMMAND ${CMAKE_COMMAND} -E env MPI_RANKS=3 bash ${_mpi_run} same ${MPIEXEC_EXECUTABLE}
+      $<TARGET_FILE:afford_cli> ${_mpi_work}/learn_level --db model.afdb --
+      learn --set box --objects 4 --relation U2_beta --sigma 5 --particles 400
+      --candidate-frames 2 --support-level 0.3 --threshold scott:1 --threads 1 --no-cache --quiet)
   add_test(NAME mpi_learn_shared_cache
     COMMAND bash ${_mpi_run} same ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
       ${_mpi_work}/learn_cache --db model.afdb --
@@ -91,13 +99,17 @@ if(AFFORD_MPI_ENABLED AND TARGET afford_cli)
   add_test(NAME mpi_reproduce_identical
     COMMAND bash ${_mpi_run} reproduce ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
       ${_mpi_work}/reproduce -- --quick --sets box --objects 4 --threads 1 --no-cache --quiet)
+  # A step rank 0 alone does between collectives fails: every rank ends.
+  add_test(NAME mpi_root_failure_ends_every_rank
+    COMMAND bash ${_mpi_run} rootfail ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
+      ${_mpi_work}/rootfail)
   add_test(NAME mpi_prints_once
     COMMAND bash ${_mpi_run} once ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
       ${_mpi_work}/once)
   set_tests_properties(mpi_simulate_identical mpi_learn_identical mpi_learn_shared_cache
     mpi_cache_concurrent mpi_fault_names_rank_and_object mpi_simulate_identical_3_ranks
     mpi_learn_identical_3_ranks mpi_evaluate_identical mpi_reproduce_identical mpi_prints_once
-    PROPERTIES TIMEOUT 120 LABELS mpi)
+    mpi_root_failure_ends_every_rank mpi_learn_identical_support_level PROPERTIES TIMEOUT 120 LABELS mpi)
   # Two reproduce runs: about 40 s on an idle 2-core machine, 80 s measured busy.
   set_tests_properties(mpi_reproduce_identical PROPERTIES TIMEOUT 300)
 endif()

@@ -201,8 +201,10 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   // Under mpirun: object i prepared and voted on by rank i mod N; rank 0
   // alone makes the folder and writes (mpi/evaluate.hpp).
   const mpi::Ranks& ranks = mpi::world();
-  if (ranks.root()) fs::create_directories(out, ec);
-  if (ec) throw io_error(out.string() + ": cannot create directory: " + ec.message());
+  mpi::on_root(ranks, [&] {  // its failure ends every rank (no one waits for ever)
+    fs::create_directories(out, ec);
+    if (ec) throw io_error(out.string() + ": cannot create directory: " + ec.message());
+  });
   config.cache.directory = cache_dir_flag(args);
   Progress progress("evaluate", args.has("--quiet") || !ranks.root());
   report_progress(config, progress);

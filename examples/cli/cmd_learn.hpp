@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -253,15 +254,26 @@ inline int cmd_learn(const std::vector<std::string>& words) {
                                          progress.update("prepare", done, of, objects[i].name);
                                        })
             : config.training_particles<R>(training, sigma, learn);
-    if (!ranks.root()) return 0;
-    if (args.has("--dump-particles")) {
-      std::vector<Particle<R, Grasp>> flat;
-      for (const auto& v : particles) flat.insert(flat.end(), v.begin(), v.end());
-      write_particles_csv<R, Grasp>(args.get("--dump-particles"),
-                                    std::span<const Particle<R, Grasp>>(flat));
+    const auto dump_and_note = [&] {
+      if (args.has("--dump-particles")) {
+        std::vector<Particle<R, Grasp>> flat;
+        for (const auto& v : particles) flat.insert(flat.end(), v.begin(), v.end());
+        write_particles_csv<R, Grasp>(args.get("--dump-particles"),
+                                      std::span<const Particle<R, Grasp>>(flat));
+      }
+      progress.note("two-stage analysis of " + std::to_string(objects.size()) + " objects");
+    };
+    // Under mpirun: stage 1 on the ranks that own the objects, the pooled
+    // stage 2 on rank 0 (mpi::spread_learning()), which alone goes on.
+    std::optional<LearnedModel<R>> learned;
+    if (ranks.distributed()) {
+      learned = mpi::spread_learning<R>(ranks, config, objects, particles, learn, dump_and_note);
+    } else {
+      dump_and_note();
+      learned = config.learn_from_particles<R>(particles, learn);
     }
-    progress.note("two-stage analysis of " + std::to_string(objects.size()) + " objects");
-    LearnedModel<R> model = config.learn_from_particles<R>(particles, learn);
+    if (!learned) return 0;
+    LearnedModel<R>& model = *learned;
     LearningRecord record =
         learning_record(sigma, learn,
                         "set=" + set_name + " objects=" + std::to_string(objects.size()) +

@@ -238,8 +238,8 @@ struct Reproduction {
   std::vector<AgnosticRow> agnostic;              ///< per set, when several sets run
   std::vector<std::pair<std::string, std::vector<SupportSweepEntry>>> sweeps;
   std::vector<ThresholdRow> threshold_rows;
-  /// Under mpirun: the matrix's cells computed over the ranks
-  /// (spread_matrix()), by "set/relation/sigma", taken by run_matrix().
+  /// Under mpirun: the cells computed over the ranks (spread_cells()), by
+  /// CellJob::key, taken by the phases (take_cell()).
   std::map<std::string, CellResult> precomputed;
 
   /// Runs @p fn and records its wall time as phase @p name.
@@ -285,15 +285,14 @@ struct Reproduction {
     }
   }
 
-  /// 1. prepare_sets(); objects.csv.
-  void prepare_objects() {
-    prepare_sets();
+  /// 1b. objects.csv (after prepare_sets()).
+  void write_objects_csv() const {
     {
       std::ostringstream s;
       s << "set,object,category,fold,candidates,dropped,random,cloud_points,subfeatures,from_"
            "cache\n";
       for (const auto& set : matrix.sets) {
-        for (const auto& o : objects[set]) {
+        for (const auto& o : objects.at(set)) {
           s << set << ',' << csv_field(o.name) << ',' << csv_field(o.category) << ',' << o.fold
             << ',' << o.grasps.size() << ',' << o.dropped_grasps << ','
             << csv_number(o.random_chance()) << ',' << o.cloud.points.size() << ','
@@ -304,7 +303,7 @@ struct Reproduction {
     }
   }
 
-  /// 1b. The baselines of every set (geometric rule, template prior), from
+  /// 1c. The baselines of every set (geometric rule, template prior), from
   /// what the sensors saw and the simulated candidates; the rule's curve.
   void compute_baselines() {
     phase_time("baselines", [&] {
@@ -337,46 +336,125 @@ struct Reproduction {
     return co;
   }
 
-  /// 2a. Under mpirun: every cell of the matrix, cell j (in run_matrix()'s
-  /// order) on rank j mod N; on rank 0 they land in `precomputed`, bit for
-  /// bit the cells run_matrix() would compute. One rank: nothing.
-  void spread_matrix() {
-    const mpi::Ranks& ranks = mpi::world();
-    if (!ranks.distributed()) return;
-    struct Job {
-      std::string set, relation;
-      std::size_t sigma;
-    };
-    std::vector<Job> jobs;
+  /// One cell of the run: what run_cell_named() is called with, and its key.
+  struct CellJob {
+    std::string key;            ///< unique in the run, e.g. "box/U2/5", "sweep/U1/0.5"
+    std::string relation, set;  ///< set "all": the class-agnostic objects
+    std::size_t sigma = 5;
+    LearnConfig learn;
+    CellOptions options;
+  };
+
+  /// The matrix's cell (@p set, @p rel, @p sigma).
+  [[nodiscard]] CellJob matrix_job(const std::string& set, const std::string& rel,
+                                   std::size_t sigma) const {
+    return {set + "/" + rel + "/" + std::to_string(sigma),
+            rel,
+            set,
+            sigma,
+            learn,
+            matrix_options(set, sigma)};
+  }
+  /// The class-agnostic cell (class_agnostic()).
+  [[nodiscard]] CellJob agnostic_job() const {
+    CellOptions co;
+    co.direct = false;
+    co.grid = grid;
+    co.inner_score = true;
+    const auto [rel, sigma] = agnostic_cell();
+    return {"agnostic", rel, "all", sigma, learn, co};
+  }
+  /// The support sweep's cell of @p rel at @p level (support_sweep()).
+  [[nodiscard]] CellJob sweep_job(const std::string& rel, double level) const {
+    LearnConfig l = learn;
+    l.support_level = level;
+    CellOptions co;
+    co.direct = false;
+    return {"sweep/" + rel + "/" + csv_number(level), rel, "open", matrix.sweep_sigma, l, co};
+  }
+  /// The Scott cell of @p set (scott_vs_manual()).
+  [[nodiscard]] CellJob scott_job(const std::string& set) const {
+    LearnConfig l = learn;
+    l.scott = true;
+    l.multiplier = 1.0;
+    CellOptions co;
+    co.direct = false;
+    co.grid = scott_grid;  // M_s chosen on the training fold, as M_m is
+    const std::string rel = Matrix::best_relation(set);
+    return {"scott/" + set + "/" + rel, rel, set, 5, l, co};
+  }
+  [[nodiscard]] bool runs_set(const std::string& set) const {
+    return std::find(matrix.sets.begin(), matrix.sets.end(), set) != matrix.sets.end();
+  }
+  /// Every independent cell of the run, in the order the phases take them:
+  /// the matrix, then the class-agnostic, support-sweep and Scott cells
+  /// (each only where its phase runs it).
+  [[nodiscard]] std::vector<CellJob> cell_jobs() const {
+    std::vector<CellJob> jobs;
     for (const auto& set : matrix.sets) {
       for (const std::size_t sigma : matrix.sigmas) {
-        for (const auto& rel : Matrix::relations(set)) jobs.push_back({set, rel, sigma});
+        for (const auto& rel : Matrix::relations(set)) jobs.push_back(matrix_job(set, rel, sigma));
       }
     }
-    const auto key = [](const Job& j) {
-      return j.set + "/" + j.relation + "/" + std::to_string(j.sigma);
-    };
+    if (matrix.sets.size() >= 2) jobs.push_back(agnostic_job());
+    if (runs_set("open")) {
+      for (const auto& rel : matrix.sweep_relations) {
+        for (const double level : matrix.sweep_levels) jobs.push_back(sweep_job(rel, level));
+      }
+    }
+    const bool has5 =
+        std::find(matrix.sigmas.begin(), matrix.sigmas.end(), 5) != matrix.sigmas.end();
+    for (const auto& set : matrix.sets) {
+      if (has5) jobs.push_back(scott_job(set));  // beside the matrix's manual cell at σ = 5
+    }
+    return jobs;
+  }
+
+  /// Every set's objects in one list for the class-agnostic database, named
+  /// "set/name" (unique over the sets).
+  [[nodiscard]] std::vector<PipelineObject> agnostic_objects() const {
+    std::vector<PipelineObject> all;
+    for (const auto& set : matrix.sets) {
+      for (const auto& o : objects.at(set)) {
+        all.push_back(o);
+        all.back().name = set + "/" + o.name;
+      }
+    }
+    return all;
+  }
+
+  /// Computes the cell @p j.
+  CellResult run_job(const CellJob& j) {
+    if (j.set != "all") {
+      return run_cell_named(j.relation, objects[j.set], j.set, j.sigma, config, j.learn, j.options);
+    }
+    std::vector<PipelineObject> all = agnostic_objects();
+    return run_cell_named(j.relation, all, j.set, j.sigma, config, j.learn, j.options);
+  }
+
+  /// 2a. Under mpirun: every cell of cell_jobs(), cell j on rank j mod N; on
+  /// rank 0 they land in `precomputed`, bit for bit the cells the phases
+  /// would compute (a cell depends on the prepared objects and its own
+  /// parameters alone). One rank: nothing.
+  void spread_cells() {
+    const mpi::Ranks& ranks = mpi::world();
+    if (!ranks.distributed()) return;
+    const std::vector<CellJob> jobs = cell_jobs();
     const std::vector<std::string> blobs = mpi::spread(
-        ranks, jobs.size(), [&](std::size_t j) { return "cell " + key(jobs[j]); },
-        [&](std::size_t j) {
-          const Job& b = jobs[j];
-          return mpi::cell_bytes(run_cell_named(b.relation, objects[b.set], b.set, b.sigma, config,
-                                                learn, matrix_options(b.set, b.sigma)));
-        },
+        ranks, jobs.size(), [&](std::size_t j) { return "cell " + jobs[j].key; },
+        [&](std::size_t j) { return mpi::cell_bytes(run_job(jobs[j])); },
         [&](std::size_t j, std::size_t done, std::size_t of) {
-          progress->update("cells", done, of, key(jobs[j]));
+          progress->update("cells", done, of, jobs[j].key);
         });
     for (std::size_t j = 0; j < blobs.size(); ++j) {
-      precomputed.emplace(key(jobs[j]), mpi::cell_from_bytes(blobs[j]));
+      precomputed.emplace(jobs[j].key, mpi::cell_from_bytes(blobs[j]));
     }
   }
 
-  /// The matrix's cell: from `precomputed` when spread_matrix() made it.
-  CellResult matrix_cell(const std::string& rel, const std::string& set, std::size_t sigma,
-                         const CellOptions& co) {
-    const auto it = precomputed.find(set + "/" + rel + "/" + std::to_string(sigma));
-    if (it == precomputed.end())
-      return run_cell_named(rel, objects[set], set, sigma, config, learn, co);
+  /// The cell @p j: from `precomputed` when spread_cells() made it.
+  CellResult take_cell(const CellJob& j) {
+    const auto it = precomputed.find(j.key);
+    if (it == precomputed.end()) return run_job(j);
     CellResult c = std::move(it->second);
     precomputed.erase(it);
     return c;
@@ -387,15 +465,16 @@ struct Reproduction {
   void run_matrix() {
     namespace fs = std::filesystem;
     phase_time("voting + direct matrix", [&] {
-      spread_matrix();
+      spread_cells();
       for (const auto& set : matrix.sets) {
         for (const std::size_t sigma : matrix.sigmas) {
           std::vector<CurveSeries> series;
           for (const auto& rel : Matrix::relations(set)) {
             progress->update("cells", cells.size(), matrix_cells(),
                              set + " " + rel + " sigma " + std::to_string(sigma));
-            const CellOptions co = matrix_options(set, sigma);
-            CellResult c = matrix_cell(rel, set, sigma, co);
+            const CellJob job = matrix_job(set, rel, sigma);
+            const CellOptions& co = job.options;
+            CellResult c = take_cell(job);
             const fs::path csv =
                 out / "curves" / (set + "_" + rel + "_s" + std::to_string(sigma) + ".csv");
             write_curve_csv(csv, c.curve);
@@ -478,27 +557,16 @@ struct Reproduction {
     phase_time("class-agnostic DB", [&] {
       const auto [rel, sigma] = agnostic_cell();
       progress->note("class-agnostic DB " + rel + " sigma " + std::to_string(sigma));
-      std::vector<PipelineObject> all;
-      std::vector<std::string> set_of;
-      for (const auto& set : matrix.sets) {
-        for (const auto& o : objects.at(set)) {
-          all.push_back(o);
-          all.back().name = set + "/" + o.name;  // unique over the sets
-          set_of.push_back(set);
-        }
-      }
-      CellOptions co;
-      co.direct = false;
-      co.grid = grid;
-      co.inner_score = true;
-      const CellResult c = run_cell_named(rel, all, "all", sigma, config, learn, co);
+      const CellResult c = take_cell(agnostic_job());
       std::vector<double> tau(2, std::nan("")), rank(2, std::nan(""));
       for (const auto& sel : c.selected) {
         tau[sel.test_fold == 0 ? 0 : 1] = sel.inner_tau;
         rank[sel.test_fold == 0 ? 0 : 1] = sel.inner_rank_level;
       }
       std::map<std::string, int> fold_of;
-      for (const auto& o : all) fold_of[o.name] = o.fold;
+      for (const auto& set : matrix.sets) {
+        for (const auto& o : objects.at(set)) fold_of[set + "/" + o.name] = o.fold;
+      }
       for (const auto& set : matrix.sets) {
         AgnosticRow row{set, rel, sigma, {}, {}, nan_point(), tau, mean_db_particles(c)};
         std::vector<ObjectPredictions> preds;
@@ -532,12 +600,7 @@ struct Reproduction {
           std::vector<SupportSweepEntry> sweep;
           for (const double level : matrix.sweep_levels) {
             progress->note("support sweep " + rel + " level " + fmt(level, 1));
-            LearnConfig l = learn;
-            l.support_level = level;
-            CellOptions co;
-            co.direct = false;
-            const CellResult c =
-                run_cell_named(rel, objects["open"], "open", matrix.sweep_sigma, config, l, co);
+            const CellResult c = take_cell(sweep_job(rel, level));
             SupportSweepEntry e;
             e.level = level;
             e.db_particles = c.db_particles[0] + c.db_particles[1];
@@ -572,13 +635,7 @@ struct Reproduction {
         }
         if (manual == nullptr) continue;
         progress->note("Scott thresholds " + set + " " + rel);
-        LearnConfig l = learn;
-        l.scott = true;
-        l.multiplier = 1.0;
-        CellOptions co;
-        co.direct = false;
-        co.grid = scott_grid;  // M_s chosen on the training fold, as M_m is
-        const CellResult sc = run_cell_named(rel, objects[set], set, 5, config, l, co);
+        const CellResult sc = take_cell(scott_job(set));
         const fs::path mcsv = out / "thresholds" / (set + "_" + rel + "_manual.csv");
         const fs::path scsv = out / "thresholds" / (set + "_" + rel + "_scott.csv");
         write_curve_csv(mcsv, manual->curve);
@@ -1273,29 +1330,36 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
   }
 
   // Under mpirun, ranks other than 0 only take their share of the
-  // preparation's simulation and of the matrix's cells (docs/distributed.md);
-  // rank 0 does the rest and every write.
-  if (const mpi::Ranks& ranks = mpi::world(); !ranks.root()) {
-    Progress quiet("reproduce", true);
-    run.progress = &quiet;
-    run.config.cache.directory = cache_dir_flag(args);
-    run.prepare_sets();
-    run.spread_matrix();
-    return 0;
-  }
-  std::error_code ec;
-  for (const char* sub :
-       {"", "curves", "plots", "histograms", "relative_actions", "support_sweep", "thresholds"}) {
-    fs::create_directories(out / sub, ec);
-    if (ec) throw io_error(out.string() + ": cannot create directory: " + ec.message());
-  }
+  // preparation's simulation and of the cells (docs/distributed.md); rank 0
+  // does the rest and every write. A rank-0 step between collectives that
+  // fails (the folder, objects.csv, the baselines) ends every rank
+  // (mpi::on_root()), so none waits for ever.
+  const mpi::Ranks& ranks = mpi::world();
+  mpi::on_root(ranks, [&] {
+    std::error_code ec;
+    for (const char* sub :
+         {"", "curves", "plots", "histograms", "relative_actions", "support_sweep", "thresholds"}) {
+      fs::create_directories(out / sub, ec);
+      if (ec) {
+        throw io_error((*sub ? out / sub : out).string() +
+                       ": cannot create directory: " + ec.message());
+      }
+    }
+  });
   config.cache.directory = cache_dir_flag(args);
 
-  Progress progress("reproduce", args.has("--quiet"));
+  Progress progress("reproduce", args.has("--quiet") || !ranks.root());
   run.progress = &progress;
-  report_progress(run.config, progress);
-  run.prepare_objects();
-  run.compute_baselines();
+  if (ranks.root()) report_progress(run.config, progress);
+  run.prepare_sets();
+  mpi::on_root(ranks, [&] {
+    run.write_objects_csv();
+    run.compute_baselines();
+  });
+  if (!ranks.root()) {
+    run.spread_cells();
+    return 0;
+  }
   run.run_matrix();
   run.choose_on_training();
   run.class_agnostic();

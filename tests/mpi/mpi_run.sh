@@ -23,6 +23,12 @@
 #       `AFFORD reproduce ARGS --out WORK/one` as one process and under the
 #       ranks (--out WORK/two): summary.csv, chosen_on_training.csv,
 #       objects.csv and every curve identical.
+#   mpi_run.sh rootfail MPIEXEC AFFORD WORK
+#       under 2 ranks, outputs rank 0 cannot make: --out inside a regular
+#       file (every rank's check refuses it), a dangling symbolic link and a
+#       folder whose curves/ is a regular file (the checks pass, rank 0's
+#       mkdir fails between collectives) for reproduce, the link for
+#       evaluate: each job must end within 60 s, non-zero, with the message.
 #   mpi_run.sh once MPIEXEC AFFORD WORK
 #       under 2 ranks: `--help`, a usage error and the mesh-size warning are
 #       printed once, not once per rank.
@@ -122,12 +128,46 @@ case "$mode" in
     "${launch[@]}" "$afford" reproduce "$@" --out "$work/two/r" >/dev/null ||
       fail "reproduce under ${MPI_RANKS:-2} ranks failed"
     n=0
-    for f in summary.csv chosen_on_training.csv objects.csv $(cd "$work/one/r" && ls curves/*.csv); do
+    for f in summary.csv chosen_on_training.csv objects.csv selection.csv \
+      $(cd "$work/one/r" && ls curves/*.csv thresholds/*.csv support_sweep/*.csv 2>/dev/null); do
       [ -e "$work/one/r/$f" ] || fail "the single-process run wrote no $f"
       cmp "$work/one/r/$f" "$work/two/r/$f" || fail "reproduce's $f differs"
       n=$((n + 1))
     done
-    echo "identical: reproduce's summary.csv, chosen_on_training.csv, objects.csv and curves ($n files)"
+    echo "identical: reproduce's summary.csv, chosen_on_training.csv, objects.csv, selection.csv, curves, thresholds and support sweeps ($n files)"
+    ;;
+  rootfail)
+    # ends(NAME, PATTERN, ARGS...): the job ARGS under 2 ranks must end
+    # within 60 s (timeout: exit 124), non-zero, saying PATTERN.
+    ends() {
+      local name=$1 pattern=$2
+      shift 2
+      timeout 60 "${launch[@]}" "$afford" "$@" >"$work/$name.txt" 2>&1
+      local rc=$?
+      cat "$work/$name.txt"
+      [ "$rc" -ne 124 ] || fail "$name: the job hung (killed after 60 s)"
+      [ "$rc" -ne 0 ] || fail "$name: the job exited 0"
+      grep -q -- "$pattern" "$work/$name.txt" || fail "$name: no message matching '$pattern'"
+      echo "$name: ended, exit $rc"
+    }
+    quick=(reproduce --quick --sets box --objects 2 --threads 1 --no-cache --quiet)
+    touch "$work/file"
+    ends in_file "file/r: cannot create the output folder" "${quick[@]}" --out "$work/file/r"
+    ln -s "$work/nowhere/r" "$work/dangling"
+    ends dangling "error: rank 0: .*dangling: cannot create directory" "${quick[@]}" \
+      --out "$work/dangling"
+    mkdir -p "$work/r3" && touch "$work/r3/curves"
+    ends curves_file "error: rank 0: .*r3/curves: cannot create directory" "${quick[@]}" \
+      --out "$work/r3"
+    "$afford" objects --set box --out "$work/all" >/dev/null || fail "objects failed"
+    mkdir -p "$work/meshes" && cp "$(ls "$work/all"/*.obj | sort | head -1)" "$work/meshes/"
+    "$afford" learn --set box --objects 2 --relation U2 --sigma 5 --particles 200 \
+      --candidate-frames 1 --threads 1 --no-cache --quiet --db "$work/model.afdb" >/dev/null ||
+      fail "learn failed"
+    ln -s "$work/nowhere/e" "$work/dangling_eval"
+    ends evaluate "error: rank 0: .*dangling_eval: cannot create directory" evaluate \
+      --db "$work/model.afdb" --meshes "$work/meshes" --candidate-frames 1 --threads 1 \
+      --no-cache --quiet --out "$work/dangling_eval"
     ;;
   once)
     count() { grep -c -- "$1" "$2"; }

@@ -260,3 +260,57 @@ TEST_CASE(
     }
   }
 }
+
+TEST_CASE("MPI blobs of stage-1 results are exact; a damaged one is an error", "[mpi]") {
+  using R = afford::U2;
+  afford::StageOneResult<R> s;
+  for (Eigen::Index d = 0; d < s.thresholds.size(); ++d) {
+    s.thresholds[d] = 1.0 / (3.0 + static_cast<double>(d));
+  }
+  s.neighbourhoods = {{3, 2.0 / 3.0}, {1, -0.0}, {4294967295U, std::nan("")}};
+  s.minimum_support = 1.0 / 7.0;
+  s.keep = {1, 0, 1};
+  s.survivors = 2;
+  mpi::ByteWriter w;
+  mpi::write_stage_one<R>(w, s);
+  const std::string bytes = w.take();
+  mpi::ByteReader r(bytes);
+  const auto back = mpi::read_stage_one<R>(r);
+  CHECK(r.done());
+  for (Eigen::Index d = 0; d < s.thresholds.size(); ++d) {
+    CHECK(std::bit_cast<std::uint64_t>(back.thresholds[d]) ==
+          std::bit_cast<std::uint64_t>(s.thresholds[d]));
+  }
+  REQUIRE(back.neighbourhoods.size() == 3);
+  for (std::size_t i = 0; i < 3; ++i) {
+    CHECK(back.neighbourhoods[i].support == s.neighbourhoods[i].support);
+    CHECK(std::bit_cast<std::uint64_t>(back.neighbourhoods[i].probability) ==
+          std::bit_cast<std::uint64_t>(s.neighbourhoods[i].probability));
+  }
+  CHECK(back.minimum_support == s.minimum_support);
+  CHECK(back.keep == s.keep);
+  CHECK(back.survivors == 2);
+  mpi::ByteReader cut(std::string_view(bytes).substr(0, bytes.size() - 1));
+  CHECK_THROWS_AS(mpi::read_stage_one<R>(cut), afford::io_error);
+  s.keep.pop_back();  // a mask that does not match the neighbourhoods
+  mpi::ByteWriter w2;
+  mpi::write_stage_one<R>(w2, s);
+  const std::string bad = w2.take();
+  mpi::ByteReader r2(bad);
+  CHECK_THROWS_AS(mpi::read_stage_one<R>(r2), afford::io_error);
+}
+
+TEST_CASE("on_root() as one rank: the step's answer, its exception unchanged", "[mpi]") {
+  const mpi::Ranks& ranks = mpi::world();
+  CHECK(mpi::on_root(ranks, [] { return std::string("hit"); }) == "hit");
+  int ran = 0;
+  CHECK(mpi::on_root(ranks, [&] { ++ran; }).empty());
+  CHECK(ran == 1);
+  CHECK_THROWS_AS(mpi::on_root(ranks, [] { throw afford::io_error("out: cannot create"); }),
+                  afford::io_error);
+  std::string what;
+  CHECK(mpi::caught([] { throw afford::cli::usage_error("learn: bad flag"); }, what) == 2);
+  CHECK(what == "learn: bad flag");
+  CHECK(mpi::caught([] {}, what) == 0);
+  CHECK(mpi::caught([] { throw afford::invalid_argument("x"); }, what) == 1);
+}

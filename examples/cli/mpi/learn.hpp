@@ -4,12 +4,16 @@
 /// their candidates, the simulation is spread over all ranks in chunks
 /// (mpi/simulation.hpp, through the shared cache), and each rank makes its
 /// objects' particles (Alg. 1); rank 0 gathers the particles, bit for bit,
-/// and alone runs the pooled two-stage analysis and writes the DB.
+/// and looks the database up in the cache; on a miss each rank runs stage
+/// 1 of the two-stage analysis on its own objects (stage_one()), and rank 0
+/// the pooled stage 2 over every object's stage-1 result, then writes the DB.
 #pragma once
 
 #include <Eigen/Geometry>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -17,6 +21,7 @@
 #include "afford/action/grasp.hpp"
 #include "afford/core/error.hpp"
 #include "afford/learning/particle.hpp"
+#include "afford/learning/two_stage.hpp"
 #include "afford/pipeline/object.hpp"
 #include "afford/pipeline/pipeline.hpp"
 #include "bytes.hpp"
@@ -60,7 +65,8 @@ Particle<R, Grasp> read_particle(ByteReader& r) {
 /// the particles of object i made again on rank i mod N, which holds its
 /// perception. On rank 0, the objects' grasps, dropped_grasps and
 /// grasps_from_cache are filled in as a local prepare() would and the
-/// particles are returned in object order; elsewhere the result is empty.
+/// particles of every object are returned in object order; elsewhere those
+/// of the rank's own objects (the others' stay empty), for stage 1.
 /// Their point clouds, sub-features and surflings stay on the rank that
 /// made them (learn needs only grasps and particles afterwards).
 /// @param done progress after each simulated chunk of this rank (see spread())
@@ -83,26 +89,112 @@ std::vector<std::vector<Particle<R, Grasp>>> spread_particles(const Ranks& ranks
   for (std::size_t i = 0; i < objects.size(); ++i) {
     objects[i].keep_simulated(sim.grasps[i], sim.from_cache[i]);
   }
+  std::vector<std::vector<Particle<R, Grasp>>> out(objects.size());
   const std::vector<std::string> blobs = spread(
       ranks, objects.size(), [&](std::size_t i) { return "object '" + objects[i].name + "'"; },
       [&](std::size_t i) {
-        const auto particles = config.template particles<R>(objects[i], sigma, learn);
+        out[i] = config.template particles<R>(objects[i], sigma, learn);
         ByteWriter w;
-        w.u64(particles.size());
-        for (const auto& p : particles) write_particle<R>(w, p);
+        w.u64(out[i].size());
+        for (const auto& p : out[i]) write_particle<R>(w, p);
         return w.take();
       },
       [](std::size_t, std::size_t, std::size_t) {}, threads);
-  std::vector<std::vector<Particle<R, Grasp>>> out;
   if (!ranks.root()) return out;
-  out.resize(objects.size());
   for (std::size_t i = 0; i < objects.size(); ++i) {
+    if (owner(i, ranks.size()) == ranks.rank()) continue;  // made here
     ByteReader r(blobs[i]);
     out[i].resize(static_cast<std::size_t>(r.u64()));
     for (auto& p : out[i]) p = read_particle<R>(r);
     if (!r.done()) throw io_error("MPI result blob: trailing bytes");
   }
   return out;
+}
+
+/// Appends @p s (every field) to @p w.
+template <FeatureRelation R>
+void write_stage_one(ByteWriter& w, const StageOneResult<R>& s) {
+  for (Eigen::Index d = 0; d < s.thresholds.size(); ++d) w.f64(s.thresholds[d]);
+  w.u64(s.neighbourhoods.size());
+  for (const auto& n : s.neighbourhoods) w.u64(n.support).f64(n.probability);
+  w.f64(s.minimum_support).u64(s.survivors);
+  w.str(std::string_view(reinterpret_cast<const char*>(s.keep.data()), s.keep.size()));
+}
+
+/// Reads what write_stage_one() wrote.
+/// @throws afford::io_error when the blob is damaged.
+template <FeatureRelation R>
+StageOneResult<R> read_stage_one(ByteReader& r) {
+  StageOneResult<R> s;
+  for (Eigen::Index d = 0; d < s.thresholds.size(); ++d) s.thresholds[d] = r.f64();
+  s.neighbourhoods.resize(static_cast<std::size_t>(r.u64()));
+  for (auto& n : s.neighbourhoods) {
+    n.support = static_cast<std::uint32_t>(r.u64());
+    n.probability = r.f64();
+  }
+  s.minimum_support = r.f64();
+  s.survivors = static_cast<std::size_t>(r.u64());
+  const std::string keep = r.str();
+  s.keep.assign(keep.begin(), keep.end());
+  if (s.keep.size() != s.neighbourhoods.size()) {
+    throw io_error("MPI result blob: a stage-1 keep mask of the wrong length");
+  }
+  return s;
+}
+
+/// The two-stage analysis of learn over @p ranks: on rank 0 the model
+/// Pipeline::learn_from_particles() makes (database, cache entry), elsewhere
+/// nothing. Every rank calls it with spread_particles()'s result.
+///  1. Rank 0 alone runs @p before() (--dump-particles, a note) and
+///     Pipeline::learn_from_cache(); every rank learns the outcome
+///     (on_root()). A cache hit, or a threshold scope whose stage 1 needs
+///     every particle (global: rank 0 runs the whole analysis), ends the
+///     ranks' part here, with no stage-1 work.
+///  2. Otherwise object i's stage 1 (Pipeline::stage_one()) on rank i mod
+///     N, which holds its particles, over config.options.threads threads;
+///     the results travel to rank 0 bit for bit (write_stage_one()).
+///  3. Rank 0: stage 2 over every object's stage-1 result
+///     (Pipeline::learn_from_stage_one()), after the last collective.
+/// @throws rank_failure (on every rank) when 1 fails on rank 0 or a stage 1
+/// fails on any rank; 3's errors on rank 0 alone (no rank waits for it).
+template <FeatureRelation R, class P, class Before>
+std::optional<LearnedModel<R>> spread_learning(
+    const Ranks& ranks, const P& config, const std::vector<PipelineObject>& objects,
+    const std::vector<std::vector<Particle<R, Grasp>>>& particles, const LearnOptions& learn,
+    Before&& before) {
+  LearnedModel<R> model;
+  const std::string decision = on_root(ranks, [&] {
+    before();
+    model = config.template learn_from_cache<R>(particles, learn);
+    if (model.from_cache) return std::string("done");
+    if (config.two_stage_options(learn).scope == ThresholdScope::global) {
+      model = config.template learn_from_particles<R>(particles, learn);
+      return std::string("done");
+    }
+    return std::string("stage one");
+  });
+  if (decision == "done") {
+    if (!ranks.root()) return std::nullopt;
+    return model;
+  }
+  const std::vector<std::string> blobs = spread(
+      ranks, objects.size(), [&](std::size_t i) { return "object '" + objects[i].name + "'"; },
+      [&](std::size_t i) {
+        ByteWriter w;
+        write_stage_one<R>(w, config.template stage_one<R>(
+                                  std::span<const Particle<R, Grasp>>(particles[i]), learn));
+        return w.take();
+      },
+      [](std::size_t, std::size_t, std::size_t) {}, config.options.threads);
+  if (!ranks.root()) return std::nullopt;
+  std::vector<StageOneResult<R>> first;
+  for (const auto& b : blobs) {
+    ByteReader r(b);
+    first.push_back(read_stage_one<R>(r));
+    if (!r.done()) throw io_error("MPI result blob: trailing bytes after a stage-1 result");
+  }
+  return config.template learn_from_stage_one<R>(std::move(model), particles, std::move(first),
+                                                 learn);
 }
 
 }  // namespace afford::cli::mpi

@@ -14,8 +14,10 @@
 #include <cstdint>
 #include <exception>
 #include <mutex>
+#include <new>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -55,6 +57,25 @@ class rank_failure : public std::runtime_error {
   return mine;
 }
 
+/// Runs @p fn and returns 0, or, when it throws, the exit status of its
+/// error (2 for a usage error, else 1) with its message in @p what.
+template <class Fn>
+int caught(Fn&& fn, std::string& what) {
+  try {
+    fn();
+    return 0;
+  } catch (const usage_error& e) {
+    what = e.what();
+    return 2;
+  } catch (const std::bad_alloc&) {
+    what = "out of memory (try fewer objects or particles)";
+    return 1;
+  } catch (const std::exception& e) {
+    what = e.what();
+    return 1;
+  }
+}
+
 /// Runs work(i) for every task i in [0, n) and returns the n result blobs,
 /// in task order, on rank 0 (an empty vector on the other ranks; with
 /// @p everyone, on every rank).
@@ -88,18 +109,7 @@ std::vector<std::string> spread(const Ranks& ranks, std::size_t n, NameOf&& name
         if (!ranks.distributed()) {
           results[k] = work(mine[k]);
         } else {
-          try {
-            results[k] = work(mine[k]);
-          } catch (const usage_error& e) {
-            errors[k] = e.what();
-            codes[k] = 2;
-          } catch (const std::bad_alloc&) {
-            errors[k] = "out of memory (try fewer objects or particles)";
-            codes[k] = 1;
-          } catch (const std::exception& e) {
-            errors[k] = e.what();
-            codes[k] = 1;
-          }
+          codes[k] = caught([&] { results[k] = work(mine[k]); }, errors[k]);
         }
         const std::lock_guard<std::mutex> lock(report);
         done(mine[k], ++finished, mine.size());
@@ -161,6 +171,42 @@ std::vector<std::string> spread(const Ranks& ranks, std::size_t n, NameOf&& name
     if (!seen[i]) throw io_error("MPI results: task " + std::to_string(i) + " is missing");
   }
   return ordered;
+}
+
+/// Runs @p step on rank 0 alone — a step only rank 0 does between two
+/// collectives (make the output folder, write a file, look up the cache) —
+/// and tells every rank how it went, so that a failure there ends every
+/// rank instead of leaving the others waiting in the next collective for
+/// ever. @p step returns a std::string (or nothing): rank 0's answer, which
+/// every rank gets back.
+/// One rank: @p step runs, and an exception propagates unchanged.
+/// Several ranks: every rank must call it at the same point; when @p step
+/// throws on rank 0, every rank throws rank_failure("rank 0: what", 2 for
+/// a usage error else 1), which main() prints once.
+template <class Step>
+std::string on_root(const Ranks& ranks, Step&& step) {
+  const auto run = [&]() -> std::string {
+    if constexpr (std::is_void_v<std::invoke_result_t<Step&>>) {
+      step();
+      return {};
+    } else {
+      return step();
+    }
+  };
+  if (!ranks.distributed()) return run();
+  ByteWriter status;
+  if (ranks.root()) {
+    std::string answer, what;
+    const int code = caught([&] { answer = run(); }, what);
+    status.i64(code).str(code == 0 ? answer : what);
+  }
+  std::string bytes = status.take();
+  ranks.broadcast(bytes);
+  ByteReader in(bytes);
+  const auto code = static_cast<int>(in.i64());
+  std::string answer = in.str();
+  if (code != 0) throw rank_failure("rank 0: " + answer, code);
+  return answer;
 }
 
 }  // namespace afford::cli::mpi

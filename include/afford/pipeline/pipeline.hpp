@@ -525,39 +525,84 @@ struct Pipeline {
   template <FeatureRelation R>
   LearnedModel<R> learn_from_particles(const std::vector<std::vector<Particle<R, Grasp>>>& objects,
                                        const LearnOptions& learn) const {
+    LearnedModel<R> model = learn_from_cache<R>(objects, learn);
+    if (model.from_cache) return model;
+    ScopedStage stage(times, "learn");
+    const auto span = std::span<const std::vector<Particle<R, Grasp>>>(objects);
+    return with_policy(learn, [&](const auto& policy) {
+      return store_learned<R>(
+          std::move(model),
+          two_stage_analysis<R, Grasp>(span, policy, two_stage_options(learn)).database, objects,
+          learn);
+    });
+  }
+
+  // learn_from_particles() in its steps, for a driver that runs stage 1
+  // where each object's particles are (the CLI's MPI ranks): the same
+  // database, bit for bit (tests/mpi, tests/learning/test_two_stage.cpp).
+
+  /// learn_from_particles() before the analysis: the checks, the stage-1
+  /// counts and the database from the cache (model.from_cache: found, and
+  /// the model is complete; else the analysis is still to run).
+  /// @throws afford::invalid_argument as learn_from_particles().
+  template <FeatureRelation R>
+  LearnedModel<R> learn_from_cache(const std::vector<std::vector<Particle<R, Grasp>>>& objects,
+                                   const LearnOptions& learn) const {
     if (!(learn.support_level >= 0.0 && learn.support_level <= 1.0)) {
       throw invalid_argument("support level must be in [0, 1], got " +
                              format_number(learn.support_level));
     }
     LearnedModel<R> model = stage1_summary<R>(objects, learn);
-    TwoStageOptions two_stage;
-    two_stage.filter = SupportFilter{SupportFilterKind::rank, learn.support_level};
-    two_stage.threads = options.threads;  // the result does not depend on it
-    Fnv1a h;
-    h.str("afford-db-v3").str(relation_traits<R>::name).str(learn.key());
-    h.u64(static_cast<std::uint64_t>(two_stage.filter.kind)).f64(two_stage.filter.value);
-    h.u64(static_cast<std::uint64_t>(two_stage.scope));
-    detail::pipeline::hash_particles<R>(h, objects);
-    if (auto bytes = cache.load("db", h.value())) {
+    if (auto bytes = cache.load("db", database_key<R>(objects, learn))) {
       try {
         model.db = ActionPerceptionDB<R, Grasp>::from_bytes(*bytes, "cached database");
         model.from_cache = true;
-        return model;
       } catch (const io_error&) {
         // A stale or damaged entry is recomputed and overwritten.
       }
     }
+    return model;
+  }
+
+  /// The options of learn_from_particles()'s two-stage analysis: the rank
+  /// filter at learn.support_level, per-stage thresholds, options.threads.
+  [[nodiscard]] TwoStageOptions two_stage_options(const LearnOptions& learn) const {
+    TwoStageOptions two_stage;
+    two_stage.filter = SupportFilter{SupportFilterKind::rank, learn.support_level};
+    two_stage.threads = options.threads;  // the result does not depend on it
+    return two_stage;
+  }
+
+  /// Stage 1 of one training object's @p particles as learn_from_particles()
+  /// runs it (two_stage_options(), one thread).
+  /// @throws afford::invalid_argument from the policy or the filter.
+  template <FeatureRelation R>
+  StageOneResult<R> stage_one(std::span<const Particle<R, Grasp>> particles,
+                              const LearnOptions& learn) const {
+    TwoStageOptions one = two_stage_options(learn);
+    one.threads = 1;
+    return with_policy(learn, [&](const auto& policy) {
+      return afford::stage_one<R, Grasp>(particles, policy, one);
+    });
+  }
+
+  /// learn_from_particles() after stage 1: stage 2 over @p first (stage_one()
+  /// of each object of @p objects), the checks and the cache entry, from
+  /// @p model as learn_from_cache() left it on a miss.
+  /// @throws afford::invalid_argument as learn_from_particles().
+  template <FeatureRelation R>
+  LearnedModel<R> learn_from_stage_one(LearnedModel<R> model,
+                                       const std::vector<std::vector<Particle<R, Grasp>>>& objects,
+                                       std::vector<StageOneResult<R>> first,
+                                       const LearnOptions& learn) const {
     ScopedStage stage(times, "learn");
     const auto span = std::span<const std::vector<Particle<R, Grasp>>>(objects);
-    model.db = learn.scott
-                   ? two_stage_analysis<R, Grasp>(span, scott_policy(learn), two_stage).database
-                   : two_stage_analysis<R, Grasp>(span, manual_policy(learn), two_stage).database;
-    if (model.db.size() < 1) {
-      throw invalid_argument("learning " + std::string(relation_traits<R>::name) +
-                             ": no particle survived the support filter");
-    }
-    cache.store("db", h.value(), model.db.to_bytes());
-    return model;
+    return with_policy(learn, [&](const auto& policy) {
+      return store_learned<R>(
+          std::move(model),
+          stage_two<R, Grasp>(span, std::move(first), policy, two_stage_options(learn)).database,
+          objects, learn);
+    });
   }
 
   /// training_particles() then learn_from_particles(); the database records
@@ -669,6 +714,41 @@ struct Pipeline {
     Scott s;
     s.multiplier = learn.multiplier;
     return s;
+  }
+
+  /// @p fn(policy) with the threshold policy @p learn names (Scott or Manual).
+  template <class Fn>
+  static decltype(auto) with_policy(const LearnOptions& learn, Fn&& fn) {
+    return learn.scott ? fn(scott_policy(learn)) : fn(manual_policy(learn));
+  }
+
+  /// The cache key of the database learned from @p objects with @p learn:
+  /// every input of the analysis (the filter and the threshold scope of
+  /// two_stage_options(); not the threads, on which it does not depend).
+  template <FeatureRelation R>
+  std::uint64_t database_key(const std::vector<std::vector<Particle<R, Grasp>>>& objects,
+                             const LearnOptions& learn) const {
+    const TwoStageOptions two_stage = two_stage_options(learn);
+    Fnv1a h;
+    h.str("afford-db-v3").str(relation_traits<R>::name).str(learn.key());
+    h.u64(static_cast<std::uint64_t>(two_stage.filter.kind)).f64(two_stage.filter.value);
+    h.u64(static_cast<std::uint64_t>(two_stage.scope));
+    detail::pipeline::hash_particles<R>(h, objects);
+    return h.value();
+  }
+
+  /// @p model with the database @p db, checked and stored in the cache.
+  template <FeatureRelation R>
+  LearnedModel<R> store_learned(LearnedModel<R> model, ActionPerceptionDB<R, Grasp> db,
+                                const std::vector<std::vector<Particle<R, Grasp>>>& objects,
+                                const LearnOptions& learn) const {
+    model.db = std::move(db);
+    if (model.db.size() < 1) {
+      throw invalid_argument("learning " + std::string(relation_traits<R>::name) +
+                             ": no particle survived the support filter");
+    }
+    cache.store("db", database_key<R>(objects, learn), model.db.to_bytes());
+    return model;
   }
 
   /// The LearnedModel fields known before the analysis (stage-1 counts and
