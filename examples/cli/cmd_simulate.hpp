@@ -84,8 +84,8 @@ unperturbed one; _noncolliding: over candidates not rejected as collision).
 Last on the line (and in the meta file):
   lcp_failures=<n> lcp_failure_grasps=<n>
 the steps whose LCP solve ODE silently gave up on (forces zeroed for that
-step) while simulating the verdicts, and the grasps with any; nan when
-verdicts came from the cache or were simulated in chunks over MPI ranks.
+step) while simulating the verdicts, and the grasps with any (the same
+for any --threads and MPI ranks); nan when verdicts came from the cache.
 
 flags:
   --set NAME                  box, round or open (or --mesh, --meshes)
@@ -357,7 +357,9 @@ std::vector<std::string> spread_rows(const mpi::Ranks& ranks, const CliPipeline&
   for (std::size_t i = 0; i < objects.size(); ++i) {
     ObjectRows rows =
         object_rows(objects[i].name, sim.grasps[i], sim.reasons[i], shifts[i], nullptr);
-    rows.counted = false;  // the chunks ran on several ranks: no count here
+    rows.lcp_steps = sim.lcp_steps[i];  // summed over the object's chunks
+    rows.lcp_grasps = sim.lcp_grasps[i];
+    rows.counted = !sim.from_cache[i];
     blobs.push_back(rows.to_bytes());
   }
   return blobs;
@@ -507,7 +509,7 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
         << (obj.density > 0.0 ? obj.density : config.simulator.params().density) << "\n";
     }
     // Steps whose LCP solve ODE gave up on (forces zeroed for that step),
-    // and grasps with any; nan where verdicts came from the cache or MPI chunks.
+    // and grasps with any; nan where verdicts came from the cache.
     if (lcp_counted) {
       o << "lcp_failures=" << lcp_steps << "\nlcp_failure_grasps=" << lcp_grasps << "\n";
     } else {

@@ -48,6 +48,17 @@ struct SimulatedCandidates {
   std::vector<std::vector<Grasp>> grasps;
   std::vector<std::vector<std::string>> reasons;
   std::vector<bool> from_cache;  ///< object i's verdicts came from the cache
+  /// Per object, ODE's silent LCP failures while simulating its verdicts
+  /// (failed solves, grasps with any), summed over its chunks; 0 for a
+  /// cached object or a simulator that does not count them.
+  std::vector<std::uint64_t> lcp_steps;
+  std::vector<std::uint64_t> lcp_grasps;
+};
+
+/// The simulator reports each grasp's LCP failures (ode::OdeGraspSimulator).
+template <class S>
+concept CountsLcpFailures = requires(const S& s) {
+  { s.last_lcp_failures() } -> std::convertible_to<std::uint64_t>;
 };
 
 /// One chunk of step 2: candidates [begin, begin + count) of object `object`.
@@ -134,12 +145,22 @@ SimulatedCandidates spread_simulation(const Ranks& ranks, const P& config,
           prepared[c.object].emplace(
               config.prepare_object(objects[c.object].mesh, objects[c.object].density));
         });
-        const auto results = evaluate_batch(
-            config.simulator, *prepared[c.object],
-            std::span<const Grasp>(out.grasps[c.object]).subspan(c.begin, c.count), 1);
+        // One simulator copy on this thread (as evaluate_batch with one
+        // thread), so each grasp's LCP failures are its own.
+        auto sim = config.simulator;
+        std::uint64_t lcp_steps = 0;
+        std::uint64_t lcp_grasps = 0;
         ByteWriter w;
-        for (const auto& res : results)
+        for (std::size_t k = c.begin; k < c.begin + c.count; ++k) {
+          const GraspResult res = sim.evaluate(*prepared[c.object], out.grasps[c.object][k]);
           w.u64(static_cast<std::uint64_t>(res.outcome)).str(res.reason);
+          if constexpr (CountsLcpFailures<decltype(sim)>) {
+            const std::uint64_t f = sim.last_lcp_failures();
+            lcp_steps += f;
+            lcp_grasps += f > 0 ? 1U : 0U;
+          }
+        }
+        w.u64(lcp_steps).u64(lcp_grasps);
         return w.take();
       },
       [&](std::size_t j, std::size_t finished, std::size_t of) {
@@ -152,6 +173,8 @@ SimulatedCandidates spread_simulation(const Ranks& ranks, const P& config,
   for (std::size_t i = 0; i < n; ++i) {
     if (!out.from_cache[i]) out.reasons[i].resize(out.grasps[i].size());
   }
+  out.lcp_steps.assign(n, 0);
+  out.lcp_grasps.assign(n, 0);
   for (std::size_t j = 0; j < chunks.size(); ++j) {
     const GraspChunk& c = chunks[j];
     ByteReader r(second[j]);
@@ -163,6 +186,8 @@ SimulatedCandidates spread_simulation(const Ranks& ranks, const P& config,
       out.grasps[c.object][k].outcome = static_cast<GraspOutcome>(o);
       out.reasons[c.object][k] = r.str();
     }
+    out.lcp_steps[c.object] += r.u64();
+    out.lcp_grasps[c.object] += r.u64();
     if (!r.done()) throw io_error("MPI result blob: trailing bytes");
   }
   if (ranks.root()) {
