@@ -51,7 +51,8 @@ on sigma=3 surflings (2 templates x 32 rotations), each simulated with the
 ODE simulator as ground truth (cached), and predicted with the database by
 voting (Alg. 3). Writes
   DIR2/curve.csv     tau,avg1,avg2,random,coverage,objects_selected,candidates_selected
-  DIR2/curve.png     Avg-1 (full), Avg-2 (dashed), random (dashed black)
+  DIR2/curve.png     Avg-1 (full), Avg-2 (dashed), random (dashed black),
+                     the geometric rule's Avg-1 (grey, dash-dotted)
   DIR2/objects.csv   object,candidates,predicted,random,success_at_top
   DIR2/summary.csv   set,relation,sigma,method,top_avg1,top_avg2,tau_at_top,random,coverage_at_top
                      (set = the name of DIR); methods voting, rule_baseline (the
@@ -250,7 +251,7 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
     const CurvePoint at_fixed = fixed.apply(preds);
     const PlotResult plot = plot_curves(
         out / "curve.png", set + ": " + relation + ", sigma " + std::to_string(sigma) + " (voting)",
-        {{relation, out / "curve.csv"}});
+        {{relation, out / "curve.csv"}}, CurveExtras{{}, {{"rule", out / "rule_curve.csv"}}});
     std::ostringstream objs;
     objs << "object,candidates,predicted,random,success_at_top\n";
     for (std::size_t i = 0; i < preds.size(); ++i) {
