@@ -508,6 +508,10 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
       o << "density." << obj.name << "="
         << (obj.density > 0.0 ? obj.density : config.simulator.params().density) << "\n";
     }
+    for (const PipelineObject& obj : objects) {  // closed: a solid; else a shell
+      o << "model." << obj.name << "="
+        << (validate(obj.mesh, obj.name).closed() ? "solid" : "shell") << "\n";
+    }
     // Steps whose LCP solve ODE gave up on (forces zeroed for that step),
     // and grasps with any; nan where verdicts came from the cache.
     if (lcp_counted) {

@@ -26,6 +26,9 @@ inline constexpr double plausible_min_extent = 0.01;
 /// the usual sign of a mesh in millimetres or centimetres, which would
 /// otherwise fill or miss the sensors' view without a word. Under mpirun
 /// every rank loads the meshes; only rank 0 warns, so the warning is said once.
+/// A mesh that is not closed (boundary or non-manifold edges) gets a note
+/// that the simulator treats it as a shell (docs/simulator.md, "Meshes that
+/// are not closed"), so a scan with holes is not weighed as a solid unnoticed.
 /// @throws afford::io_error from the loader.
 inline TriangleMesh load_user_mesh(const std::filesystem::path& file, double scale) {
   TriangleMesh mesh = scene::load_mesh(file, scale);
@@ -38,6 +41,14 @@ inline TriangleMesh load_user_mesh(const std::filesystem::path& file, double sca
                  "0.01 for centimetres\n",
                  file.string().c_str(), format_number(extent).c_str(),
                  format_number(scale).c_str());
+  }
+  if (const MeshReport report = validate(mesh, file.string());
+      !report.closed() && mpi::world().root()) {
+    std::fprintf(stderr,
+                 "afford: note: %s is not a closed mesh (%zu boundary edges, %zu non-manifold "
+                 "edges): simulated as a shell (mass from its area, no inside test; "
+                 "docs/simulator.md)\n",
+                 file.string().c_str(), report.boundary_edges, report.nonmanifold_edges);
   }
   return mesh;
 }

@@ -769,6 +769,15 @@ TEST_CASE("e2e: commands refuse bad outputs and unbounded work before they start
   CHECK_THAT(warned, Catch::Contains("mm.obj is 80 m across") && Catch::Contains("--scale 0.001"));
   CHECK(
       captured_stderr([&] { (void)afford::cli::load_user_mesh(root / "mm.obj", 0.001); }).empty());
+  // An open mesh (a box without its lid) is named as simulated as a shell.
+  afford::TriangleMesh lidless = afford::shapes::box({0.05, 0.05, 0.08}, 0.02);
+  lidless.faces.pop_back();
+  lidless.faces.pop_back();
+  afford::write_obj(root / "open.obj", lidless);
+  const std::string noted =
+      captured_stderr([&] { (void)afford::cli::load_user_mesh(root / "open.obj", 1.0); });
+  CHECK_THAT(noted, Catch::Contains("open.obj is not a closed mesh") &&
+                        Catch::Contains("simulated as a shell"));
   fs::remove_all(root);
 }
 
