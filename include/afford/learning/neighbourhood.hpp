@@ -54,8 +54,8 @@ struct IndexOptions {
   /// For relations with parameters, answer count() and count_batch()
   /// (database queries, Alg. 3 lines 5–7) by the perception-first index
   /// (detail/factored_index.hpp) instead of the counting tree: faster when
-  /// queries have few neighbours, as voting particles do (~6.5x on the voting
-  /// benchmark, docs/benchmarks.md). Its sums follow input order, so an
+  /// queries have few neighbours, as voting particles do (about 8x the
+  /// original counting-tree code on the voting benchmark, docs/benchmarks.md). Its sums follow input order, so an
   /// answer equals brute force over the particles in input order bit for
   /// bit; the tree adds whole-node sums, so a non-integral channel's mean can
   /// differ from it in the last bits (supports and integral E never do).
