@@ -161,7 +161,7 @@ inline FixedSelection fixed_selection(const Args& args, const LearningRecord& re
   } else if (record.selection != SelectionKind::none) {
     f.rank = record.selection == SelectionKind::rank;
     f.value = record.selection_value;
-    f.source = std::string(format_selection_source(record.selection_source));
+    f.source = selection_source_text(record);
   }
   return f;
 }
@@ -197,8 +197,7 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   std::error_code ec;
   const std::string set = folder_set_name(dir);
   std::vector<PipelineObject> objects = folder_objects(dir, scale, set);
-  const double density = args.get_double("--density", config.simulator.params().density, 1e-3, 1e6);
-  for (auto& o : objects) o.density = args.has("--density") ? density : 0.0;
+  const double density = apply_density_flag(args, objects, config.simulator.params().density);
   // Under mpirun: object i prepared and voted on by rank i mod N; rank 0
   // alone makes the folder and writes (mpi/evaluate.hpp).
   const mpi::Ranks& ranks = mpi::world();

@@ -206,17 +206,13 @@ inline int cmd_learn(const std::vector<std::string>& words) {
   if (args.has("--meshes")) {
     objects =
         folder_objects(args.get("--meshes"), args.get_double("--scale", 1.0, 1e-9, 1e9), set_name);
-    for (auto& o : objects) o.density = args.get_double("--density", 0.0, 1e-3, 1e6);
   }
+  const double density =  // the user meshes' mass model, stated in the DB's record
+      apply_density_flag(args, objects, config.simulator.params().density);
   if (choose_selection && objects.size() < 2) {
     throw usage_error("learn: --choose-selection needs at least 2 training objects, got " +
                       std::to_string(objects.size()));
   }
-  const std::string density =  // the user meshes' mass model, in the DB's record
-      args.has("--meshes")
-          ? " density=" + csv_number(args.get_double("--density", config.simulator.params().density,
-                                                     1e-3, 1e6))
-          : std::string();
   // Costs announced: the stage-1 analysis of one object grows up to
   // quadratically with its particles when neighbourhoods are dense (measured:
   // 100k particles ≈ 6.5 s per object on a 2-core VM; 1M did not finish in
@@ -277,7 +273,8 @@ inline int cmd_learn(const std::vector<std::string>& words) {
     LearningRecord record =
         learning_record(sigma, learn,
                         "set=" + set_name + " objects=" + std::to_string(objects.size()) +
-                            " support_level=" + csv_number(learn.support_level) + density);
+                            " support_level=" + csv_number(learn.support_level) +
+                            (args.has("--meshes") ? " density=" + csv_number(density) : ""));
     record.selection = select_kind;
     record.selection_value = select_value;
     if (choose_selection) {
@@ -309,9 +306,7 @@ inline int cmd_learn(const std::vector<std::string>& words) {
         }()
             .c_str(),
         selection_text(record.selection, record.selection_value).c_str(),
-        record.selection == SelectionKind::none
-            ? "none"
-            : std::string(format_selection_source(record.selection_source)).c_str());
+        selection_source_text(record).c_str());
     return 0;
   });
 }

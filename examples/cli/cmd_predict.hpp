@@ -152,9 +152,7 @@ inline int cmd_predict(const std::vector<std::string>& words) {
         predicted ? csv_number(sum / static_cast<double>(predicted)).c_str() : "nan",
         out.string().c_str(), n_selected,
         selection_text(record.selection, record.selection_value).c_str(),
-        record.selection == SelectionKind::none
-            ? "none"
-            : std::string(format_selection_source(record.selection_source)).c_str());
+        selection_source_text(record).c_str());
     return 0;
   });
 }

@@ -432,10 +432,8 @@ inline int cmd_simulate(const std::vector<std::string>& words) {
   }
   std::vector<Eigen::Vector3d> shifts;
   std::vector<PipelineObject> objects = ds::simulate_objects(args, config.options.seed, shifts);
-  if (args.has("--density")) {  // user meshes; built-in objects carry their category's
-    const double density = args.get_double("--density", 0.0, 1e-3, 1e6);
-    for (auto& o : objects) o.density = density;
-  }
+  // User meshes; built-in objects carry their category's (--density with --set is refused).
+  apply_density_flag(args, objects, config.simulator.params().density);
 
   const mpi::Ranks& ranks = mpi::world();
   ds::announce_cost(args, objects.size(), config.options.candidate_frames,

@@ -33,6 +33,13 @@ inline std::string selection_text(SelectionKind kind, double value) {
   return std::string(format_selection_kind(kind)) + ":" + csv_number(value);
 }
 
+/// Where a recorded selection came from, as printed in `key=value` lines:
+/// "none" without one, else "given" or "chosen_on_training".
+inline std::string selection_source_text(const LearningRecord& record) {
+  if (record.selection == SelectionKind::none) return "none";
+  return std::string(format_selection_source(record.selection_source));
+}
+
 /// `--select-level RHO` (per-object rank) or `--select-tau T` (absolute
 /// threshold) of @p command, at most one; SelectionKind::none without either.
 /// @throws usage_error for both or a value outside [0, 1].

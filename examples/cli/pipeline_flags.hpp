@@ -122,6 +122,19 @@ inline std::vector<PipelineObject> folder_objects(const std::filesystem::path& d
   return objects;
 }
 
+/// `--density D` of user meshes: every object of @p objects weighs D kg/m³.
+/// Without the flag they keep 0 (the simulator's default, @p fallback; their
+/// grasp cache keys stay those of runs without it). Returns the density the
+/// meshes are weighed with.
+/// @throws usage_error for a value outside [1e-3, 1e6].
+inline double apply_density_flag(const Args& args, std::vector<PipelineObject>& objects,
+                                 double fallback) {
+  if (!args.has("--density")) return fallback;
+  const double density = args.get_double("--density", fallback, 1e-3, 1e6);
+  for (auto& o : objects) o.density = density;
+  return density;
+}
+
 /// Routes the pipeline's progress reports to @p progress.
 inline void report_progress(CliPipeline& pipeline, Progress& progress) {
   pipeline.progress = [&progress](const PipelineProgress& p) {
