@@ -70,6 +70,14 @@ if(AFFORD_MPI_ENABLED AND TARGET afford_cli)
       $<TARGET_FILE:afford_cli> ${_mpi_work}/learn_level --db model.afdb --
       learn --set box --objects 4 --relation U2_beta --sigma 5 --particles 400
       --candidate-frames 2 --support-level 0.3 --threshold scott:1 --threads 1 --no-cache --quiet)
+  # Global threshold scope: rank 0 runs the whole analysis (its stage 1
+  # needs every particle); the database must still be the same bytes.
+  add_test(NAME mpi_learn_identical_global_scope
+    COMMAND bash ${_mpi_run} same ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
+      ${_mpi_work}/learn_global --db model.afdb --
+      learn --set box --objects 3 --relation U1 --sigma 5 --particles 400 --candidate-frames 2
+      --threshold-scope global --threshold scott:1 --support-level 0.3 --threads 1 --no-cache
+      --quiet)
   add_test(NAME mpi_learn_shared_cache
     COMMAND bash ${_mpi_run} same ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
       ${_mpi_work}/learn_cache --db model.afdb --
@@ -109,7 +117,8 @@ if(AFFORD_MPI_ENABLED AND TARGET afford_cli)
   set_tests_properties(mpi_simulate_identical mpi_learn_identical mpi_learn_shared_cache
     mpi_cache_concurrent mpi_fault_names_rank_and_object mpi_simulate_identical_3_ranks
     mpi_learn_identical_3_ranks mpi_evaluate_identical mpi_reproduce_identical mpi_prints_once
-    mpi_root_failure_ends_every_rank mpi_learn_identical_support_level PROPERTIES TIMEOUT 120 LABELS mpi)
+    mpi_root_failure_ends_every_rank mpi_learn_identical_support_level
+    mpi_learn_identical_global_scope PROPERTIES TIMEOUT 120 LABELS mpi)
   # Two reproduce runs: about 40 s on an idle 2-core machine, 80 s measured busy.
   set_tests_properties(mpi_reproduce_identical PROPERTIES TIMEOUT 300)
 endif()

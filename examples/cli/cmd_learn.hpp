@@ -32,6 +32,7 @@ inline constexpr const char* help_text =
     R"(usage: afford learn (--set box|round|open|all [--objects K] | --meshes DIR [--scale S])
                     [--density D] --relation R --sigma S --db DB
                     [--dump-particles P.csv] [--threshold manual:M|scott:M]
+                    [--threshold-scope per-stage|global]
                     [--support-level Q] [--particles N] [--candidate-frames F]
                     [--voting-particles K] [--cache DIR] [--no-cache] [--seed N]
                     [--threads N] [--quiet] [--force]
@@ -61,6 +62,10 @@ flags:
   --dump-particles P.csv also write the particles before the analysis:
                          object,gripper,x,y,z,qw,qx,qy,qz,[a1,a2,a3,[a4,]d1,]E
   --threshold POLICY     manual:M (eq. 14, default manual:2) or scott:M (eq. 15-16)
+  --threshold-scope S    per-stage (default: the policy on each object's particles in
+                         stage 1, on the pooled survivors in stage 2) or global (the
+                         policy once on every particle of every object, pooled, used in
+                         both stages; section 4.2.2's "the same thresholds")
   --support-level Q      stage-1 support filter by rank: keep the best-supported 1 - Q of
                          each object's particles, Q in [0, 1] (default 0 = keep all)
   --particles N          particles per object (default 10000)
@@ -121,12 +126,12 @@ double chosen_rank_level(const std::vector<PipelineObject*>& training,
 /// `afford learn` (see the help text).
 inline int cmd_learn(const std::vector<std::string>& words) {
   using namespace detail_learn;
-  Args args(
-      "learn",
-      {"--set", "--objects", "--relation", "--sigma", "--db", "--dump-particles", "--threshold",
-       "--support-level", "--particles", "--candidate-frames", "--cache", "--seed", "--threads",
-       "--meshes", "--scale", "--voting-particles", "--select-level", "--select-tau", "--density"},
-      {"--no-cache", "--quiet", "--force", "--choose-selection"});
+  Args args("learn", {"--set",          "--objects",          "--relation",  "--sigma",
+                      "--db",           "--dump-particles",   "--threshold", "--support-level",
+                      "--particles",    "--candidate-frames", "--cache",     "--seed",
+                      "--threads",      "--meshes",           "--scale",     "--voting-particles",
+                      "--select-level", "--select-tau",       "--density",   "--threshold-scope"},
+            {"--no-cache", "--quiet", "--force", "--choose-selection"});
   args.parse(words);
   if (args.help()) {
     std::fputs(help_text, stdout);
@@ -190,6 +195,7 @@ inline int cmd_learn(const std::vector<std::string>& words) {
   LearnConfig learn;
   if (args.has("--threshold")) parse_threshold_flag(args.get("--threshold"), learn, "learn");
   learn.support_level = args.get_double("--support-level", 0.0, 0.0, 1.0);
+  learn.scope = threshold_scope_flag(args, "learn");
   learn.particles_per_object =
       static_cast<std::size_t>(args.get_int("--particles", 10000, 1, 100000000));
   learn.voting_particles =
@@ -270,11 +276,12 @@ inline int cmd_learn(const std::vector<std::string>& words) {
     }
     if (!learned) return 0;
     LearnedModel<R>& model = *learned;
-    LearningRecord record =
-        learning_record(sigma, learn,
-                        "set=" + set_name + " objects=" + std::to_string(objects.size()) +
-                            " support_level=" + csv_number(learn.support_level) +
-                            (args.has("--meshes") ? " density=" + csv_number(density) : ""));
+    LearningRecord record = learning_record(
+        sigma, learn,
+        "set=" + set_name + " objects=" + std::to_string(objects.size()) +
+            " support_level=" + csv_number(learn.support_level) +
+            (learn.scope == ThresholdScope::global ? " threshold_scope=global" : "") +
+            (args.has("--meshes") ? " density=" + csv_number(density) : ""));
     record.selection = select_kind;
     record.selection_value = select_value;
     if (choose_selection) {
@@ -293,7 +300,8 @@ inline int cmd_learn(const std::vector<std::string>& words) {
     }
     std::printf(
         "db=%s relation=%s sigma=%zu objects=%zu candidates=%zu random=%.3f "
-        "particles=%zu db_particles=%zu thresholds=%s selection=%s selection_source=%s\n",
+        "particles=%zu db_particles=%zu thresholds=%s selection=%s selection_source=%s "
+        "threshold_scope=%s\n",
         db_path.string().c_str(), relation.c_str(), sigma, objects.size(), candidates,
         objects.empty() ? 0.0 : random / static_cast<double>(objects.size()),
         model.stage1_particles, model.db.size(),
@@ -306,7 +314,8 @@ inline int cmd_learn(const std::vector<std::string>& words) {
         }()
             .c_str(),
         selection_text(record.selection, record.selection_value).c_str(),
-        selection_source_text(record).c_str());
+        selection_source_text(record).c_str(),
+        learn.scope == ThresholdScope::global ? "global" : "per-stage");
     return 0;
   });
 }

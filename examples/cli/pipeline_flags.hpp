@@ -70,6 +70,17 @@ inline void parse_threshold_flag(const std::string& spec, LearnOptions& learn,
   learn.multiplier = t.multiplier;
 }
 
+/// `--threshold-scope per-stage|global` (default per-stage): which
+/// thresholds the two-stage analysis uses (ThresholdScope).
+/// @throws usage_error naming @p command and the bad value.
+inline ThresholdScope threshold_scope_flag(const Args& args, const std::string& command) {
+  if (!args.has("--threshold-scope")) return ThresholdScope::per_stage;
+  const std::string v = args.get("--threshold-scope");
+  if (v == "per-stage") return ThresholdScope::per_stage;
+  if (v == "global") return ThresholdScope::global;
+  throw usage_error(command + ": --threshold-scope expects per-stage or global, got '" + v + "'");
+}
+
 /// Whether @p p names a mesh file the loader reads (OBJ, STL, PLY, OFF).
 inline bool is_mesh_file(const std::filesystem::path& p) {
   std::string e = p.extension().string();

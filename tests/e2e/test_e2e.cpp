@@ -164,6 +164,60 @@ TEST_CASE("e2e: learn, save/load, vote, curves", "[e2e]") {
   std::filesystem::remove_all(dir);
 }
 
+template <class V>
+std::size_t particles_total(const std::vector<V>& objects) {
+  std::size_t n = 0;
+  for (const auto& o : objects) n += o.size();
+  return n;
+}
+
+TEST_CASE("e2e: learn's threshold scope: global thresholds in both stages, per-stage by default",
+          "[e2e][cli]") {
+  Tiny& t = tiny();
+  std::vector<afford::PipelineObject*> train;
+  for (auto& o : t.objects) train.push_back(&o);
+  auto config = t.config;
+  config.cache.directory.clear();  // learned here, never read from a cache
+  const auto particles = config.training_particles<afford::U1>(train, 5, t.learn);
+  // Scott's thresholds depend on the particles they are taken over (the
+  // manual ones of eq. 14 do not, so the scope changes nothing for them),
+  // and only a support filter makes the stage-2 set differ from all
+  // particles pooled (at level 0 both scopes give the same database).
+  afford::cli::LearnConfig per_stage = t.learn;
+  per_stage.scott = true;
+  per_stage.multiplier = 1.0;
+  per_stage.support_level = 0.5;
+  afford::cli::LearnConfig global = per_stage;
+  global.scope = afford::ThresholdScope::global;
+  const auto per_stage_model = config.learn_from_particles<afford::U1>(particles, per_stage);
+  const auto global_model = config.learn_from_particles<afford::U1>(particles, global);
+  // The same database as the library's global-scope analysis, bit for bit.
+  const afford::TwoStageOptions options = config.two_stage_options(global);
+  CHECK(options.scope == afford::ThresholdScope::global);
+  afford::Scott scott;
+  scott.multiplier = global.multiplier;
+  const auto span =
+      std::span<const std::vector<afford::Particle<afford::U1, afford::Grasp>>>(particles);
+  const auto reference =
+      afford::two_stage_analysis<afford::U1, afford::Grasp>(span, scott, options);
+  CHECK((global_model.db.to_bytes() == reference.database.to_bytes()));
+  const auto pooled = afford::global_thresholds<afford::U1, afford::Grasp>(span, scott);
+  CHECK((global_model.stage1_thresholds == pooled));
+  CHECK((global_model.db.thresholds() == pooled));
+  // Not the per-stage database: its stage-2 thresholds are the survivors'.
+  CHECK(per_stage_model.db.size() < particles_total(particles));
+  CHECK_FALSE((per_stage_model.db.thresholds() == pooled));
+  CHECK_FALSE((per_stage_model.db.to_bytes() == global_model.db.to_bytes()));
+  // The scope is part of the learning key (per-stage adds nothing to the
+  // earlier keys, so cached databases stay valid).
+  CHECK(global.key() != per_stage.key());
+  CHECK(per_stage.key().find("global") == std::string::npos);
+  // A bad value names the flag and the value.
+  CHECK_THROWS_WITH(afford::cli::cmd_learn({"--set", "box", "--relation", "U1", "--sigma", "5",
+                                            "--db", "x.afdb", "--threshold-scope", "pooled"}),
+                    Catch::Contains("--threshold-scope") && Catch::Contains("pooled"));
+}
+
 TEST_CASE("e2e: the grasp cache returns the simulated outcomes and ignores damage", "[e2e]") {
   Tiny& t = tiny();
   auto config = t.config;

@@ -95,14 +95,20 @@ struct LearnOptions {
   bool database_probability = false;  ///< voting: P_k = mean stored P instead of mean E
   std::size_t voting_particles = 16;  ///< particles combined per candidate (Alg. 3)
   DirectParams direct{};              ///< direct proposition (§4.3.1)
+  /// Which thresholds the two stages use (§4.2.2): per_stage (the policy on
+  /// each object, then on the pooled survivors) or global (the policy once on
+  /// every particle pooled, used in both stages).
+  ThresholdScope scope = ThresholdScope::per_stage;
 
   /// A short text key of everything that changes a learned database, every
   /// number to 17 significant digits (a rounded key let M = 2.00001 reuse
   /// the database of M = 2).
   [[nodiscard]] std::string key() const {
     char buf[160];
-    std::snprintf(buf, sizeof buf, "n%zu_r%.17g_%s%.17g_s%.17g", particles_per_object,
-                  locality_radius, scott ? "scott" : "manual", multiplier, support_level);
+    std::snprintf(buf, sizeof buf, "n%zu_r%.17g_%s%.17g_s%.17g%s", particles_per_object,
+                  locality_radius, scott ? "scott" : "manual", multiplier, support_level,
+                  // per_stage adds nothing, so that earlier keys stay valid
+                  scope == ThresholdScope::global ? "_global" : "");
     return buf;
   }
 };
@@ -148,7 +154,9 @@ struct PipelineProgress {
 template <FeatureRelation R>
 struct LearnedModel {
   ActionPerceptionDB<R, Grasp> db;  ///< stage-2 particles with {s, P} and the thresholds
-  threshold_vector<R> stage1_thresholds = threshold_vector<R>::Zero();  ///< mean over objects
+  /// Stage-1 thresholds: the mean over objects (ThresholdScope::per_stage), or
+  /// the one pooled vector both stages use (ThresholdScope::global).
+  threshold_vector<R> stage1_thresholds = threshold_vector<R>::Zero();
   std::size_t stage1_particles = 0;  ///< particles before the support filter
   std::size_t training_objects = 0;
   bool from_cache = false;
@@ -569,6 +577,7 @@ struct Pipeline {
   [[nodiscard]] TwoStageOptions two_stage_options(const LearnOptions& learn) const {
     TwoStageOptions two_stage;
     two_stage.filter = SupportFilter{SupportFilterKind::rank, learn.support_level};
+    two_stage.scope = learn.scope;
     two_stage.threads = options.threads;  // the result does not depend on it
     return two_stage;
   }
@@ -769,6 +778,12 @@ struct Pipeline {
       ++with_t;
     }
     if (with_t > 0) model.stage1_thresholds /= static_cast<double>(with_t);
+    if (learn.scope == ThresholdScope::global && model.stage1_particles >= 2) {
+      // Both stages use the one vector of every particle pooled.
+      const auto all = std::span<const std::vector<Particle<R, Grasp>>>(objects);
+      model.stage1_thresholds = with_policy(
+          learn, [&](const auto& policy) { return global_thresholds<R, Grasp>(all, policy); });
+    }
     if (model.stage1_particles < 2) {
       throw invalid_argument("learning " + std::string(relation_traits<R>::name) +
                              ": fewer than 2 particles (no relations near the grasps?)");
