@@ -51,6 +51,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <unordered_map>
@@ -106,6 +107,22 @@ struct OracleParams {
   /// midpoint (false: the free object is taken to settle, as for the load's
   /// torque ⊥ x, until the wedge forces pass through it).
   bool wedge_torque = true;
+  /// The antipodal test with the friction the simulator's contacts
+  /// guarantee while closing: a square pyramid inscribed in the Coulomb
+  /// cone (μ/√2 per axis, SimulatorParams::friction) whose axes are not
+  /// turned towards the squeeze, so a finger sliding along an inclined face
+  /// is held back by μ/√2 · N in the worst direction (atan(μ/√2) = 29.5° at
+  /// μ = 0.8) rather than μ · N (38.7°). false: the full cone.
+  bool inscribed_pyramid_closing = true;
+  /// Quasi-static settling while closing: where a contact is outside the
+  /// friction cone it slides, and the squeezed free object moves the way
+  /// that narrows it between the pads (GeometricOracle::settle) until the
+  /// contacts are antipodal or the pose is stable; the load test then uses
+  /// the settled pose. false: the pose the hand was sent to only.
+  bool settling = true;
+  double settle_step = 0.0005;     ///< m of contact motion per settling move
+  double settle_travel = 0.05;     ///< m of contact motion at most
+  double settle_tolerance = 1e-7;  ///< m: a move must narrow the object by more
 
   /// @throws afford::invalid_argument naming the first bad field.
   void validate() const {
@@ -121,6 +138,9 @@ struct OracleParams {
     pos(patch_depth, "patch_depth");
     pos(ray_backoff, "ray_backoff");
     pos(closure_margin, "closure_margin");
+    pos(settle_step, "settle_step");
+    pos(settle_travel, "settle_travel");
+    pos(settle_tolerance, "settle_tolerance");
     if (!(friction >= 0.0) || !std::isfinite(friction)) {
       throw invalid_argument("OracleParams: field 'friction' must be >= 0 and finite");
     }
@@ -234,6 +254,7 @@ struct OracleResult {
   double cone_angle = 0.0;    ///< rad, the larger angle of a patch normal from its closing axis
   double friction_use = 0.0;  ///< largest left-hand side of the friction ellipse
   double torque_use = 0.0;    ///< largest |τ_⊥| / capacity (> 1: exceeded)
+  int settle_steps = 0;       ///< settling moves made (OracleParams::settling)
   [[nodiscard]] bool success() const { return verdict == OracleVerdict::holds; }
 };
 
@@ -261,28 +282,19 @@ class GeometricOracle {
   /// not test the open hand for penetration.
   [[nodiscard]] OracleResult evaluate(const Grasp& grasp) const {
     const GripperGeometry& g = params_.grippers[grasp.gripper];
-    const Eigen::Isometry3d& T = grasp.T_world_gripper;
+    Eigen::Isometry3d T = grasp.T_world_gripper;
     OracleResult r;
-    for (std::size_t i = 0; i < 2; ++i) r.patch[i] = cast_pad(T, g, i);
-    if (params_.edge_contacts) {
-      const Eigen::Isometry3d Tinv = rigid_inverse(T);
-      std::vector<Eigen::Vector3d> local(edges_.vertices.size());
-      for (std::size_t v = 0; v < local.size(); ++v) local[v] = Tinv * edges_.vertices[v];
-      for (std::size_t i = 0; i < 2; ++i) add_edge_contacts(Tinv, local, g, i, r.patch[i]);
+    r.patch = contacts(T, g);
+    if (!closes(r.patch, g)) return r;  // missed
+    // Antipodal: each finger must push the object along its closing
+    // direction without sliding on it — its contact normal within the
+    // friction cone of that direction (then squeeze forces c₀ = −c₁ inside
+    // both cones exist too).
+    r.cone_angle = cone_angle(r.patch);
+    if (r.cone_angle > closing_cone() && params_.settling) {
+      if (!settle(T, g, r)) return r;  // squeezed out: missed
     }
-    const double free = g.opening - params_.closure_margin;
-    if (!(r.patch[0].gap + r.patch[1].gap < free)) return r;  // missed
-    // Antipodal: each finger, touching first, must push the object along its
-    // closing direction without sliding on it — its contact normal within
-    // atan μ of that direction (then squeeze forces c₀ = −c₁ inside both
-    // cones exist too).
-    const double cone = std::atan(params_.friction);
-    for (std::size_t i = 0; i < 2; ++i) {
-      const double facing = i == 0 ? -1.0 : 1.0;  // patch i's normal faces finger i: −x, +x
-      const double c = std::clamp(facing * r.patch[i].normal.x(), -1.0, 1.0);
-      r.cone_angle = std::max(r.cone_angle, std::acos(c));
-    }
-    if (r.cone_angle > cone) {
+    if (r.cone_angle > closing_cone()) {
       r.verdict = OracleVerdict::not_antipodal;
       return r;
     }
@@ -291,6 +303,95 @@ class GeometricOracle {
   }
 
  private:
+  /// Both pads' patches with the object placed by @p T (rays, then edges).
+  [[nodiscard]] std::array<OraclePatch, 2> contacts(const Eigen::Isometry3d& T,
+                                                    const GripperGeometry& g) const {
+    std::array<OraclePatch, 2> patch;
+    for (std::size_t i = 0; i < 2; ++i) patch[i] = cast_pad(T, g, i);
+    if (params_.edge_contacts) {
+      const Eigen::Isometry3d Tinv = rigid_inverse(T);
+      std::vector<Eigen::Vector3d> local(edges_.vertices.size());
+      for (std::size_t v = 0; v < local.size(); ++v) local[v] = Tinv * edges_.vertices[v];
+      for (std::size_t i = 0; i < 2; ++i) add_edge_contacts(Tinv, local, g, i, patch[i]);
+    }
+    return patch;
+  }
+
+  /// Both pads meet the object before the fingers meet each other.
+  [[nodiscard]] bool closes(const std::array<OraclePatch, 2>& patch,
+                            const GripperGeometry& g) const {
+    return patch[0].gap + patch[1].gap < g.opening - params_.closure_margin;
+  }
+
+  /// The larger angle of a patch normal from its finger's closing direction.
+  static double cone_angle(const std::array<OraclePatch, 2>& patch) {
+    double angle = 0.0;
+    for (std::size_t i = 0; i < 2; ++i) {
+      const double facing = i == 0 ? -1.0 : 1.0;  // patch i's normal faces finger i: −x, +x
+      angle = std::max(angle, std::acos(std::clamp(facing * patch[i].normal.x(), -1.0, 1.0)));
+    }
+    return angle;
+  }
+
+  /// The half-angle of the friction cone the antipodal test uses.
+  [[nodiscard]] double closing_cone() const {
+    return std::atan(params_.inscribed_pyramid_closing ? params_.friction / std::numbers::sqrt2
+                                                       : params_.friction);
+  }
+
+  /// Quasi-static settling (OracleParams::settling): while a contact slides
+  /// (not antipodal), the squeeze moves the free object the way that
+  /// narrows it most between the pads — the jaws' work F·Δw is what drives
+  /// it — among small translations along y, z and rotations about the
+  /// y and z axes through the patches' midpoint, each moving the contacts
+  /// by settle_step. Stops when antipodal, when no move narrows the object
+  /// by more than settle_tolerance (a stable pose, not antipodal), or after
+  /// settle_travel of contact motion. @p T and @p r become the settled
+  /// pose and its contacts. Returns false when the object leaves a pad or
+  /// the fingers meet (squeezed out).
+  bool settle(Eigen::Isometry3d& T, const GripperGeometry& g, OracleResult& r) const {
+    const double step = params_.settle_step;
+    const auto steps = static_cast<int>(std::ceil(params_.settle_travel / step));
+    for (int k = 0; k < steps && r.cone_angle > closing_cone(); ++k) {
+      const double width = r.patch[0].gap + r.patch[1].gap;
+      const Eigen::Vector3d p = 0.5 * (r.patch[0].centroid + r.patch[1].centroid);
+      const double arm =
+          std::max(0.5 * std::fabs(r.patch[1].centroid.x() - r.patch[0].centroid.x()), 1e-3);
+      double best_gain = params_.settle_tolerance;
+      std::optional<Eigen::Isometry3d> best;
+      std::array<OraclePatch, 2> best_patch;
+      for (int m = 0; m < 8; ++m) {
+        const double sign = (m & 1) != 0 ? -1.0 : 1.0;
+        const Eigen::Vector3d axis =
+            (m & 2) != 0 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
+        Eigen::Isometry3d move = Eigen::Isometry3d::Identity();  // object motion, gripper frame
+        if (m < 4) {
+          move.translation() = sign * step * axis;
+        } else {
+          move.linear() = Eigen::AngleAxisd(sign * step / arm, axis).toRotationMatrix();
+          move.translation() = p - move.linear() * p;
+        }
+        const Eigen::Isometry3d Tm = T * rigid_inverse(move);
+        auto patch = contacts(Tm, g);
+        const double gain = patch[0].candidates.empty() || patch[1].candidates.empty()
+                                ? std::numeric_limits<double>::infinity()
+                                : patch[0].gap + patch[1].gap - width;
+        if (gain > best_gain) {
+          best_gain = gain;
+          best = Tm;
+          best_patch = std::move(patch);
+        }
+      }
+      if (!best) break;  // stable
+      T = *best;
+      r.patch = std::move(best_patch);
+      if (!closes(r.patch, g)) return false;
+      r.cone_angle = cone_angle(r.patch);
+      ++r.settle_steps;
+    }
+    return true;
+  }
+
   /// Rays over pad @p i's inner face along its closing direction.
   [[nodiscard]] OraclePatch cast_pad(const Eigen::Isometry3d& T, const GripperGeometry& g,
                                      std::size_t i) const {
