@@ -120,6 +120,12 @@ struct OracleParams {
   /// contacts are antipodal or the pose is stable; the load test then uses
   /// the settled pose. false: the pose the hand was sent to only.
   bool settling = true;
+  /// The antipodal test on the line between the contacts (cone_angle()):
+  /// some line through both patches within both friction cones. false:
+  /// each patch normal within the cone of the closing axis (until the
+  /// tenth session), which misses the couple of two contacts offset across
+  /// the pads.
+  bool squeeze_line = true;
   double settle_step = 0.0005;     ///< m of contact motion per settling move
   double settle_travel = 0.05;     ///< m of contact motion at most
   double settle_tolerance = 1e-7;  ///< m: a move must narrow the object by more
@@ -245,16 +251,92 @@ inline std::optional<std::pair<double, double>> clip_to_rectangle(const Eigen::V
   return std::make_pair(t0, t1);
 }
 
+/// min over d in the cone spanned by {c₁ − c₀ : c₀ ∈ hull(p0), c₁ ∈
+/// hull(p1)} of max(∠(d, a), ∠(d, b)) (GeometricOracle::cone_angle with
+/// squeeze_line; a, b unit, near +x). The differences are projected
+/// centrally onto the plane x = 1 (those with x ≤ 0 cannot carry a
+/// squeeze), where their hull is convex and the objective quasi-convex: the
+/// bisector of a and b if it lies inside, else the best point of the hull's
+/// boundary (golden-section search per edge). π when no difference points
+/// along +x.
+inline double squeeze_line_angle(const std::vector<Eigen::Vector3d>& p0,
+                                 const std::vector<Eigen::Vector3d>& p1, const Eigen::Vector3d& a,
+                                 const Eigen::Vector3d& b) {
+  std::vector<Eigen::Vector2d> q;
+  q.reserve(p0.size() * p1.size());
+  for (const auto& c0 : p0) {
+    for (const auto& c1 : p1) {
+      const Eigen::Vector3d d = c1 - c0;
+      if (d.x() > 1e-9) q.emplace_back(d.y() / d.x(), d.z() / d.x());
+    }
+  }
+  if (q.empty()) return std::numbers::pi;
+  // Andrew's monotone chain, counter-clockwise, collinear points dropped.
+  std::sort(q.begin(), q.end(), [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
+    return u.x() < v.x() || (u.x() == v.x() && u.y() < v.y());
+  });
+  const auto cross = [](const Eigen::Vector2d& o, const Eigen::Vector2d& u,
+                        const Eigen::Vector2d& v) {
+    return (u.x() - o.x()) * (v.y() - o.y()) - (u.y() - o.y()) * (v.x() - o.x());
+  };
+  std::vector<Eigen::Vector2d> hull(2 * q.size());
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    while (k >= 2 && cross(hull[k - 2], hull[k - 1], q[i]) <= 0.0) --k;
+    hull[k++] = q[i];
+  }
+  for (std::size_t i = q.size() - 1, lower = k + 1; i > 0; --i) {
+    while (k >= lower && cross(hull[k - 2], hull[k - 1], q[i - 1]) <= 0.0) --k;
+    hull[k++] = q[i - 1];
+  }
+  hull.resize(k > 1 ? k - 1 : k);
+  const auto angle = [&a, &b](const Eigen::Vector2d& u) {
+    const Eigen::Vector3d d = Eigen::Vector3d(1.0, u.x(), u.y()).normalized();
+    return std::acos(std::clamp(std::min(a.dot(d), b.dot(d)), -1.0, 1.0));
+  };
+  const Eigen::Vector3d m = a + b;
+  if (hull.size() >= 3 && m.x() > 1e-9) {
+    const Eigen::Vector2d qm(m.y() / m.x(), m.z() / m.x());
+    bool inside = true;
+    for (std::size_t i = 0; i < hull.size() && inside; ++i) {
+      inside = cross(hull[i], hull[(i + 1) % hull.size()], qm) >= 0.0;
+    }
+    if (inside) return angle(qm);
+  }
+  double best = angle(hull.front());
+  const double phi = 0.5 * (std::sqrt(5.0) - 1.0);
+  for (std::size_t i = 0; i < hull.size(); ++i) {
+    const Eigen::Vector2d& u = hull[i];
+    const Eigen::Vector2d v = hull[(i + 1) % hull.size()] - u;
+    double lo = 0.0;
+    double hi = 1.0;
+    for (int it = 0; it < 40; ++it) {
+      const double t1 = hi - phi * (hi - lo);
+      const double t2 = lo + phi * (hi - lo);
+      if (angle(u + t1 * v) <= angle(u + t2 * v)) {
+        hi = t2;
+      } else {
+        lo = t1;
+      }
+    }
+    best = std::min({best, angle(u + 0.5 * (lo + hi) * v), angle(hull[i])});
+  }
+  return best;
+}
+
 }  // namespace detail
 
 /// The oracle's finding for one grasp.
 struct OracleResult {
   OracleVerdict verdict = OracleVerdict::missed;
   std::array<OraclePatch, 2> patch{};
-  double cone_angle = 0.0;    ///< rad, the larger angle of a patch normal from its closing axis
+  double cone_angle = 0.0;    ///< rad, GeometricOracle::cone_angle() (after settling)
   double friction_use = 0.0;  ///< largest left-hand side of the friction ellipse
   double torque_use = 0.0;    ///< largest |τ_⊥| / capacity (> 1: exceeded)
   int settle_steps = 0;       ///< settling moves made (OracleParams::settling)
+  /// The grasp pose the contacts and the load test refer to: the grasp's,
+  /// or after settling the pose of the hand relative to the settled object.
+  Eigen::Isometry3d T_world_gripper = Eigen::Isometry3d::Identity();
   [[nodiscard]] bool success() const { return verdict == OracleVerdict::holds; }
 };
 
@@ -284,6 +366,7 @@ class GeometricOracle {
     const GripperGeometry& g = params_.grippers[grasp.gripper];
     Eigen::Isometry3d T = grasp.T_world_gripper;
     OracleResult r;
+    r.T_world_gripper = T;
     r.patch = contacts(T, g);
     if (!closes(r.patch, g)) return r;  // missed
     // Antipodal: each finger must push the object along its closing
@@ -292,7 +375,9 @@ class GeometricOracle {
     // both cones exist too).
     r.cone_angle = cone_angle(r.patch);
     if (r.cone_angle > closing_cone() && params_.settling) {
-      if (!settle(T, g, r)) return r;  // squeezed out: missed
+      const bool stays = settle(T, g, r);
+      r.T_world_gripper = T;
+      if (!stays) return r;  // squeezed out: missed
     }
     if (r.cone_angle > closing_cone()) {
       r.verdict = OracleVerdict::not_antipodal;
@@ -323,14 +408,25 @@ class GeometricOracle {
     return patch[0].gap + patch[1].gap < g.opening - params_.closure_margin;
   }
 
-  /// The larger angle of a patch normal from its finger's closing direction.
-  static double cone_angle(const std::array<OraclePatch, 2>& patch) {
-    double angle = 0.0;
-    for (std::size_t i = 0; i < 2; ++i) {
-      const double facing = i == 0 ? -1.0 : 1.0;  // patch i's normal faces finger i: −x, +x
-      angle = std::max(angle, std::acos(std::clamp(facing * patch[i].normal.x(), -1.0, 1.0)));
+  /// The angle the antipodal test compares with the friction cone: the
+  /// larger angle of a patch normal from its finger's closing direction;
+  /// with squeeze_line, the smallest over points c₀, c₁ of the two patches'
+  /// convex hulls (where each pad's resultant may act) of the larger angle
+  /// between the line c₀c₁ and the pads' pressing directions (−normal₀,
+  /// normal₁): two contact forces balance only along their common line, and
+  /// each must lie in its cone (Nguyen's two-finger condition; the fingers
+  /// are rigid across their slides, so they can press along any such line).
+  [[nodiscard]] double cone_angle(const std::array<OraclePatch, 2>& patch) const {
+    if (!params_.squeeze_line) {
+      double angle = 0.0;
+      for (std::size_t i = 0; i < 2; ++i) {
+        const double facing = i == 0 ? -1.0 : 1.0;  // patch i's normal faces finger i: −x, +x
+        angle = std::max(angle, std::acos(std::clamp(facing * patch[i].normal.x(), -1.0, 1.0)));
+      }
+      return angle;
     }
-    return angle;
+    return detail::squeeze_line_angle(patch[0].points, patch[1].points, -patch[0].normal,
+                                      patch[1].normal);
   }
 
   /// The half-angle of the friction cone the antipodal test uses.
