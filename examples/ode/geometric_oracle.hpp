@@ -126,8 +126,9 @@ struct OracleParams {
   /// tenth session), which misses the couple of two contacts offset across
   /// the pads.
   bool squeeze_line = true;
-  double settle_step = 0.0005;     ///< m of contact motion per settling move
-  double settle_travel = 0.05;     ///< m of contact motion at most
+  double settle_step = 0.0005;     ///< m of contact motion per settling move, at the finest
+  double settle_step_max = 0.002;  ///< m, the first moves' (halved down to settle_step)
+  double settle_travel = 0.1;  ///< m of contact motion at most (a bound beyond the hand's reach)
   double settle_tolerance = 1e-7;  ///< m: a move must narrow the object by more
 
   /// @throws afford::invalid_argument naming the first bad field.
@@ -145,6 +146,7 @@ struct OracleParams {
     pos(ray_backoff, "ray_backoff");
     pos(closure_margin, "closure_margin");
     pos(settle_step, "settle_step");
+    pos(settle_step_max, "settle_step_max");
     pos(settle_travel, "settle_travel");
     pos(settle_tolerance, "settle_tolerance");
     if (!(friction >= 0.0) || !std::isfinite(friction)) {
@@ -334,6 +336,9 @@ struct OracleResult {
   double friction_use = 0.0;  ///< largest left-hand side of the friction ellipse
   double torque_use = 0.0;    ///< largest |τ_⊥| / capacity (> 1: exceeded)
   int settle_steps = 0;       ///< settling moves made (OracleParams::settling)
+  /// The first load direction the grasp fails (0–5: +z, −z, +x, −x, +y,
+  /// −y of the gripper), −1 when none does.
+  int failed_direction = -1;
   /// The grasp pose the contacts and the load test refer to: the grasp's,
   /// or after settling the pose of the hand relative to the settled object.
   Eigen::Isometry3d T_world_gripper = Eigen::Isometry3d::Identity();
@@ -446,46 +451,68 @@ class GeometricOracle {
   /// pose and its contacts. Returns false when the object leaves a pad or
   /// the fingers meet (squeezed out).
   bool settle(Eigen::Isometry3d& T, const GripperGeometry& g, OracleResult& r) const {
-    const double step = params_.settle_step;
-    const auto steps = static_cast<int>(std::ceil(params_.settle_travel / step));
-    for (int k = 0; k < steps && r.cone_angle > closing_cone(); ++k) {
+    double step = params_.settle_step_max;
+    double travel = 0.0;
+    int last = -1;  // the move taken last: tried first again
+    while (r.cone_angle > closing_cone() && travel < params_.settle_travel) {
       const double width = r.patch[0].gap + r.patch[1].gap;
       const Eigen::Vector3d p = 0.5 * (r.patch[0].centroid + r.patch[1].centroid);
       const double arm =
           std::max(0.5 * std::fabs(r.patch[1].centroid.x() - r.patch[0].centroid.x()), 1e-3);
       double best_gain = params_.settle_tolerance;
-      std::optional<Eigen::Isometry3d> best;
+      int best = -1;
+      Eigen::Isometry3d best_T;
       std::array<OraclePatch, 2> best_patch;
-      for (int m = 0; m < 8; ++m) {
-        const double sign = (m & 1) != 0 ? -1.0 : 1.0;
-        const Eigen::Vector3d axis =
-            (m & 2) != 0 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
-        Eigen::Isometry3d move = Eigen::Isometry3d::Identity();  // object motion, gripper frame
-        if (m < 4) {
-          move.translation() = sign * step * axis;
-        } else {
-          move.linear() = Eigen::AngleAxisd(sign * step / arm, axis).toRotationMatrix();
-          move.translation() = p - move.linear() * p;
-        }
-        const Eigen::Isometry3d Tm = T * rigid_inverse(move);
+      const auto trial = [&](int m) {
+        const Eigen::Isometry3d Tm = T * rigid_inverse(settle_move(m, step, arm, p));
         auto patch = contacts(Tm, g);
         const double gain = patch[0].candidates.empty() || patch[1].candidates.empty()
                                 ? std::numeric_limits<double>::infinity()
                                 : patch[0].gap + patch[1].gap - width;
         if (gain > best_gain) {
           best_gain = gain;
-          best = Tm;
+          best = m;
+          best_T = Tm;
           best_patch = std::move(patch);
         }
+      };
+      if (last >= 0) trial(last);  // keep going while the same move narrows it
+      if (best < 0) {              // else the steepest of the eight
+        for (int m = 0; m < 8; ++m) {
+          if (m != last) trial(m);
+        }
       }
-      if (!best) break;  // stable
-      T = *best;
+      if (best < 0) {
+        if (step <= params_.settle_step) break;  // stable
+        step = std::max(0.5 * step, params_.settle_step);
+        last = -1;
+        continue;
+      }
+      T = best_T;
       r.patch = std::move(best_patch);
+      travel += step;
+      last = best;
+      ++r.settle_steps;
       if (!closes(r.patch, g)) return false;
       r.cone_angle = cone_angle(r.patch);
-      ++r.settle_steps;
     }
     return true;
+  }
+
+  /// Settling move @p m (0–3: translation along ±y, ±z; 4–7: rotation
+  /// about ±y, ±z through @p p by @p step / @p arm) moving the contacts by
+  /// about @p step: the object's motion in the gripper frame.
+  static Eigen::Isometry3d settle_move(int m, double step, double arm, const Eigen::Vector3d& p) {
+    const double sign = (m & 1) != 0 ? -1.0 : 1.0;
+    const Eigen::Vector3d axis = (m & 2) != 0 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
+    Eigen::Isometry3d move = Eigen::Isometry3d::Identity();
+    if (m < 4) {
+      move.translation() = sign * step * axis;
+    } else {
+      move.linear() = Eigen::AngleAxisd(sign * step / arm, axis).toRotationMatrix();
+      move.translation() = p - move.linear() * p;
+    }
+    return move;
   }
 
   /// Rays over pad @p i's inner face along its closing direction.
@@ -694,6 +721,7 @@ class GeometricOracle {
       r.friction_use = std::max(r.friction_use, use);
       if (use > 1.0 && verdict == OracleVerdict::holds) {
         verdict = c > 0.0 ? OracleVerdict::torque : OracleVerdict::force;
+        r.failed_direction = static_cast<int>(&d - directions.data());
       }
     }
     return verdict;
