@@ -126,15 +126,6 @@ struct OracleParams {
   /// tenth session), which misses the couple of two contacts offset across
   /// the pads.
   bool squeeze_line = true;
-  /// The tangential force (load + wedge) against the simulator's friction
-  /// pyramid in the hold, not the cone: a square inscribed in the cone with
-  /// its diagonal along the load's tangential part u (SimulatorParams::
-  /// friction), i.e. |f·u| + |f × u| ≤ μN — the pads' squares are aligned,
-  /// so their sum is the same square of μΣN; where the load is (nearly)
-  /// along the closing axis (tangential part ≤ 0.2 of it, the simulator's
-  /// threshold) the pyramid is not turned and only μ/√2 is guaranteed.
-  /// false: |f| ≤ μΣN (the cone).
-  bool pyramid_hold = true;
   double settle_step = 0.0005;     ///< m of contact motion per settling move, at the finest
   double settle_step_max = 0.002;  ///< m, the first moves' (halved down to settle_step)
   double settle_travel = 0.1;  ///< m of contact motion at most (a bound beyond the hand's reach)
@@ -655,16 +646,6 @@ class GeometricOracle {
     return best;
   }
 
-  /// The friction the tangential force @p f needs in the simulator's hold
-  /// pyramid for @p load (OracleParams::pyramid_hold), in units of μN.
-  static double pyramid_demand(const Eigen::Vector3d& load, const Eigen::Vector3d& f) {
-    const Eigen::Vector2d ut(load.y(), load.z());
-    const Eigen::Vector2d ft(f.y(), f.z());
-    if (!(ut.norm() > 0.2 * load.norm())) return std::numbers::sqrt2 * ft.norm();
-    const Eigen::Vector2d u = ut.normalized();
-    return std::fabs(ft.dot(u)) + std::fabs(ft.x() * u.y() - ft.y() * u.x());
-  }
-
   /// Steps 3 of the file comment for the six load directions.
   OracleVerdict load_verdict(const Eigen::Isometry3d& T, const GripperGeometry& g,
                              OracleResult& r) const {
@@ -733,10 +714,9 @@ class GeometricOracle {
       }
       // Friction shared by the tangential load, the torsion about x and the
       // rest of τ_⊥ (opposite friction forces at the two pads, width apart).
-      double a = ft / (mu * normal_sum);
+      const double a = ft / (mu * normal_sum);
       const double b = tx / std::max(mu * normal_sum * rho, 1e-12);
       const double c = excess / std::max(0.5 * mu * normal_sum * width, 1e-12);
-      if (params_.pyramid_hold) a = pyramid_demand(load, f) / (mu * normal_sum);
       const double use = a * a + b * b + c * c;
       r.friction_use = std::max(r.friction_use, use);
       if (use > 1.0 && verdict == OracleVerdict::holds) {
