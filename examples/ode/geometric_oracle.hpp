@@ -84,8 +84,12 @@ struct OracleParams {
   /// a 3.3 cm can that made the patch a 2.3 cm wide strip, more than the
   /// 2 cm pad, where 0.9 mm gives 1.5 cm, and overstated the torsional grip.)
   double patch_depth = 0.0009;
-  double ray_backoff = 0.0005;     ///< m: rays start this far behind the pad (touching pads)
-  double closure_margin = 0.0003;  ///< m: fingers closer than this have met (missed)
+  double ray_backoff = 0.0005;  ///< m: rays start this far behind the pad (touching pads)
+  /// m: fingers closer than this have met (missed): both pads sink into
+  /// the object by up to patch_depth under the grip in the simulator's
+  /// contacts, so a sliver thinner than 2 · patch_depth lets them pass
+  /// (0.3 mm until the tenth session).
+  double closure_margin = 0.0018;
   /// Mesh edges are contact candidates too: the point of each edge nearest
   /// to the pad (clipped to the pad) joins the patch when within
   /// patch_depth of its gap, with the normals of the edge's faces (those
@@ -126,6 +130,15 @@ struct OracleParams {
   /// tenth session), which misses the couple of two contacts offset across
   /// the pads.
   bool squeeze_line = true;
+  /// As the simulator's contacts (SimulatorParams::object_normals_at_edges,
+  /// edge_margin): a contact within pad_rim_margin of the pad's rim — the
+  /// finger box's edges, at its tip, its sides and where it meets the palm
+  /// — takes the object's surface normals, so an object ridge there does
+  /// not press along the pad's normal (the pad's edge slides along the
+  /// object's faces). false: any ridge on the pad presses along the pad's
+  /// normal (until the tenth session).
+  bool object_normals_at_pad_rim = true;
+  double pad_rim_margin = 0.001;   ///< m (SimulatorParams::edge_margin)
   double settle_step = 0.0005;     ///< m of contact motion per settling move, at the finest
   double settle_step_max = 0.002;  ///< m, the first moves' (halved down to settle_step)
   double settle_travel = 0.1;  ///< m of contact motion at most (a bound beyond the hand's reach)
@@ -145,6 +158,7 @@ struct OracleParams {
     pos(patch_depth, "patch_depth");
     pos(ray_backoff, "ray_backoff");
     pos(closure_margin, "closure_margin");
+    pos(pad_rim_margin, "pad_rim_margin");
     pos(settle_step, "settle_step");
     pos(settle_step_max, "settle_step_max");
     pos(settle_travel, "settle_travel");
@@ -546,27 +560,45 @@ class GeometricOracle {
       patch.candidate_gaps.push_back(gap[k]);
       patch.candidate_normals.push_back({normal[k]});
     }
-    make_patch(patch, -dir_g);
+    make_patch(patch, -dir_g, g);
     return patch;
   }
 
   /// The patch of @p patch's candidates: those within patch_depth of the
   /// smallest gap, their centroid and contact normal (@p pad: the pad's
-  /// normal, towards the finger).
-  void make_patch(OraclePatch& patch, const Eigen::Vector3d& pad) const {
+  /// normal, towards the finger; @p g the finger, for its rim).
+  void make_patch(OraclePatch& patch, const Eigen::Vector3d& pad, const GripperGeometry& g) const {
     patch.points.clear();
     patch.centroid.setZero();
     if (patch.candidates.empty()) return;
     patch.gap = *std::min_element(patch.candidate_gaps.begin(), patch.candidate_gaps.end());
-    std::vector<Eigen::Vector3d> patch_normals;
+    std::vector<std::vector<Eigen::Vector3d>> lists;
+    std::vector<char> pairable;
     for (std::size_t k = 0; k < patch.candidates.size(); ++k) {
       if (patch.candidate_gaps[k] > patch.gap + params_.patch_depth) continue;
-      patch.points.push_back(patch.candidates[k]);
-      patch.centroid += patch.candidates[k];
-      for (const auto& n : patch.candidate_normals[k]) patch_normals.push_back(n);
+      const Eigen::Vector3d& q = patch.candidates[k];
+      patch.points.push_back(q);
+      patch.centroid += q;
+      const double m = params_.pad_rim_margin;
+      const bool rim =
+          params_.object_normals_at_pad_rim && (std::fabs(q.y()) >= 0.5 * g.finger_width - m ||
+                                                q.z() >= -m || q.z() <= -g.finger_length + m);
+      std::vector<Eigen::Vector3d> normals;
+      for (const auto& n : patch.candidate_normals[k]) {
+        if (!(rim && n == pad)) normals.push_back(n);  // an open edge's pad normal: not at the rim
+      }
+      if (normals.empty()) normals.push_back(patch.candidate_normals[k].front());
+      lists.push_back(std::move(normals));
+      pairable.push_back(rim ? 0 : 1);
     }
     patch.centroid /= static_cast<double>(patch.points.size());
-    patch.normal = contact_normal(patch_normals, pad);
+    if (params_.object_normals_at_pad_rim) {
+      patch.normal = contact_normal(lists, pairable, pad);
+    } else {
+      std::vector<Eigen::Vector3d> pooled;
+      for (const auto& l : lists) pooled.insert(pooled.end(), l.begin(), l.end());
+      patch.normal = contact_normal({pooled}, {1}, pad);
+    }
   }
 
   /// Edge contact candidates of pad @p i (see OracleParams::edge_contacts):
@@ -604,43 +636,66 @@ class GeometricOracle {
       }
       if (e.count == 1 && !edges_.closed) normals.push_back(pad);  // an open edge
       if (normals.empty()) continue;
-      patch.candidates.push_back(q);
-      patch.candidate_gaps.push_back(gq);
-      patch.candidate_normals.push_back(std::move(normals));
+      // An edge (nearly) parallel to the pad touches it along its length:
+      // its far end and midpoint too.
+      const Eigen::Vector3d far = gap_of(pa) <= gap_of(pb) ? pb : pa;
+      const bool along = gap_of(far) - gq <= params_.patch_depth;
+      const std::array<Eigen::Vector3d, 3> points{q, 0.5 * (q + far), far};
+      for (std::size_t k = 0; k < (along ? 3U : 1U); ++k) {
+        const Eigen::Vector3d& point = points[k];
+        patch.candidates.push_back(point);
+        patch.candidate_gaps.push_back(gap_of(point));
+        patch.candidate_normals.push_back(normals);
+      }
       added = true;
     }
-    if (added) make_patch(patch, pad);
+    if (added) make_patch(patch, pad, g);
   }
 
-  /// The contact normal of a patch with surface normals @p normals against
-  /// a flat pad whose own normal (towards the object's side) is @p pad: the
-  /// direction in the cone the normals span that is closest to @p pad. On a
-  /// face or a curved surface that is the best-aligned normal; on a ridge
-  /// (an object edge against the pad, normals on both sides) it is the pad's
-  /// normal itself: the flat pad presses the edge along its own normal.
-  static Eigen::Vector3d contact_normal(const std::vector<Eigen::Vector3d>& normals,
+  /// The contact normal of a patch with surface normals @p lists (one list
+  /// per contact point) against a flat pad whose own normal (towards the
+  /// object's side) is @p pad: the direction closest to @p pad among the
+  /// normals and, for the lists marked @p pairable, the cones two of a
+  /// list's normals span. On a face or a curved surface that is the
+  /// best-aligned normal; on a ridge (an object edge against the pad,
+  /// normals on both sides) it is the pad's normal itself: the flat pad
+  /// presses the edge along its own normal.
+  static Eigen::Vector3d contact_normal(const std::vector<std::vector<Eigen::Vector3d>>& lists,
+                                        const std::vector<char>& pairable,
                                         const Eigen::Vector3d& pad) {
-    if (normals.empty()) return pad;  // (not reached: a patch has a point)
-    Eigen::Vector3d best = normals.front();
-    for (const auto& n : normals) {
-      if (n.dot(pad) > best.dot(pad)) best = n;
+    Eigen::Vector3d best = pad;  // (replaced: a patch has a point)
+    double best_dot = -2.0;
+    for (const auto& normals : lists) {
+      for (const auto& n : normals) {
+        if (n.dot(pad) > best_dot) {
+          best = n;
+          best_dot = n.dot(pad);
+        }
+      }
     }
-    for (std::size_t a = 0; a < normals.size(); ++a) {
-      for (std::size_t b = a + 1; b < normals.size(); ++b) {
-        // pad projected on span{n_a, n_b}: inside the cone iff both
-        // coefficients are positive.
-        const Eigen::Vector3d& na = normals[a];
-        const Eigen::Vector3d& nb = normals[b];
-        const double c = na.dot(nb);
-        if (c > 0.9998) continue;  // the same facet
-        const double pa = pad.dot(na);
-        const double pb = pad.dot(nb);
-        const double det = 1.0 - c * c;
-        const double ca = (pa - c * pb) / det;
-        const double cb = (pb - c * pa) / det;
-        if (!(ca > 0.0 && cb > 0.0)) continue;
-        const Eigen::Vector3d q = (ca * na + cb * nb).normalized();
-        if (q.dot(pad) > best.dot(pad)) best = q;
+    for (std::size_t l = 0; l < lists.size(); ++l) {
+      if (pairable[l] == 0) continue;
+      const auto& normals = lists[l];
+      for (std::size_t a = 0; a < normals.size(); ++a) {
+        for (std::size_t b = a + 1; b < normals.size(); ++b) {
+          // pad projected on span{n_a, n_b}: inside the cone iff both
+          // coefficients are positive.
+          const Eigen::Vector3d& na = normals[a];
+          const Eigen::Vector3d& nb = normals[b];
+          const double c = na.dot(nb);
+          if (c > 0.9998) continue;  // the same facet
+          const double pa = pad.dot(na);
+          const double pb = pad.dot(nb);
+          const double det = 1.0 - c * c;
+          const double ca = (pa - c * pb) / det;
+          const double cb = (pb - c * pa) / det;
+          if (!(ca > 0.0 && cb > 0.0)) continue;
+          const Eigen::Vector3d q = (ca * na + cb * nb).normalized();
+          if (q.dot(pad) > best_dot) {
+            best = q;
+            best_dot = q.dot(pad);
+          }
+        }
       }
     }
     return best;

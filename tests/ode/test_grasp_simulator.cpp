@@ -585,9 +585,20 @@ TEST_CASE("geometric oracle: known answers", "[ode][oracle]") {
     for (auto& v : tilted.vertices) v = R * v + centre;
     Grasp g;
     g.gripper = GripperTemplate::top;
-    const auto r = oracle_for(tilted, sim.prepare(tilted)).evaluate(g);
+    const auto object = sim.prepare(tilted);
+    afford::ode::OracleParams p;
+    p.settling = false;
+    const afford::ode::GeometricOracle fixed(tilted, object.mass_properties().mass,
+                                             object.mass_properties().centroid, p);
+    const auto r = fixed.evaluate(g);
     CHECK(r.verdict == afford::ode::OracleVerdict::not_antipodal);
     CHECK(r.cone_angle == Approx(afford::pi / 4.0).margin(1e-6));
+    // Settling: the squeeze pushes it out of the hand (the wedge narrows it
+    // fastest along +z), as in the simulator's known answer (`missed`); its
+    // last ridge at the fingertips slides along the pads' rim.
+    const auto settled = oracle_for(tilted, object).evaluate(g);
+    CHECK(settled.verdict == afford::ode::OracleVerdict::missed);
+    CHECK(settled.settle_steps > 0);
   }
   SECTION("a long heavy box: centred holds, 7 cm off its centre the torque wins") {
     const auto box = make_box({0.06, 0.24, 0.06});
@@ -627,6 +638,22 @@ TEST_CASE("geometric oracle: known answers", "[ode][oracle]") {
     const auto without = old.evaluate(g);
     CHECK(without.verdict == afford::ode::OracleVerdict::not_antipodal);
     CHECK(without.cone_angle == Approx(afford::pi / 4.0).margin(1e-6));
+    // The same ridges at the fingertips, on the pads' rim: there the
+    // simulator's contacts take the object's normals (its finger-edge
+    // rule), so the pads' edges slide along the 45 degree sides.
+    TriangleMesh tip = prism;
+    for (auto& v : tip.vertices) v.z() += 0.0295;
+    afford::ode::OracleParams fixed;
+    fixed.settling = false;
+    const afford::ode::GeometricOracle rim(tip, object.mass_properties().mass,
+                                           object.mass_properties().centroid, fixed);
+    const auto at_rim = rim.evaluate(g);
+    CHECK(at_rim.verdict == afford::ode::OracleVerdict::not_antipodal);
+    CHECK(at_rim.cone_angle == Approx(afford::pi / 4.0).margin(1e-6));
+    fixed.object_normals_at_pad_rim = false;
+    const afford::ode::GeometricOracle pad_normal(tip, object.mass_properties().mass,
+                                                  object.mass_properties().centroid, fixed);
+    CHECK(pad_normal.evaluate(g).cone_angle < 1e-6);
   }
   SECTION("the wedge force of inclined contacts uses up friction (wedge forces)") {
     // A prism widening beyond the fingertips, sides 25 degrees off the
@@ -655,6 +682,91 @@ TEST_CASE("geometric oracle: known answers", "[ode][oracle]") {
     const afford::ode::GeometricOracle old(wedge, object.mass_properties().mass,
                                            object.mass_properties().centroid, no_wedge);
     CHECK(old.evaluate(g).success());
+  }
+  SECTION("the inscribed pyramid while closing: 33 degree contacts slide") {
+    // The wedge prism with 33 degree sides: inside atan(0.8) = 38.7 degrees,
+    // outside atan(0.8 / sqrt 2) = 29.5 degrees, the friction the
+    // simulator's unturned pyramid guarantees while closing.
+    const double t = std::tan(33.0 * afford::pi / 180.0);
+    const TriangleMesh wedge = make_prism({{-0.03 + 0.03 * t, -0.03},
+                                           {0.03 - 0.03 * t, -0.03},
+                                           {0.03 + 0.03 * t, 0.03},
+                                           {-0.03 - 0.03 * t, 0.03}},
+                                          0.03);
+    const auto object = sim.prepare(wedge);
+    Grasp g;
+    g.gripper = GripperTemplate::top;
+    afford::ode::OracleParams p;
+    p.settling = false;
+    const afford::ode::GeometricOracle pyramid(wedge, object.mass_properties().mass,
+                                               object.mass_properties().centroid, p);
+    const auto r = pyramid.evaluate(g);
+    CHECK(r.cone_angle == Approx(33.0 * afford::pi / 180.0).margin(1e-6));
+    CHECK(r.verdict == afford::ode::OracleVerdict::not_antipodal);
+    p.inscribed_pyramid_closing = false;
+    const afford::ode::GeometricOracle cone(wedge, object.mass_properties().mass,
+                                            object.mass_properties().centroid, p);
+    CHECK(cone.evaluate(g).verdict != afford::ode::OracleVerdict::not_antipodal);
+    // Settling (the default): the prism slides out towards its narrow end.
+    CHECK(oracle_for(wedge, object).evaluate(g).verdict == afford::ode::OracleVerdict::missed);
+  }
+  SECTION("contacts offset across the pads are not antipodal (squeeze line)") {
+    // A parallelogram prism (z from -6 cm to 0), 8 mm wide between faces
+    // square to the closing axis: the face at x = -4 mm spans y in
+    // [8, 30] mm, the one at x = +4 mm y in [-30, -8] mm. Each 2 cm pad
+    // (|y| <= 1 cm) meets its face flat (normal along x), but the faces'
+    // parts on the pads are 16 mm apart across them: no line through both
+    // patches lies within 29.5 degrees of the squeeze, the two pad forces
+    // make a couple.
+    TriangleMesh par =
+        make_prism({{-0.004, 0.008}, {0.004, -0.03}, {0.004, -0.008}, {-0.004, 0.03}}, 0.03);
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(-afford::pi / 2.0, X).toRotationMatrix();
+    for (auto& v : par.vertices) v = R * v + Eigen::Vector3d(0.0, 0.0, -0.03);
+    REQUIRE(afford::validate(par).closed());
+    const auto object = sim.prepare(par);
+    Grasp g;
+    g.gripper = GripperTemplate::top;
+    afford::ode::OracleParams p;
+    p.settling = false;
+    const afford::ode::GeometricOracle line(par, object.mass_properties().mass,
+                                            object.mass_properties().centroid, p);
+    const auto r = line.evaluate(g);
+    INFO("cone " << r.cone_angle);
+    CHECK(r.verdict == afford::ode::OracleVerdict::not_antipodal);
+    CHECK(r.cone_angle > 38.7 * afford::pi / 180.0);
+    p.squeeze_line = false;
+    const afford::ode::GeometricOracle normals(par, object.mass_properties().mass,
+                                               object.mass_properties().centroid, p);
+    const auto old = normals.evaluate(g);
+    CHECK(old.cone_angle < 1e-6);
+    CHECK(old.verdict != afford::ode::OracleVerdict::not_antipodal);
+  }
+  SECTION("a turned slab settles square between the pads (settling)") {
+    // A 3 x 10 x 6 cm slab turned 40 degrees about the approach axis: each
+    // pad's side edge meets a long face at 40 degrees, outside the cone.
+    // The squeeze turns the free slab until its long faces lie flat on the
+    // pads (the width between the pads falls from 5.6 cm to 3 cm), where
+    // the grasp holds; the simulator, whose object is free too, holds it.
+    TriangleMesh slab = make_box({0.03, 0.1, 0.06});
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(40.0 * afford::pi / 180.0, Z).toRotationMatrix();
+    for (auto& v : slab.vertices) v = R * v + Eigen::Vector3d(0.0, 0.0, -0.035);
+    const auto object = sim.prepare(slab);
+    Grasp g;
+    g.gripper = GripperTemplate::top;
+    const auto r = oracle_for(slab, object).evaluate(g);
+    INFO("cone " << r.cone_angle << " steps " << r.settle_steps);
+    CHECK(r.success());
+    CHECK(r.settle_steps > 0);
+    CHECK(r.patch[0].gap + r.patch[1].gap == Approx(0.14 - 0.03).margin(0.002));
+    // The settled slab's long axis lies along y: turned back by 40 degrees.
+    const Eigen::Matrix3d turned = r.T_world_gripper.linear().transpose() * R;
+    CHECK(std::fabs((turned * Y).dot(Y)) > std::cos(3.0 * afford::pi / 180.0));
+    afford::ode::OracleParams p;
+    p.settling = false;
+    const afford::ode::GeometricOracle fixed(slab, object.mass_properties().mass,
+                                             object.mass_properties().centroid, p);
+    CHECK(fixed.evaluate(g).verdict == afford::ode::OracleVerdict::not_antipodal);
+    CHECK(sim.evaluate(object, g).outcome == GraspOutcome::success);
   }
   SECTION("Cohen's kappa") {
     CHECK(afford::ode::cohens_kappa({{{10, 0}, {0, 10}}}) == Approx(1.0));
