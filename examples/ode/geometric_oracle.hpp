@@ -637,9 +637,11 @@ class GeometricOracle {
       if (e.count == 1 && !edges_.closed) normals.push_back(pad);  // an open edge
       if (normals.empty()) continue;
       // An edge (nearly) parallel to the pad touches it along its length:
-      // its far end and midpoint too.
+      // its far end and midpoint too (with object_normals_at_pad_rim, for
+      // which the nearest point alone would be an arbitrary end).
       const Eigen::Vector3d far = gap_of(pa) <= gap_of(pb) ? pb : pa;
-      const bool along = gap_of(far) - gq <= params_.patch_depth;
+      const bool along =
+          params_.object_normals_at_pad_rim && gap_of(far) - gq <= params_.patch_depth;
       const std::array<Eigen::Vector3d, 3> points{q, 0.5 * (q + far), far};
       for (std::size_t k = 0; k < (along ? 3U : 1U); ++k) {
         const Eigen::Vector3d& point = points[k];
