@@ -17,10 +17,21 @@
 ///     mesh edges over the pad (edge_contacts: a rim or ridge the rays step
 ///     over) — within `patch_depth` of its minimum gap (how far pad and
 ///     object interpenetrate under the grip in the simulator's contacts).
-///  2. Antipodal. Each patch's contact normal n (facing its finger; on a
-///     ridge against the flat pad, the pad's normal) must lie within atan μ
-///     of the finger's closing direction: the finger that touches first
-///     pushes the object instead of sliding along it.
+///     Within 1 mm of a pad's rim a contact takes the object's normals,
+///     as the simulator's finger-edge contacts do; fingers closer than
+///     2 · patch_depth have met.
+///  2. Antipodal (squeeze_line): some line c₀c₁ between the patches' convex
+///     hulls lies within the friction cone of both pads' pressing
+///     directions (−n₀, n₁; n the patch's contact normal, facing its
+///     finger; on a ridge against the flat pad, the pad's normal) — two
+///     contact forces balance only along their common line (Nguyen). The
+///     cone while closing is the simulator's inscribed pyramid's guarantee,
+///     atan(μ/√2) (inscribed_pyramid_closing).
+///  2a. Settling (settling): where that fails a contact slides, and the
+///     free object moves under the squeeze the way that narrows it most
+///     between the pads (small translations along y, z and rotations about
+///     y, z; the jaws' work F·Δw drives it) until antipodal (then 3 at the
+///     settled pose), stable (not antipodal) or out of the hand (missed).
 ///  3. Wrench capacity. Each finger squeezes with F (max_finger_force). The
 ///     load is W = pull_factor · m · g at the centre of mass c along ±x, ±y,
 ///     ±z. Each pad presses along its contact normal with N = F / cos α
@@ -38,9 +49,9 @@
 ///     drive is rigid in common mode).
 ///  Success iff 1–3 hold for all six directions.
 /// What it cannot see (docs/simulator.md classifies the disagreements): the
-/// object turning or sliding into a better (or worse) pose while closing,
-/// slip that stays within the simulator's tolerances, palm contact,
-/// finger edges and sides.
+/// closing's dynamics (momentum, a squeeze-out the quasi-static path does
+/// not take), creep and slip near the simulator's tolerances, palm
+/// contact, finger sides.
 #pragma once
 
 #include <Eigen/Core>
@@ -88,7 +99,7 @@ struct OracleParams {
   /// m: fingers closer than this have met (missed): both pads sink into
   /// the object by up to patch_depth under the grip in the simulator's
   /// contacts, so a sliver thinner than 2 · patch_depth lets them pass
-  /// (0.3 mm until the tenth session).
+  /// (0.3 mm before settling was added).
   double closure_margin = 0.0018;
   /// Mesh edges are contact candidates too: the point of each edge nearest
   /// to the pad (clipped to the pad) joins the patch when within
@@ -126,9 +137,9 @@ struct OracleParams {
   bool settling = true;
   /// The antipodal test on the line between the contacts (cone_angle()):
   /// some line through both patches within both friction cones. false:
-  /// each patch normal within the cone of the closing axis (until the
-  /// tenth session), which misses the couple of two contacts offset across
-  /// the pads.
+  /// each patch normal within the cone of the closing axis (the oracle
+  /// before settling), which misses the couple of two contacts offset
+  /// across the pads.
   bool squeeze_line = true;
   /// As the simulator's contacts (SimulatorParams::object_normals_at_edges,
   /// edge_margin): a contact within pad_rim_margin of the pad's rim — the
@@ -136,12 +147,17 @@ struct OracleParams {
   /// — takes the object's surface normals, so an object ridge there does
   /// not press along the pad's normal (the pad's edge slides along the
   /// object's faces). false: any ridge on the pad presses along the pad's
-  /// normal (until the tenth session).
+  /// normal (the oracle before settling).
   bool object_normals_at_pad_rim = true;
-  double pad_rim_margin = 0.001;   ///< m (SimulatorParams::edge_margin)
-  double settle_step = 0.0005;     ///< m of contact motion per settling move, at the finest
-  double settle_step_max = 0.002;  ///< m, the first moves' (halved down to settle_step)
-  double settle_travel = 0.1;  ///< m of contact motion at most (a bound beyond the hand's reach)
+  double pad_rim_margin = 0.001;  ///< m (SimulatorParams::edge_margin)
+  /// m of contact motion per settling move at the finest; the first moves
+  /// take settle_step_max, halved where none narrows the object (κ on the
+  /// development samples moved by at most 0.025 between 0.5, 1 and 2 mm).
+  double settle_step = 0.0005;
+  double settle_step_max = 0.002;  ///< m
+  /// m of contact motion at most: a safety bound beyond the hand's reach
+  /// (the width falls with every move, so settling ends anyway).
+  double settle_travel = 0.1;
   double settle_tolerance = 1e-7;  ///< m: a move must narrow the object by more
 
   /// @throws afford::invalid_argument naming the first bad field.
@@ -161,6 +177,9 @@ struct OracleParams {
     pos(pad_rim_margin, "pad_rim_margin");
     pos(settle_step, "settle_step");
     pos(settle_step_max, "settle_step_max");
+    if (settle_step_max < settle_step) {
+      throw invalid_argument("OracleParams: field 'settle_step_max' must be >= settle_step");
+    }
     pos(settle_travel, "settle_travel");
     pos(settle_tolerance, "settle_tolerance");
     if (!(friction >= 0.0) || !std::isfinite(friction)) {
@@ -459,9 +478,11 @@ class GeometricOracle {
   /// narrows it most between the pads — the jaws' work F·Δw is what drives
   /// it — among small translations along y, z and rotations about the
   /// y and z axes through the patches' midpoint, each moving the contacts
-  /// by settle_step. Stops when antipodal, when no move narrows the object
-  /// by more than settle_tolerance (a stable pose, not antipodal), or after
-  /// settle_travel of contact motion. @p T and @p r become the settled
+  /// by a step (settle_step_max, halved down to settle_step where no move
+  /// narrows it; the move taken last is tried first, the steepest of the
+  /// eight otherwise). Stops when antipodal, when no move of settle_step
+  /// narrows the object by more than settle_tolerance (a stable pose, not
+  /// antipodal), or after settle_travel of contact motion. @p T and @p r become the settled
   /// pose and its contacts. Returns false when the object leaves a pad or
   /// the fingers meet (squeezed out).
   bool settle(Eigen::Isometry3d& T, const GripperGeometry& g, OracleResult& r) const {

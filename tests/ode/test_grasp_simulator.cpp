@@ -790,7 +790,9 @@ TEST_CASE("geometric oracle agrees with the simulator on the built-in sets", "[o
     const std::vector<afford::Object> objects = afford::make_object_set(set);
     for (std::size_t oi = 0; oi < objects.size(); ++oi) {
       const afford::Object& object = objects[oi];
-      // Seed 11: the oracle was developed on seed 7 samples, not on these.
+      // Seed 11: the oracle was developed on seed 7 (and, for settling,
+      // seed 13) samples, not on these; docs/simulator.md also gives a
+      // fresh seed-23 sample measured once.
       afford::RandomStream rng(11, {0x6f7261636c65ULL /* "oracle" */, oi});
       const auto samples = afford::sample_surface(object.mesh, frames, rng);
       std::vector<Eigen::Isometry3d> poses;
@@ -821,8 +823,9 @@ TEST_CASE("geometric oracle agrees with the simulator on the built-in sets", "[o
     // Agreement well above chance on every set (a floor under the measured
     // kappa, so that a simulator or oracle regression shows) ...
     CHECK(kappa >= 0.2);
-    // ... and the issue's target, not yet met (docs/simulator.md): reported,
-    // not failed.
+    // ... and the issue's target, met on box and round but not on open
+    // (docs/simulator.md, "Settling, the squeeze line and the simulator's
+    // contact rules"): reported, not failed.
     CHECK_NOFAIL(kappa >= 0.7);
   }
 }
