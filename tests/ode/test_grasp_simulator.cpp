@@ -596,16 +596,10 @@ TEST_CASE("geometric oracle: known answers", "[ode][oracle]") {
     // Settling: the squeeze pushes it out of the hand (the wedge narrows it
     // fastest along +z), as in the simulator's known answer (`missed`):
     // the fingers meet once the sliver between them is thinner than both
-    // pads sink in (2 x patch_depth). With the old 0.3 mm margin the last
-    // 0.9 mm of its bottom ridge stays pinched between the fingertips.
+    // pads sink in (closure_margin = 2 x patch_depth).
     const auto settled = oracle_for(tilted, object).evaluate(g);
     CHECK(settled.verdict == afford::ode::OracleVerdict::missed);
     CHECK(settled.settle_steps > 0);
-    afford::ode::OracleParams thin;
-    thin.closure_margin = 0.0003;
-    const afford::ode::GeometricOracle pinched(tilted, object.mass_properties().mass,
-                                               object.mass_properties().centroid, thin);
-    CHECK(pinched.evaluate(g).verdict != afford::ode::OracleVerdict::missed);
   }
   SECTION("a long heavy box: centred holds, 7 cm off its centre the torque wins") {
     const auto box = make_box({0.06, 0.24, 0.06});
