@@ -3,7 +3,8 @@
 // coverage), the 2-fold split, the support × probability histogram, the
 // support sweep levels, the relative-action map, thresholds chosen on
 // training folds, the template prior, the geometric-rule baseline and its
-// gate, and selection by rank (per object, pooled, per group).
+// gate, selection by rank (per object, pooled, per group) and the
+// learning × rule fusion.
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -13,6 +14,7 @@
 #include "afford/core/random.hpp"
 #include "afford/evaluation/curves.hpp"
 #include "afford/evaluation/folds.hpp"
+#include "afford/evaluation/fusion.hpp"
 #include "afford/evaluation/geometric_rule.hpp"
 #include "afford/evaluation/held_out.hpp"
 #include "afford/evaluation/histogram.hpp"
@@ -669,5 +671,95 @@ TEST_CASE("held out by folds, by rank: the level comes from the training fold on
   CHECK(b.tau[1] == a.tau[1]);
   CHECK_THROWS_AS(afford::held_out_rank_by_folds(objects, {0}), afford::invalid_argument);
   CHECK_THROWS_AS(afford::held_out_rank_by_folds(objects, std::vector<int>(objects.size(), 0)),
+                  afford::invalid_argument);
+}
+
+TEST_CASE("learning x rule: F = P * s, hand-computed, and the conventions", "[evaluation]") {
+  // P: learned, s: the rule's score. Candidate 2 has no vote; candidate 4 a
+  // rule score of 0.
+  const auto learned = make_object("f", {0.9, 0.6, std::nullopt, 0.2, 0.8}, {0, 1, 0, 0, 1});
+  const auto rule = make_object("f", {0.4, 0.9, 1.0, 1.0, 0.0}, {0, 1, 0, 0, 1});
+  const auto fused = afford::rule_times_learned(learned, rule);
+  REQUIRE(fused.predicted.size() == 5);
+  CHECK(*fused.predicted[0] == 0.9 * 0.4);
+  CHECK(*fused.predicted[1] == 0.6 * 0.9);
+  CHECK_FALSE(fused.predicted[2].has_value());  // no vote: unpredicted
+  CHECK(*fused.predicted[3] == 0.2 * 1.0);
+  CHECK(*fused.predicted[4] == 0.0);  // s = 0: predicted 0, ranked last
+  CHECK(fused.evaluated == learned.evaluated);
+  // The top candidate of each: learned picks 0 (E 0), the rule picks 2 (the
+  // first of the tied s = 1, E 0), the product picks 1 (E 1).
+  using afford::RankScope;
+  const auto top = [](const ObjectPredictions& o) {
+    return afford::rank_masks({o}, 1.0, RankScope::per_object)[0];
+  };
+  CHECK(top(learned) == std::vector<unsigned char>{1, 0, 0, 0, 0});
+  CHECK(top(rule) == std::vector<unsigned char>{0, 0, 1, 0, 0});
+  CHECK(top(fused) == std::vector<unsigned char>{0, 1, 0, 0, 0});
+  // s = 0 is selected only at tau = 0; the unvoted candidate never.
+  const auto curve = afford::selection_curve({fused});
+  CHECK(at(curve, 0.0).candidates_selected == 4);
+  CHECK(at(curve, 0.05).candidates_selected == 3);
+  CHECK(at(curve, 0.5).candidates_selected == 1);
+  CHECK(at(curve, 0.5).avg1 == 1.0);
+}
+
+TEST_CASE("learning x rule: laws on random data", "[evaluation]") {
+  const auto learned = random_objects(41, 12);
+  auto rule = random_objects(42, 12);
+  for (std::size_t j = 0; j < learned.size(); ++j) {  // align the candidates
+    rule[j].predicted.resize(learned[j].predicted.size(), 0.5);
+    rule[j].evaluated = learned[j].evaluated;
+  }
+  const auto fused = afford::rule_times_learned(learned, rule);
+  REQUIRE(fused.size() == learned.size());
+  auto ones = rule;       // s = 1 everywhere: the fused predictor is the learned one
+  auto halves = learned;  // P = 1/2 wherever voted: it ranks as the rule
+  for (std::size_t j = 0; j < learned.size(); ++j) {
+    for (auto& s : ones[j].predicted) s = 1.0;
+    for (auto& p : halves[j].predicted) {
+      if (p) p = 0.5;
+    }
+    for (std::size_t i = 0; i < learned[j].predicted.size(); ++i) {
+      const auto& f = fused[j].predicted[i];
+      CHECK(f.has_value() == (learned[j].predicted[i] && rule[j].predicted[i]));
+      if (f) {
+        CHECK(*f == *learned[j].predicted[i] * *rule[j].predicted[i]);
+        CHECK(*f <= *learned[j].predicted[i]);  // never above either factor
+        CHECK(*f <= *rule[j].predicted[i]);
+      }
+    }
+  }
+  using afford::RankScope;
+  const auto as_learned = afford::rule_times_learned(learned, ones);
+  for (const double rho : {0.0, 0.3, 0.75, 1.0}) {
+    CHECK(afford::rank_masks(as_learned, rho, RankScope::per_object) ==
+          afford::rank_masks(learned, rho, RankScope::per_object));
+  }
+  // Where every candidate is voted, P = 1/2 ranks exactly as the rule's s.
+  std::vector<ObjectPredictions> voted_rule;
+  for (std::size_t j = 0; j < learned.size(); ++j) {
+    voted_rule.push_back(rule[j]);
+    for (std::size_t i = 0; i < learned[j].predicted.size(); ++i) {
+      if (!learned[j].predicted[i]) voted_rule.back().predicted[i].reset();
+    }
+  }
+  const auto as_rule = afford::rule_times_learned(halves, rule);
+  for (const double rho : {0.0, 0.3, 0.75, 1.0}) {
+    CHECK(afford::rank_masks(as_rule, rho, RankScope::per_object) ==
+          afford::rank_masks(voted_rule, rho, RankScope::per_object));
+  }
+}
+
+TEST_CASE("learning x rule: bad input is rejected with a message", "[evaluation]") {
+  const auto a = make_object("a", {0.5, 0.5}, {0, 1});
+  CHECK_THROWS_WITH(afford::rule_times_learned(a, make_object("a", {0.5}, {0})),
+                    Catch::Contains("object 'a'") && Catch::Contains("1 candidates"));
+  CHECK_THROWS_WITH(afford::rule_times_learned(a, make_object("b", {0.5, 0.5}, {0, 1})),
+                    Catch::Contains("object 'b'"));
+  CHECK_THROWS_WITH(afford::rule_times_learned(a, make_object("a", {0.5, 1.5}, {0, 1})),
+                    Catch::Contains("prediction P = 1.5"));
+  CHECK_THROWS_AS(afford::rule_times_learned(std::vector<ObjectPredictions>{a},
+                                             std::vector<ObjectPredictions>{}),
                   afford::invalid_argument);
 }
