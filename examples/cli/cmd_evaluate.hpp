@@ -4,8 +4,10 @@
 /// mesh's candidate grasps are simulated (the ground truth E) and predicted
 /// by voting (Alg. 3); the selection-threshold curves (§6.2), a per-object
 /// table, summary.csv and a short report are written, with the geometric
-/// rule scored beside random chance and, when asked, the result at a
-/// selection fixed in advance (a rank level ρ or a threshold τ).
+/// rule scored beside random chance, the learned P fused with the rule's
+/// score (learning × rule, F = P · s, evaluation/fusion.hpp) and, when
+/// asked, the result at a selection fixed in advance (a rank level ρ or a
+/// threshold τ).
 #pragma once
 
 #include <algorithm>
@@ -22,6 +24,7 @@
 #include "afford/core/csv.hpp"
 #include "afford/core/output_check.hpp"
 #include "afford/evaluation/curves.hpp"
+#include "afford/evaluation/fusion.hpp"
 #include "afford/evaluation/rank_selection.hpp"
 #include "afford/learning/database.hpp"
 #include "args.hpp"
@@ -59,10 +62,18 @@ voting (Alg. 3). Writes
                      geometric rule's top point on these meshes, no learning), and
                      selected (the selection recorded in the database, or the one of
                      --select-level / --select-tau: Avg-1, Avg-2 and coverage at that
-                     fixed selection; tau_at_top = RHO or T)
+                     fixed selection; tau_at_top = RHO or T), then appended
+                     rule_times_learned (the top point of F = P x s, the learned P
+                     times the rule's score, no parameter fitted) and, with a
+                     selection, rule_times_learned_selected and rule_selected
+                     (F and the rule's score at that same selection)
   DIR2/rule_curve.csv the geometric rule's curve (its score as the prediction)
+  DIR2/fused_curve.csv the curve of F = P x s (learning x rule)
   DIR2/REPORT.md     a short report
-A second line prints the rule and the fixed selection as key=value.
+A second line prints the rule and the fixed selection as key=value, a third
+learning x rule (fused_top_avg1= fused_tau= fused_coverage=, and with a
+selection fused_selected_avg1= fused_selected_coverage= rule_selected_avg1=
+rule_selected_coverage=).
 
 flags:
   --db DB                a database written by `afford learn` (required)
@@ -166,6 +177,28 @@ inline FixedSelection fixed_selection(const Args& args, const LearningRecord& re
   return f;
 }
 
+/// summary.csv's rows appended in the ninth session: learning × rule's top
+/// point (rule_times_learned) and, with a fixed selection, learning × rule
+/// and the rule at it (rule_times_learned_selected, rule_selected;
+/// tau_at_top = the selection's ρ or τ).
+inline std::string fusion_summary_rows(const std::string& set, const std::string& relation,
+                                       std::size_t sigma, const TopPoint& fused_top, double random,
+                                       const FixedSelection& fixed, const CurvePoint& fused_fixed,
+                                       const CurvePoint& rule_fixed) {
+  const std::string head = set + "," + relation + "," + std::to_string(sigma) + ",";
+  std::string s = head + "rule_times_learned," + csv_number(fused_top.avg1) + "," +
+                  csv_number(fused_top.avg2) + "," + csv_number(fused_top.tau) + "," +
+                  csv_number(random) + "," + csv_number(fused_top.coverage) + "\n";
+  if (!fixed.active()) return s;
+  s += head + "rule_times_learned_selected," + csv_number(fused_fixed.avg1) + "," +
+       csv_number(fused_fixed.avg2) + "," + csv_number(fixed.value) + "," + csv_number(random) +
+       "," + csv_number(fused_fixed.coverage) + "\n";
+  s += set + ",rule,nan,rule_selected," + csv_number(rule_fixed.avg1) + "," +
+       csv_number(rule_fixed.avg2) + "," + csv_number(fixed.value) + "," + csv_number(random) +
+       "," + csv_number(rule_fixed.coverage) + "\n";
+  return s;
+}
+
 }  // namespace detail_evaluate
 
 /// `afford evaluate` (see the help text).
@@ -248,6 +281,14 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
     const TopPoint rule_top = top_point(rule_curve);
     write_curve_csv(out / "rule_curve.csv", rule_curve);
     const CurvePoint at_fixed = fixed.apply(preds);
+    // Learning × rule (F = P · s), at its top and at the fixed selection,
+    // with the rule's score at that selection beside it.
+    const std::vector<ObjectPredictions> fused = rule_times_learned(preds, rule);
+    const SelectionCurve fused_curve = selection_curve(fused);
+    const TopPoint fused_top = top_point(fused_curve);
+    write_curve_csv(out / "fused_curve.csv", fused_curve);
+    const CurvePoint fused_fixed = fixed.apply(fused);
+    const CurvePoint rule_fixed = fixed.apply(rule);
     const PlotResult plot = plot_curves(
         out / "curve.png", set + ": " + relation + ", sigma " + std::to_string(sigma) + " (voting)",
         {{relation, out / "curve.csv"}}, CurveExtras{{}, {{"rule", out / "rule_curve.csv"}}});
@@ -283,6 +324,8 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
           << ',' << csv_number(at_fixed.avg2) << ',' << csv_number(fixed.value) << ','
           << csv_number(curve.random) << ',' << csv_number(at_fixed.coverage) << '\n';
       }
+      o << fusion_summary_rows(set, relation, sigma, fused_top, fused_curve.random, fixed,
+                               fused_fixed, rule_fixed);
     });
     std::ostringstream r;
     r << "# afford evaluate: " << set << "\n\n"
@@ -301,6 +344,14 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
       r << "| Avg-1 / Avg-2 / coverage at " << fixed.describe() << " (fixed in advance) | "
         << csv_number(at_fixed.avg1) << " / " << csv_number(at_fixed.avg2) << " / "
         << csv_number(at_fixed.coverage) << " |\n";
+    }
+    r << "| learning × rule (F = P · s, no parameter fitted), top Avg-1 (τ) — τ read off these "
+         "meshes | "
+      << csv_number(fused_top.avg1) << " (" << csv_number(fused_top.tau) << ") |\n";
+    if (fixed.active()) {
+      r << "| Avg-1 / coverage at the same fixed selection: learning × rule; the rule alone | "
+        << csv_number(fused_fixed.avg1) << " / " << csv_number(fused_fixed.coverage) << "; "
+        << csv_number(rule_fixed.avg1) << " / " << csv_number(rule_fixed.coverage) << " |\n";
     }
     r << "\n"
       << "The top points read τ off these meshes (optimistic); a selection fixed in advance "
@@ -322,6 +373,17 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
           fixed.rank ? "select_level" : "select_tau", csv_number(fixed.value).c_str(),
           csv_number(at_fixed.avg1).c_str(), csv_number(at_fixed.avg2).c_str(),
           csv_number(at_fixed.coverage).c_str(), fixed.source.c_str());
+    }
+    std::printf("\n");
+    std::printf("evaluate: fused_top_avg1=%s fused_tau=%s fused_coverage=%s",
+                csv_number(fused_top.avg1).c_str(), csv_number(fused_top.tau).c_str(),
+                csv_number(fused_top.coverage).c_str());
+    if (fixed.active()) {
+      std::printf(
+          " fused_selected_avg1=%s fused_selected_coverage=%s rule_selected_avg1=%s "
+          "rule_selected_coverage=%s",
+          csv_number(fused_fixed.avg1).c_str(), csv_number(fused_fixed.coverage).c_str(),
+          csv_number(rule_fixed.avg1).c_str(), csv_number(rule_fixed.coverage).c_str());
     }
     std::printf("\n");
     if (!plot.made) std::fprintf(stderr, "evaluate: %s\n", plot.message.c_str());

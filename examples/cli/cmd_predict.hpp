@@ -18,6 +18,7 @@
 #include "afford/learning/database.hpp"
 #include "args.hpp"
 #include "db_options.hpp"
+#include "experiment.hpp"
 #include "pipeline.hpp"
 #include "scene/mesh_loader.hpp"
 #include "user_mesh.hpp"
@@ -52,7 +53,11 @@ flags:
   --out PRED.ply         output PLY (required)
   --scale S              multiplies the mesh coordinates (default 1; mm -> m: 0.001)
   --sigma S              relation granularity (default: the database's)
-  --csv PRED.csv         also write candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes,selected
+  --csv PRED.csv         also write candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes,selected,
+                         rule_score (the geometric rule's score s in [0, 1] of each
+                         candidate from the sensed surface, as `afford reproduce`
+                         scores it: 0 unless the open hand fits and something lies
+                         between the fingers, 1 = antipodal; no learning)
   --candidate-frames F   sigma=3 surflings that carry candidates (default 24)
   --voting-particles K   voting particles per candidate (default: the database's)
   --db-probability       voting: P_k = mean learned P of the DB neighbours
@@ -109,6 +114,9 @@ inline int cmd_predict(const std::vector<std::string>& words) {
     const LearningRecord& record = run.record;
     const std::vector<unsigned char> selected =
         selection_masks({votes}, record.selection, record.selection_value).front();
+    // The geometric rule beside the learned P, from the same sensed
+    // sub-features (a user may combine them, e.g. P * rule_score).
+    const std::vector<double> rule = rule_scores(object, config.simulator.params().grippers);
     std::size_t n_selected = 0;
     for (const auto s : selected) n_selected += s;
     // Back to the mesh's own coordinates.
@@ -121,7 +129,7 @@ inline int cmd_predict(const std::vector<std::string>& words) {
     std::size_t predicted = 0;
     double sum = 0.0;
     std::ostringstream csv;
-    csv << "candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes,selected\n";
+    csv << "candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes,selected,rule_score\n";
     for (std::size_t i = 0; i < object.grasps.size(); ++i) {
       const Eigen::Isometry3d T = back * object.grasps[i].T_world_gripper;
       const Eigen::Vector3d p = T.translation();
@@ -139,7 +147,7 @@ inline int cmd_predict(const std::vector<std::string>& words) {
           << ',' << csv_number(f.rotation.x()) << ',' << csv_number(f.rotation.y()) << ','
           << csv_number(f.rotation.z()) << ','
           << (d.probability ? csv_number(*d.probability) : std::string("nan")) << ',' << d.votes
-          << ',' << (selected[i] ? 1 : 0) << '\n';
+          << ',' << (selected[i] ? 1 : 0) << ',' << csv_number(rule[i]) << '\n';
     }
     write_ply(out, scene);
     if (args.has("--csv")) {

@@ -86,7 +86,12 @@ Outputs, under DIR:
                                          chosen cells at an absolute tau, a per-object
                                          and a pooled rank level), rule_then_learned /
                                          rule_then_learned_rank (the rule's gate, then
-                                         the learned P), agnostic_rank
+                                         the learned P), agnostic_rank,
+                                         rule_baseline_rank (the rule at a per-object
+                                         rank), rule_times_learned /
+                                         rule_times_learned_rank (the fused predictor
+                                         P x s of the learned P and the rule's score,
+                                         tau / rho chosen on training)
   REPORT.md                              our numbers next to the paper's
 Parameters are fixed in advance or chosen per split by an inner
 cross-validation on its training fold (M, voting particles, relation, sigma
@@ -527,11 +532,13 @@ struct Reproduction {
       }
       std::map<std::string, int> fold_of;
       std::map<std::string, std::vector<unsigned char>> gate_of;
+      std::map<std::string, ObjectPredictions> rule_of;  // learning × rule (fusion.hpp)
       for (const auto& o : objects[set]) {
         fold_of[o.name] = o.fold;
         gate_of[o.name] = rule_gate(o, config.simulator.params().grippers);
+        rule_of[o.name] = rule_predictions(o, config.simulator.params().grippers);
       }
-      TrainingChoice tc = choose_cells_on_training(of_set, fold_of, gate_of);
+      TrainingChoice tc = choose_cells_on_training(of_set, fold_of, gate_of, rule_of);
       write_curve_csv(out / "curves" / (set + "_chosen_on_training.csv"), tc.curve);
       choices.emplace_back(set, std::move(tc));
     }
@@ -709,6 +716,7 @@ struct Reproduction {
       }
     }
     s += selection_policy_rows();
+    s += fusion_rows();
     write_text(out / "summary.csv", s);
   }
 
@@ -766,6 +774,24 @@ struct Reproduction {
     return s;
   }
 
+  /// The rows appended in the ninth session (docs/cli.md), per set: the
+  /// chosen cells' P fused with the geometric rule's score (F = P · s,
+  /// afford::rule_times_learned(), fixed a priori) at the τ
+  /// (rule_times_learned) and the per-object ρ (rule_times_learned_rank)
+  /// chosen on training by the same inner cross-validation as the chosen
+  /// rows: does learning add to the rule's ranking?
+  [[nodiscard]] std::string fusion_rows() const {
+    std::string s;
+    for (const auto& [set, tc] : choices) {
+      const double db = chosen_db_particles(set, tc);
+      const auto [rel, sg] = chosen_fields(tc);
+      s += summary_row(set, rel, sg, "rule_times_learned", tc.fused_point, tc.curve.random, db);
+      s += summary_row(set, rel, sg, "rule_times_learned_rank", tc.fused_rank_point,
+                       tc.curve.random, db);
+    }
+    return s;
+  }
+
   /// 5. summary.csv, table1_direct.csv, selection.csv, chosen_on_training.csv.
   void write_tables() const {
     {
@@ -798,7 +824,9 @@ struct Reproduction {
       ch << "set,test_fold,relation,sigma,inner_avg1,top_avg1,top_avg2,tau_at_top,random,"
             "coverage_at_top,tau_chosen,chosen_avg1,chosen_avg2,chosen_coverage,rank_level,"
             "rank_avg1,rank_coverage,pooled_level,pooled_avg1,pooled_coverage,gated_tau,"
-            "gated_avg1,gated_coverage,gated_rank_level,gated_rank_avg1,gated_rank_coverage\n";
+            "gated_avg1,gated_coverage,gated_rank_level,gated_rank_avg1,gated_rank_coverage,"
+            "fused_tau,fused_avg1,fused_coverage,fused_rank_level,fused_rank_avg1,"
+            "fused_rank_coverage\n";
       for (const auto& [set, tc] : choices) {
         const TopPoint top = top_point(tc.curve);
         for (const auto& c : tc.chosen) {
@@ -814,7 +842,10 @@ struct Reproduction {
              << ',' << csv_number(c.gated_tau) << ',' << csv_number(tc.gated_point.avg1) << ','
              << csv_number(tc.gated_point.coverage) << ',' << csv_number(c.gated_rank_level) << ','
              << csv_number(tc.gated_rank_point.avg1) << ','
-             << csv_number(tc.gated_rank_point.coverage) << '\n';
+             << csv_number(tc.gated_rank_point.coverage) << ',' << csv_number(c.fused_tau) << ','
+             << csv_number(tc.fused_point.avg1) << ',' << csv_number(tc.fused_point.coverage) << ','
+             << csv_number(c.fused_rank_level) << ',' << csv_number(tc.fused_rank_point.avg1) << ','
+             << csv_number(tc.fused_rank_point.coverage) << '\n';
         }
       }
       write_text(out / "chosen_on_training.csv", ch.str());
@@ -956,9 +987,31 @@ struct Reproduction {
         << (std::isfinite(on_top) && on_top >= clear_margin
                 ? "learning adds clearly to the rule's gate."
                 : "learning adds nothing clear on top of the rule.")
-        << "\n";
+        << fusion_lift(tc, b, clear_margin) << "\n";
     }
     r << "\n";
+  }
+
+  /// The lift line's "learning × rule vs the rule": the better of the fused
+  /// predictor's two policies (τ, ρ, each chosen on training) against the
+  /// better of the rule's, both read off the test folds (the choice of
+  /// policy is the only test-fold look, made alike for both).
+  static std::string fusion_lift(const TrainingChoice& tc, const SetBaselines& b,
+                                 double clear_margin) {
+    const auto better = [](double x, double y) {
+      if (!std::isfinite(x)) return y;
+      return std::isfinite(y) ? std::max(x, y) : x;
+    };
+    const double fused = better(tc.fused_point.avg1, tc.fused_rank_point.avg1);
+    const double rule = better(b.rule.point.avg1, b.rule_rank.point.avg1);
+    const double lift = fused - rule;
+    return " Learning × rule (P·s; τ / ρ on training: " + fmt(tc.fused_point.avg1) + " / " +
+           fmt(tc.fused_rank_point.avg1) + ") vs the rule (τ / ρ: " + fmt(b.rule.point.avg1) +
+           " / " + fmt(b.rule_rank.point.avg1) +
+           "); learning × rule − rule, the better policy of each = " + fmt(lift) + " → " +
+           (std::isfinite(lift) && lift >= clear_margin
+                ? "learning adds clearly to the rule's ranking."
+                : "learning adds nothing clear to the rule's ranking.");
   }
 
   /// REPORT.md: the baselines per set (the rule's choices, each template alone).

@@ -24,6 +24,7 @@
 
 #include "afford/evaluation/curves.hpp"
 #include "afford/evaluation/folds.hpp"
+#include "afford/evaluation/fusion.hpp"
 #include "afford/evaluation/geometric_rule.hpp"
 #include "afford/evaluation/held_out.hpp"
 #include "afford/evaluation/histogram.hpp"
@@ -66,6 +67,11 @@ struct SelectedParameters {
   /// the choice's predictions restricted to the geometric rule's gate.
   double inner_gated_tau = std::numeric_limits<double>::quiet_NaN();
   double inner_gated_rank_level = std::numeric_limits<double>::quiet_NaN();
+  /// rule_times_learned: τ (absolute) and per-object ρ of the inner curves of
+  /// the choice's predictions fused with the training objects' rule scores
+  /// (afford::rule_times_learned(): F = P · s).
+  double inner_fused_tau = std::numeric_limits<double>::quiet_NaN();
+  double inner_fused_rank_level = std::numeric_limits<double>::quiet_NaN();
   std::string scores;  ///< every grid point's inner top Avg-1
   bool from_cache = false;
 };
@@ -177,27 +183,37 @@ inline std::vector<unsigned char> rule_gate(const PipelineObject& object,
   return gate;
 }
 
-/// The geometric rule's score (geometric_rule_score()) of every candidate of
-/// a prepared @p object as its prediction, from the object's sub-features
-/// (what the sensors saw), next to the simulated outcomes.
-inline ObjectPredictions rule_predictions(const PipelineObject& object, const GripperSet& grippers,
-                                          const GeometricRuleParams& params = {}) {
+/// The geometric rule's score s ∈ [0, 1] (geometric_rule_score()) of every
+/// candidate of @p object (its sensed sub-features and candidate grasps; no
+/// simulation needed), in candidate order.
+inline std::vector<double> rule_scores(const PipelineObject& object, const GripperSet& grippers,
+                                       const GeometricRuleParams& params = {}) {
   const auto [points, normals] = rule_surface(object);
   const std::array<RuleHand, 2> hands{rule_hand(grippers[GripperTemplate::side_pinch]),
                                       rule_hand(grippers[GripperTemplate::top])};
-  ObjectPredictions o;
-  o.name = object.name;
+  std::vector<double> s;
+  s.reserve(object.grasps.size());
   for (const auto& g : object.grasps) {
     const RuleHand& hand = hands[static_cast<std::size_t>(g.gripper)];
-    o.predicted.emplace_back(
-        geometric_rule_score(g.T_world_gripper, hand, points, normals, params));
-    o.evaluated.push_back(g.evaluation());
+    s.push_back(geometric_rule_score(g.T_world_gripper, hand, points, normals, params));
   }
+  return s;
+}
+
+/// The geometric rule's score (rule_scores()) of every candidate of a
+/// prepared @p object as its prediction, from the object's sub-features
+/// (what the sensors saw), next to the simulated outcomes.
+inline ObjectPredictions rule_predictions(const PipelineObject& object, const GripperSet& grippers,
+                                          const GeometricRuleParams& params = {}) {
+  ObjectPredictions o;
+  o.name = object.name;
+  for (const double s : rule_scores(object, grippers, params)) o.predicted.emplace_back(s);
+  for (const auto& g : object.grasps) o.evaluated.push_back(g.evaluation());
   return o;
 }
 
-/// The rank levels and the rule-gated thresholds of an inner choice
-/// (SelectedParameters), from the inner test predictions of its grid point:
+/// The rank levels, the rule-gated and the fused (learning × rule) levels of
+/// an inner choice (SelectedParameters), from the inner test predictions of its grid point:
 /// @p predictions[k] of training object @p object[k], voted by inner split
 /// @p split[k]'s database; pooled ranks pool within an inner split.
 inline void choose_inner_levels(SelectedParameters& best,
@@ -219,6 +235,14 @@ inline void choose_inner_levels(SelectedParameters& best,
   best.inner_gated_tau = choose_threshold(selection_curve(gated_predictions));
   best.inner_gated_rank_level =
       choose_threshold(grouped_rank_curve(gated_predictions, split, splits, RankScope::per_object));
+  std::vector<ObjectPredictions> fused;
+  for (std::size_t k = 0; k < predictions.size(); ++k) {
+    fused.push_back(
+        rule_times_learned(predictions[k], rule_predictions(*train[object[k]], grippers)));
+  }
+  best.inner_fused_tau = choose_threshold(selection_curve(fused));
+  best.inner_fused_rank_level =
+      choose_threshold(grouped_rank_curve(fused, split, splits, RankScope::per_object));
 }
 
 namespace detail {
@@ -269,7 +293,7 @@ std::uint64_t select_key(const std::vector<PipelineObject*>& train,
                          const std::vector<double>& ms, const std::vector<std::size_t>& vps,
                          const GeometricRuleParams& rule = {}, const CurveOptions& curve = {}) {
   Fnv1a h;
-  h.str("afford-select-v4").str(relation_traits<R>::name).u64(sigma).str(learn.key());
+  h.str("afford-select-v5").str(relation_traits<R>::name).u64(sigma).str(learn.key());
   h.u64(learn.database_probability ? 1 : 0);
   h.u64(ms.size());
   for (const double m : ms) h.f64(m);
@@ -326,7 +350,7 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
     SelectedParameters c;
     if (in >> c.multiplier >> c.voting_particles >> c.inner_avg1 >> c.inner_tau >>
             c.inner_rank_level >> c.inner_pooled_level >> c.inner_gated_tau >>
-            c.inner_gated_rank_level &&
+            c.inner_gated_rank_level >> c.inner_fused_tau >> c.inner_fused_rank_level &&
         std::getline(in >> std::ws, c.scores)) {
       c.from_cache = true;
       return c;
@@ -409,10 +433,11 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
   }
   choose_inner_levels(best, best_predictions, inner_object, inner_split, splits.size(), train,
                       config);
-  char buf[256];
-  std::snprintf(buf, sizeof buf, "%.17g %zu %.17g %.17g %.17g %.17g %.17g %.17g\n", best.multiplier,
-                best.voting_particles, best.inner_avg1, best.inner_tau, best.inner_rank_level,
-                best.inner_pooled_level, best.inner_gated_tau, best.inner_gated_rank_level);
+  char buf[320];
+  std::snprintf(buf, sizeof buf, "%.17g %zu %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n",
+                best.multiplier, best.voting_particles, best.inner_avg1, best.inner_tau,
+                best.inner_rank_level, best.inner_pooled_level, best.inner_gated_tau,
+                best.inner_gated_rank_level, best.inner_fused_tau, best.inner_fused_rank_level);
   config.cache.store("select", key, std::string(buf) + best.scores + "\n");
   return best;
 }
@@ -534,6 +559,8 @@ struct ChosenCell {
   double pooled_level = std::numeric_limits<double>::quiet_NaN();      ///< inner_pooled_level
   double gated_tau = std::numeric_limits<double>::quiet_NaN();         ///< inner_gated_tau
   double gated_rank_level = std::numeric_limits<double>::quiet_NaN();  ///< inner_gated_rank_level
+  double fused_tau = std::numeric_limits<double>::quiet_NaN();         ///< inner_fused_tau
+  double fused_rank_level = std::numeric_limits<double>::quiet_NaN();  ///< inner_fused_rank_level
 };
 
 /// The "best relation" of a set chosen without looking at the test fold.
@@ -554,6 +581,12 @@ struct TrainingChoice {
   /// chosen on training; NaN without gates.
   CurvePoint gated_point;
   CurvePoint gated_rank_point;
+  /// rule_times_learned: the predictions fused with the rule's scores
+  /// (afford::rule_times_learned(): F = P · s), at the split's fused τ
+  /// (absolute) / fused ρ (per object), both chosen on training; NaN
+  /// without rule scores.
+  CurvePoint fused_point;
+  CurvePoint fused_rank_point;
 };
 
 /// A point whose every figure is NaN (nothing was chosen on training).
@@ -606,6 +639,39 @@ inline void apply_training_levels(
   }
 }
 
+/// Fills @p out's fused points (TrainingChoice::fused_point, fused_rank_point)
+/// from the chosen cells' @p predictions, entry k belonging to
+/// out.chosen[group[k]], each fused with its object's rule scores
+/// (@p rule_of, by name; empty: both NaN).
+/// @throws afford::invalid_argument when an object has no rule scores.
+inline void apply_fused_levels(TrainingChoice& out,
+                               const std::vector<ObjectPredictions>& predictions,
+                               const std::vector<std::size_t>& group,
+                               const std::map<std::string, ObjectPredictions>& rule_of) {
+  out.fused_point = out.fused_rank_point = nan_point();
+  if (rule_of.empty()) return;
+  std::vector<double> fused_tau, fused_rank;
+  for (const auto& c : out.chosen) {
+    fused_tau.push_back(c.fused_tau);
+    fused_rank.push_back(c.fused_rank_level);
+  }
+  std::vector<ObjectPredictions> fused;
+  std::vector<double> taus;
+  for (std::size_t k = 0; k < predictions.size(); ++k) {
+    const auto it = rule_of.find(predictions[k].name);
+    if (it == rule_of.end()) {
+      throw invalid_argument("choose_cells_on_training: object '" + predictions[k].name +
+                             "' has no rule scores");
+    }
+    fused.push_back(rule_times_learned(predictions[k], it->second));
+    taus.push_back(fused_tau[group[k]]);
+  }
+  if (all_finite(fused_tau)) out.fused_point = held_out_point(fused, taus);
+  if (all_finite(fused_rank)) {
+    out.fused_rank_point = grouped_rank_point(fused, group, fused_rank, RankScope::per_object);
+  }
+}
+
 /// For each outer split, picks among the @p cells of one set the cell
 /// (relation, σ) whose inner cross-validation scored best on that split's
 /// training fold (SelectedParameters::inner_avg1; ties: the earlier cell),
@@ -622,11 +688,14 @@ inline void apply_training_levels(
 /// @param fold_of object name → fold, for the objects of the set
 /// @param gate_of object name → the geometric rule's gate (rule_gate()); empty:
 ///        the gated points are NaN
+/// @param rule_of object name → the geometric rule's scores (rule_predictions());
+///        empty: the fused points are NaN
 /// @throws afford::invalid_argument when several cells exist and none carries
 ///         an inner selection (nothing to choose with).
 inline TrainingChoice choose_cells_on_training(
     const std::vector<const CellResult*>& cells, const std::map<std::string, int>& fold_of,
-    const std::map<std::string, std::vector<unsigned char>>& gate_of = {}) {
+    const std::map<std::string, std::vector<unsigned char>>& gate_of = {},
+    const std::map<std::string, ObjectPredictions>& rule_of = {}) {
   TrainingChoice out;
   std::vector<ObjectPredictions> predictions;
   std::vector<double> taus;        // per entry of predictions: its split's chosen τ
@@ -658,6 +727,8 @@ inline TrainingChoice choose_cells_on_training(
       chosen.pooled_level = best_sel->inner_pooled_level;
       chosen.gated_tau = best_sel->inner_gated_tau;
       chosen.gated_rank_level = best_sel->inner_gated_rank_level;
+      chosen.fused_tau = best_sel->inner_fused_tau;
+      chosen.fused_rank_level = best_sel->inner_fused_rank_level;
     }
     out.chosen.push_back(chosen);
     for (const auto& o : best->predictions) {
@@ -682,6 +753,7 @@ inline TrainingChoice choose_cells_on_training(
     out.point = nan_point();
   }
   apply_training_levels(out, predictions, group, gate_of);
+  apply_fused_levels(out, predictions, group, rule_of);
   return out;
 }
 

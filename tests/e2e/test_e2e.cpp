@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -1000,13 +1001,11 @@ TEST_CASE("e2e: the selection travels with the database to predict and evaluate"
     std::ifstream in(csv);
     std::string header;
     std::getline(in, header);
-    CHECK(header == "candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes,selected");
+    CHECK(header == "candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes,selected,rule_score");
     std::vector<std::pair<double, int>> rows;  // P (NaN: none), selected
     for (std::string row; std::getline(in, row);) {
-      const auto p = row.find_last_of(',');
-      const auto q = row.rfind(',', p - 1);
-      const auto r = row.rfind(',', q - 1);
-      rows.emplace_back(std::stod(row.substr(r + 1, q - r - 1)), std::stoi(row.substr(p + 1)));
+      const auto f = afford::cli::split_list(row, ',');
+      rows.emplace_back(std::stod(f.at(9)), std::stoi(f.at(11)));
     }
     return std::make_pair(line, rows);
   };
@@ -1129,5 +1128,124 @@ TEST_CASE("e2e: the selection travels with the database to predict and evaluate"
   one[1] = (root / "one").string();
   CHECK_THROWS_WITH(afford::cli::cmd_learn(one), Catch::Contains("at least 2 training objects"));
   CHECK_FALSE(fs::exists(root / "x.afdb"));
+  fs::remove_all(root);
+}
+
+TEST_CASE("e2e: learning x rule beside the rule in predict and evaluate", "[e2e][cli]") {
+  namespace fs = std::filesystem;
+  const fs::path root =
+      fs::temp_directory_path() / ("afford_e2e_fusion_" + std::to_string(getpid()));
+  fs::remove_all(root);
+  fs::create_directories(root / "train");
+  fs::create_directories(root / "test");
+  afford::write_obj(root / "train" / "carton.obj", afford::shapes::box({0.06, 0.09, 0.14}));
+  afford::write_obj(root / "train" / "can.obj", afford::shapes::cylinder(0.033, 0.12));
+  afford::write_obj(root / "test" / "flat.obj", afford::shapes::box({0.10, 0.07, 0.03}));
+  afford::write_obj(root / "test" / "tin.obj", afford::shapes::cylinder(0.04, 0.08));
+  const std::string cache = (root / "cache").string();
+  const fs::path db = root / "u2.afdb";
+  captured_stdout([&] {
+    CHECK(afford::cli::cmd_learn({"--meshes", (root / "train").string(), "--relation", "U2",
+                                  "--sigma", "5", "--db", db.string(), "--candidate-frames", "3",
+                                  "--particles", "1500", "--cache", cache, "--threads", "2",
+                                  "--quiet", "--select-level", "0.5"}) == 0);
+  });
+  // What predict and evaluate see: the database's settings and the flags below.
+  afford::cli::Args flags(
+      "predict", {"--sigma", "--seed", "--threads", "--candidate-frames", "--voting-particles"},
+      {"--db-probability"});
+  flags.parse({"--candidate-frames", "3", "--threads", "2"});
+  afford::cli::DatabaseRun run = afford::cli::read_database_run(flags, db);
+  const afford::GripperSet& grippers = run.config.simulator.params().grippers;
+
+  // predict --csv: rule_score is the rule's score of reproduce, from the sensed surface.
+  const fs::path mesh = root / "test" / "flat.obj";
+  const fs::path csv = root / "flat.csv";
+  captured_stdout([&] {
+    CHECK(afford::cli::cmd_predict({"--db", db.string(), "--mesh", mesh.string(), "--out",
+                                    (root / "flat.ply").string(), "--csv", csv.string(),
+                                    "--candidate-frames", "3", "--threads", "2"}) == 0);
+  });
+  afford::PipelineObject object =
+      afford::user_object(afford::cli::load_user_mesh(mesh, 1.0), "flat", "user", 0);
+  run.config.sense_and_extract(object);
+  object.grasps = run.config.candidates(object);
+  const std::vector<double> expected = afford::cli::rule_scores(object, grippers);
+  std::ifstream in(csv);
+  std::string header;
+  std::getline(in, header);
+  CHECK(header == "candidate,gripper,x,y,z,qw,qx,qy,qz,P,votes,selected,rule_score");
+  std::size_t n = 0, positive = 0;
+  for (std::string row; std::getline(in, row); ++n) {
+    const auto f = afford::cli::split_list(row, ',');
+    REQUIRE(f.size() == 13);
+    REQUIRE(n < expected.size());
+    CHECK(f[12] == afford::csv_number(expected[n]));
+    const double s = std::stod(f[12]);
+    CHECK(s >= 0.0);
+    CHECK(s <= 1.0);
+    if (s > 0.0) ++positive;
+  }
+  CHECK(n == expected.size());
+  CHECK(positive > 0);  // a flat box has antipodal candidates
+  CHECK(positive < n);  // and candidates the open hand does not fit
+
+  // evaluate: learning x rule (F = P * s) at its top and at the stored
+  // selection (rho = 0.5), with the rule at the same selection, recomputed
+  // here from the same votes and rule scores.
+  const fs::path out = root / "eval";
+  const std::string printed = captured_stdout([&] {
+    CHECK(afford::cli::cmd_evaluate({"--db", db.string(), "--meshes", (root / "test").string(),
+                                     "--out", out.string(), "--candidate-frames", "3", "--cache",
+                                     cache, "--threads", "2", "--quiet"}) == 0);
+  });
+  auto objects = afford::cli::folder_objects(root / "test", 1.0, "test");
+  run.config.cache.directory = cache;
+  run.config.prepare(objects);
+  const auto loaded = afford::ActionPerceptionDB<afford::U2, afford::Grasp>::load(db);
+  const afford::DatabaseVoter<afford::U2> voter(loaded, false);
+  std::vector<afford::ObjectPredictions> votes, rule;
+  for (auto& o : objects) {
+    votes.push_back(run.config.predict<afford::U2>(voter, o, run.sigma, run.learn, 2));
+    rule.push_back(afford::cli::rule_predictions(o, grippers));
+  }
+  const auto fused = afford::rule_times_learned(votes, rule);
+  const afford::TopPoint top = afford::top_point(afford::selection_curve(fused));
+  const auto fused_fixed = afford::rank_point(fused, 0.5, afford::RankScope::per_object);
+  const auto rule_fixed = afford::rank_point(rule, 0.5, afford::RankScope::per_object);
+  std::map<std::string, std::vector<std::string>> rows;
+  std::ifstream summary(out / "summary.csv");
+  for (std::string row; std::getline(summary, row);) {
+    const auto f = afford::cli::split_list(row, ',');
+    REQUIRE(f.size() == 9);
+    rows[f[3]] = f;
+  }
+  REQUIRE(rows.count("rule_times_learned"));
+  REQUIRE(rows.count("rule_times_learned_selected"));
+  REQUIRE(rows.count("rule_selected"));
+  using afford::csv_number;
+  CHECK(rows["rule_times_learned"][4] == csv_number(top.avg1));
+  CHECK(rows["rule_times_learned"][6] == csv_number(top.tau));
+  CHECK(rows["rule_times_learned"][8] == csv_number(top.coverage));
+  CHECK(rows["rule_times_learned_selected"][4] == csv_number(fused_fixed.avg1));
+  CHECK(rows["rule_times_learned_selected"][6] == "0.5");
+  CHECK(rows["rule_selected"][1] == "rule");
+  CHECK(rows["rule_selected"][4] == csv_number(rule_fixed.avg1));
+  CHECK(rows["rule_selected"][8] == csv_number(rule_fixed.coverage));
+  CHECK(fs::exists(out / "fused_curve.csv"));
+  CHECK_THAT(printed, Catch::Contains("evaluate: fused_top_avg1=" + csv_number(top.avg1) +
+                                      " fused_tau=" + csv_number(top.tau)));
+  CHECK_THAT(printed, Catch::Contains(" fused_selected_avg1=" + csv_number(fused_fixed.avg1)) &&
+                          Catch::Contains(" rule_selected_avg1=" + csv_number(rule_fixed.avg1)));
+  // The earlier rows and keys are unchanged in name and order.
+  std::ifstream again(out / "summary.csv");
+  std::vector<std::string> methods;
+  for (std::string row; std::getline(again, row);) {
+    methods.push_back(afford::cli::split_list(row, ',').at(3));
+  }
+  CHECK(methods == std::vector<std::string>{"method", "voting", "rule_baseline", "selected",
+                                            "rule_times_learned", "rule_times_learned_selected",
+                                            "rule_selected"});
+  CHECK_THAT(printed, Catch::Contains("evaluate: rule_top_avg1="));
   fs::remove_all(root);
 }

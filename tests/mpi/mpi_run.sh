@@ -117,10 +117,10 @@ case "$mode" in
       --no-cache --quiet)
     "$afford" "${flags[@]}" --out "$work/one/eval" || fail "single-process evaluate failed"
     "${launch[@]}" "$afford" "${flags[@]}" --out "$work/two/eval" || fail "evaluate under ranks failed"
-    for f in summary.csv objects.csv curve.csv REPORT.md; do
+    for f in summary.csv objects.csv curve.csv rule_curve.csv fused_curve.csv REPORT.md; do
       cmp "$work/one/eval/$f" "$work/two/eval/$f" || fail "evaluate's $f differs"
     done
-    echo "identical: evaluate's summary.csv, objects.csv, curve.csv, REPORT.md"
+    echo "identical: evaluate's summary.csv, objects.csv, curve.csv, rule_curve.csv, fused_curve.csv, REPORT.md"
     ;;
   reproduce)
     shift  # --

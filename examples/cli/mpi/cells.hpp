@@ -36,6 +36,7 @@ inline void write_cell(ByteWriter& w, const CellResult& c) {
     w.i64(s.test_fold).f64(s.multiplier).u64(s.voting_particles).f64(s.inner_avg1);
     w.f64(s.inner_tau).f64(s.inner_rank_level).f64(s.inner_pooled_level);
     w.f64(s.inner_gated_tau).f64(s.inner_gated_rank_level);
+    w.f64(s.inner_fused_tau).f64(s.inner_fused_rank_level);
     w.str(s.scores).u64(s.from_cache ? 1U : 0U);
   }
   w.f64(c.seconds).u64(c.supports.size());
@@ -93,6 +94,8 @@ inline CellResult read_cell(ByteReader& r) {
     s.inner_pooled_level = r.f64();
     s.inner_gated_tau = r.f64();
     s.inner_gated_rank_level = r.f64();
+    s.inner_fused_tau = r.f64();
+    s.inner_fused_rank_level = r.f64();
     s.scores = r.str();
     s.from_cache = r.u64() != 0;
   }
