@@ -274,7 +274,8 @@ TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fo
     CHECK(s.inner_tau >= 0.0);  // the τ of the inner top point, on the 0.05 grid
     CHECK(s.inner_tau <= 1.0);
     for (const double level :
-         {s.inner_rank_level, s.inner_pooled_level, s.inner_gated_tau, s.inner_gated_rank_level}) {
+         {s.inner_rank_level, s.inner_pooled_level, s.inner_gated_tau, s.inner_gated_rank_level,
+          s.inner_fused_tau, s.inner_fused_rank_level}) {
       CHECK(level >= 0.0);  // rank levels and the gated τ, on the 0.05 grid
       CHECK(level <= 1.0);
     }
@@ -306,6 +307,8 @@ TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fo
     CHECK(b.selected[k].inner_pooled_level == a.selected[k].inner_pooled_level);
     CHECK(b.selected[k].inner_gated_tau == a.selected[k].inner_gated_tau);
     CHECK(b.selected[k].inner_gated_rank_level == a.selected[k].inner_gated_rank_level);
+    CHECK(b.selected[k].inner_fused_tau == a.selected[k].inner_fused_tau);
+    CHECK(b.selected[k].inner_fused_rank_level == a.selected[k].inner_fused_rank_level);
   }
 
   // The choice is cached by its inputs and read back unchanged.
@@ -325,6 +328,8 @@ TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fo
     CHECK(c2.selected[k].inner_tau == c1.selected[k].inner_tau);
     CHECK(c2.selected[k].inner_rank_level == c1.selected[k].inner_rank_level);
     CHECK(c2.selected[k].inner_gated_rank_level == c1.selected[k].inner_gated_rank_level);
+    CHECK(c2.selected[k].inner_fused_tau == c1.selected[k].inner_fused_tau);
+    CHECK(c2.selected[k].inner_fused_rank_level == c1.selected[k].inner_fused_rank_level);
     CHECK(c2.selected[k].scores == a.selected[k].scores);
   }
   CHECK(c2.curve.points.size() == c1.curve.points.size());
@@ -402,6 +407,26 @@ TEST_CASE("e2e: the best relation is chosen per split from its training fold", "
   CHECK(tg.gated_rank_point.avg1 == Approx(2.0 / 3.0));
   CHECK_THROWS_AS(afford::cli::choose_cells_on_training({&gh, &u2}, folds, {{"a", {1}}}),
                   afford::invalid_argument);
+  // Learning x rule: F = P * s with the rule's scores (a: 1, b: 0.4, c: 0),
+  // at the fused tau (0.5) and rho (0) chosen on training.
+  CHECK(std::isnan(tg.fused_point.avg1));  // no rule scores given
+  CellResult fh = high;
+  for (auto& s : fh.selected) {
+    s.inner_fused_tau = 0.5;
+    s.inner_fused_rank_level = 0.0;
+  }
+  const std::map<std::string, afford::ObjectPredictions> rule_of{
+      {"a", object("a", 1.0, 1.0)}, {"b", object("b", 0.4, 1.0)}, {"c", object("c", 0.0, 1.0)}};
+  const auto tr = afford::cli::choose_cells_on_training({&fh, &u2}, folds, {}, rule_of);
+  CHECK(tr.chosen[0].fused_tau == 0.5);
+  CHECK(tr.fused_point.coverage == Approx(1.0 / 3.0));  // only a: 0.9 * 1 >= 0.5
+  CHECK(tr.fused_point.avg1 == Approx(1.0 / 3.0));
+  CHECK(tr.fused_rank_point.coverage == 1.0);  // s = 0 is a prediction (0), kept at rho = 0
+  CHECK(tr.fused_rank_point.avg1 == Approx(1.0));
+  CHECK(std::isnan(tr.gated_point.avg1));  // the gated points are unaffected
+  CHECK_THROWS_WITH(
+      afford::cli::choose_cells_on_training({&fh, &u2}, folds, {}, {{"a", object("a", 1.0, 1.0)}}),
+      Catch::Contains("'b' has no rule scores"));
   CHECK(afford::top_point(th.curve).avg1 == Approx(1.0));
   CellResult flipped = u1;
   for (auto& o : flipped.predictions) o.evaluated = {0.0};
