@@ -155,7 +155,7 @@ std::vector<std::uint32_t> local_relations(std::span<const R> relations,
 /// inverse frames (Alg. 1's test), computed once per object.
 struct PairingContext {
   std::array<std::vector<double>, 3> origin;  ///< x, y, z of each relation's origin
-  /// float(origin − centre) per axis, padded with NaN to a multiple of 4.
+  /// float(origin − centre) per axis, padded with NaN to a multiple of 8.
   std::array<std::vector<float>, 3> offset;
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< middle of the finite origins' box
   double extent = 0.0;  ///< max |origin_d − centre_d| over finite coordinates
@@ -183,7 +183,7 @@ PairingContext pairing_context(std::span<const R> relations, VotePairing pairing
     for (Eigen::Index d = 0; d < 3; ++d) {
       c.centre[d] = lo[d] <= hi[d] ? 0.5 * lo[d] + 0.5 * hi[d] : 0.0;
     }
-    const std::size_t padded = (n + 3) / 4 * 4;
+    const std::size_t padded = (n + 7) / 8 * 8;
     for (std::size_t d = 0; d < 3; ++d) {
       c.offset[d].assign(padded, std::numeric_limits<float>::quiet_NaN());
       for (std::size_t i = 0; i < n; ++i) {
@@ -204,17 +204,89 @@ PairingContext pairing_context(std::span<const R> relations, VotePairing pairing
 /// Per-thread buffers of the draw (reused from candidate to candidate).
 struct DrawScratch {
   std::vector<std::uint32_t> local;  ///< the local relations, ascending
+  /// Per 64 origins: bit i of in[w] set iff origin 64·w + i is surely
+  /// local by the float pre-test, of maybe[w] iff it is not surely far.
+  std::vector<std::uint64_t> in, maybe;
 };
+
+/// The float pre-test of local_relations_into(): the candidate's offset
+/// from the centre (b) and the float bounds below which a squared distance
+/// is surely within r² (sure_in) and at or below which it may be (sure_out).
+struct LocalityBounds {
+  float bx, by, bz, sure_in, sure_out;
+};
+
+/// The pre-test's words (DrawScratch::in, maybe) of the @p n origins whose
+/// float offsets are @p fx, @p fy, @p fz (padded with NaN to a multiple of
+/// 8), four at a time: d² = (dx·dx + dy·dy) + dz·dz in float.
+inline void locality_words(const float* fx, const float* fy, const float* fz, std::size_t n,
+                           const LocalityBounds& c, std::uint64_t* in, std::uint64_t* maybe) {
+  const simd::F4 sure_in = simd::splat(c.sure_in);
+  const simd::F4 sure_out = simd::splat(c.sure_out);
+  const simd::F4 bx = simd::splat(c.bx);
+  const simd::F4 by = simd::splat(c.by);
+  const simd::F4 bz = simd::splat(c.bz);
+  for (std::size_t w0 = 0; w0 < n; w0 += 64) {
+    const std::size_t e4 = std::min((n + 3) / 4 * 4, w0 + 64);  // the NaN padding: never local
+    std::uint64_t a = 0;
+    std::uint64_t m = 0;
+    for (std::size_t i = w0; i < e4; i += 4) {
+      const simd::F4 dx = simd::load(fx + i) - bx;
+      const simd::F4 dy = simd::load(fy + i) - by;
+      const simd::F4 dz = simd::load(fz + i) - bz;
+      const simd::F4 d2 = (dx * dx + dy * dy) + dz * dz;
+      a |= static_cast<std::uint64_t>(simd::bits(d2 < sure_in)) << (i - w0);
+      m |= static_cast<std::uint64_t>(simd::bits(d2 <= sure_out)) << (i - w0);
+    }
+    in[w0 / 64] = a;
+    maybe[w0 / 64] = m;
+  }
+}
+
+#if AFFORD_SIMD_HAS_AVX2
+/// locality_words() eight origins at a time (AVX2; the same float
+/// operations per lane, in the same order, unfused: the same words).
+AFFORD_SIMD_AVX2 inline void locality_words_avx2(const float* fx, const float* fy, const float* fz,
+                                                 std::size_t n, const LocalityBounds& c,
+                                                 std::uint64_t* in, std::uint64_t* maybe) {
+  const __m256 sure_in = _mm256_set1_ps(c.sure_in);
+  const __m256 sure_out = _mm256_set1_ps(c.sure_out);
+  const __m256 bx = _mm256_set1_ps(c.bx);
+  const __m256 by = _mm256_set1_ps(c.by);
+  const __m256 bz = _mm256_set1_ps(c.bz);
+  for (std::size_t w0 = 0; w0 < n; w0 += 64) {
+    const std::size_t e8 = std::min((n + 7) / 8 * 8, w0 + 64);
+    std::uint64_t a = 0;
+    std::uint64_t m = 0;
+    for (std::size_t i = w0; i < e8; i += 8) {
+      const __m256 dx = _mm256_sub_ps(_mm256_loadu_ps(fx + i), bx);
+      const __m256 dy = _mm256_sub_ps(_mm256_loadu_ps(fy + i), by);
+      const __m256 dz = _mm256_sub_ps(_mm256_loadu_ps(fz + i), bz);
+      const __m256 d2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                                      _mm256_mul_ps(dz, dz));
+      const auto lt =
+          static_cast<unsigned>(_mm256_movemask_ps(_mm256_cmp_ps(d2, sure_in, _CMP_LT_OQ)));
+      const auto le =
+          static_cast<unsigned>(_mm256_movemask_ps(_mm256_cmp_ps(d2, sure_out, _CMP_LE_OQ)));
+      a |= static_cast<std::uint64_t>(lt) << (i - w0);
+      m |= static_cast<std::uint64_t>(le) << (i - w0);
+    }
+    in[w0 / 64] = a;
+    maybe[w0 / 64] = m;
+  }
+}
+#endif
 
 /// local_relations() from the context's origins into the first m entries
 /// of s.local, returning m (s.local keeps its size: no refill per
-/// candidate). The same list: four origins at a time in float, relative to
-/// the centre, every origin whose float squared distance is clear of r² by
-/// M = 64·2⁻²⁴·(E + r)² (E bounds every coordinate's distance from the
-/// centre; M exceeds the error of the float rounding of the offsets and of
-/// the float arithmetic, fused or not, several times) is decided at once,
-/// and the reference test, Eigen's squaredNorm() <= r², decides the rest
-/// (all of them where E is not below 1e30).
+/// candidate). The same list: four origins at a time in float (eight where
+/// simd::wide()), relative to the centre, every origin whose float squared
+/// distance is clear of r² by M = 64·2⁻²⁴·(E + r)² (E bounds every
+/// coordinate's distance from the centre; M exceeds the error of the float
+/// rounding of the offsets and of the float arithmetic, fused or not,
+/// several times) is decided at once, and the reference test, Eigen's
+/// squaredNorm() <= r², decides the rest (all of them where E is not below
+/// 1e30).
 inline std::size_t local_relations_into(const PairingContext& context,
                                         const Eigen::Vector3d& position, double radius,
                                         DrawScratch& s) {
@@ -224,52 +296,51 @@ inline std::size_t local_relations_into(const PairingContext& context,
   const double* oy = context.origin[1].data();
   const double* oz = context.origin[2].data();
   if (s.local.size() < n) s.local.resize(n);
-  std::uint32_t* local = s.local.data();
-  std::size_t m = 0;
-  auto exact = [&](std::size_t i) {
-    return (Eigen::Vector3d(ox[i], oy[i], oz[i]) - position).squaredNorm() <= r2;
-  };
-  // The origins of word [w0, w0 + 64): `in` surely local, `maybe` not surely far.
-  auto flush = [&](std::size_t w0, std::uint64_t in, std::uint64_t maybe) {
-    for (std::uint64_t u = maybe & ~in; u != 0; u &= u - 1) {
-      const unsigned b = simd::lowest_bit(u);
-      if (exact(w0 + b)) in |= std::uint64_t{1} << b;
-    }
-    for (; in != 0; in &= in - 1)
-      local[m++] = static_cast<std::uint32_t>(w0 + simd::lowest_bit(in));
-  };
+  const std::size_t words = (n + 63) / 64;
+  if (s.in.size() < words) {
+    s.in.resize(words);
+    s.maybe.resize(words);
+  }
   const Eigen::Vector3d b = position - context.centre;
   const double e = std::max(context.extent, b.cwiseAbs().maxCoeff());
   if (!(e < 1e30)) {  // NaN, infinite or huge: the reference test for every origin
-    for (std::size_t w0 = 0; w0 < n; w0 += 64) {
-      const std::size_t len = std::min<std::size_t>(64, n - w0);
-      flush(w0, 0, ~std::uint64_t{0} >> (64 - len));
+    for (std::size_t w = 0; w < words; ++w) {
+      s.in[w] = 0;
+      s.maybe[w] = ~std::uint64_t{0} >> (64 - std::min<std::size_t>(64, n - 64 * w));
     }
-    return m;
+  } else {
+    const double margin = 64.0 * 0x1p-24 * (e + radius) * (e + radius);
+    const LocalityBounds c{
+        static_cast<float>(b.x()), static_cast<float>(b.y()), static_cast<float>(b.z()),
+        std::nextafter(static_cast<float>(r2 - margin), -1.0F),
+        std::nextafter(static_cast<float>(r2 + margin), std::numeric_limits<float>::infinity())};
+    const float* fx = context.offset[0].data();
+    const float* fy = context.offset[1].data();
+    const float* fz = context.offset[2].data();
+#if AFFORD_SIMD_HAS_AVX2
+    if (simd::wide()) {
+      locality_words_avx2(fx, fy, fz, n, c, s.in.data(), s.maybe.data());
+    } else {
+      locality_words(fx, fy, fz, n, c, s.in.data(), s.maybe.data());
+    }
+#else
+    locality_words(fx, fy, fz, n, c, s.in.data(), s.maybe.data());
+#endif
   }
-  const double margin = 64.0 * 0x1p-24 * (e + radius) * (e + radius);
-  const simd::F4 sure_in = simd::splat(std::nextafter(static_cast<float>(r2 - margin), -1.0F));
-  const simd::F4 sure_out = simd::splat(
-      std::nextafter(static_cast<float>(r2 + margin), std::numeric_limits<float>::infinity()));
-  const simd::F4 bx = simd::splat(static_cast<float>(b.x()));
-  const simd::F4 by = simd::splat(static_cast<float>(b.y()));
-  const simd::F4 bz = simd::splat(static_cast<float>(b.z()));
-  const float* fx = context.offset[0].data();
-  const float* fy = context.offset[1].data();
-  const float* fz = context.offset[2].data();
-  for (std::size_t w0 = 0; w0 < n; w0 += 64) {
-    const std::size_t e4 = std::min((n + 3) / 4 * 4, w0 + 64);  // the NaN padding: never local
-    std::uint64_t in = 0;
-    std::uint64_t maybe = 0;
-    for (std::size_t i = w0; i < e4; i += 4) {
-      const simd::F4 dx = simd::load(fx + i) - bx;
-      const simd::F4 dy = simd::load(fy + i) - by;
-      const simd::F4 dz = simd::load(fz + i) - bz;
-      const simd::F4 d2 = (dx * dx + dy * dy) + dz * dz;
-      in |= static_cast<std::uint64_t>(simd::bits(d2 < sure_in)) << (i - w0);
-      maybe |= static_cast<std::uint64_t>(simd::bits(d2 <= sure_out)) << (i - w0);
+  std::uint32_t* local = s.local.data();
+  std::size_t m = 0;
+  for (std::size_t w = 0; w < words; ++w) {
+    std::uint64_t in = s.in[w];
+    const std::size_t w0 = 64 * w;
+    for (std::uint64_t u = s.maybe[w] & ~in; u != 0; u &= u - 1) {
+      const unsigned bit = simd::lowest_bit(u);
+      const std::size_t i = w0 + bit;
+      if ((Eigen::Vector3d(ox[i], oy[i], oz[i]) - position).squaredNorm() <= r2) {
+        in |= std::uint64_t{1} << bit;
+      }
     }
-    flush(w0, in, maybe);
+    for (; in != 0; in &= in - 1)
+      local[m++] = static_cast<std::uint32_t>(w0 + simd::lowest_bit(in));
   }
   return m;
 }

@@ -126,7 +126,7 @@ class FactoredIndex {
     }
     apply(shape.order);
     for (std::size_t j = 0; j < K; ++j) {
-      parf_[j].assign(n + 3, std::numeric_limits<float>::quiet_NaN());
+      parf_[j].assign(n + 7, std::numeric_limits<float>::quiet_NaN());
       max_abs_[j] = 0.0;
       for (std::size_t i = 0; i < n; ++i) {
         parf_[j][i] = static_cast<float>(par_[j][i]);
@@ -193,7 +193,7 @@ class FactoredIndex {
   std::size_t leaf_ = 32;
   /// The points in tree order (structure of arrays).
   std::array<std::vector<double>, K> par_;  ///< relation parameters
-  /// float(par_), padded with 3 NaN (the float pre-test reads 4 at a time).
+  /// float(par_), padded with 7 NaN (the float pre-test reads 4 or 8 at a time).
   std::array<std::vector<float>, K> parf_;
   /// max |parameter| over the points' non-NaN values (the pre-test's margin).
   std::array<double, K> max_abs_{};
@@ -290,6 +290,7 @@ class FactoredIndex {
     std::array<double, K> p{};
     for (std::size_t j = 0; j < K; ++j) p[j] = group.front()->lin[3 + j];
     const FloatTest ft = float_test(p);
+    const bool wide = simd::wide();
     const std::array<simd::D2, 3> tv{simd::splat(t_.linear[0]), simd::splat(t_.linear[1]),
                                      simd::splat(t_.linear[2])};
     s.stack.clear();
@@ -317,7 +318,7 @@ class FactoredIndex {
       for (std::uint32_t c = nd.begin; c < nd.end; c += 64) {
         const std::uint32_t e = std::min<std::uint32_t>(nd.end, c + 64);
         std::uint64_t w = all_in      ? (~std::uint64_t{0} >> (64 - (e - c)))
-                          : ft.usable ? leaf_matches_float(p, ft, c, e)
+                          : ft.usable ? leaf_matches_float(p, ft, c, e, wide)
                                       : leaf_matches(p, c, e);
         for (; w != 0; w &= w - 1) visit(group, c + simd::lowest_bit(w), tv, s);
       }
@@ -391,12 +392,46 @@ class FactoredIndex {
     return f;
   }
 
-  /// leaf_matches() by the float pre-test, four points at a time; the exact
-  /// component tests decide the points it leaves open (distances within M
-  /// of a threshold).
+  /// leaf_matches() by the float pre-test, four points at a time (eight
+  /// where @p wide); the exact component tests decide the points it leaves
+  /// open (distances within M of a threshold).
   [[nodiscard]] std::uint64_t leaf_matches_float(const std::array<double, K>& p, const FloatTest& f,
-                                                 std::uint32_t begin, std::uint32_t end) const {
+                                                 std::uint32_t begin, std::uint32_t end,
+                                                 bool wide) const {
     const std::uint32_t n = end - begin;
+    std::uint64_t sure = 0;
+    std::uint64_t maybe = 0;
+#if AFFORD_SIMD_HAS_AVX2
+    if (wide) {
+      float_masks_avx2(f, begin, n, sure, maybe);
+    } else {
+      float_masks(f, begin, n, sure, maybe);
+    }
+#else
+    (void)wide;
+    float_masks(f, begin, n, sure, maybe);
+#endif
+    const std::uint64_t valid = ~std::uint64_t{0} >> (64 - n);
+    sure &= valid;
+    for (std::uint64_t u = maybe & valid & ~sure; u != 0; u &= u - 1) {
+      const unsigned b = simd::lowest_bit(u);
+      bool ok = true;
+      for_each_parameter([&](auto jc) {
+        constexpr std::size_t j = decltype(jc)::value;
+        ok = ok && component_within<wrapped_parameter(j)>(std::fabs(par_[j][begin + b] - p[j]),
+                                                          t_.linear[3 + j]) != 0U;
+      });
+      if (ok) sure |= std::uint64_t{1} << b;
+    }
+    return sure;
+  }
+
+  /// The float pre-test's words for points [@p begin, @p begin + @p n),
+  /// n <= 64 (bits past n are the NaN padding's or the next points': the
+  /// caller masks them): bit i of @p sure iff every parameter's float
+  /// distance is below in[j], of @p maybe iff every one is below out[j].
+  void float_masks(const FloatTest& f, std::uint32_t begin, std::uint32_t n, std::uint64_t& sure,
+                   std::uint64_t& maybe) const {
     std::array<simd::F4, K> pv{};
     std::array<simd::F4, K> in{};
     std::array<simd::F4, K> out{};
@@ -406,8 +441,6 @@ class FactoredIndex {
       out[j] = simd::splat(f.out[j]);
     }
     const simd::F4 two_pi_v = simd::splat(static_cast<float>(two_pi));
-    std::uint64_t sure = 0;
-    std::uint64_t maybe = 0;
     for (std::uint32_t i = 0; i < n; i += 4) {
       simd::M4 s = simd::all_true4();
       simd::M4 m = simd::all_true4();
@@ -427,20 +460,44 @@ class FactoredIndex {
       sure |= static_cast<std::uint64_t>(simd::bits(s)) << i;
       maybe |= static_cast<std::uint64_t>(simd::bits(m)) << i;
     }
-    const std::uint64_t valid = ~std::uint64_t{0} >> (64 - n);
-    sure &= valid;
-    for (std::uint64_t u = maybe & valid & ~sure; u != 0; u &= u - 1) {
-      const unsigned b = simd::lowest_bit(u);
-      bool ok = true;
-      for_each_parameter([&](auto jc) {
-        constexpr std::size_t j = decltype(jc)::value;
-        ok = ok && component_within<wrapped_parameter(j)>(std::fabs(par_[j][begin + b] - p[j]),
-                                                          t_.linear[3 + j]) != 0U;
-      });
-      if (ok) sure |= std::uint64_t{1} << b;
-    }
-    return sure;
   }
+
+#if AFFORD_SIMD_HAS_AVX2
+  /// float_masks() eight points at a time (AVX2; per lane the same float
+  /// operations, so the same words where both read a point).
+  AFFORD_SIMD_AVX2 void float_masks_avx2(const FloatTest& f, std::uint32_t begin, std::uint32_t n,
+                                         std::uint64_t& sure, std::uint64_t& maybe) const {
+    __m256 pv[K];   // NOLINT(*-avoid-c-arrays): std::array drops __m256's alignment attribute
+    __m256 in[K];   // NOLINT(*-avoid-c-arrays)
+    __m256 out[K];  // NOLINT(*-avoid-c-arrays)
+    for (std::size_t j = 0; j < K; ++j) {
+      pv[j] = _mm256_set1_ps(f.p[j]);
+      in[j] = _mm256_set1_ps(f.in[j]);
+      out[j] = _mm256_set1_ps(f.out[j]);
+    }
+    const __m256 two_pi_v = _mm256_set1_ps(static_cast<float>(two_pi));
+    const __m256 sign = _mm256_set1_ps(-0.0F);
+    for (std::uint32_t i = 0; i < n; i += 8) {
+      __m256 s = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+      __m256 m = s;
+      for (std::size_t j = 0; j < K; ++j) {
+        const __m256 dd = _mm256_andnot_ps(
+            sign, _mm256_sub_ps(_mm256_loadu_ps(parf_[j].data() + begin + i), pv[j]));
+        __m256 sj = _mm256_cmp_ps(dd, in[j], _CMP_LT_OQ);
+        __m256 mj = _mm256_cmp_ps(dd, out[j], _CMP_LT_OQ);
+        if (wrapped_parameter(j)) {
+          const __m256 w = _mm256_sub_ps(two_pi_v, dd);
+          sj = _mm256_or_ps(sj, _mm256_cmp_ps(w, in[j], _CMP_LT_OQ));
+          mj = _mm256_or_ps(mj, _mm256_cmp_ps(w, out[j], _CMP_LT_OQ));
+        }
+        s = _mm256_and_ps(s, sj);
+        m = _mm256_and_ps(m, mj);
+      }
+      sure |= static_cast<std::uint64_t>(static_cast<unsigned>(_mm256_movemask_ps(s))) << i;
+      maybe |= static_cast<std::uint64_t>(static_cast<unsigned>(_mm256_movemask_ps(m))) << i;
+    }
+  }
+#endif
 
   /// The action part of eq. 7 between perception match @p i and the group's
   /// queries near it, two at a time (@p tv: t of x, y, z); hits go to s.hits.

@@ -6,8 +6,16 @@
 /// IEEE results of the scalar expressions they replace (no fused
 /// operations), so a comparison decides exactly as the reference does.
 /// No stability promise.
+///
+/// The wide paths: on x86-64 with GCC or Clang, a few loops also have an
+/// AVX2 version (eight floats at a time), compiled for that target alone
+/// (`AFFORD_SIMD_AVX2` on the function, never -march) and chosen at run
+/// time by wide(): the CPU runs AVX2 and use_wide(false) was not called.
+/// Each does lane by lane the IEEE operations of the four-float loop it
+/// replaces, in the same order and unfused, so it decides the same bits.
 #pragma once
 
+#include <atomic>
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -15,6 +23,15 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #include <xmmintrin.h>
+#endif
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+/// The wide paths exist in this build (x86-64, GCC or Clang).
+#define AFFORD_SIMD_HAS_AVX2 1
+/// Compiles one function for AVX2 (its callers choose it by wide()).
+#define AFFORD_SIMD_AVX2 __attribute__((target("avx2")))
+#else
+#define AFFORD_SIMD_HAS_AVX2 0
 #endif
 
 namespace afford::detail::simd {
@@ -118,6 +135,31 @@ inline M2 all_true() { return {true, true}; }
 inline unsigned bits(M2 m) { return (m.a ? 1U : 0U) | (m.b ? 2U : 0U); }
 
 #endif
+
+/// True when this CPU (and its OS) runs AVX2 and this build has the wide paths.
+inline bool cpu_has_avx2() {
+#if AFFORD_SIMD_HAS_AVX2
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") != 0;
+#else
+  return false;
+#endif
+}
+
+/// The switch behind wide(); starts as cpu_has_avx2().
+inline std::atomic<bool>& wide_switch() {
+  static std::atomic<bool> on{cpu_has_avx2()};
+  return on;
+}
+
+/// Whether the AVX2 loops run (the same decisions either way; see the file comment).
+inline bool wide() { return wide_switch().load(std::memory_order_relaxed); }
+
+/// Turns the AVX2 loops off, or back on where the CPU runs them (tests
+/// compare both paths); returns the previous wide().
+inline bool use_wide(bool on) {
+  return wide_switch().exchange(on && cpu_has_avx2(), std::memory_order_relaxed);
+}
 
 /// Index of the lowest set bit of @p w (w != 0).
 inline unsigned lowest_bit(std::uint64_t w) { return static_cast<unsigned>(std::countr_zero(w)); }
