@@ -73,6 +73,9 @@ class FactoredIndex {
     std::vector<double> qz;            ///< the group's z
     /// (query in group, original index, tree position) of every hit.
     std::vector<std::array<std::uint32_t, 3>> hits;
+    /// (query in group, tree position) of a leaf chunk's matches within t
+    /// of a query in x, y, z (kind and rotation still to test).
+    std::vector<std::array<std::uint32_t, 2>> near;
   };
 
   /// Builds the index. @p get(i, lin_out, quat_out, values_out, kind_out)
@@ -254,17 +257,18 @@ class FactoredIndex {
   }
 
   /// std::fmin without the library call (same result, NaN operands included).
-  static double fmin_inline(double a, double b) { return (b < a || a != a) ? b : a; }
+  static double fmin_inline(double a, double b) { return simd::fmin_of(a, b); }
 
   /// Lower bound of the computed component distance between @p p and any
   /// coordinate in [lo, hi] (rounding is monotone, so the bound is attained
   /// at an end or is 0; an azimuth's wrapped distance is least at an end).
+  /// simd::max_of / min_of are std::max / min without a branch.
   template <std::size_t J>
   [[nodiscard]] static double gap_lower(double p, double lo, double hi) {
-    const double dmin = std::max(0.0, std::max(lo - p, p - hi));
+    const double dmin = simd::max_of(0.0, simd::max_of(lo - p, p - hi));
     if constexpr (wrapped_parameter(J)) {
-      const double dmax = std::max(hi - p, p - lo);
-      return std::min(fmin_inline(dmin, two_pi - dmin), fmin_inline(dmax, two_pi - dmax));
+      const double dmax = simd::max_of(hi - p, p - lo);
+      return simd::min_of(fmin_inline(dmin, two_pi - dmin), fmin_inline(dmax, two_pi - dmax));
     } else {
       return dmin;
     }
@@ -275,9 +279,9 @@ class FactoredIndex {
   /// 2π − d near π).
   template <std::size_t J>
   [[nodiscard]] static double gap_upper(double p, double lo, double hi) {
-    const double dmax = std::max(hi - p, p - lo);
+    const double dmax = simd::max_of(hi - p, p - lo);
     if constexpr (wrapped_parameter(J)) {
-      const double dmin = std::max(0.0, std::max(lo - p, p - hi));
+      const double dmin = simd::max_of(0.0, simd::max_of(lo - p, p - hi));
       return dmax <= pi ? dmax : (dmin >= pi ? two_pi - dmin : pi);
     } else {
       return dmax;
@@ -301,13 +305,13 @@ class FactoredIndex {
       bool out = false;
       for_each_parameter([&](auto jc) {
         constexpr std::size_t j = decltype(jc)::value;
-        out = out || !(gap_lower<j>(p[j], nd.lo[j], nd.hi[j]) < t_.linear[3 + j]);
+        out |= !(gap_lower<j>(p[j], nd.lo[j], nd.hi[j]) < t_.linear[3 + j]);  // no branch per j
       });
       if (out) continue;
       bool all_in = true;
       for_each_parameter([&](auto jc) {
         constexpr std::size_t j = decltype(jc)::value;
-        all_in = all_in && gap_upper<j>(p[j], nd.lo[j], nd.hi[j]) + 1e-9 < t_.linear[3 + j];
+        all_in &= gap_upper<j>(p[j], nd.lo[j], nd.hi[j]) + 1e-9 < t_.linear[3 + j];
       });
       if (!all_in && nd.left != 0) {
         s.stack.push_back(nd.right);
@@ -320,7 +324,12 @@ class FactoredIndex {
         std::uint64_t w = all_in      ? (~std::uint64_t{0} >> (64 - (e - c)))
                           : ft.usable ? leaf_matches_float(p, ft, c, e, wide)
                                       : leaf_matches(p, c, e);
-        for (; w != 0; w &= w - 1) visit(group, c + simd::lowest_bit(w), tv, s);
+        std::size_t found = 0;
+        for (; w != 0; w &= w - 1) found = gather(c + simd::lowest_bit(w), tv, s, found);
+        for (std::size_t k = 0; k < found; ++k) {
+          const auto [g, i] = s.near[k];
+          if (action_rest_within(*group[g], act_[i])) s.hits.push_back({g, order_[i], i});
+        }
       }
     }
   }
@@ -499,26 +508,35 @@ class FactoredIndex {
   }
 #endif
 
-  /// The action part of eq. 7 between perception match @p i and the group's
-  /// queries near it, two at a time (@p tv: t of x, y, z); hits go to s.hits.
-  void visit(std::span<const Query* const> group, std::uint32_t i,
-             const std::array<simd::D2, 3>& tv, Scratch& s) const {
+  /// The x, y, z part of eq. 7 between perception match @p i and the
+  /// group's queries near it, four at a time (@p tv: t of x, y, z): the
+  /// queries within t on every axis are appended to s.near from entry
+  /// @p found on (without a branch per query); returns the new count.
+  std::size_t gather(std::uint32_t i, const std::array<simd::D2, 3>& tv, Scratch& s,
+                     std::size_t found) const {
     const ActionPoint& a = act_[i];
     const QueryGrid::Entries near = s.grid.near(a.key);
+    if (s.near.size() < found + 4 * near.quads) s.near.resize(2 * (found + 4 * near.quads));
+    std::array<std::uint32_t, 2>* out = s.near.data();
     const simd::D2 px = simd::splat(a.pos[0]);
     const simd::D2 py = simd::splat(a.pos[1]);
     const simd::D2 pz = simd::splat(a.pos[2]);
-    for (std::size_t k = 0; k < near.pairs; ++k) {
+    for (std::size_t k = 0; k < near.quads; ++k) {
       // The reference's |Δ| < t per axis (DB point minus query, as before).
-      const QueryGrid::Pair& e = near.pair[k];
-      const simd::M2 in = (simd::abs(px - simd::load(e.x.data())) < tv[0]) &
+      const QueryGrid::Quad& e = near.quad[k];
+      const simd::M2 lo = (simd::abs(px - simd::load(e.x.data())) < tv[0]) &
                           (simd::abs(py - simd::load(e.y.data())) < tv[1]) &
                           (simd::abs(pz - simd::load(e.z.data())) < tv[2]);
-      for (unsigned m = simd::bits(in); m != 0; m &= m - 1) {
-        const std::uint32_t g = e.query[simd::lowest_bit(m)];
-        if (action_rest_within(*group[g], a)) s.hits.push_back({g, order_[i], i});
+      const simd::M2 hi = (simd::abs(px - simd::load(e.x.data() + 2)) < tv[0]) &
+                          (simd::abs(py - simd::load(e.y.data() + 2)) < tv[1]) &
+                          (simd::abs(pz - simd::load(e.z.data() + 2)) < tv[2]);
+      const unsigned m = simd::bits(lo) | (simd::bits(hi) << 2U);
+      for (unsigned b = 0; b < 4; ++b) {
+        out[found] = {e.query[b], i};
+        found += (m >> b) & 1U;
       }
     }
+    return found;
   }
 
   /// The kind and rotation parts of eq. 7 between query @p q and point @p a.

@@ -12,9 +12,9 @@
 /// usually one probe. Keys are 32-bit mixes of (kind slot, cell x, cell y):
 /// two cells sharing a key share their queries, which can only add
 /// candidates, never lose one. A table entry holds copies of its queries'
-/// x, y, z two by two (Pair), padded to an even count (the padding is NaN,
-/// never within t), so the caller tests two at a time. No stability
-/// promise.
+/// x, y, z four by four (Quad), padded to a multiple of four (the padding
+/// is NaN, never within t), so the caller tests four at a time and a cell's
+/// loop mostly runs once (a predictable branch). No stability promise.
 #pragma once
 
 #include <algorithm>
@@ -98,19 +98,19 @@ class Lattice {
 /// (x[k], y[k], z[k]) listed under that slot's key.
 class QueryGrid {
  public:
-  /// Two entries: queries query[0], query[1] at (x[k], y[k], z[k]), k < 2
-  /// (a padding entry: NaN coordinates, query 0).
-  struct alignas(16) Pair {
-    std::array<double, 2> x;
-    std::array<double, 2> y;
-    std::array<double, 2> z;
-    std::array<std::uint32_t, 2> query;
+  /// Four entries: queries query[k] at (x[k], y[k], z[k]), k < 4 (a
+  /// padding entry: NaN coordinates, query 0).
+  struct alignas(32) Quad {
+    std::array<double, 4> x;
+    std::array<double, 4> y;
+    std::array<double, 4> z;
+    std::array<std::uint32_t, 4> query;
   };
 
-  /// The entries of one cell key: pairs [pair, pair + pairs).
+  /// The entries of one cell key: quads [quad, quad + quads).
   struct Entries {
-    const Pair* pair;
-    std::size_t pairs;
+    const Quad* quad;
+    std::size_t quads;
   };
 
   /// Lists queries with coordinates @p x, @p y, @p z and kind slot @p slot
@@ -143,7 +143,7 @@ class QueryGrid {
       std::fill(table_.begin(), table_.end(), Slot{});
       stamp_ = 1;
     }
-    // Count the queries per key, then lay the entries out, padded to even.
+    // Count the queries per key, then lay the entries out, padded to a multiple of 4.
     live_.clear();
     for_covers([&](Slot& s, std::uint32_t /*query*/) { ++s.end; });
     std::uint32_t next = 0;
@@ -152,33 +152,36 @@ class QueryGrid {
       const std::uint32_t count = s.end;
       s.begin = s.fill = next;
       s.last = 0;
-      next += count + (count & 1U);
+      next += (count + 3U) & ~3U;
       s.end = next;
     }
     total_ = next;
     const double nan = std::numeric_limits<double>::quiet_NaN();
-    pair_.assign(total_ / 2, Pair{{nan, nan}, {nan, nan}, {nan, nan}, {0, 0}});
+    const std::array<double, 4> nans{nan, nan, nan, nan};
+    quad_.assign(total_ / 4, Quad{nans, nans, nans, {0, 0, 0, 0}});
     for_covers([&](Slot& s, std::uint32_t g) {
       const std::uint32_t k = s.fill++;
-      Pair& e = pair_[k / 2];
-      e.x[k % 2] = x[g];
-      e.y[k % 2] = y[g];
-      e.z[k % 2] = z[g];
-      e.query[k % 2] = g;
+      Quad& e = quad_[k / 4];
+      e.x[k % 4] = x[g];
+      e.y[k % 4] = y[g];
+      e.z[k % 4] = z[g];
+      e.query[k % 4] = g;
     });
   }
 
   /// The queries that may hold a point whose Lattice::point_key is @p key;
-  /// none when no query is listed under it.
+  /// none when no query is listed under it. The usual cases (the key's home
+  /// slot holds it, or is free) without a branch; a probe past a slot taken
+  /// by another key loops.
   [[nodiscard]] Entries near(std::uint32_t key) const {
     std::size_t h = slot_of(key);
     const std::size_t mask = (std::size_t{1} << (32U - shift_)) - 1;
-    while (table_[h].stamp == stamp_) {
-      const Slot& s = table_[h];
-      if (s.key == key) return {pair_.data() + s.begin / 2, (s.end - s.begin) / 2};
-      h = (h + 1) & mask;
-    }
-    return {nullptr, 0};
+    // One test (not two short-circuit branches): live with another key.
+    while ((table_[h].stamp == stamp_) & (table_[h].key != key)) h = (h + 1) & mask;
+    const Slot& s = table_[h];
+    // Live (so with this key): its entries; free: none (masked to 0).
+    const std::uint32_t live = 0U - static_cast<std::uint32_t>(s.stamp == stamp_);
+    return {quad_.data() + (s.begin & live) / 4, ((s.end - s.begin) & live) / 4};
   }
 
   /// True when no query is listed anywhere.
@@ -209,7 +212,7 @@ class QueryGrid {
   std::uint32_t stamp_ = 0;
   unsigned shift_ = 28;
   std::uint32_t total_ = 0;
-  std::vector<Pair> pair_;  ///< the entries, two by two
+  std::vector<Quad> quad_;  ///< the entries, four by four
 
   [[nodiscard]] std::size_t slot_of(std::uint32_t key) const {
     return static_cast<std::size_t>((key * 0x9e3779b1U) >> shift_);

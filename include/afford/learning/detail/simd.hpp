@@ -161,6 +161,40 @@ inline bool use_wide(bool on) {
   return wide_switch().exchange(on && cpu_has_avx2(), std::memory_order_relaxed);
 }
 
+/// std::max(a, b), i.e. (a < b) ? b : a, NaN operands and signed zeros
+/// included, without a branch (MAXSD returns its second operand unless the
+/// first is greater).
+inline double max_of(double a, double b) {
+#if defined(__SSE2__)
+  return _mm_cvtsd_f64(_mm_max_sd(_mm_set_sd(b), _mm_set_sd(a)));
+#else
+  return (a < b) ? b : a;
+#endif
+}
+
+/// std::min(a, b), i.e. (b < a) ? b : a, without a branch (MINSD).
+inline double min_of(double a, double b) {
+#if defined(__SSE2__)
+  return _mm_cvtsd_f64(_mm_min_sd(_mm_set_sd(b), _mm_set_sd(a)));
+#else
+  return (b < a) ? b : a;
+#endif
+}
+
+/// (b < a || a != a) ? b : a (std::fmin's choice of operand where at most
+/// one is NaN), without a branch.
+inline double fmin_of(double a, double b) {
+#if defined(__SSE2__)
+  const __m128d va = _mm_set_sd(a);
+  const __m128d vb = _mm_set_sd(b);
+  const __m128d nan_a = _mm_cmpunord_sd(va, va);
+  const __m128d m = _mm_min_sd(vb, va);  // (b < a) ? b : a
+  return _mm_cvtsd_f64(_mm_or_pd(_mm_and_pd(nan_a, vb), _mm_andnot_pd(nan_a, m)));
+#else
+  return (b < a || a != a) ? b : a;
+#endif
+}
+
 /// Index of the lowest set bit of @p w (w != 0).
 inline unsigned lowest_bit(std::uint64_t w) { return static_cast<unsigned>(std::countr_zero(w)); }
 
