@@ -140,8 +140,10 @@ class FactoredIndex {
     for (std::size_t i = 0; i < n; ++i) kinds_[i] = act_[i].kind;
     std::sort(kinds_.begin(), kinds_.end());
     kinds_.erase(std::unique(kinds_.begin(), kinds_.end()), kinds_.end());
-    lattice_ = Lattice({t.linear[0], t.linear[1]});
-    for (ActionPoint& a : act_) a.key = lattice_.point_key(a.pos[0], a.pos[1], slot_of(a.kind));
+    lattice_ = Lattice({t.linear[0], t.linear[1], std::numeric_limits<double>::infinity()});
+    for (ActionPoint& a : act_) {
+      a.key = lattice_.point_key(a.pos[0], a.pos[1], a.pos[2], slot_of(a.kind));
+    }
   }
 
   [[nodiscard]] std::size_t size() const { return order_.size(); }
@@ -206,9 +208,9 @@ class FactoredIndex {
     std::array<double, 3> pos{};   ///< x, y, z
     std::array<double, 4> quat{};  ///< raw w, x, y, z
     int kind = 0;
-    std::uint32_t key = 0;  ///< Lattice::point_key of x, y and the kind slot
+    std::uint32_t key = 0;  ///< Lattice::point_key of x, y, z and the kind slot
   };
-  Lattice lattice_;  ///< the x–y cells of every group's QueryGrid
+  Lattice lattice_;  ///< the x–y–z cells of every group's QueryGrid
   std::vector<ActionPoint> act_;
   std::vector<std::uint32_t> order_;  ///< tree position → original index
   std::vector<std::array<double, V>> value_;
@@ -511,17 +513,22 @@ class FactoredIndex {
   /// The x, y, z part of eq. 7 between perception match @p i and the
   /// group's queries near it, four at a time (@p tv: t of x, y, z): the
   /// queries within t on every axis are appended to s.near from entry
-  /// @p found on (without a branch per query); returns the new count.
+  /// @p found on (without a branch per query); returns the new count. The
+  /// first quad is tested whether or not the cell lists a query (then its
+  /// entries are NaN: none within t), so a cell of at most four queries
+  /// costs no branch.
   std::size_t gather(std::uint32_t i, const std::array<simd::D2, 3>& tv, Scratch& s,
                      std::size_t found) const {
     const ActionPoint& a = act_[i];
     const QueryGrid::Entries near = s.grid.near(a.key);
-    if (s.near.size() < found + 4 * near.quads) s.near.resize(2 * (found + 4 * near.quads));
+    const std::size_t quads = std::max<std::size_t>(near.quads, 1);
+    if (s.near.size() < found + 4 * quads) s.near.resize(2 * (found + 4 * quads));
     std::array<std::uint32_t, 2>* out = s.near.data();
     const simd::D2 px = simd::splat(a.pos[0]);
     const simd::D2 py = simd::splat(a.pos[1]);
     const simd::D2 pz = simd::splat(a.pos[2]);
-    for (std::size_t k = 0; k < near.quads; ++k) {
+    std::size_t k = 0;
+    do {
       // The reference's |Δ| < t per axis (DB point minus query, as before).
       const QueryGrid::Quad& e = near.quad[k];
       const simd::M2 lo = (simd::abs(px - simd::load(e.x.data())) < tv[0]) &
@@ -535,7 +542,7 @@ class FactoredIndex {
         out[found] = {e.query[b], i};
         found += (m >> b) & 1U;
       }
-    }
+    } while (++k < quads);
     return found;
   }
 

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// @file
-/// Internal: the queries of a group listed by the cells of a fixed x–y
+/// Internal: the queries of a group listed by the cells of a fixed x–y–z
 /// lattice (Lattice, shared by the index and every group), so a database
 /// point, whose cell key the index computes once when it is built, is
 /// tested only against the queries of its kind whose threshold box can hold
@@ -9,7 +9,7 @@
 /// query; the caller's exact test decides. A group lists its queries in a
 /// small hash table over the keys of the cells they cover (no clearing per
 /// group: entries carry the group's stamp), so a lookup is one multiply and
-/// usually one probe. Keys are 32-bit mixes of (kind slot, cell x, cell y):
+/// usually one probe. Keys are 32-bit mixes of (kind slot, cell x, y, z):
 /// two cells sharing a key share their queries, which can only add
 /// candidates, never lose one. A table entry holds copies of its queries'
 /// x, y, z four by four (Quad), padded to a multiple of four (the padding
@@ -29,15 +29,15 @@
 
 namespace afford::detail {
 
-/// The fixed x–y lattice of cell width w = 2.1·t per axis (one cell on an
+/// The fixed x–y–z lattice of cell width w = 2.1·t per axis (one cell on an
 /// axis whose t is not finite and positive): cell(v) = ⌊fl(v / w)⌋ clamped
 /// to ±2³⁰ (monotone in v, so a query's cover is a range of cells), and the
 /// 32-bit key of a cell with a kind slot.
 class Lattice {
  public:
   Lattice() = default;
-  explicit Lattice(const std::array<double, 2>& t) {
-    for (std::size_t d = 0; d < 2; ++d) {
+  explicit Lattice(const std::array<double, 3>& t) {
+    for (std::size_t d = 0; d < 3; ++d) {
       inv_w_[d] = (t[d] > 0.0 && std::isfinite(t[d])) ? 1.0 / (width * t[d]) : 0.0;
       t_[d] = t[d];
     }
@@ -52,10 +52,12 @@ class Lattice {
     return static_cast<std::int32_t>(std::floor(c));
   }
 
-  /// The key of cell (@p cx, @p cy) of kind slot @p slot.
-  [[nodiscard]] static std::uint32_t key(std::uint32_t slot, std::int32_t cx, std::int32_t cy) {
+  /// The key of cell (@p cx, @p cy, @p cz) of kind slot @p slot.
+  [[nodiscard]] static std::uint32_t key(std::uint32_t slot, std::int32_t cx, std::int32_t cy,
+                                         std::int32_t cz) {
     std::uint32_t h = static_cast<std::uint32_t>(cx) * 0x85ebca6bU;
     h ^= std::rotl(static_cast<std::uint32_t>(cy) * 0xc2b2ae35U, 13);
+    h ^= std::rotl(static_cast<std::uint32_t>(cz) * 0x165667b1U, 23);
     h ^= slot * 0x27d4eb2fU;
     h ^= h >> 16U;
     h *= 0x7feb352dU;
@@ -63,9 +65,9 @@ class Lattice {
     return h;
   }
 
-  /// The key of a point at (@p x, @p y) of kind slot @p slot.
-  [[nodiscard]] std::uint32_t point_key(double x, double y, std::uint32_t slot) const {
-    return key(slot, cell(0, x), cell(1, y));
+  /// The key of a point at (@p x, @p y, @p z) of kind slot @p slot.
+  [[nodiscard]] std::uint32_t point_key(double x, double y, double z, std::uint32_t slot) const {
+    return key(slot, cell(0, x), cell(1, y), cell(2, z));
   }
 
   /// The cells [lo, hi] along @p d that a query at @p v must be listed in:
@@ -87,10 +89,10 @@ class Lattice {
  private:
   static constexpr double bound = 0x1p30;
   /// Cell width in thresholds: a query's cover (2.04·t wide) spans two
-  /// cells per axis (measured best of 1.02, 2.1 and 3.1 on BM_Vote).
+  /// cells per axis (measured best of 1.02, 2.1 and 3.1 on BM_Vote, x–y).
   static constexpr double width = 2.1;
-  std::array<double, 2> inv_w_{};
-  std::array<double, 2> t_{};
+  std::array<double, 3> inv_w_{};
+  std::array<double, 3> t_{};
 };
 
 /// The queries of a group by the lattice cells they cover: entries
@@ -107,7 +109,8 @@ class QueryGrid {
     std::array<std::uint32_t, 4> query;
   };
 
-  /// The entries of one cell key: quads [quad, quad + quads).
+  /// The entries of one cell key: quads [quad, quad + quads) (quad is
+  /// never null: with quads = 0 it points to NaN entries).
   struct Entries {
     const Quad* quad;
     std::size_t quads;
@@ -119,7 +122,7 @@ class QueryGrid {
   void build(std::span<const double> x, std::span<const double> y, std::span<const double> z,
              std::span<const std::uint32_t> slot, std::size_t slots, const Lattice& lattice) {
     const std::size_t n = x.size();
-    // The covers, and the table sized for them (load factor <= 1/4).
+    // The covers, and the table sized for them (load factor <= 1/8: few probes past a taken slot).
     cover_.clear();
     std::size_t cells = 0;
     for (std::size_t g = 0; g < n; ++g) {
@@ -127,16 +130,17 @@ class QueryGrid {
       c.query = static_cast<std::uint32_t>(g);
       c.slot = slot[g];
       if (slot[g] >= slots || !lattice.cover(0, x[g], c.lo[0], c.hi[0]) ||
-          !lattice.cover(1, y[g], c.lo[1], c.hi[1])) {
+          !lattice.cover(1, y[g], c.lo[1], c.hi[1]) || !lattice.cover(2, z[g], c.lo[2], c.hi[2])) {
         continue;
       }
       cells += static_cast<std::size_t>(c.hi[0] - c.lo[0] + 1) *
-               static_cast<std::size_t>(c.hi[1] - c.lo[1] + 1);
+               static_cast<std::size_t>(c.hi[1] - c.lo[1] + 1) *
+               static_cast<std::size_t>(c.hi[2] - c.lo[2] + 1);
       cover_.push_back(c);
     }
     total_ = 0;
     if (cover_.empty()) return;
-    const std::size_t size = std::bit_ceil(std::max<std::size_t>(16, 4 * cells));
+    const std::size_t size = std::bit_ceil(std::max<std::size_t>(16, 8 * cells));
     if (table_.size() < size) table_.resize(size);
     shift_ = 32U - static_cast<unsigned>(std::countr_zero(size));
     if (++stamp_ == 0) {  // wrapped: every entry is stale
@@ -146,7 +150,7 @@ class QueryGrid {
     // Count the queries per key, then lay the entries out, padded to a multiple of 4.
     live_.clear();
     for_covers([&](Slot& s, std::uint32_t /*query*/) { ++s.end; });
-    std::uint32_t next = 0;
+    std::uint32_t next = 4;  // quad 0: the NaN quad of near()'s free slots
     for (const std::uint32_t h : live_) {
       Slot& s = table_[h];
       const std::uint32_t count = s.end;
@@ -170,9 +174,10 @@ class QueryGrid {
   }
 
   /// The queries that may hold a point whose Lattice::point_key is @p key;
-  /// none when no query is listed under it. The usual cases (the key's home
-  /// slot holds it, or is free) without a branch; a probe past a slot taken
-  /// by another key loops.
+  /// none when no query is listed under it (quads = 0, and quad then points
+  /// to a quad of NaN entries, so a caller may test one quad without
+  /// asking). The usual cases (the key's home slot holds it, or is free)
+  /// without a branch; a probe past a slot taken by another key loops.
   [[nodiscard]] Entries near(std::uint32_t key) const {
     std::size_t h = slot_of(key);
     const std::size_t mask = (std::size_t{1} << (32U - shift_)) - 1;
@@ -189,8 +194,8 @@ class QueryGrid {
 
  private:
   struct Cover {
-    std::array<std::int32_t, 2> lo{};
-    std::array<std::int32_t, 2> hi{};  ///< inclusive
+    std::array<std::int32_t, 3> lo{};
+    std::array<std::int32_t, 3> hi{};  ///< inclusive
     std::uint32_t query = 0;
     std::uint32_t slot = 0;
   };
@@ -223,20 +228,24 @@ class QueryGrid {
   template <class Fn>
   void for_covers(Fn&& fn) {
     const std::size_t mask = (std::size_t{1} << (32U - shift_)) - 1;
+    auto list = [&](const Cover& c, std::uint32_t key) {
+      std::size_t h = slot_of(key);
+      while (table_[h].stamp == stamp_ && table_[h].key != key) h = (h + 1) & mask;
+      Slot& s = table_[h];
+      if (s.stamp != stamp_) {
+        s = Slot{key, stamp_, 0, 0, 0, 0};
+        live_.push_back(static_cast<std::uint32_t>(h));
+      }
+      if (s.last == c.query + 1) return;
+      s.last = c.query + 1;
+      fn(s, c.query);
+    };
     for (const Cover& c : cover_) {
-      for (std::int32_t cy = c.lo[1]; cy <= c.hi[1]; ++cy) {
-        for (std::int32_t cx = c.lo[0]; cx <= c.hi[0]; ++cx) {
-          const std::uint32_t key = Lattice::key(c.slot, cx, cy);
-          std::size_t h = slot_of(key);
-          while (table_[h].stamp == stamp_ && table_[h].key != key) h = (h + 1) & mask;
-          Slot& s = table_[h];
-          if (s.stamp != stamp_) {
-            s = Slot{key, stamp_, 0, 0, 0, 0};
-            live_.push_back(static_cast<std::uint32_t>(h));
+      for (std::int32_t cz = c.lo[2]; cz <= c.hi[2]; ++cz) {
+        for (std::int32_t cy = c.lo[1]; cy <= c.hi[1]; ++cy) {
+          for (std::int32_t cx = c.lo[0]; cx <= c.hi[0]; ++cx) {
+            list(c, Lattice::key(c.slot, cx, cy, cz));
           }
-          if (s.last == c.query + 1) continue;
-          s.last = c.query + 1;
-          fn(s, c.query);
         }
       }
     }
