@@ -284,7 +284,7 @@ class FactoredIndex {
     const double dmax = simd::max_of(hi - p, p - lo);
     if constexpr (wrapped_parameter(J)) {
       const double dmin = simd::max_of(0.0, simd::max_of(lo - p, p - hi));
-      return dmax <= pi ? dmax : (dmin >= pi ? two_pi - dmin : pi);
+      return simd::pick(dmax <= pi, dmax, simd::pick(dmin >= pi, two_pi - dmin, pi));
     } else {
       return dmax;
     }
@@ -521,7 +521,7 @@ class FactoredIndex {
                      std::size_t found) const {
     const ActionPoint& a = act_[i];
     const QueryGrid::Entries near = s.grid.near(a.key);
-    const std::size_t quads = std::max<std::size_t>(near.quads, 1);
+    const std::size_t quads = near.quads + static_cast<std::size_t>(near.quads == 0);  // >= 1
     if (s.near.size() < found + 4 * quads) s.near.resize(2 * (found + 4 * quads));
     std::array<std::uint32_t, 2>* out = s.near.data();
     const simd::D2 px = simd::splat(a.pos[0]);

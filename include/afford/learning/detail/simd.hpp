@@ -195,6 +195,13 @@ inline double fmin_of(double a, double b) {
 #endif
 }
 
+/// @p c ? @p a : @p b on the bits, without a branch.
+inline double pick(bool c, double a, double b) {
+  const std::uint64_t m = 0U - static_cast<std::uint64_t>(c);
+  return std::bit_cast<double>((std::bit_cast<std::uint64_t>(a) & m) |
+                               (std::bit_cast<std::uint64_t>(b) & ~m));
+}
+
 /// Index of the lowest set bit of @p w (w != 0).
 inline unsigned lowest_bit(std::uint64_t w) { return static_cast<unsigned>(std::countr_zero(w)); }
 
