@@ -263,8 +263,13 @@ class NeighbourhoodIndex {
                                             unsigned threads, std::size_t channel) const {
     using Query = typename grid_type::Query;
     const std::size_t n = queries.size();
-    std::vector<Query> qs(n);
-    for (std::size_t i = 0; i < n; ++i) fill(queries[i], qs[i].lin, qs[i].quat, qs[i].kind);
+    std::vector<Query> qs;  // filled one by one (no zeroing of n queries first)
+    qs.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      Query q;
+      fill(queries[i], q.lin, q.quat, q.kind);
+      qs.push_back(q);
+    }
     const detail::ParameterGroups groups =
         detail::group_by_parameters<L, Query>(std::span<const Query>(qs));
     std::vector<Neighbourhood> out(n);

@@ -484,32 +484,49 @@ template <FeatureRelation R, Action A, class DB>
     }
     p.validate();
     // Line 3: the particles of every candidate (each candidate's draw is
-    // independent), in chunks of candidates sharing a buffer.
+    // independent), in chunks of candidates, each chunk into one buffer
+    // (with each particle's draw slot and each candidate's count), joined
+    // in candidate order.
     const detail::PairingContext context = detail::pairing_context<R>(relations, p.pairing);
-    std::vector<std::vector<Particle<R, A>>> per_candidate(candidates.size());
-    std::vector<std::vector<std::uint32_t>> slots(candidates.size());
     const std::size_t chunk = 32;
-    parallel_for((candidates.size() + chunk - 1) / chunk,
-                 [&](std::size_t ci) {
-                   detail::DrawScratch scratch;
-                   for (std::size_t l = ci * chunk;
-                        l < std::min(candidates.size(), (ci + 1) * chunk); ++l) {
-                     per_candidate[l].reserve(p.particles_per_candidate);
-                     detail::voting_particles_into<R, A>(relations, context, candidates[l],
-                                                         static_cast<std::uint32_t>(l), p, scratch,
-                                                         per_candidate[l], &slots[l]);
-                   }
-                 },
-                 p.threads, 1);
-    std::vector<Particle<R, A>> all;
+    const std::size_t chunks = (candidates.size() + chunk - 1) / chunk;
+    std::vector<std::vector<Particle<R, A>>> drawn(chunks);
+    std::vector<std::vector<std::uint32_t>> drawn_slots(chunks);
     std::vector<std::size_t> first(candidates.size() + 1, 0);
-    for (std::size_t l = 0; l < candidates.size(); ++l) {
-      first[l + 1] = first[l] + per_candidate[l].size();
+    // A fixed draw takes at most min(K, #relations) per candidate (Alg. 1's
+    // may repeat relations and grows the buffer past it).
+    const std::size_t per = std::min(p.particles_per_candidate, relations.size());
+    parallel_for(
+        chunks,
+        [&](std::size_t ci) {
+          detail::DrawScratch scratch;
+          const std::size_t l1 = std::min(candidates.size(), (ci + 1) * chunk);
+          drawn[ci].reserve((l1 - ci * chunk) * per);
+          drawn_slots[ci].reserve((l1 - ci * chunk) * per);
+          for (std::size_t l = ci * chunk; l < l1; ++l) {
+            detail::voting_particles_into<R, A>(relations, context, candidates[l],
+                                                static_cast<std::uint32_t>(l), p, scratch,
+                                                drawn[ci], &drawn_slots[ci]);
+            first[l + 1] = drawn[ci].size();  // within the chunk, for now
+          }
+        },
+        p.threads, 1);
+    std::vector<Particle<R, A>> all;
+    std::vector<std::uint32_t> slots;
+    {
+      std::size_t total = 0;
+      for (const auto& v : drawn) total += v.size();
+      all.reserve(total);
+      slots.reserve(total);
     }
-    all.reserve(first.back());
-    for (auto& v : per_candidate) {
-      all.insert(all.end(), v.begin(), v.end());
-      std::vector<Particle<R, A>>().swap(v);
+    for (std::size_t ci = 0; ci < chunks; ++ci) {
+      const std::size_t base = all.size();
+      for (std::size_t l = ci * chunk; l < std::min(candidates.size(), (ci + 1) * chunk); ++l) {
+        first[l + 1] += base;
+      }
+      all.insert(all.end(), drawn[ci].begin(), drawn[ci].end());
+      slots.insert(slots.end(), drawn_slots[ci].begin(), drawn_slots[ci].end());
+      std::vector<Particle<R, A>>().swap(drawn[ci]);
     }
     // Lines 4–8: the neighbourhood of every particle in the database.
     std::vector<Neighbourhood> answers;
@@ -530,8 +547,9 @@ template <FeatureRelation R, Action A, class DB>
       out[i].resize(candidates.size());
       for (std::size_t l = 0; l < candidates.size(); ++l) {
         // The particles of the draw for counts[i]: those of slots < counts[i].
-        const std::size_t n = static_cast<std::size_t>(
-            std::lower_bound(slots[l].begin(), slots[l].end(), counts[i]) - slots[l].begin());
+        const auto b = slots.begin() + static_cast<std::ptrdiff_t>(first[l]);
+        const auto e = slots.begin() + static_cast<std::ptrdiff_t>(first[l + 1]);
+        const std::size_t n = static_cast<std::size_t>(std::lower_bound(b, e, counts[i]) - b);
         out[i][l] = detail::aggregate_votes(
             std::span<const Neighbourhood>(answers.data() + first[l], n), p);
       }
