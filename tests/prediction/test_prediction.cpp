@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <vector>
 
 #include "afford/core/random.hpp"
@@ -765,4 +766,95 @@ TEST_CASE("voting by the database index equals brute force off the fast paths",
     }
   }
   CHECK(voted > 40);
+}
+
+TEST_CASE("voting equals brute force with the AVX2 loops off and on", "[prediction][database]") {
+  // The draw's locality pre-test and the query index's float leaf pre-test
+  // have AVX2 versions chosen at run time (simd::wide(): on where the CPU
+  // runs AVX2). Each comparison runs with them off and, where the CPU has
+  // AVX2, on: the draws equal the reference draw, the votes brute force, and
+  // the two paths each other.
+  namespace simd = afford::detail::simd;
+  CHECK(simd::wide() == simd::cpu_has_avx2());  // the default
+  struct Restore {
+    bool on;
+    ~Restore() { simd::use_wide(on); }
+  } restore{simd::wide()};
+  using R = afford::U2Boundary;
+  std::vector<std::vector<std::optional<double>>> by_path;
+  std::size_t voted = 0;
+  std::size_t drawn = 0;
+  for (const bool wide : {false, true}) {
+    simd::use_wide(wide);
+    CHECK(simd::wide() == (wide && simd::cpu_has_avx2()));
+    std::vector<std::optional<double>> all;
+    for (const std::uint64_t seed : {5ULL, 23ULL}) {
+      for (const double scale : {0.5, 2.0}) {
+        const RandomCase<R> c = random_case<R>(seed, scale);
+        const auto ev =
+            afford::analyse_brute_force<R, afford::PoseAction>(c.brute.particles, c.brute.t);
+        const afford::ActionPerceptionDB<R, afford::PoseAction> db(c.brute.particles, ev,
+                                                                   c.brute.t);
+        for (const double radius : {1.0 / 32.0, 0.125}) {
+          afford::VotingParams vp;
+          vp.locality_radius = radius;
+          vp.particles_per_candidate = 12;
+          vp.object_id = seed;
+          const std::vector<std::size_t> counts{1, 5, 12};
+          const auto want = afford::vote_counts<R, afford::PoseAction>(
+              c.brute, c.relations, c.candidates, vp, std::span<const std::size_t>(counts));
+          const auto got = afford::vote_counts<R, afford::PoseAction>(
+              db, c.relations, c.candidates, vp, std::span<const std::size_t>(counts));
+          for (std::size_t i = 0; i < counts.size(); ++i) {
+            for (std::size_t l = 0; l < c.candidates.size(); ++l) {
+              INFO("wide " << wide << " seed " << seed << " scale " << scale << " radius " << radius
+                           << " count " << counts[i] << " candidate " << l);
+              CHECK(got[i][l].probability == want[i][l].probability);
+              CHECK(got[i][l].votes == want[i][l].votes);
+              CHECK(got[i][l].particles == want[i][l].particles);
+              CHECK(got[i][l].mean_support == want[i][l].mean_support);
+              voted += want[i][l].votes > 0 ? 1U : 0U;
+              all.push_back(got[i][l].probability);
+            }
+          }
+        }
+      }
+    }
+    // The draw alone: origins within a relative 1e-12 .. 1e-6 of r around
+    // each candidate (both sides), 10 m from the origin, 203 relations (not
+    // a multiple of 8: the padding is read).
+    afford::RandomStream rng(77);
+    const double r = 0.12;
+    std::vector<afford::PoseAction> candidates;
+    for (int l = 0; l < 9; ++l) {
+      candidates.push_back(action_at(
+          Eigen::Vector3d(10.0 + rng.uniform(0, 0.2), rng.uniform(0, 0.2), rng.uniform(0, 0.2)), 0,
+          0.0));
+    }
+    std::vector<afford::U2> relations;
+    for (int i = 0; i < 203; ++i) {
+      const Eigen::Vector3d centre =
+          candidates[static_cast<std::size_t>(i) % candidates.size()].T_world_action.translation();
+      Eigen::Vector3d u(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+      u.normalize();
+      const double rel = i % 3 == 0 ? 1e-12 : i % 3 == 1 ? 1e-9 : 1e-6;
+      relations.push_back(relation_at(centre + r * (1.0 + (i % 2 == 0 ? rel : -rel)) * u, 0.05));
+    }
+    afford::VotingParams vp;
+    vp.locality_radius = r;
+    vp.particles_per_candidate = 400;  // the whole local list, in draw order
+    vp.object_id = 4;
+    for (std::uint32_t l = 0; l < candidates.size(); ++l) {
+      const auto ps =
+          afford::voting_particles<afford::U2, afford::PoseAction>(relations, candidates[l], l, vp);
+      const auto ref = reference_draw(relations, candidates[l], l, vp);
+      REQUIRE(ps.size() == ref.size());
+      for (std::size_t i = 0; i < ps.size(); ++i) CHECK(ps[i].relation_index == ref[i]);
+      drawn += ref.size();
+    }
+    by_path.push_back(std::move(all));
+  }
+  CHECK(by_path[0] == by_path[1]);
+  CHECK(voted > by_path[0].size() / 4);  // not vacuous
+  CHECK(drawn > 100);
 }
