@@ -793,8 +793,11 @@ TEST_CASE("voting equals brute force with the AVX2 loops off and on", "[predicti
         const RandomCase<R> c = random_case<R>(seed, scale);
         const auto ev =
             afford::analyse_brute_force<R, afford::PoseAction>(c.brute.particles, c.brute.t);
-        const afford::ActionPerceptionDB<R, afford::PoseAction> db(c.brute.particles, ev,
-                                                                   c.brute.t);
+        // Leaves of 4 points (many nodes pruned or wholly in) and the default.
+        afford::IndexOptions io;
+        io.query_leaf_size = seed == 5 ? 4 : io.query_leaf_size;
+        const afford::ActionPerceptionDB<R, afford::PoseAction> db(c.brute.particles, ev, c.brute.t,
+                                                                   io);
         for (const double radius : {1.0 / 32.0, 0.125}) {
           afford::VotingParams vp;
           vp.locality_radius = radius;

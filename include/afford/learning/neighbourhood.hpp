@@ -62,8 +62,11 @@ struct IndexOptions {
   /// Costs a second copy of the points; analyse() turns it off (self_counts()
   /// never uses it). Order-1 relations always use the tree.
   bool query_index = true;
-  /// Most points in a leaf of the query index's parameter tree.
-  std::size_t query_leaf_size = 64;
+  /// Most points in a leaf of the query index's parameter tree (BM_Vote/0,
+  /// callgrind: 64, 128, 256 gave 260.8 M, 247.9 M, 242.5 M instructions
+  /// and 0.86 M, 0.85 M, 0.82 M mispredicts in its branch model; answers
+  /// never depend on it).
+  std::size_t query_leaf_size = 256;
 };
 
 /// Options of analyse().
