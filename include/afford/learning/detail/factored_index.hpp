@@ -13,10 +13,14 @@
 /// every point carries: QueryGrid). The points are stored in tree order, the
 /// parameters as structure of arrays (a walk reads leaves contiguously) and
 /// the action part of each point in one cache line; a leaf's parameter tests
-/// run four points at a time in float, the exact double test deciding only
-/// the distances within a margin of a threshold. Hits are summed in original
-/// index order, so an answer equals brute force in input order bit for bit.
-/// No stability promise.
+/// run four points at a time in float (eight where simd::wide(): AVX2
+/// chosen at run time), the exact double test deciding only the distances
+/// within a margin of a threshold. The per-match work avoids data-dependent
+/// branches where it can (they, not instructions, bound this code): node
+/// bounds by MAXSD/MINSD, a cell's queries four at a time with one quad
+/// always tested, the queries within t in x, y, z appended without a branch.
+/// Hits are summed in original index order, so an answer equals brute force
+/// in input order bit for bit. No stability promise.
 #pragma once
 
 #include <algorithm>
