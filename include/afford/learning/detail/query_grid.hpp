@@ -182,7 +182,10 @@ class QueryGrid {
     std::size_t h = slot_of(key);
     const std::size_t mask = (std::size_t{1} << (32U - shift_)) - 1;
     // One test (not two short-circuit branches): live with another key.
-    while ((table_[h].stamp == stamp_) & (table_[h].key != key)) h = (h + 1) & mask;
+    while ((static_cast<unsigned>(table_[h].stamp == stamp_) &
+            static_cast<unsigned>(table_[h].key != key)) != 0U) {
+      h = (h + 1) & mask;
+    }
     const Slot& s = table_[h];
     // Live (so with this key): its entries; free: none (masked to 0).
     const std::uint32_t live = 0U - static_cast<std::uint32_t>(s.stamp == stamp_);
