@@ -147,30 +147,35 @@ class QueryGrid {
       std::fill(table_.begin(), table_.end(), Slot{});
       stamp_ = 1;
     }
-    // Count the queries per key, then lay the entries out, padded to a multiple of 4.
+    // List each query under its cells' keys (counting per key, remembering
+    // the slot), then lay the entries out, padded to a multiple of 4, and
+    // write them in listing order.
     live_.clear();
-    for_covers([&](Slot& s, std::uint32_t /*query*/) { ++s.end; });
+    listed_.clear();
+    for_covers([&](Slot& sl, std::uint32_t h, std::uint32_t query) {
+      ++sl.end;
+      listed_.push_back({h, query});
+    });
     std::uint32_t next = 4;  // quad 0: the NaN quad of near()'s free slots
     for (const std::uint32_t h : live_) {
-      Slot& s = table_[h];
-      const std::uint32_t count = s.end;
-      s.begin = s.fill = next;
-      s.last = 0;
+      Slot& sl = table_[h];
+      const std::uint32_t count = sl.end;
+      sl.begin = sl.fill = next;
       next += (count + 3U) & ~3U;
-      s.end = next;
+      sl.end = next;
     }
     total_ = next;
     const double nan = std::numeric_limits<double>::quiet_NaN();
     const std::array<double, 4> nans{nan, nan, nan, nan};
     quad_.assign(total_ / 4, Quad{nans, nans, nans, {0, 0, 0, 0}});
-    for_covers([&](Slot& s, std::uint32_t g) {
-      const std::uint32_t k = s.fill++;
+    for (const auto& [h, g] : listed_) {
+      const std::uint32_t k = table_[h].fill++;
       Quad& e = quad_[k / 4];
       e.x[k % 4] = x[g];
       e.y[k % 4] = y[g];
       e.z[k % 4] = z[g];
       e.query[k % 4] = g;
-    });
+    }
   }
 
   /// The queries that may hold a point whose Lattice::point_key is @p key;
@@ -220,30 +225,41 @@ class QueryGrid {
   std::uint32_t stamp_ = 0;
   unsigned shift_ = 28;
   std::uint32_t total_ = 0;
-  std::vector<Quad> quad_;  ///< the entries, four by four
+  std::vector<Quad> quad_;                            ///< the entries, four by four
+  std::vector<std::array<std::uint32_t, 2>> listed_;  ///< (slot, query) per listing
 
   [[nodiscard]] std::size_t slot_of(std::uint32_t key) const {
     return static_cast<std::size_t>((key * 0x9e3779b1U) >> shift_);
   }
 
-  /// fn(slot, query) once per key of the cells of each cover, the key's
-  /// slot found (or claimed, count 0, into live_) in the table.
+  /// fn(slot, slot index, query) once per key of the cells of each cover,
+  /// the key's slot found (or claimed, count 0, into live_) in the table.
+  /// A cover of at most 2 × 2 cells and one z cell (the usual one) is listed
+  /// as its four corners (a repeated corner is the same key, listed once),
+  /// with no loop whose length depends on the query.
   template <class Fn>
   void for_covers(Fn&& fn) {
     const std::size_t mask = (std::size_t{1} << (32U - shift_)) - 1;
     auto list = [&](const Cover& c, std::uint32_t key) {
       std::size_t h = slot_of(key);
       while (table_[h].stamp == stamp_ && table_[h].key != key) h = (h + 1) & mask;
-      Slot& s = table_[h];
-      if (s.stamp != stamp_) {
-        s = Slot{key, stamp_, 0, 0, 0, 0};
+      Slot& sl = table_[h];
+      if (sl.stamp != stamp_) {
+        sl = Slot{key, stamp_, 0, 0, 0, 0};
         live_.push_back(static_cast<std::uint32_t>(h));
       }
-      if (s.last == c.query + 1) return;
-      s.last = c.query + 1;
-      fn(s, c.query);
+      if (sl.last == c.query + 1) return;
+      sl.last = c.query + 1;
+      fn(sl, static_cast<std::uint32_t>(h), c.query);
     };
     for (const Cover& c : cover_) {
+      if (c.hi[0] - c.lo[0] <= 1 && c.hi[1] - c.lo[1] <= 1 && c.hi[2] == c.lo[2]) {
+        list(c, Lattice::key(c.slot, c.lo[0], c.lo[1], c.lo[2]));
+        list(c, Lattice::key(c.slot, c.hi[0], c.lo[1], c.lo[2]));
+        list(c, Lattice::key(c.slot, c.lo[0], c.hi[1], c.lo[2]));
+        list(c, Lattice::key(c.slot, c.hi[0], c.hi[1], c.lo[2]));
+        continue;
+      }
       for (std::int32_t cz = c.lo[2]; cz <= c.hi[2]; ++cz) {
         for (std::int32_t cy = c.lo[1]; cy <= c.hi[1]; ++cy) {
           for (std::int32_t cx = c.lo[0]; cx <= c.hi[0]; ++cx) {
