@@ -54,7 +54,7 @@ struct IndexOptions {
   /// For relations with parameters, answer count() and count_batch()
   /// (database queries, Alg. 3 lines 5–7) by the perception-first index
   /// (detail/factored_index.hpp) instead of the counting tree: faster when
-  /// queries have few neighbours, as voting particles do (about 8x the
+  /// queries have few neighbours, as voting particles do (about 12x the
   /// original counting-tree code on the voting benchmark, docs/benchmarks.md). Its sums follow input order, so an
   /// answer equals brute force over the particles in input order bit for
   /// bit; the tree adds whole-node sums, so a non-integral channel's mean can
