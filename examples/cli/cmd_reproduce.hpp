@@ -70,7 +70,9 @@ Outputs, under DIR:
   objects.csv                            per object: candidates, random chance
   selection.csv                          M and voting particles chosen per split
   curves/<set>_rule_baseline.csv         the geometric rule scored as a predictor
-  curves/<set>_agnostic_U2_s5.csv        one DB learned on every set (several sets)
+  curves/<set>_agnostic_<rel>_s5.csv     one DB learned on every set (several sets), per
+                                         relation that votes on every object (U1, U2)
+  curves/<set>_agnostic_chosen_s5.csv    that DB with the relation chosen per split
   chosen_on_training.csv                 best relation, sigma, tau and rank levels per
                                          set, chosen per split on its training fold
   summary.csv                            set,relation,sigma,method,top_avg1,top_avg2,
@@ -86,12 +88,16 @@ Outputs, under DIR:
                                          chosen cells at an absolute tau, a per-object
                                          and a pooled rank level), rule_then_learned /
                                          rule_then_learned_rank (the rule's gate, then
-                                         the learned P), agnostic_rank,
+                                         the learned P), agnostic / agnostic_rank
+                                         (one DB for every set, its relation chosen
+                                         on training, at tau / rho),
                                          rule_baseline_rank (the rule at a per-object
                                          rank), rule_times_learned /
                                          rule_times_learned_rank (the fused predictor
                                          P x s of the learned P and the rule's score,
-                                         tau / rho chosen on training)
+                                         tau / rho chosen on training),
+                                         agnostic_relation / agnostic_relation_rank
+                                         (each relation the agnostic DB tried)
   REPORT.md                              our numbers next to the paper's
 Parameters are fixed in advance or chosen per split by an inner
 cross-validation on its training fold (M, voting particles, relation, sigma
@@ -193,15 +199,32 @@ inline void write_text(const std::filesystem::path& p, const std::string& text) 
   write_file_atomically(p, [&](std::ostream& out) { out << text; });
 }
 
-/// The class-agnostic database measured on one set's test folds.
+/// One relation's class-agnostic database on one set's test folds, at its
+/// own τ and ρ chosen on training (every set's training objects).
+struct AgnosticRelation {
+  std::string relation;
+  CurvePoint point;                ///< at its τ chosen per split
+  CurvePoint rank_point;           ///< at its per-object ρ chosen per split
+  std::vector<double> inner_avg1;  ///< per split (fold 0, 1): the inner top Avg-1 it was chosen by
+  std::vector<double> rank;        ///< per split: its ρ
+  double db_particles = 0.0;       ///< mean over the splits
+};
+
+/// The class-agnostic database measured on one set's test folds: per outer
+/// split the relation (among Reproduction::agnostic_relations()) with the
+/// best inner top Avg-1 on all sets' training objects, as the per-class
+/// `chosen` rows choose (choose_cells_on_training()).
 struct AgnosticRow {
-  std::string set, relation;
+  std::string set, relation;  ///< relation: the chosen one, or fold 0's/fold 1's
   std::size_t sigma = 0;
-  SelectionCurve curve;       ///< the set's objects, each predicted by the DB of its split
-  CurvePoint point;           ///< at the τ chosen per split on all sets' training objects
-  CurvePoint rank_point;      ///< at the per-object rank level ρ chosen the same way
-  std::vector<double> tau;    ///< per test fold
-  double db_particles = 0.0;  ///< mean over the splits
+  SelectionCurve curve;             ///< the set's objects, each predicted by its split's chosen DB
+  CurvePoint point;                 ///< at the τ chosen per split on all sets' training objects
+  CurvePoint rank_point;            ///< at the per-object rank level ρ chosen the same way
+  std::vector<double> tau;          ///< per test fold
+  std::vector<double> rank;         ///< per test fold
+  std::vector<std::string> chosen;  ///< per test fold: the chosen relation
+  double db_particles = 0.0;        ///< the chosen DBs, mean over the splits
+  std::vector<AgnosticRelation> each;  ///< every relation tried, in agnostic_relations() order
 };
 
 /// One row of the Scott-vs-manual comparison (Fig. 29).
@@ -360,14 +383,15 @@ struct Reproduction {
             learn,
             matrix_options(set, sigma)};
   }
-  /// The class-agnostic cell (class_agnostic()).
-  [[nodiscard]] CellJob agnostic_job() const {
+  /// The class-agnostic cell of relation @p rel (class_agnostic()): its
+  /// inner folds stratified by set (InnerStrata::set).
+  [[nodiscard]] CellJob agnostic_job(const std::string& rel) const {
     CellOptions co;
     co.direct = false;
     co.grid = grid;
     co.inner_score = true;
-    const auto [rel, sigma] = agnostic_cell();
-    return {"agnostic", rel, "all", sigma, learn, co};
+    co.inner_strata = InnerStrata::set;
+    return {"agnostic/" + rel, rel, "all", agnostic_sigma(), learn, co};
   }
   /// The support sweep's cell of @p rel at @p level (support_sweep()).
   [[nodiscard]] CellJob sweep_job(const std::string& rel, double level) const {
@@ -401,7 +425,9 @@ struct Reproduction {
         for (const auto& rel : Matrix::relations(set)) jobs.push_back(matrix_job(set, rel, sigma));
       }
     }
-    if (matrix.sets.size() >= 2) jobs.push_back(agnostic_job());
+    if (matrix.sets.size() >= 2) {
+      for (const auto& rel : agnostic_relations()) jobs.push_back(agnostic_job(rel));
+    }
     if (runs_set("open")) {
       for (const auto& rel : matrix.sweep_relations) {
         for (const double level : matrix.sweep_levels) jobs.push_back(sweep_job(rel, level));
@@ -544,54 +570,122 @@ struct Reproduction {
     }
   }
 
-  /// The relation and σ of the class-agnostic database, fixed in advance.
-  /// U2, not a β relation: a database for every object must vote on every
-  /// object, and β relations are built from boundary surflings only, which
-  /// smooth closed objects (the spheres and ellipsoids of the round set) do
-  /// not have (docs/results.md: U2_beta left 5 of 16 round objects unvoted).
-  [[nodiscard]] std::pair<std::string, std::size_t> agnostic_cell() const {
+  /// The relations the class-agnostic database chooses among: those without
+  /// boundary semantics (relation_traits<R>::has_boundary false: U1, U2), in
+  /// Matrix::relations() order (a tie keeps the earlier). A database for
+  /// every object must vote on every object, and β and β̂ relations are built
+  /// from boundary surflings only, which smooth closed objects (the round
+  /// set's spheres and ellipsoids) lack (docs/results.md: U2_beta left 5 of
+  /// 16 round objects unvoted).
+  [[nodiscard]] static std::vector<std::string> agnostic_relations() {
+    std::vector<std::string> out;
+    for (const auto& rel : Matrix::relations("open")) {
+      if (with_relation(rel, []<class R>() { return !relation_traits<R>::has_boundary; }))
+        out.push_back(rel);
+    }
+    return out;
+  }
+  /// The σ of the class-agnostic database, fixed in advance: 5 when the run
+  /// has it, else the run's first.
+  [[nodiscard]] std::size_t agnostic_sigma() const {
     const bool has5 =
         std::find(matrix.sigmas.begin(), matrix.sigmas.end(), 5) != matrix.sigmas.end();
-    return {"U2", has5 ? std::size_t{5} : matrix.sigmas.front()};
+    return has5 ? std::size_t{5} : matrix.sigmas.front();
+  }
+
+  /// @p c restricted to the objects of @p set (named "set/name").
+  static CellResult agnostic_part(const CellResult& c, const std::string& set) {
+    CellResult part;
+    part.set = set;
+    part.relation = c.relation;
+    part.sigma = c.sigma;
+    part.selected = c.selected;
+    part.db_particles[0] = c.db_particles[0];
+    part.db_particles[1] = c.db_particles[1];
+    for (const auto& p : c.predictions) {
+      if (p.name.rfind(set + "/", 0) == 0) part.predictions.push_back(p);
+    }
+    return part;
+  }
+
+  /// The mean DB particles of @p tc's chosen cells among @p parts.
+  static double chosen_particles(const TrainingChoice& tc, const std::vector<CellResult>& parts) {
+    double sum = 0.0;
+    for (const auto& ch : tc.chosen) {
+      for (const auto& p : parts) {
+        if (p.relation == ch.relation) {
+          sum += static_cast<double>(p.db_particles[ch.test_fold == 0 ? 0 : 1]);
+        }
+      }
+    }
+    return tc.chosen.empty() ? std::nan("") : sum / static_cast<double>(tc.chosen.size());
+  }
+
+  /// One set's AgnosticRow from the agnostic cells restricted to it
+  /// (@p parts): the relation chosen per split, and every relation alone.
+  AgnosticRow agnostic_row(const std::string& set, const std::vector<CellResult>& parts) const {
+    std::map<std::string, int> fold_of;
+    std::map<std::string, std::vector<unsigned char>> gate_of;
+    for (const auto& o : objects.at(set)) {
+      fold_of[set + "/" + o.name] = o.fold;
+      gate_of[set + "/" + o.name] = rule_gate(o, config.simulator.params().grippers);
+    }
+    std::vector<const CellResult*> ptrs;
+    for (const auto& p : parts) ptrs.push_back(&p);
+    const TrainingChoice tc = choose_cells_on_training(ptrs, fold_of, gate_of);
+    AgnosticRow row;
+    row.set = set;
+    row.sigma = agnostic_sigma();
+    row.curve = tc.curve;
+    row.point = tc.point;
+    row.rank_point = tc.rank_point;
+    for (const auto& ch : tc.chosen) {
+      row.chosen.push_back(ch.relation);
+      row.tau.push_back(ch.tau);
+      row.rank.push_back(ch.rank_level);
+    }
+    row.relation = joined_field(row.chosen);
+    row.db_particles = chosen_particles(tc, parts);
+    for (const auto& p : parts) {
+      const TrainingChoice one = choose_cells_on_training({&p}, fold_of, gate_of);
+      AgnosticRelation a{p.relation, one.point, one.rank_point, {}, {}, mean_db_particles(p)};
+      for (const auto& ch : one.chosen) {
+        a.inner_avg1.push_back(ch.inner_avg1);
+        a.rank.push_back(ch.rank_level);
+      }
+      row.each.push_back(std::move(a));
+    }
+    return row;
   }
 
   /// 2c. One database learned per outer split on the training objects of
-  /// every set (class-agnostic, issue 13 item 8), its parameters and τ chosen
-  /// by the inner cross-validation on those objects, measured on each set's
-  /// test fold beside the per-class databases. Needs at least two sets.
+  /// every set (class-agnostic, issue 13 item 8) for each of
+  /// agnostic_relations(), its parameters, τ and ρ chosen by the inner
+  /// cross-validation on those objects (inner folds stratified by set), the
+  /// relation chosen per split by the best inner top Avg-1 as the per-class
+  /// `chosen` rows are; measured on each set's test fold beside the per-class
+  /// databases. Needs at least two sets.
   void class_agnostic() {
     if (matrix.sets.size() < 2) return;
     phase_time("class-agnostic DB", [&] {
-      const auto [rel, sigma] = agnostic_cell();
-      progress->note("class-agnostic DB " + rel + " sigma " + std::to_string(sigma));
-      const CellResult c = take_cell(agnostic_job());
-      std::vector<double> tau(2, std::nan("")), rank(2, std::nan(""));
-      for (const auto& sel : c.selected) {
-        tau[sel.test_fold == 0 ? 0 : 1] = sel.inner_tau;
-        rank[sel.test_fold == 0 ? 0 : 1] = sel.inner_rank_level;
-      }
-      std::map<std::string, int> fold_of;
-      for (const auto& set : matrix.sets) {
-        for (const auto& o : objects.at(set)) fold_of[set + "/" + o.name] = o.fold;
+      const std::size_t sigma = agnostic_sigma();
+      std::vector<CellResult> cs;
+      for (const auto& rel : agnostic_relations()) {
+        progress->note("class-agnostic DB " + rel + " sigma " + std::to_string(sigma));
+        cs.push_back(take_cell(agnostic_job(rel)));
       }
       for (const auto& set : matrix.sets) {
-        AgnosticRow row{set, rel, sigma, {}, {}, nan_point(), tau, mean_db_particles(c)};
-        std::vector<ObjectPredictions> preds;
-        std::vector<double> taus;
-        std::vector<std::size_t> group;
-        for (const auto& p : c.predictions) {
-          if (p.name.rfind(set + "/", 0) != 0) continue;
-          preds.push_back(p);
-          group.push_back(fold_of.at(p.name) == 0 ? 0 : 1);
-          taus.push_back(tau[group.back()]);
+        std::vector<CellResult> parts;
+        for (const auto& c : cs) {
+          parts.push_back(agnostic_part(c, set));
+          write_curve_csv(
+              out / "curves" /
+                  (set + "_agnostic_" + c.relation + "_s" + std::to_string(sigma) + ".csv"),
+              selection_curve(parts.back().predictions));
         }
-        row.curve = selection_curve(preds);
-        if (all_finite(taus)) row.point = held_out_point(preds, taus);
-        if (all_finite(rank)) {
-          row.rank_point = grouped_rank_point(preds, group, rank, RankScope::per_object);
-        }
+        AgnosticRow row = agnostic_row(set, parts);
         write_curve_csv(
-            out / "curves" / (set + "_agnostic_" + rel + "_s" + std::to_string(sigma) + ".csv"),
+            out / "curves" / (set + "_agnostic_chosen_s" + std::to_string(sigma) + ".csv"),
             row.curve);
         agnostic.push_back(std::move(row));
       }
@@ -717,6 +811,7 @@ struct Reproduction {
     }
     s += selection_policy_rows();
     s += fusion_rows();
+    s += agnostic_relation_rows();
     write_text(out / "summary.csv", s);
   }
 
@@ -1080,37 +1175,63 @@ struct Reproduction {
   /// REPORT.md: the class-agnostic database beside the per-class ones.
   void report_agnostic(std::ostringstream& r) const {
     if (agnostic.empty()) return;
-    const auto [rel, sigma] = agnostic_cell();
+    const std::size_t sigma = agnostic_sigma();
+    std::string tried;
+    for (const auto& rel : agnostic_relations()) tried += (tried.empty() ? "" : ", ") + rel;
     r << "\n## One database for every object (class-agnostic)\n\n"
-         "Per outer split, one "
-      << rel << " σ " << sigma
-      << " database is learned on the training objects of every set together (relation and σ "
-         "fixed in advance; M, voting particles and τ chosen by the inner cross-validation on "
-         "those objects, one τ for all classes), and measured on each set's test fold. Beside "
-         "it: the per-class headline (chosen on training) and the per-class cell of the same "
-         "relation where the set has one. Curves: `curves/<set>_agnostic_"
-      << rel << "_s" << sigma
-      << ".csv`.\n\n| set | agnostic Avg-1 at ρ chosen on training (coverage) | agnostic Avg-1 "
-         "at τ chosen on training (τ) | coverage | agnostic top "
-         "Avg-1 on test folds (τ) | DB particles (mean) | per-class chosen Avg-1 | per-class "
-      << rel << " top Avg-1 | random |\n|---|---|---|---|---|---|---|---|---|\n";
+         "Per outer split, one σ "
+      << sigma << " database per relation in {" << tried
+      << "} (the relations that vote on every object: β and β̂ relations need boundary "
+         "surflings, which smooth closed objects lack) is learned on the training objects of "
+         "every set together; M, voting particles, τ and ρ are chosen by the inner "
+         "cross-validation on those objects (inner folds alternating within each set, so each "
+         "holds half of every set), and the relation with the best inner top Avg-1 is chosen "
+         "per split, as the per-class headline chooses. Measured on each set's test fold beside "
+         "the per-class headline. Curves: `curves/<set>_agnostic_<relation>_s"
+      << sigma << ".csv` (each relation), `curves/<set>_agnostic_chosen_s" << sigma
+      << ".csv` (the chosen ones).\n\n| set | chosen (fold 0 / 1) | ρ (fold 0 / 1) | "
+         "**agnostic Avg-1 at ρ** (coverage) | agnostic Avg-1 at τ (τ) | agnostic top Avg-1 on "
+         "test folds (τ) | each relation at its ρ (inner Avg-1 fold 0 / 1) | DB particles "
+         "(mean) | per-class chosen Avg-1 | random |\n|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& a : agnostic) {
-      std::vector<std::string> taus;
+      std::vector<std::string> taus, levels;
+      std::string each;
       for (const double t : a.tau) taus.push_back(fmt(t));
-      double per_class = std::nan(""), same_rel = std::nan("");
+      for (const double t : a.rank) levels.push_back(fmt(t));
+      for (const auto& e : a.each) {
+        std::vector<std::string> inner;
+        for (const double v : e.inner_avg1) inner.push_back(fmt(v));
+        each += (each.empty() ? "" : "; ") + e.relation + " " + fmt(e.rank_point.avg1) + " (" +
+                per_split(inner) + ")";
+      }
+      double per_class = std::nan("");
       for (const auto& [set, tc] : choices) {
         if (set == a.set) per_class = headline_point(tc).avg1;
       }
-      for (const auto& c : cells) {
-        if (c.set == a.set && c.relation == a.relation && c.sigma == a.sigma)
-          same_rel = top_point(c.curve).avg1;
-      }
       const TopPoint t = top_point(a.curve);
-      r << "| " << a.set << " | " << fmt(a.rank_point.avg1) << " (" << fmt(a.rank_point.coverage)
-        << ") | " << fmt(a.point.avg1) << " (" << per_split(taus) << ") | " << fmt(a.point.coverage)
-        << " | " << fmt(t.avg1) << " (" << fmt(t.tau) << ") | " << fmt(a.db_particles, 0) << " | "
-        << fmt(per_class) << " | " << fmt(same_rel) << " | " << fmt(a.curve.random) << " |\n";
+      r << "| " << a.set << " | " << per_split(a.chosen) << " | " << per_split(levels) << " | **"
+        << fmt(a.rank_point.avg1) << "** (" << fmt(a.rank_point.coverage) << ") | "
+        << fmt(a.point.avg1) << " (" << per_split(taus) << ") | " << fmt(t.avg1) << " ("
+        << fmt(t.tau) << ") | " << each << " | " << fmt(a.db_particles, 0) << " | "
+        << fmt(per_class) << " | " << fmt(a.curve.random) << " |\n";
     }
+  }
+
+  /// The summary rows of each relation the class-agnostic database tried,
+  /// appended in the ninth session (docs/cli.md): per set and relation, that
+  /// relation's database at its τ (agnostic_relation) and its ρ
+  /// (agnostic_relation_rank), both chosen on training.
+  [[nodiscard]] std::string agnostic_relation_rows() const {
+    std::string s;
+    for (const auto& a : agnostic) {
+      for (const auto& e : a.each) {
+        s += summary_row(a.set, e.relation, std::to_string(a.sigma), "agnostic_relation", e.point,
+                         a.curve.random, e.db_particles);
+        s += summary_row(a.set, e.relation, std::to_string(a.sigma), "agnostic_relation_rank",
+                         e.rank_point, a.curve.random, e.db_particles);
+      }
+    }
+    return s;
   }
 
   /// REPORT.md: Direct action proposition (Table 1).

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -46,6 +47,45 @@ struct SelectionGrid {
     return multipliers.size() <= 1 && voting_particles.size() <= 1;
   }
 };
+
+/// How select_parameters() splits one outer split's training objects into
+/// its two inner folds.
+enum class InnerStrata : std::uint8_t {
+  /// Alternate within each category, in (category, id) order: both inner
+  /// folds hold every category of two or more objects, and every category
+  /// with one object puts it in inner fold 0 (the per-class cells).
+  category,
+  /// Alternate within each object set (PipelineObject::set), in (category,
+  /// id) order: each inner fold holds ⌊n/2⌋ or ⌈n/2⌉ of every set's n
+  /// training objects, and a category of two or more objects lands in both.
+  /// For the class-agnostic cell, whose training objects come from every
+  /// set: with `category`, the quick run's four one-object categories per
+  /// set all went to inner fold 0 (docs/results.md, ninth session).
+  set,
+};
+
+/// The inner fold (0 or 1) of each of @p train's objects under @p strata
+/// (InnerStrata). When that leaves inner fold 1 empty (every category or set
+/// holds one object), the objects alternate in (set, category, id) order
+/// instead, so that both inner folds exist whenever there are two objects.
+inline std::vector<int> inner_fold_labels(const std::vector<PipelineObject*>& train,
+                                          InnerStrata strata = InnerStrata::category) {
+  const bool by_set = strata == InnerStrata::set;
+  std::vector<std::size_t> order(train.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    if (by_set && train[a]->set != train[b]->set) return train[a]->set < train[b]->set;
+    if (train[a]->category != train[b]->category) return train[a]->category < train[b]->category;
+    return train[a]->id < train[b]->id;
+  });
+  std::vector<int> labels(train.size(), 0);
+  std::map<std::string, int> next;
+  for (const auto i : order) labels[i] = next[by_set ? train[i]->set : train[i]->category]++ % 2;
+  if (std::find(labels.begin(), labels.end(), 1) == labels.end()) {
+    for (std::size_t k = 0; k < order.size(); ++k) labels[order[k]] = static_cast<int>(k % 2);
+  }
+  return labels;
+}
 
 /// What the inner cross-validation of one outer split chose, and why.
 struct SelectedParameters {
@@ -113,6 +153,8 @@ struct CellOptions {
   /// choose, so that the cell carries an inner score on each training fold
   /// (choose_cells_on_training() needs one to choose among several cells).
   bool inner_score = false;
+  /// How the inner cross-validation splits the training objects.
+  InnerStrata inner_strata = InnerStrata::category;
 };
 
 namespace detail {
@@ -291,9 +333,12 @@ std::uint64_t select_key(const std::vector<PipelineObject*>& train,
                          const std::vector<std::vector<Particle<R, Grasp>>>& particles,
                          std::size_t sigma, const CliPipeline& config, const LearnConfig& learn,
                          const std::vector<double>& ms, const std::vector<std::size_t>& vps,
-                         const GeometricRuleParams& rule = {}, const CurveOptions& curve = {}) {
+                         const GeometricRuleParams& rule = {}, const CurveOptions& curve = {},
+                         InnerStrata strata = InnerStrata::category) {
   Fnv1a h;
   h.str("afford-select-v5").str(relation_traits<R>::name).u64(sigma).str(learn.key());
+  // The default inner folds add nothing, so the per-class cells keep their keys.
+  if (strata != InnerStrata::category) h.str("strata").u64(static_cast<std::uint64_t>(strata));
   h.u64(learn.database_probability ? 1 : 0);
   h.u64(ms.size());
   for (const double m : ms) h.f64(m);
@@ -321,8 +366,8 @@ std::uint64_t select_key(const std::vector<PipelineObject*>& train,
 }
 
 /// Chooses the multiplier and the voting particles for one outer split from
-/// its training objects alone: they are split in two (alternating within
-/// each category), a database is learned on each half for every grid
+/// its training objects alone: they are split in two (inner_fold_labels()
+/// under @p strata), a database is learned on each half for every grid
 /// multiplier and votes on the other half for every grid particle count, and
 /// the grid point with the highest top Avg-1 over both inner test halves
 /// wins (ties: the earlier grid point); the τ of its inner top point (ties:
@@ -334,7 +379,8 @@ template <FeatureRelation R>
 SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
                                      const std::vector<std::vector<Particle<R, Grasp>>>& particles,
                                      std::size_t sigma, const CliPipeline& config,
-                                     const LearnConfig& learn, const SelectionGrid& grid) {
+                                     const LearnConfig& learn, const SelectionGrid& grid,
+                                     InnerStrata strata = InnerStrata::category) {
   const std::vector<double> ms =
       grid.multipliers.empty() ? std::vector<double>{learn.multiplier} : grid.multipliers;
   const std::vector<std::size_t> vps = grid.voting_particles.empty()
@@ -344,7 +390,8 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
   best.multiplier = ms.front();
   best.voting_particles = vps.front();
   best.inner_avg1 = -1.0;
-  const std::uint64_t key = select_key<R>(train, particles, sigma, config, learn, ms, vps);
+  const std::uint64_t key =
+      select_key<R>(train, particles, sigma, config, learn, ms, vps, {}, {}, strata);
   if (const auto text = config.cache.load("select", key)) {
     std::istringstream in(*text);
     SelectedParameters c;
@@ -356,22 +403,7 @@ SelectedParameters select_parameters(const std::vector<PipelineObject*>& train,
       return c;
     }
   }
-  // Inner folds: alternate within each category, in (category, id) order.
-  std::vector<std::size_t> order(train.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    if (train[a]->category != train[b]->category) return train[a]->category < train[b]->category;
-    return train[a]->id < train[b]->id;
-  });
-  std::vector<int> labels(train.size(), 0);
-  {
-    std::map<std::string, int> next;
-    for (const auto i : order) labels[i] = next[train[i]->category]++ % 2;
-  }
-  // A category with one object puts it in inner fold 0; make sure both folds exist.
-  if (std::find(labels.begin(), labels.end(), 1) == labels.end()) {
-    for (std::size_t k = 0; k < order.size(); ++k) labels[order[k]] = static_cast<int>(k % 2);
-  }
+  const std::vector<int> labels = inner_fold_labels(train, strata);
   CliPipeline inner = config;
   inner.cache.directory.clear();
   inner.times = nullptr;
@@ -476,8 +508,8 @@ CellResult run_cell(std::vector<PipelineObject>& objects, const std::string& set
     if (train.empty()) continue;
     LearnConfig chosen = learn;
     if (!options.grid.trivial() || options.inner_score) {
-      SelectedParameters sel =
-          select_parameters<R>(train, train_particles, sigma, config, learn, options.grid);
+      SelectedParameters sel = select_parameters<R>(train, train_particles, sigma, config, learn,
+                                                    options.grid, options.inner_strata);
       sel.test_fold = split.test_fold;
       chosen.multiplier = sel.multiplier;
       chosen.voting_particles = sel.voting_particles;

@@ -5,10 +5,12 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -25,6 +27,7 @@
 #include "cmd_neighbourhood.hpp"
 #include "cmd_objects.hpp"
 #include "cmd_predict.hpp"
+#include "cmd_reproduce.hpp"
 #include "cmd_simulate.hpp"
 #include "db_options.hpp"
 #include "experiment.hpp"
@@ -900,6 +903,9 @@ TEST_CASE("e2e: the inner selection's cache key names every input that changes t
   CHECK(afford::cli::select_key<U2>(train, particles, 5, config, t.learn, {2.0}, vps) != base);
   CHECK(afford::cli::select_key<U2>(train, particles, 5, config, t.learn, ms, {8, 48}) != base);
   CHECK(afford::cli::select_key<U2>(train, particles, 15, config, t.learn, ms, vps) != base);
+  // The inner folds' strata (the class-agnostic cell's by set).
+  CHECK(afford::cli::select_key<U2>(train, particles, 5, config, t.learn, ms, vps, {}, {},
+                                    afford::cli::InnerStrata::set) != base);
   // The geometric rule's parameters, the hand it sees and the τ sweep.
   afford::GeometricRuleParams rule;
   rule.contact_band = 0.006;
@@ -1273,4 +1279,132 @@ TEST_CASE("e2e: learning x rule beside the rule in predict and evaluate", "[e2e]
                                             "rule_selected"});
   CHECK_THAT(printed, Catch::Contains("evaluate: rule_top_avg1="));
   fs::remove_all(root);
+}
+
+TEST_CASE("e2e: the class-agnostic cell's inner folds hold every set", "[e2e]") {
+  using afford::cli::InnerStrata;
+  // The quick run's pool: 8 objects of each set, named "set/name".
+  std::vector<afford::PipelineObject> all;
+  for (const auto set :
+       {afford::ObjectSet::box, afford::ObjectSet::round, afford::ObjectSet::open}) {
+    for (auto& o : afford::builtin_objects(set, 8, 1)) {
+      o.name = o.set + "/" + o.name;
+      all.push_back(std::move(o));
+    }
+  }
+  bool category_rule_missed_a_set = false;
+  for (int test_fold = 0; test_fold < 2; ++test_fold) {
+    std::vector<afford::PipelineObject*> train;
+    for (auto& o : all) {
+      if (o.fold != test_fold) train.push_back(&o);
+    }
+    REQUIRE(train.size() == 12);
+    const auto by_set = afford::cli::inner_fold_labels(train, InnerStrata::set);
+    const auto by_category = afford::cli::inner_fold_labels(train, InnerStrata::category);
+    REQUIRE(by_set.size() == train.size());
+    std::map<std::string, std::array<int, 2>> per_set, per_category, per_set_old;
+    for (std::size_t i = 0; i < train.size(); ++i) {
+      REQUIRE((by_set[i] == 0 || by_set[i] == 1));
+      ++per_set[train[i]->set][static_cast<std::size_t>(by_set[i])];
+      ++per_category[train[i]->category][static_cast<std::size_t>(by_set[i])];
+      ++per_set_old[train[i]->set][static_cast<std::size_t>(by_category[i])];
+    }
+    REQUIRE(per_set.size() == 3);
+    for (const auto& [set, n] : per_set) {
+      CAPTURE(test_fold, set);
+      CHECK(n[0] == 2);  // each inner fold holds half of every set's 4 training objects
+      CHECK(n[1] == 2);
+    }
+    for (const auto& [category, n] : per_category) {
+      CAPTURE(test_fold, category);
+      if (n[0] + n[1] >= 2) CHECK(std::abs(n[0] - n[1]) <= 1);  // and both halves of a category
+    }
+    // The per-class rule (alternate within each category) on this pool left a
+    // set out of an inner fold: the reason for the set strata.
+    for (const auto& [set, n] : per_set_old) {
+      if (n[0] == 0 || n[1] == 0) category_rule_missed_a_set = true;
+    }
+    // Deterministic: the same labels again.
+    CHECK(afford::cli::inner_fold_labels(train, InnerStrata::set) == by_set);
+  }
+  CHECK(category_rule_missed_a_set);
+}
+
+TEST_CASE("e2e: the class-agnostic relation is chosen per split on training", "[e2e]") {
+  using afford::cli::CellResult;
+  using afford::cli::detail_reproduce::Reproduction;
+  // Only relations that vote on every object: no boundary semantics.
+  CHECK(Reproduction::agnostic_relations() == std::vector<std::string>{"U1", "U2"});
+  Tiny& t = tiny();
+  Reproduction run;
+  run.config = t.config;
+  run.objects["box"] = t.objects;
+  // U1 predicts each candidate's outcome, U2 its opposite; split 0 (test fold
+  // 0) chooses U2 by its inner score, split 1 U1.
+  const auto cell = [&](const std::string& rel, double inner0, double inner1, bool right) {
+    CellResult c;
+    c.set = "all";
+    c.relation = rel;
+    c.sigma = 5;
+    c.db_particles[0] = 100;
+    c.db_particles[1] = 300;
+    for (const auto& o : t.objects) {
+      afford::ObjectPredictions p;
+      p.name = "box/" + o.name;
+      for (const auto& g : o.grasps) {
+        p.evaluated.push_back(g.evaluation());
+        p.predicted.emplace_back(right ? g.evaluation() : 1.0 - g.evaluation());
+      }
+      c.predictions.push_back(std::move(p));
+    }
+    afford::ObjectPredictions other;  // another set's object: not box's
+    other.name = "round/sphere_0";
+    other.predicted = {0.5};
+    other.evaluated = {1.0};
+    c.predictions.push_back(other);
+    for (int fold = 0; fold < 2; ++fold) {
+      afford::cli::SelectedParameters s;
+      s.test_fold = fold;
+      s.inner_avg1 = fold == 0 ? inner0 : inner1;
+      s.inner_tau = 0.5;
+      s.inner_rank_level = s.inner_pooled_level = fold == 0 ? 0.9 : 0.5;
+      s.inner_gated_tau = s.inner_gated_rank_level = 0.0;
+      c.selected.push_back(s);
+    }
+    return c;
+  };
+  const CellResult u1 = cell("U1", 0.3, 0.9, true);
+  const CellResult u2 = cell("U2", 0.6, 0.5, false);
+  const std::vector<CellResult> parts{Reproduction::agnostic_part(u1, "box"),
+                                      Reproduction::agnostic_part(u2, "box")};
+  CHECK(parts[0].predictions.size() == t.objects.size());  // round's object left out
+  const auto row = run.agnostic_row("box", parts);
+  CHECK(row.chosen == std::vector<std::string>{"U2", "U1"});
+  CHECK(row.relation == "U2/U1");
+  CHECK(row.sigma == 5);
+  CHECK(row.rank == std::vector<double>{0.9, 0.5});
+  CHECK(row.db_particles == Approx(0.5 * (100 + 300)));  // U2's fold-0 DB, U1's fold-1 DB
+  // The row's ρ point, recomputed by hand: fold-0 objects from U2 at its
+  // fold-0 ρ, fold-1 objects from U1 at its fold-1 ρ.
+  std::vector<afford::ObjectPredictions> preds;
+  std::vector<std::size_t> group;
+  for (int fold = 0; fold < 2; ++fold) {
+    const CellResult& chosen = fold == 0 ? parts[1] : parts[0];
+    for (std::size_t k = 0; k < t.objects.size(); ++k) {
+      if (t.objects[k].fold != fold) continue;
+      preds.push_back(chosen.predictions[k]);
+      group.push_back(static_cast<std::size_t>(fold));
+    }
+  }
+  const auto expected =
+      afford::grouped_rank_point(preds, group, {0.9, 0.5}, afford::RankScope::per_object);
+  CHECK(row.rank_point.avg1 == Approx(expected.avg1));
+  CHECK(row.rank_point.coverage == Approx(expected.coverage));
+  // Every relation alone, at its own levels: U1 (right) is never below U2.
+  REQUIRE(row.each.size() == 2);
+  CHECK(row.each[0].relation == "U1");
+  CHECK(row.each[1].relation == "U2");
+  CHECK(row.each[0].inner_avg1 == std::vector<double>{0.3, 0.9});
+  CHECK(row.each[0].rank_point.avg1 >= row.each[1].rank_point.avg1);
+  CHECK(row.each[0].rank_point.avg1 >= row.rank_point.avg1);
 }
