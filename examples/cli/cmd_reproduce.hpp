@@ -561,8 +561,9 @@ struct Reproduction {
       std::map<std::string, ObjectPredictions> rule_of;  // learning × rule (fusion.hpp)
       for (const auto& o : objects[set]) {
         fold_of[o.name] = o.fold;
-        gate_of[o.name] = rule_gate(o, config.simulator.params().grippers);
-        rule_of[o.name] = rule_predictions(o, config.simulator.params().grippers);
+        const auto verdicts = rule_verdicts(o, config.simulator.params().grippers);
+        gate_of[o.name] = rule_gate(verdicts);
+        rule_of[o.name] = rule_predictions(o, verdicts);
       }
       TrainingChoice tc = choose_cells_on_training(of_set, fold_of, gate_of, rule_of);
       write_curve_csv(out / "curves" / (set + "_chosen_on_training.csv"), tc.curve);

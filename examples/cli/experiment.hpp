@@ -20,6 +20,7 @@
 #include <span>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -207,22 +208,39 @@ inline std::pair<std::vector<Eigen::Vector3d>, std::vector<Eigen::Vector3d>> rul
   return pn;
 }
 
-/// The geometric rule's gate (RuleVerdict::gate: the open hand fits and
-/// something lies between the fingers) of every candidate of a prepared
-/// @p object, from its sub-features: 1 = passes.
-inline std::vector<unsigned char> rule_gate(const PipelineObject& object,
-                                            const GripperSet& grippers,
-                                            const GeometricRuleParams& params = {}) {
+/// The geometric rule's verdict (geometric_rule(): gate and score) on every
+/// candidate of a prepared @p object, from its sub-features (what the
+/// sensors saw; no simulation needed), in candidate order.
+inline std::vector<RuleVerdict> rule_verdicts(const PipelineObject& object,
+                                              const GripperSet& grippers,
+                                              const GeometricRuleParams& params = {}) {
   const auto [points, normals] = rule_surface(object);
   const std::array<RuleHand, 2> hands{rule_hand(grippers[GripperTemplate::side_pinch]),
                                       rule_hand(grippers[GripperTemplate::top])};
-  std::vector<unsigned char> gate;
-  gate.reserve(object.grasps.size());
+  std::vector<RuleVerdict> v;
+  v.reserve(object.grasps.size());
   for (const auto& g : object.grasps) {
     const RuleHand& hand = hands[static_cast<std::size_t>(g.gripper)];
-    gate.push_back(geometric_rule(g.T_world_gripper, hand, points, normals, params).gate ? 1 : 0);
+    v.push_back(geometric_rule(g.T_world_gripper, hand, points, normals, params));
   }
+  return v;
+}
+
+/// The gates (RuleVerdict::gate: the open hand fits and something lies
+/// between the fingers) of @p verdicts: 1 = passes.
+inline std::vector<unsigned char> rule_gate(const std::vector<RuleVerdict>& verdicts) {
+  std::vector<unsigned char> gate;
+  gate.reserve(verdicts.size());
+  for (const auto& v : verdicts) gate.push_back(v.gate ? 1 : 0);
   return gate;
+}
+
+/// The geometric rule's gate (rule_verdicts()) of every candidate of a
+/// prepared @p object: 1 = passes.
+inline std::vector<unsigned char> rule_gate(const PipelineObject& object,
+                                            const GripperSet& grippers,
+                                            const GeometricRuleParams& params = {}) {
+  return rule_gate(rule_verdicts(object, grippers, params));
 }
 
 /// The geometric rule's score s ∈ [0, 1] (geometric_rule_score()) of every
@@ -230,16 +248,20 @@ inline std::vector<unsigned char> rule_gate(const PipelineObject& object,
 /// simulation needed), in candidate order.
 inline std::vector<double> rule_scores(const PipelineObject& object, const GripperSet& grippers,
                                        const GeometricRuleParams& params = {}) {
-  const auto [points, normals] = rule_surface(object);
-  const std::array<RuleHand, 2> hands{rule_hand(grippers[GripperTemplate::side_pinch]),
-                                      rule_hand(grippers[GripperTemplate::top])};
   std::vector<double> s;
-  s.reserve(object.grasps.size());
-  for (const auto& g : object.grasps) {
-    const RuleHand& hand = hands[static_cast<std::size_t>(g.gripper)];
-    s.push_back(geometric_rule_score(g.T_world_gripper, hand, points, normals, params));
-  }
+  for (const auto& v : rule_verdicts(object, grippers, params)) s.push_back(v.score);
   return s;
+}
+
+/// @p verdicts' scores as the predictions of @p object's candidates, next
+/// to the simulated outcomes.
+inline ObjectPredictions rule_predictions(const PipelineObject& object,
+                                          const std::vector<RuleVerdict>& verdicts) {
+  ObjectPredictions o;
+  o.name = object.name;
+  for (const auto& v : verdicts) o.predicted.emplace_back(v.score);
+  for (const auto& g : object.grasps) o.evaluated.push_back(g.evaluation());
+  return o;
 }
 
 /// The geometric rule's score (rule_scores()) of every candidate of a
@@ -247,11 +269,7 @@ inline std::vector<double> rule_scores(const PipelineObject& object, const Gripp
 /// (what the sensors saw), next to the simulated outcomes.
 inline ObjectPredictions rule_predictions(const PipelineObject& object, const GripperSet& grippers,
                                           const GeometricRuleParams& params = {}) {
-  ObjectPredictions o;
-  o.name = object.name;
-  for (const double s : rule_scores(object, grippers, params)) o.predicted.emplace_back(s);
-  for (const auto& g : object.grasps) o.evaluated.push_back(g.evaluation());
-  return o;
+  return rule_predictions(object, rule_verdicts(object, grippers, params));
 }
 
 /// The rank levels, the rule-gated and the fused (learning × rule) levels of
@@ -269,19 +287,18 @@ inline void choose_inner_levels(SelectedParameters& best,
       choose_threshold(grouped_rank_curve(predictions, split, splits, RankScope::per_object));
   best.inner_pooled_level =
       choose_threshold(grouped_rank_curve(predictions, split, splits, RankScope::pooled));
-  std::vector<ObjectPredictions> gated_predictions;
+  // The rule once per prediction: its gate and its score come from one verdict.
+  std::vector<ObjectPredictions> gated_predictions, fused;
   const GripperSet& grippers = config.simulator.params().grippers;
   for (std::size_t k = 0; k < predictions.size(); ++k) {
-    gated_predictions.push_back(gated(predictions[k], rule_gate(*train[object[k]], grippers)));
+    const PipelineObject& o = *train[object[k]];
+    const std::vector<RuleVerdict> verdicts = rule_verdicts(o, grippers);
+    gated_predictions.push_back(gated(predictions[k], rule_gate(verdicts)));
+    fused.push_back(rule_times_learned(predictions[k], rule_predictions(o, verdicts)));
   }
   best.inner_gated_tau = choose_threshold(selection_curve(gated_predictions));
   best.inner_gated_rank_level =
       choose_threshold(grouped_rank_curve(gated_predictions, split, splits, RankScope::per_object));
-  std::vector<ObjectPredictions> fused;
-  for (std::size_t k = 0; k < predictions.size(); ++k) {
-    fused.push_back(
-        rule_times_learned(predictions[k], rule_predictions(*train[object[k]], grippers)));
-  }
   best.inner_fused_tau = choose_threshold(selection_curve(fused));
   best.inner_fused_rank_level =
       choose_threshold(grouped_rank_curve(fused, split, splits, RankScope::per_object));
@@ -633,6 +650,39 @@ inline bool all_finite(const std::vector<double>& levels) {
   return std::all_of(levels.begin(), levels.end(), [](double t) { return std::isfinite(t); });
 }
 
+/// @p map's entry for object @p name.
+/// @throws afford::invalid_argument naming the object and @p what it lacks.
+template <class V>
+const V& entry_of(const std::map<std::string, V>& map, const std::string& name, const char* what) {
+  const auto it = map.find(name);
+  if (it == map.end()) {
+    throw invalid_argument("choose_cells_on_training: object '" + name + "' has no " + what);
+  }
+  return it->second;
+}
+
+/// The held-out points of @p predictions, each first mapped by @p transform
+/// (entry k belongs to the chosen cell group[k]): at that cell's absolute τ
+/// (@p tau) and at its per-object rank level (@p rank); NaN points where a
+/// cell has no level.
+template <class Transform>
+std::pair<CurvePoint, CurvePoint> transformed_points(
+    const std::vector<ObjectPredictions>& predictions, const std::vector<std::size_t>& group,
+    const std::vector<double>& tau, const std::vector<double>& rank, Transform&& transform) {
+  std::vector<ObjectPredictions> mapped;
+  std::vector<double> taus;
+  for (std::size_t k = 0; k < predictions.size(); ++k) {
+    mapped.push_back(transform(predictions[k]));
+    taus.push_back(tau[group[k]]);
+  }
+  std::pair<CurvePoint, CurvePoint> points{nan_point(), nan_point()};
+  if (all_finite(tau)) points.first = held_out_point(mapped, taus);
+  if (all_finite(rank)) {
+    points.second = grouped_rank_point(mapped, group, rank, RankScope::per_object);
+  }
+  return points;
+}
+
 /// Fills @p out's rank and gated points (TrainingChoice) from the chosen
 /// cells' @p predictions, entry k belonging to out.chosen[group[k]].
 inline void apply_training_levels(
@@ -654,21 +704,9 @@ inline void apply_training_levels(
                          : nan_point();
   out.gated_point = out.gated_rank_point = nan_point();
   if (gate_of.empty()) return;
-  std::vector<ObjectPredictions> g;
-  std::vector<double> taus;
-  for (std::size_t k = 0; k < predictions.size(); ++k) {
-    const auto it = gate_of.find(predictions[k].name);
-    if (it == gate_of.end()) {
-      throw invalid_argument("choose_cells_on_training: object '" + predictions[k].name +
-                             "' has no gate");
-    }
-    g.push_back(gated(predictions[k], it->second));
-    taus.push_back(gated_tau[group[k]]);
-  }
-  if (all_finite(gated_tau)) out.gated_point = held_out_point(g, taus);
-  if (all_finite(gated_rank)) {
-    out.gated_rank_point = grouped_rank_point(g, group, gated_rank, RankScope::per_object);
-  }
+  std::tie(out.gated_point, out.gated_rank_point) = transformed_points(
+      predictions, group, gated_tau, gated_rank,
+      [&](const auto& p) { return gated(p, entry_of(gate_of, p.name, "gate")); });
 }
 
 /// Fills @p out's fused points (TrainingChoice::fused_point, fused_rank_point)
@@ -687,21 +725,10 @@ inline void apply_fused_levels(TrainingChoice& out,
     fused_tau.push_back(c.fused_tau);
     fused_rank.push_back(c.fused_rank_level);
   }
-  std::vector<ObjectPredictions> fused;
-  std::vector<double> taus;
-  for (std::size_t k = 0; k < predictions.size(); ++k) {
-    const auto it = rule_of.find(predictions[k].name);
-    if (it == rule_of.end()) {
-      throw invalid_argument("choose_cells_on_training: object '" + predictions[k].name +
-                             "' has no rule scores");
-    }
-    fused.push_back(rule_times_learned(predictions[k], it->second));
-    taus.push_back(fused_tau[group[k]]);
-  }
-  if (all_finite(fused_tau)) out.fused_point = held_out_point(fused, taus);
-  if (all_finite(fused_rank)) {
-    out.fused_rank_point = grouped_rank_point(fused, group, fused_rank, RankScope::per_object);
-  }
+  std::tie(out.fused_point, out.fused_rank_point) =
+      transformed_points(predictions, group, fused_tau, fused_rank, [&](const auto& p) {
+        return rule_times_learned(p, entry_of(rule_of, p.name, "rule scores"));
+      });
 }
 
 /// For each outer split, picks among the @p cells of one set the cell
