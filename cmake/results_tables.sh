@@ -13,8 +13,9 @@
 # RUN is a folder holding summary.csv and either run.txt (written by
 # --import) or the run's own REPORT.md, which names the command, the afford
 # version and the seed. TABLE is one of
-#   headline    learned vs the rule, learning x rule, the template prior,
-#               random and the paper, Avg-1 per set (README.md)
+#   headline    everything chosen on training (the scorer included), learned
+#               vs the rule, learning x rule, the template prior, random, the
+#               ceiling and the paper, Avg-1 per set (README.md)
 #   predictors  every predictor of summary.csv, per set
 #   voting      the top point of every voting cell
 #   direct      direct action proposition next to the paper's Table 1
@@ -85,6 +86,14 @@ function random_line(label,    s, k, m) {
   }
   print s
 }
+function ceiling_line(label,    s, k, m) {
+  s = "| " label " |"
+  for (k = 1; k <= nsets; ++k) {
+    m = has(sets[k], "chosen") ? "chosen" : "rule_baseline"
+    s = s " " ((has(sets[k], m) && ("ceiling" in col)) ? num(field(row[sets[k], m], "ceiling")) : "–") " |"
+  }
+  print s
+}
 function best_line(label, with_cell,    s, k, v) {
   s = "| " label " |"
   for (k = 1; k <= nsets; ++k) {
@@ -136,16 +145,19 @@ END {
 
   if (table == "headline") {
     header("Avg-1")
+    line("**everything chosen on training, the scorer included** (scorer per split)", "chosen_scorer", "relation")
     line("learned, everything chosen on training", "chosen", "")
     line("geometric rule, τ chosen on training", "rule_baseline", "")
     line("geometric rule, rank chosen on training", "rule_baseline_rank", "")
     line("learning × rule, rank chosen on training", "rule_times_learned_rank", "")
     line("template prior (best single template)", "template_prior", "")
     random_line("random")
+    ceiling_line("ceiling (objects with a successful candidate)")
     best_line("ours, the paper's protocol (best cell, τ read off the test folds)", 0)
     paper_line("paper (best cell)")
   } else if (table == "predictors") {
     header("predictor (Avg-1; what is chosen on training)")
+    line("**everything chosen on training, the scorer included** (learned, rule or fused, per split; ρ or τ)", "chosen_scorer", "relation")
     line("**learned**: relation, σ, M, voting particles, per-object rank ρ", "chosen", "relation")
     line("learned, the same choices at an absolute τ", "chosen_tau", "")
     line("learned, a pooled rank ρ", "chosen_pooled", "")

@@ -263,6 +263,29 @@ inline bool read_scorer_choice(const std::string& text, TrainingChoices& c) {
   return true;
 }
 
+/// The scorer and its selection of @p training at one grid point (M =
+/// learn.multiplier, K = learn.voting_particles): choose_scorer_and_selection()
+/// on inner_fold_scores() under @p grid (its strata, what it fixes), read
+/// from or stored in the cache under `select/` by scorer_choice_key(). Sets
+/// out's scorer, selection, selection value, inner Avg-1 and lines (those
+/// of the choice alone); the rest of @p out is left as it is. What `learn`
+/// and `reproduce` both choose the scorer with.
+/// @param particles per training object, aligned with @p training
+template <FeatureRelation R>
+void choose_scorer_cached(const std::vector<PipelineObject*>& training,
+                          const std::vector<std::vector<Particle<R, Grasp>>>& particles,
+                          std::size_t sigma, const CliPipeline& config, const LearnConfig& learn,
+                          const ChoiceGrid& grid, TrainingChoices& out) {
+  const std::uint64_t key = scorer_choice_key<R>(training, particles, sigma, config, learn, grid);
+  if (const auto text = config.cache.load("select", key); text && read_scorer_choice(*text, out)) {
+    return;
+  }
+  out.lines.clear();
+  choose_scorer_and_selection(
+      inner_fold_scores<R>(training, particles, sigma, config, learn, grid.strata), grid, out);
+  config.cache.store("select", key, scorer_choice_text(out));
+}
+
 /// One inner cross-validation (select_parameters()) of @p relation at
 /// @p sigma over @p parameters, its scores appended to @p lines under
 /// @p stage.
@@ -352,16 +375,7 @@ TrainingChoices choose_on_training(const std::vector<PipelineObject*>& training,
        std::to_string(out.sigma) + ")");
   with_relation(out.relation, [&]<class R>() {
     const auto particles = config.training_particles<R>(training, out.sigma, chosen);
-    const std::uint64_t key =
-        scorer_choice_key<R>(training, particles, out.sigma, config, chosen, grid);
-    if (const auto text = config.cache.load("select", key);
-        text && read_scorer_choice(*text, out)) {
-      return;
-    }
-    choose_scorer_and_selection(
-        inner_fold_scores<R>(training, particles, out.sigma, config, chosen, grid.strata), grid,
-        out);
-    config.cache.store("select", key, scorer_choice_text(out));
+    choose_scorer_cached<R>(training, particles, out.sigma, config, chosen, grid, out);
   });
   out.scorer_chosen = !grid.scorer.has_value();
   out.selection_chosen = !grid.selection.has_value();

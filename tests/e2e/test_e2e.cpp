@@ -362,6 +362,69 @@ TEST_CASE("e2e: parameters are chosen on the training fold, never on the test fo
   std::filesystem::remove_all(config.cache.directory);
 }
 
+TEST_CASE("e2e: reproduce chooses the scorer on the training fold as learn does", "[e2e]") {
+  using afford::cli::ChoiceGrid;
+  using afford::cli::InnerStrata;
+  using afford::cli::TrainingChoices;
+  Tiny& t = tiny();
+  auto objects = t.objects;
+  auto config = t.config;
+  config.cache.directory.clear();  // computed here, not read back
+  const int test_fold = 1;
+  const auto choose = [&](std::vector<afford::PipelineObject>& objs) {
+    return afford::cli::split_scorer_choice(objs, test_fold, "U2", 5, config, t.learn);
+  };
+  const TrainingChoices got = choose(objects);
+  // learn's functions on the inner scores of the same training objects.
+  const auto train = afford::cli::training_of(objects, test_fold);
+  REQUIRE(train.size() == 2);
+  for (const auto* o : train) CHECK(o->fold != test_fold);
+  const auto particles = config.training_particles<afford::U2>(train, 5, t.learn);
+  const auto folds = afford::cli::inner_fold_scores<afford::U2>(train, particles, 5, config,
+                                                                t.learn, InnerStrata::set);
+  ChoiceGrid grid;
+  grid.strata = InnerStrata::set;
+  TrainingChoices expected;
+  afford::cli::choose_scorer_and_selection(folds, grid, expected);
+  CHECK(got.scorer == expected.scorer);
+  CHECK(got.selection == expected.selection);
+  CHECK(got.selection_value == expected.selection_value);
+  CHECK(got.inner_avg1 == expected.inner_avg1);
+  CHECK(got.lines == expected.lines);
+  // choose_scorer() on those scores picks the scorer; tau replaces its rho
+  // only when strictly better on the same inner objects.
+  const afford::ScorerChoice sc = afford::choose_scorer(folds);
+  CHECK(got.scorer == sc.scorer);
+  if (got.selection == afford::SelectionKind::rank) {
+    CHECK(got.selection_value == sc.rank_level);
+    CHECK(got.inner_avg1 == sc.inner_avg1);
+  } else {
+    CHECK(got.inner_avg1 > sc.inner_avg1);
+  }
+  const auto flip = [&](std::vector<afford::PipelineObject>& objs, bool test) {
+    for (auto& o : objs) {
+      if ((o.fold == test_fold) != test) continue;
+      for (auto& g : o.grasps) {
+        g.outcome = g.outcome == afford::GraspOutcome::success ? afford::GraspOutcome::missed
+                                                               : afford::GraspOutcome::success;
+      }
+    }
+  };
+  // Every test-fold outcome flipped: the same choice, to the last inner score.
+  auto test_flipped = objects;
+  flip(test_flipped, true);
+  const TrainingChoices same = choose(test_flipped);
+  CHECK(same.scorer == got.scorer);
+  CHECK(same.selection == got.selection);
+  CHECK(same.selection_value == got.selection_value);
+  CHECK(same.lines == got.lines);
+  // Every training outcome flipped: the inner scores move (the check above
+  // would see a choice that read them).
+  auto train_flipped = objects;
+  flip(train_flipped, false);
+  CHECK(choose(train_flipped).lines != got.lines);
+}
+
 TEST_CASE("e2e: the best relation is chosen per split from its training fold", "[e2e]") {
   using afford::cli::CellResult;
   auto object = [](const std::string& name, double p, double e) {

@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT
 // learn's choices on its training objects (examples/cli/learn_choice.hpp):
 // the scorer and the selection on hand-made inner predictions whose best
-// choice is known, and the default learn -> evaluate path end to end.
+// choice is known, reproduce's use of them on the test folds
+// (examples/cli/reproduce/scorer_choice.hpp), and the default learn ->
+// evaluate path end to end.
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
@@ -9,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -19,6 +22,7 @@
 #include "cmd_learn.hpp"
 #include "cmd_predict.hpp"
 #include "learn_choice.hpp"
+#include "reproduce/scorer_choice.hpp"
 
 using afford::InnerFoldScores;
 using afford::ObjectPredictions;
@@ -140,6 +144,56 @@ TEST_CASE("learn's selection choice: tau replaces rho only when strictly better"
   CHECK(r.selection == SelectionKind::rank);
   CHECK(r.inner_avg1 == Approx(5.0 / 6.0));
   CHECK(r.lines.find(".tau.") == std::string::npos);
+}
+
+TEST_CASE("reproduce applies each split's scorer and selection to its test objects",
+          "[training_choice]") {
+  // rule_knows_best(): object j has 3 + j successes first (s 0.9, P 0.05),
+  // then failures (s 0.1, P 0.8). Split 0 (objects o0, o1) under the rule at
+  // rho 0.5 keeps its top 5 by s, ties by index: 3/5 and 4/5. Split 1 (o2,
+  // o3) under P at tau 0.04 keeps every candidate: 3/10 and 4/10.
+  const auto folds = rule_knows_best();
+  std::map<std::string, ObjectPredictions> rule_of;
+  for (const auto& f : folds) {
+    for (const auto& o : f.rule) rule_of[o.name] = o;
+  }
+  std::vector<afford::cli::ScorerSplit> splits(2);
+  splits[0].choice.scorer = ScorerKind::rule;
+  splits[0].choice.selection = SelectionKind::rank;
+  splits[0].choice.selection_value = 0.5;
+  splits[1].test_fold = 1;
+  splits[1].choice.scorer = ScorerKind::learned;
+  splits[1].choice.selection = SelectionKind::tau;
+  splits[1].choice.selection_value = 0.04;
+  const std::vector<std::vector<ObjectPredictions>> test{folds[0].learned, folds[1].learned};
+  const afford::CurvePoint p = afford::cli::apply_scorer_choices(splits, test, rule_of);
+  CHECK(p.avg1 == Approx((0.6 + 0.8 + 0.3 + 0.4) / 4.0));
+  CHECK(p.coverage == Approx(1.0));
+  CHECK(std::isnan(p.tau));  // the splits' levels differ
+  // Learning x rule at one level on both splits: F = P * s ranks the
+  // failures (0.08) above the successes (0.045); rho 0.9 keeps one failure.
+  for (auto& sp : splits) {
+    sp.choice.scorer = ScorerKind::fused;
+    sp.choice.selection = SelectionKind::rank;
+    sp.choice.selection_value = 0.9;
+  }
+  const afford::CurvePoint f = afford::cli::apply_scorer_choices(splits, test, rule_of);
+  CHECK(f.avg1 == Approx(0.0));
+  CHECK(f.tau == 0.9);
+  // A test object without rule scores is an error, not a silent P.
+  rule_of.erase("o3");
+  CHECK_THROWS_WITH(afford::cli::apply_scorer_choices(splits, test, rule_of),
+                    Catch::Contains("'o3' has no rule scores"));
+  // The inner scores recorded beside the choice are read back from its lines.
+  afford::cli::ScorerSplit read;
+  afford::cli::choose_scorer_and_selection(folds, ChoiceGrid{}, read.choice);
+  afford::cli::read_inner_scores(read);
+  const afford::ScorerChoice sc = afford::choose_scorer(folds);
+  CHECK(read.inner_best[2] == sc.inner_avg1);  // the rule's best rho won
+  CHECK(read.inner_best[0] <= sc.inner_avg1);
+  CHECK(read.inner_best[1] <= sc.inner_avg1);
+  CHECK(std::isfinite(read.inner_tau_avg1));
+  CHECK(read.inner_tau >= 0.0);
 }
 
 TEST_CASE("learn's scorer choice: the cache text reads back", "[training_choice]") {

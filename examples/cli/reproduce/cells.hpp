@@ -152,7 +152,8 @@ inline void run_matrix(Reproduction& run) {
 }
 
 /// 2b. The best relation and σ of each set, chosen per split on its
-/// training fold.
+/// training fold, then on the chosen cell the scorer and its selection
+/// (choose_scorers_on_training()).
 inline void choose_on_training(Reproduction& run) {
   for (const auto& set : run.matrix.sets) {
     std::vector<const CellResult*> of_set;
@@ -170,6 +171,10 @@ inline void choose_on_training(Reproduction& run) {
     }
     TrainingChoice tc = choose_cells_on_training(of_set, fold_of, gate_of, rule_of);
     write_curve_csv(run.out / "curves" / (set + "_chosen_on_training.csv"), tc.curve);
+    run.progress->note("choosing the scorer of " + set + " on each training fold");
+    run.scorer_choices.emplace_back(
+        set, choose_scorers_on_training(tc, of_set, run.objects[set], rule_of, run.config,
+                                        run.learn));
     run.choices.emplace_back(set, std::move(tc));
   }
 }

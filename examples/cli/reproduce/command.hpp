@@ -62,7 +62,10 @@ Outputs, under DIR:
                                          relation that votes on every object (U1, U2)
   curves/<set>_agnostic_chosen_s5.csv    that DB with the relation chosen per split
   chosen_on_training.csv                 best relation, sigma, tau and rank levels per
-                                         set, chosen per split on its training fold
+                                         set, chosen per split on its training fold;
+                                         then the scorer, selection (rank|tau) and
+                                         level chosen on it and the inner Avg-1 that
+                                         decided them
   summary.csv                            set,relation,sigma,method,top_avg1,top_avg2,
                                          tau_at_top,random,coverage_at_top,
                                          rule_baseline,template_prior,db_particles,
@@ -85,7 +88,14 @@ Outputs, under DIR:
                                          P x s of the learned P and the rule's score,
                                          tau / rho chosen on training),
                                          agnostic_relation / agnostic_relation_rank
-                                         (each relation the agnostic DB tried)
+                                         (each relation the agnostic DB tried),
+                                         chosen_scorer (one per set, last: the scorer
+                                         learned P, rule s or learning x rule F = P x s
+                                         and its selection rho or tau chosen per split
+                                         on training as learn chooses them; relation =
+                                         the scorer, learned / rule / fused, fold 0's
+                                         first where the splits differ; tau_at_top =
+                                         the level, nan where the splits differ)
   REPORT.md                              our numbers next to the paper's
 Parameters are fixed in advance or chosen per split by an inner
 cross-validation on its training fold (M, voting particles, relation, sigma

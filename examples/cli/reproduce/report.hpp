@@ -22,6 +22,7 @@
 #include "afford/version.hpp"
 #include "matrix.hpp"
 #include "run.hpp"
+#include "tables.hpp"
 
 namespace afford::cli::reproduce {
 
@@ -98,13 +99,37 @@ inline void report_lift(const Reproduction& run, std::ostringstream& r) {
   r << "\n";
 }
 
+/// The headline's first two cells of @p set: the Avg-1 (coverage) of
+/// everything chosen on training, the scorer included, and each split's
+/// scorer and selection ("fused, ρ 0.5 / learned, τ 0.4").
+[[nodiscard]] inline std::string scorer_choice_cells(const Reproduction& run,
+                                                     const std::string& set) {
+  const ScorerChoiceResult* sc = scorer_choice_of(run, set);
+  if (sc == nullptr) return "– | –";
+  std::vector<std::string> chosen;
+  for (const auto& p : sc->splits) {
+    chosen.push_back(std::string(format_scorer_kind(p.choice.scorer)) +
+                     (p.choice.selection == SelectionKind::tau ? ", τ " : ", ρ ") +
+                     fmt(p.choice.selection_value));
+  }
+  return "**" + fmt(sc->point.avg1) + "** (" + fmt(sc->point.coverage) + ") | " + per_split(chosen);
+}
+
 /// 6. REPORT.md.
 /// REPORT.md: the headline, everything chosen on the training folds, next
 /// to the baselines and the paper's protocol.
 inline void report_headline(const Reproduction& run, std::ostringstream& r) {
   r << "## Headline: everything chosen on the training folds\n\n"
-       "Per set and outer split, the relation, σ, M, voting particles **and the selection "
-       "level ρ** are chosen by the inner cross-validation on the split's training fold and "
+       "**Everything chosen on training, the scorer included** (the first columns): per set "
+       "and outer split, on the cell chosen below, the scorer — the learned P, the geometric "
+       "rule's s or learning × rule F = P · s — and its selection (a per-object rank level ρ, "
+       "or an absolute τ where its inner Avg-1 is strictly higher) are chosen on the split's "
+       "training fold as `afford learn` chooses them (the same inner folds, criterion and "
+       "ties: learned, then learning × rule, then the rule; the lower level) and applied "
+       "unchanged to its test fold; the ceiling is the share of objects with a successful "
+       "candidate (no selection does better). "
+       "The learned P alone: per set and outer split, the relation, σ, M, voting particles "
+       "**and the selection level ρ** are chosen by the inner cross-validation on the split's training fold and "
        "applied unchanged to its test fold: each test object keeps its top 1 − ρ fraction of "
        "candidates by P (at least one; ties by candidate index), ρ = the level of the chosen "
        "cell's inner top point of the same rank curve (ties: the smaller ρ). Avg-1 is "
@@ -124,10 +149,12 @@ inline void report_headline(const Reproduction& run, std::ostringstream& r) {
        "off the test folds (optimistic). Voting: "
     << pairing_text(run)
     << ".\n\n"
-       "| set | **chosen Avg-1** | Avg-2 | coverage | chosen (fold 0 / 1) | ρ (fold 0 / 1) | "
+       "| set | **everything chosen on training, the scorer included: Avg-1** (coverage) | "
+       "scorer, selection (fold 0 / 1) | ceiling | learned P: chosen Avg-1 | Avg-2 | coverage | "
+       "chosen (fold 0 / 1) | ρ (fold 0 / 1) | "
        "abs. τ: Avg-1 (coverage; τ) | rule then learned (ρ) | "
        "rule Avg-1 (τ) | template prior | random | best cell on test folds (τ) | paper "
-       "|\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+       "|\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& [set, tc] : run.choices) {
     std::vector<std::string> rels, taus, levels, gated_levels;
     for (const auto& c : tc.chosen) {
@@ -145,7 +172,9 @@ inline void report_headline(const Reproduction& run, std::ostringstream& r) {
       if (c.set == set && (!best || top_point(c.curve).avg1 > top_point(best->curve).avg1))
         best = &c;
     }
-    r << "| " << set << " | **" << fmt(h.avg1) << "** | " << fmt(h.avg2) << " | " << fmt(h.coverage)
+    r << "| " << set << " | " << scorer_choice_cells(run, set) << " | "
+      << fmt(objects_ceiling(run.objects.at(set))) << " | " << fmt(h.avg1) << " | " << fmt(h.avg2)
+      << " | " << fmt(h.coverage)
       << " | " << per_split(rels) << " | " << per_split(levels) << " | " << fmt(tc.point.avg1)
       << " (" << fmt(tc.point.coverage) << "; " << per_split(taus) << ") | "
       << fmt(tc.gated_rank_point.avg1) << " (" << per_split(gated_levels) << ") | "

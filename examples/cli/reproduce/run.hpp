@@ -22,6 +22,7 @@
 #include "afford/evaluation/support_sweep.hpp"
 #include "afford/pipeline/stage_times.hpp"
 #include "matrix.hpp"
+#include "scorer_choice.hpp"
 
 namespace afford::cli::reproduce {
 
@@ -45,6 +46,9 @@ struct Reproduction {
   std::vector<CellResult> cells;
   std::vector<std::string> plot_notes;
   std::vector<std::pair<std::string, TrainingChoice>> choices;
+  /// Per set (the order of choices): the scorer and its selection chosen
+  /// per split on training, as `learn` chooses them (scorer_choice.hpp).
+  std::vector<std::pair<std::string, ScorerChoiceResult>> scorer_choices;
   std::map<std::string, SetBaselines> baselines;  ///< per set
   std::vector<AgnosticRow> agnostic;              ///< per set, when several sets run
   std::vector<std::pair<std::string, std::vector<SupportSweepEntry>>> sweeps;

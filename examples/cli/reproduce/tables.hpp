@@ -126,6 +126,39 @@ inline std::pair<std::string, std::string> chosen_fields(const TrainingChoice& t
   return s;
 }
 
+/// The set's entry of run.scorer_choices (nullptr when it has none).
+[[nodiscard]] inline const ScorerChoiceResult* scorer_choice_of(const Reproduction& run,
+                                                                const std::string& set) {
+  for (const auto& [s, sc] : run.scorer_choices) {
+    if (s == set) return &sc;
+  }
+  return nullptr;
+}
+
+/// The scorers of @p sc's splits as a summary field (joined_field():
+/// `learned`, `rule` or `fused`, or fold 0's/fold 1's).
+[[nodiscard]] inline std::string scorer_field(const ScorerChoiceResult& sc) {
+  std::vector<std::string> names;
+  for (const auto& split : sc.splits) names.emplace_back(format_scorer_kind(split.choice.scorer));
+  return joined_field(names);
+}
+
+/// The `chosen_scorer` rows of summary.csv (docs/cli.md), per set: every
+/// test object under the scorer and the selection chosen per split on its
+/// training fold (choose_scorers_on_training()); the relation field names
+/// the scorer, tau_at_top holds the level applied (τ or ρ; nan when the
+/// splits differ), σ and db_particles are the chosen cells'.
+[[nodiscard]] inline std::string scorer_choice_rows(const Reproduction& run) {
+  std::string s;
+  for (const auto& [set, tc] : run.choices) {
+    const ScorerChoiceResult* sc = scorer_choice_of(run, set);
+    if (sc == nullptr) continue;
+    s += summary_row(run, set, scorer_field(*sc), chosen_fields(tc).second, "chosen_scorer",
+                     sc->point, tc.curve.random, chosen_db_particles(run, set, tc));
+  }
+  return s;
+}
+
 /// summary.csv: per cell its voting and direct rows, then per set the
 /// headline (chosen), the rule baseline, the template prior and each
 /// template alone. A field that differs between the two splits (relation,
@@ -164,10 +197,33 @@ inline void write_summary(const Reproduction& run) {
   s += selection_policy_rows(run);
   s += fusion_rows(run);
   s += agnostic_relation_rows(run);
+  s += scorer_choice_rows(run);
   std::map<std::string, double> ceilings;  // the appended column: each row's set
   for (const auto& set : run.matrix.sets) ceilings[set] = objects_ceiling(run.objects.at(set));
   write_text(run.out / "summary.csv",
              with_hand_column(with_ceiling_column(s, ceilings), run.config.hand));
+}
+
+/// The columns chosen_on_training.csv appends for split @p k of @p sc
+/// (with a leading comma; nan without a choice): the scorer, the selection
+/// (rank or tau) and its level chosen on the training fold, the inner
+/// Avg-1 that won, the best inner Avg-1 of each scorer over the rank
+/// levels, the winner's inner top τ and its inner Avg-1 (the alternative
+/// to ρ), then the set's Avg-1, Avg-2 and coverage under these choices.
+[[nodiscard]] inline std::string scorer_split_fields(const ScorerChoiceResult* sc, std::size_t k) {
+  if (sc == nullptr || k >= sc->splits.size()) {
+    std::string s = ",nan,nan";
+    for (int i = 0; i < 10; ++i) s += ",nan";
+    return s;
+  }
+  const ScorerSplit& p = sc->splits[k];
+  std::string s = "," + std::string(format_scorer_kind(p.choice.scorer)) + "," +
+                  std::string(format_selection_kind(p.choice.selection)) + "," +
+                  csv_number(p.choice.selection_value) + "," + csv_number(p.choice.inner_avg1);
+  for (const double v : p.inner_best) s += "," + csv_number(v);
+  return s + "," + csv_number(p.inner_tau) + "," + csv_number(p.inner_tau_avg1) + "," +
+         csv_number(sc->point.avg1) + "," + csv_number(sc->point.avg2) + "," +
+         csv_number(sc->point.coverage);
 }
 
 /// 5. summary.csv, table1_direct.csv, selection.csv, chosen_on_training.csv.
@@ -204,10 +260,14 @@ inline void write_tables(const Reproduction& run) {
           "rank_avg1,rank_coverage,pooled_level,pooled_avg1,pooled_coverage,gated_tau,"
           "gated_avg1,gated_coverage,gated_rank_level,gated_rank_avg1,gated_rank_coverage,"
           "fused_tau,fused_avg1,fused_coverage,fused_rank_level,fused_rank_avg1,"
-          "fused_rank_coverage\n";
+          "fused_rank_coverage,scorer,selection,selection_level,scorer_inner_avg1,"
+          "inner_learned_avg1,inner_fused_avg1,inner_rule_avg1,inner_tau,inner_tau_avg1,"
+          "scorer_avg1,scorer_avg2,scorer_coverage\n";
     for (const auto& [set, tc] : run.choices) {
       const TopPoint top = top_point(tc.curve);
-      for (const auto& c : tc.chosen) {
+      const ScorerChoiceResult* sc = scorer_choice_of(run, set);
+      for (std::size_t k = 0; k < tc.chosen.size(); ++k) {
+        const ChosenCell& c = tc.chosen[k];
         ch << set << ',' << c.test_fold << ',' << c.relation << ',' << c.sigma << ','
            << csv_number(c.inner_avg1) << ',' << csv_number(top.avg1) << ',' << csv_number(top.avg2)
            << ',' << csv_number(top.tau) << ',' << csv_number(tc.curve.random) << ','
@@ -222,7 +282,7 @@ inline void write_tables(const Reproduction& run) {
            << csv_number(tc.gated_rank_point.coverage) << ',' << csv_number(c.fused_tau) << ','
            << csv_number(tc.fused_point.avg1) << ',' << csv_number(tc.fused_point.coverage) << ','
            << csv_number(c.fused_rank_level) << ',' << csv_number(tc.fused_rank_point.avg1) << ','
-           << csv_number(tc.fused_rank_point.coverage) << '\n';
+           << csv_number(tc.fused_rank_point.coverage) << scorer_split_fields(sc, k) << '\n';
       }
     }
     write_text(run.out / "chosen_on_training.csv", ch.str());
