@@ -49,7 +49,7 @@ struct ScorerSplit {
 struct ScorerChoiceResult {
   std::vector<ScorerSplit> splits;  ///< one per outer split, fold 0 first
   /// Every test object under its split's scorer at its split's selection;
-  /// tau holds the common level, NaN when the splits' levels differ.
+  /// tau holds the common level, NaN when the splits' levels or kinds differ.
   CurvePoint point;
 };
 
@@ -135,7 +135,7 @@ inline std::vector<ObjectPredictions> scored_as(const std::vector<ObjectPredicti
 /// Every test object of @p splits under its split's scorer at its split's
 /// selection (selection_masks(), masked_point()): @p test[k] holds the test
 /// objects of splits[k] (the chosen cell's predictions P). tau holds the
-/// common level, NaN when the levels differ.
+/// common level, NaN when the levels or their kinds (ρ, τ) differ.
 inline CurvePoint apply_scorer_choices(const std::vector<ScorerSplit>& splits,
                                        const std::vector<std::vector<ObjectPredictions>>& test,
                                        const std::map<std::string, ObjectPredictions>& rule_of) {
@@ -151,7 +151,8 @@ inline CurvePoint apply_scorer_choices(const std::vector<ScorerSplit>& splits,
   CurvePoint pt = masked_point(objects, masks);
   pt.tau = splits.empty() ? std::nan("") : splits.front().choice.selection_value;
   for (const auto& s : splits) {
-    if (s.choice.selection_value != pt.tau) pt.tau = std::nan("");
+    if (s.choice.selection_value != pt.tau || s.choice.selection != splits.front().choice.selection)
+      pt.tau = std::nan("");
   }
   return pt;
 }
