@@ -9,6 +9,9 @@
 //   sdh2_<Template>_preshape.{ply,png}        the open hand alone, in its grasp frame
 //
 //   sdh2_scene [OUT_DIR]      (default: the current directory)
+//
+// `afford hand` (docs/cli.md) draws the same pictures for any object, grasp
+// CSV row and either hand, with the same rendering (ode/grasp_scene.hpp).
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -31,37 +34,12 @@ namespace {
 
 using afford::GripperTemplate;
 
-/// The view's azimuth (rad) per template: SidePinch from the thumb's side,
-/// so that the two fingers opposing it stand side by side behind it; Top
-/// from aside, the three spread fingers apart.
-double view_azimuth(GripperTemplate t) { return t == GripperTemplate::side_pinch ? 0.35 : -1.1; }
-
-/// Writes @p scene as <dir>/<stem>.ply and its rendering as <dir>/<stem>.png,
-/// seen in the frame of @p grasp turned so that the hand approaches from
-/// above (the grasp's z downwards), from @p azimuth and @p elevation (rad).
-void write_scene(const std::filesystem::path& dir, const std::string& stem, afford::PlyScene scene,
-                 const afford::Grasp& grasp, double azimuth, double elevation) {
-  const Eigen::Isometry3d T_view_world =
-      Eigen::Isometry3d(Eigen::AngleAxisd(afford::pi, Eigen::Vector3d::UnitX())) *
-      afford::rigid_inverse(grasp.T_world_gripper);
-  for (auto& v : scene.vertices) v = (T_view_world * v.cast<double>()).cast<float>();
-  afford::write_ply(dir / (stem + ".ply"), scene);
-  afford::scene::preview::write_png(dir / (stem + ".png"),
-                                    afford::ode::render_scene(scene, azimuth, elevation, 560));
-}
-
 /// The open hand of template @p t alone, in its grasp frame.
 void write_preshape(const afford::ode::SimulatorParams& params, GripperTemplate t,
                     const std::filesystem::path& dir) {
-  afford::Grasp g;
-  g.gripper = t;
-  const afford::ode::GraspTrace trace = afford::ode::sdh2_open_trace(params.sdh2.model, g);
-  afford::PlyScene scene;
-  scene.add_box(trace.T_world_palm, trace.palm_half_extents, {120, 120, 130});
-  for (const auto& b : trace.links) scene.add_box(b.T_world_box, b.half_extents, {150, 150, 160});
-  scene.add_frame(g.T_world_gripper, 0.04);
-  write_scene(dir, "sdh2_" + std::string(afford::name(t)) + "_preshape", scene, g, view_azimuth(t),
-              0.3);
+  afford::ode::write_picture(dir, "sdh2_" + std::string(afford::name(t)) + "_preshape",
+                             afford::ode::preshape_scene(params, t), afford::Grasp{},
+                             afford::ode::default_view(afford::Hand::sdh2, t));
 }
 
 /// Simulates SDH-2 candidates of template @p t on @p object until the first
@@ -83,12 +61,13 @@ int show(const afford::ode::SimulatorParams& params, const afford::Object& objec
     const auto r = sim.evaluate(prepared, g, &trace);
     if (r.outcome != afford::GraspOutcome::success) continue;
     const std::string stem = "sdh2_" + std::string(afford::name(t)) + "_" + object.info.name;
-    const afford::ode::GraspTrace open = afford::ode::sdh2_open_trace(params.sdh2.model, g);
-    write_scene(dir, stem + "_open",
-                afford::ode::grasp_scene(object.mesh, g, open, afford::GraspOutcome::unevaluated),
-                g, view_azimuth(t), 0.3);
-    write_scene(dir, stem + "_grasp", afford::ode::grasp_scene(object.mesh, g, trace, r.outcome), g,
-                view_azimuth(t), 0.3);
+    const afford::ode::GraspTrace open = afford::ode::open_trace(params, g);
+    const afford::ode::PictureView view = afford::ode::default_view(afford::Hand::sdh2, t);
+    afford::ode::write_picture(
+        dir, stem + "_open",
+        afford::ode::grasp_scene(object.mesh, g, open, afford::GraspOutcome::unevaluated), g, view);
+    afford::ode::write_picture(
+        dir, stem + "_grasp", afford::ode::grasp_scene(object.mesh, g, trace, r.outcome), g, view);
     std::printf("%s: %s (%s), slip %.4f m / %.3f rad, %u steps, contacts %d/%d/%d\n", stem.c_str(),
                 std::string(afford::name(r.outcome)).c_str(), r.reason.c_str(), r.slip_distance,
                 r.slip_angle, r.steps, r.finger_contacts[0], r.finger_contacts[1],

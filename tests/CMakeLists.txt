@@ -91,6 +91,11 @@ if(TARGET afford_cli)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/cli_hand.sh $<TARGET_FILE:afford_cli>
       ${CMAKE_CURRENT_BINARY_DIR}/cli_hand)
   set_tests_properties(e2e_cli_hand PROPERTIES TIMEOUT 600)
+  # afford hand: pre-shapes, an object's first held grasp, a CSV row to its label.
+  add_test(NAME e2e_cli_hand_picture
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/cli_hand_picture.sh $<TARGET_FILE:afford_cli>
+      ${CMAKE_CURRENT_BINARY_DIR}/cli_hand_picture)
+  set_tests_properties(e2e_cli_hand_picture PROPERTIES TIMEOUT 300)
 endif()
 
 # The CLI's MPI layer as one rank (any build): blobs, serialisation, spread().

@@ -15,6 +15,7 @@
 #include "args.hpp"
 #include "cmd_evaluate.hpp"
 #include "cmd_features.hpp"
+#include "cmd_hand.hpp"
 #include "cmd_learn.hpp"
 #include "cmd_neighbourhood.hpp"
 #include "cmd_objects.hpp"
@@ -46,6 +47,8 @@ const std::vector<Command>& commands() {
        &afford::cli::cmd_features},
       {"simulate", "make candidate grasps on an object and simulate them (E per grasp)",
        &afford::cli::cmd_simulate},
+      {"hand", "pictures (PNG + PLY) of a hand: pre-shapes, an object's grasp, a CSV row",
+       &afford::cli::cmd_hand},
       {"learn", "learn an ActionPerceptionDB from a built-in set or a folder of meshes",
        &afford::cli::cmd_learn},
       {"neighbourhood", "neighbourhood analysis (Alg. 2) of a particle file",
