@@ -235,8 +235,8 @@ inline void row_source(const Args& args, HandRequest& req) {
   if (meta.hand) {
     if (args.has("--hand") && *meta.hand != req.hand) {
       throw usage_error("hand: --hand " + std::string(name(req.hand)) + ": " + meta_path.string() +
-                        " says its grasps are the hand '" + std::string(name(*meta.hand)) +
-                        "'s; drop --hand or pass --hand " + std::string(name(*meta.hand)));
+                        " says its grasps are of the hand '" + std::string(name(*meta.hand)) +
+                        "'; drop --hand or pass --hand " + std::string(name(*meta.hand)));
     }
     req.hand = *meta.hand;
   }
@@ -314,8 +314,8 @@ inline PipelineObject builtin_object(const HandRequest& req, const std::string& 
     throw usage_error("hand: " + what + " '" + wanted + "' is no built-in object" +
                       (req.set ? " of the set '" + std::string(format_object_set(*req.set)) + "'"
                                : std::string()) +
-                      " (afford objects --set box|round|open --out DIR writes their names; a user "
-                      "mesh: --mesh FILE)");
+                      " (afford objects --set box|round|open --out DIR names them in "
+                      "DIR/manifest.csv; a user mesh: --mesh FILE)");
   }
   throw usage_error("hand: " + what + " '" + wanted + "' is in the sets " + sets[0] + " and " +
                     sets[1] + ": pass --set");
@@ -423,10 +423,10 @@ inline int run_object(const HandRequest& req) {
     }
     if (!found) {
       std::fprintf(stderr,
-                   "error: hand: no %s grasp of the %s among the %zu candidates of %s succeeded "
-                   "(try more --candidate-frames or another --seed); no pictures written\n",
-                   std::string(name(t)).c_str(), std::string(name(req.hand)).c_str(), tried,
-                   object.name.c_str());
+                   "error: hand: none of the %zu %s candidates of %s held with the hand '%s' "
+                   "(try more --candidate-frames or another --seed); no %s pictures written\n",
+                   tried, std::string(name(t)).c_str(), object.name.c_str(),
+                   std::string(name(req.hand)).c_str(), std::string(name(t)).c_str());
       rc = 1;
     }
   }

@@ -71,10 +71,15 @@ bad=$(awk -F, 'NR > 1 && $10 != "success" { print NR - 1; exit }' box.csv)
 [ -n "$bad" ] || fail "box.csv has no rejected row"
 expect 0 "row=$bad .* label_reproduced=yes" hand --grasps box.csv --row "$bad" --out pics
 
-# The parallel jaw on the same box.
-expect 0 "hand=parallel template=SidePinch object=$object .*outcome=success" \
+# The parallel jaw on the same box (its SidePinch, 3 cm open, holds none of
+# this frame's candidates on the cube: exit 1, no SidePinch pictures).
+expect 0 "hand=parallel template=Top object=$object .*outcome=success" \
+  hand --object "$object" --set box --template Top --candidate-frames 1 --out jaw
+picture "jaw/parallel_Top_${object}_open"
+picture "jaw/parallel_Top_${object}_grasp"
+expect 1 "none of the 32 SidePinch candidates of $object held with the hand 'parallel'" \
   hand --object "$object" --set box --template SidePinch --candidate-frames 1 --out jaw
-picture "jaw/parallel_SidePinch_${object}_grasp"
+[ ! -e "jaw/parallel_SidePinch_${object}_grasp.png" ] || fail "a SidePinch picture was written"
 
 # Errors: exit status and message, nothing written.
 expect 2 "'nosuch' is no built-in object" hand --object nosuch --out err
@@ -82,7 +87,7 @@ expect 2 "--row 9999: box.csv has 64 rows (--row 1..64)" hand --grasps box.csv -
 head -1 box.csv | sed 's/qw/w/' >nocol.csv && sed -n 2p box.csv >>nocol.csv
 expect 2 "nocol.csv has no column 'qw'" hand --grasps nocol.csv --row 1 --out err
 expect 2 "--out 'box.csv' is the input 'box.csv'" hand --grasps box.csv --row 1 --out box.csv
-expect 2 "says its grasps are the hand 'sdh2'" hand --hand parallel --grasps box.csv --row 1 \
+expect 2 "says its grasps are of the hand 'sdh2'" hand --hand parallel --grasps box.csv --row 1 \
   --out err
 expect 2 "--template: expected SidePinch, Top or all" hand --template Side --out err
 expect 2 "--grasps and --row go together" hand --grasps box.csv --out err
