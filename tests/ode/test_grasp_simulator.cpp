@@ -134,8 +134,8 @@ TEST_CASE("OdeGraspSimulator: the quasi-static closing slides the object between
 }
 
 TEST_CASE("OdeGraspSimulator: the experimental contact options keep the reference grasp", "[ode]") {
-  // Options measured in docs/simulator.md ("Label noise") and left off: each
-  // still holds the centred Top grasp of a 6 cm cube.
+  // Options measured in docs/simulator.md ("Options that are off by
+  // default"): each still holds the centred Top grasp of a 6 cm cube.
   const auto cube = make_box({0.06, 0.06, 0.06});
   const Grasp top = candidate({0, 0, 0.03}, Z, X, GripperTemplate::top);
   for (int option = 0; option < 3; ++option) {
@@ -770,8 +770,8 @@ TEST_CASE("geometric oracle agrees with the simulator on the built-in sets", "[o
     // kappa, so that a simulator or oracle regression shows) ...
     CHECK(kappa >= 0.2);
     // ... and the target kappa of 0.7, met on box and round but not on open
-    // (docs/simulator.md, "Settling, the squeeze line and the simulator's
-    // contact rules"): reported, not failed.
+    // (docs/simulator.md, "Agreement with the simulator"): reported, not
+    // failed.
     CHECK_NOFAIL(kappa >= 0.7);
   }
 }
