@@ -66,8 +66,8 @@ int show(const afford::ode::SimulatorParams& params, const afford::Object& objec
     afford::ode::write_picture(
         dir, stem + "_open",
         afford::ode::grasp_scene(object.mesh, g, open, afford::GraspOutcome::unevaluated), g, view);
-    afford::ode::write_picture(
-        dir, stem + "_grasp", afford::ode::grasp_scene(object.mesh, g, trace, r.outcome), g, view);
+    afford::ode::write_picture(dir, stem + "_grasp",
+                               afford::ode::grasp_scene(object.mesh, g, trace, r.outcome), g, view);
     std::printf("%s: %s (%s), slip %.4f m / %.3f rad, %u steps, contacts %d/%d/%d\n", stem.c_str(),
                 std::string(afford::name(r.outcome)).c_str(), r.reason.c_str(), r.slip_distance,
                 r.slip_angle, r.steps, r.finger_contacts[0], r.finger_contacts[1],

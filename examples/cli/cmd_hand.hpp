@@ -119,19 +119,19 @@ struct HandRequest {
   Hand hand = Hand::parallel;
   std::vector<GripperTemplate> templates;
   HandSource source = HandSource::preshape;
-  std::string object;               ///< --object, or the row's object
-  std::optional<ObjectSet> set;     ///< --set
-  std::filesystem::path mesh;       ///< --mesh (empty: a built-in object)
-  double scale = 1.0;               ///< --scale
-  double density = 0.0;             ///< a user mesh's kg/m³ (0: the simulator's default)
-  std::filesystem::path grasps;     ///< --grasps
-  std::size_t row = 0;              ///< --row
-  GraspCsvRow csv_row;              ///< the row read
-  std::uint64_t seed = 1;           ///< --seed (or the meta file's)
-  std::size_t frames = 24;          ///< --candidate-frames
-  std::optional<double> azimuth;    ///< --azimuth (else default_view())
-  double elevation = 0.3;           ///< --elevation
-  int size = 560;                   ///< --size
+  std::string object;                         ///< --object, or the row's object
+  std::optional<ObjectSet> set;               ///< --set
+  std::filesystem::path mesh;                 ///< --mesh (empty: a built-in object)
+  double scale = 1.0;                         ///< --scale
+  double density = 0.0;                       ///< a user mesh's kg/m³ (0: the simulator's default)
+  std::filesystem::path grasps;               ///< --grasps
+  std::size_t row = 0;                        ///< --row
+  GraspCsvRow csv_row;                        ///< the row read
+  std::uint64_t seed = 1;                     ///< --seed (or the meta file's)
+  std::size_t frames = 24;                    ///< --candidate-frames
+  std::optional<double> azimuth;              ///< --azimuth (else default_view())
+  double elevation = 0.3;                     ///< --elevation
+  int size = 560;                             ///< --size
   std::vector<std::filesystem::path> inputs;  ///< --mesh, --grasps and its meta file
 };
 
@@ -160,9 +160,9 @@ inline std::vector<std::filesystem::path> outputs_of(const HandRequest& req) {
   std::vector<std::filesystem::path> out;
   for (const GripperTemplate t : req.templates) {
     const std::string stem = stem_of(req, t);
-    const std::vector<std::string> kinds =
-        req.source == HandSource::preshape ? std::vector<std::string>{"_preshape"}
-                                           : std::vector<std::string>{"_open", "_grasp"};
+    const std::vector<std::string> kinds = req.source == HandSource::preshape
+                                               ? std::vector<std::string>{"_preshape"}
+                                               : std::vector<std::string>{"_open", "_grasp"};
     for (const std::string& k : kinds) {
       for (const char* ext : {".png", ".ply"}) out.push_back(req.out / (stem + k + ext));
     }
@@ -333,7 +333,8 @@ inline PipelineObject object_of(const HandRequest& req, Eigen::Vector3d& shift) 
             : std::string("--object");
     return builtin_object(req, req.object, what);
   }
-  PipelineObject o = user_object(load_user_mesh(req.mesh, req.scale), req.object, "user", 0, &shift);
+  PipelineObject o =
+      user_object(load_user_mesh(req.mesh, req.scale), req.object, "user", 0, &shift);
   o.density = req.density;
   return o;
 }
@@ -456,9 +457,9 @@ inline int run_row(const HandRequest& req) {
   const std::string& label = req.csv_row.outcome;
   const bool same = label == name(p.result.outcome) &&
                     (req.csv_row.reason.empty() || req.csv_row.reason == p.result.reason);
-  std::printf("hand=%s template=%s object=%s row=%zu %s label=%s", std::string(name(req.hand)).c_str(),
-              std::string(name(p.grasp.gripper)).c_str(), object.name.c_str(), req.row,
-              tail.c_str(), label.empty() ? "none" : label.c_str());
+  std::printf("hand=%s template=%s object=%s row=%zu %s label=%s",
+              std::string(name(req.hand)).c_str(), std::string(name(p.grasp.gripper)).c_str(),
+              object.name.c_str(), req.row, tail.c_str(), label.empty() ? "none" : label.c_str());
   if (!label.empty()) std::printf(" label_reproduced=%s", same ? "yes" : "no");
   std::printf("\n");
   if (!label.empty() && !same) {

@@ -153,7 +153,7 @@ inline GraspCsvRow read_grasp_csv_row(const std::filesystem::path& path, std::si
 /// What a grasp CSV's meta file (GRASPS.csv.meta.txt) records.
 struct GraspCsvMeta {
   bool exists = false;
-  std::optional<Hand> hand;          ///< the parallel jaw unless it says hand=sdh2
+  std::optional<Hand> hand;  ///< the parallel jaw unless it says hand=sdh2
   std::optional<std::uint64_t> seed;
   std::map<std::string, double> densities;  ///< density.<object>
   std::string simulator;                    ///< simulator=<version>

@@ -192,8 +192,8 @@ inline PictureView default_view(Hand hand, GripperTemplate t) {
 /// (both atomically), the scene moved into the frame of @p grasp turned so
 /// that the hand approaches from above (the grasp's z downwards), seen as
 /// @p view says.
-inline void write_picture(const std::filesystem::path& dir, const std::string& stem,
-                          PlyScene scene, const Grasp& grasp, const PictureView& view) {
+inline void write_picture(const std::filesystem::path& dir, const std::string& stem, PlyScene scene,
+                          const Grasp& grasp, const PictureView& view) {
   const Eigen::Isometry3d T_view_world =
       Eigen::Isometry3d(Eigen::AngleAxisd(pi, Eigen::Vector3d::UnitX())) *
       rigid_inverse(grasp.T_world_gripper);

@@ -71,6 +71,21 @@ bad=$(awk -F, 'NR > 1 && $10 != "success" { print NR - 1; exit }' box.csv)
 [ -n "$bad" ] || fail "box.csv has no rejected row"
 expect 0 "row=$bad .* label_reproduced=yes" hand --grasps box.csv --row "$bad" --out pics
 
+# A user mesh far from the origin (simulate centres it, its rows are in the
+# mesh's own frame): --mesh with --grasps draws its rows to their labels.
+"$afford" objects --set box --out meshes >/dev/null || fail "objects failed"
+awk '$1 == "v" { print "v", $2 + 0.31, $3 - 0.21, $4 + 0.15; next } { print }' \
+  "meshes/$object.obj" >moved.obj
+expect 0 "hand=sdh2" simulate --hand sdh2 --mesh moved.obj --candidate-frames 1 --threads 2 \
+  --no-cache --quiet --out moved.csv
+for outcome in success collision; do
+  r=$(awk -F, -v o=$outcome 'NR > 1 && $10 == o { print NR - 1; exit }' moved.csv)
+  [ -n "$r" ] || fail "moved.csv has no $outcome row"
+  expect 0 "object=moved row=$r outcome=$outcome .* label_reproduced=yes" \
+    hand --grasps moved.csv --row "$r" --mesh moved.obj --out moved
+done
+picture "moved/sdh2_Top_moved_row${r}_open"
+
 # The parallel jaw on the same box (its SidePinch, 3 cm open, holds none of
 # this frame's candidates on the cube: exit 1, no SidePinch pictures).
 expect 0 "hand=parallel template=Top object=$object .*outcome=success" \
