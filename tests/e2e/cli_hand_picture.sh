@@ -83,8 +83,9 @@ for outcome in success collision; do
   [ -n "$r" ] || fail "moved.csv has no $outcome row"
   expect 0 "object=moved row=$r outcome=$outcome .* label_reproduced=yes" \
     hand --grasps moved.csv --row "$r" --mesh moved.obj --out moved
+  t=$(sed -n "$((r + 1))p" moved.csv | cut -d, -f2)
+  picture "moved/sdh2_${t}_moved_row${r}_grasp"
 done
-picture "moved/sdh2_Top_moved_row${r}_open"
 
 # The parallel jaw on the same box (its SidePinch, 3 cm open, holds none of
 # this frame's candidates on the cube: exit 1, no SidePinch pictures).
