@@ -70,6 +70,12 @@ picture "pics/sdh2_Top_${object}_row${row}_grasp"
 bad=$(awk -F, 'NR > 1 && $10 != "success" { print NR - 1; exit }' box.csv)
 [ -n "$bad" ] || fail "box.csv has no rejected row"
 expect 0 "row=$bad .* label_reproduced=yes" hand --grasps box.csv --row "$bad" --out pics
+# RFC 4180 quoting: a quoted object name reads as the name (no meta file:
+# the hand is --hand's).
+{ head -1 box.csv && sed -n "$((row + 1))p" box.csv | sed 's/^\([^,]*\),/"\1",/'; } >quoted.csv
+grep -q '^"' quoted.csv || fail "quoted.csv has no quoted field"
+expect 0 "object=$object row=1 outcome=success .* label_reproduced=yes" \
+  hand --hand sdh2 --grasps quoted.csv --row 1 --out pics
 
 # A user mesh far from the origin (simulate centres it, its rows are in the
 # mesh's own frame): --mesh with --grasps draws its rows to their labels.
