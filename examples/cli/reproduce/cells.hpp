@@ -173,8 +173,8 @@ inline void choose_on_training(Reproduction& run) {
     write_curve_csv(run.out / "curves" / (set + "_chosen_on_training.csv"), tc.curve);
     run.progress->note("choosing the scorer of " + set + " on each training fold");
     run.scorer_choices.emplace_back(
-        set, choose_scorers_on_training(tc, of_set, run.objects[set], rule_of, run.config,
-                                        run.learn));
+        set,
+        choose_scorers_on_training(tc, of_set, run.objects[set], rule_of, run.config, run.learn));
     run.choices.emplace_back(set, std::move(tc));
   }
 }

@@ -129,7 +129,8 @@ inline void report_headline(const Reproduction& run, std::ostringstream& r) {
        "unchanged to its test fold; the ceiling is the share of objects with a successful "
        "candidate (no selection does better). "
        "The learned P alone: per set and outer split, the relation, σ, M, voting particles "
-       "**and the selection level ρ** are chosen by the inner cross-validation on the split's training fold and "
+       "**and the selection level ρ** are chosen by the inner cross-validation on the split's "
+       "training fold and "
        "applied unchanged to its test fold: each test object keeps its top 1 − ρ fraction of "
        "candidates by P (at least one; ties by candidate index), ρ = the level of the chosen "
        "cell's inner top point of the same rank curve (ties: the smaller ρ). Avg-1 is "
@@ -174,9 +175,8 @@ inline void report_headline(const Reproduction& run, std::ostringstream& r) {
     }
     r << "| " << set << " | " << scorer_choice_cells(run, set) << " | "
       << fmt(objects_ceiling(run.objects.at(set))) << " | " << fmt(h.avg1) << " | " << fmt(h.avg2)
-      << " | " << fmt(h.coverage)
-      << " | " << per_split(rels) << " | " << per_split(levels) << " | " << fmt(tc.point.avg1)
-      << " (" << fmt(tc.point.coverage) << "; " << per_split(taus) << ") | "
+      << " | " << fmt(h.coverage) << " | " << per_split(rels) << " | " << per_split(levels) << " | "
+      << fmt(tc.point.avg1) << " (" << fmt(tc.point.coverage) << "; " << per_split(taus) << ") | "
       << fmt(tc.gated_rank_point.avg1) << " (" << per_split(gated_levels) << ") | "
       << fmt(b.rule.point.avg1) << " (" << per_split(rule_taus) << ") | " << fmt(b.prior.prior)
       << " | " << fmt(tc.curve.random) << " | ";

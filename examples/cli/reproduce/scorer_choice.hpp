@@ -102,8 +102,8 @@ inline void read_inner_scores(ScorerSplit& split) {
     if (eq == std::string::npos) continue;
     const double value = std::strtod(line.c_str() + eq + 1, nullptr);
     if (line.rfind(rank_prefix, 0) == 0) {
-      const std::string name = line.substr(rank_prefix.size(), line.find('.', rank_prefix.size()) -
-                                                                   rank_prefix.size());
+      const std::string name =
+          line.substr(rank_prefix.size(), line.find('.', rank_prefix.size()) - rank_prefix.size());
       for (std::size_t s = 0; s < scorer_preference.size(); ++s) {
         if (name != format_scorer_kind(scorer_preference[s])) continue;
         if (!(split.inner_best[s] >= value)) split.inner_best[s] = value;
@@ -120,9 +120,9 @@ inline void read_inner_scores(ScorerSplit& split) {
 /// @p scorer: P itself, the rule's s of each object (@p rule_of, by name) or
 /// F = P · s.
 /// @throws afford::invalid_argument when an object has no rule scores.
-inline std::vector<ObjectPredictions> scored_as(const std::vector<ObjectPredictions>& learned,
-                                                ScorerKind scorer,
-                                                const std::map<std::string, ObjectPredictions>& rule_of) {
+inline std::vector<ObjectPredictions> scored_as(
+    const std::vector<ObjectPredictions>& learned, ScorerKind scorer,
+    const std::map<std::string, ObjectPredictions>& rule_of) {
   if (scorer == ScorerKind::learned) return learned;
   std::vector<ObjectPredictions> out;
   for (const auto& p : learned) {
