@@ -29,6 +29,7 @@
 #include "args.hpp"
 #include "cli_pipeline.hpp"
 #include "grasp_csv_row.hpp"
+#include "hand_flag.hpp"
 #include "io_checks.hpp"
 #include "ode/describe.hpp"
 #include "ode/grasp_scene.hpp"

@@ -223,7 +223,7 @@ class Ranks {
 
   int rank_ = 0;
   int size_ = 1;
-  bool active_ = false;
+  [[maybe_unused]] bool active_ = false;  // read only with AFFORD_CLI_MPI
 };
 
 /// Whether the subcommand @p command spreads its work over MPI ranks
