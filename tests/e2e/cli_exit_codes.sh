@@ -8,22 +8,9 @@
 #
 #   cli_exit_codes.sh AFFORD WORK
 set -uo pipefail
-afford=$1 work=$2
-rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
-fail() {
-  echo "FAIL: $*" >&2
-  exit 1
-}
-# expect(RC, PATTERN, ARGS...): `afford ARGS` exits RC and says PATTERN.
-expect() {
-  local want=$1 pattern=$2
-  shift 2
-  timeout 60 "$afford" "$@" >out.txt 2>&1
-  local rc=$?
-  [ "$rc" -eq "$want" ] || { cat out.txt; fail "afford $*: exit $rc, expected $want"; }
-  grep -q -- "$pattern" out.txt || { cat out.txt; fail "afford $*: no '$pattern'"; }
-  echo "ok: exit $rc: afford $*"
-}
+expect_timeout=60
+# shellcheck source=cli_test_lib.sh
+source "$(dirname "${BASH_SOURCE[0]}")/cli_test_lib.sh"
 
 "$afford" objects --set box --out meshes >/dev/null || fail "objects failed"
 mug=meshes/carton_0.obj

@@ -8,22 +8,8 @@
 #
 #   cli_hand_picture.sh AFFORD WORK
 set -uo pipefail
-afford=$1 work=$2
-rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
-fail() {
-  echo "FAIL: $*" >&2
-  exit 1
-}
-# expect(RC, PATTERN, ARGS...): `afford ARGS` exits RC and says PATTERN.
-expect() {
-  local want=$1 pattern=$2
-  shift 2
-  timeout 300 "$afford" "$@" >out.txt 2>&1
-  local rc=$?
-  [ "$rc" -eq "$want" ] || { cat out.txt; fail "afford $*: exit $rc, expected $want"; }
-  grep -q -- "$pattern" out.txt || { cat out.txt; fail "afford $*: no '$pattern'"; }
-  echo "ok: exit $rc: afford $*"
-}
+# shellcheck source=cli_test_lib.sh
+source "$(dirname "${BASH_SOURCE[0]}")/cli_test_lib.sh"
 # picture(STEM): STEM.png is a PNG, STEM.ply a PLY with vertices.
 picture() {
   [ "$(head -c 8 "$1.png" | od -An -tx1 | tr -d ' \n')" = 89504e470d0a1a0a ] ||
