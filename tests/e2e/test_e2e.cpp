@@ -1212,9 +1212,9 @@ TEST_CASE("e2e: the selection travels with the database to predict and evaluate"
     for (auto& o : objects) train.push_back(&o);
     const auto particles = config.training_particles<afford::U2>(train, 5, learn);
     // learn's inner folds alternate within the set, as reproduce's cells'.
-    const auto sel = afford::cli::select_parameters<afford::U2>(
-        train, particles, 5, config, learn, afford::cli::SelectionGrid{},
-        afford::cli::InnerStrata::set);
+    const auto sel = afford::cli::select_parameters<afford::U2>(train, particles, 5, config, learn,
+                                                                afford::cli::SelectionGrid{},
+                                                                afford::cli::InnerStrata::set);
     CHECK(sel.from_cache);  // the command stored its choice under the same key
     CHECK(rec.selection_value == sel.inner_rank_level);
     config.cache.directory.clear();
@@ -1263,10 +1263,26 @@ TEST_CASE("e2e: learning x rule beside the rule in predict and evaluate", "[e2e]
   const std::string cache = (root / "cache").string();
   const fs::path db = root / "u2.afdb";
   captured_stdout([&] {
-    CHECK(afford::cli::cmd_learn({"--meshes", (root / "train").string(), "--relation", "U2",
-                                  "--sigma", "5", "--db", db.string(), "--candidate-frames", "3",
-                                  "--particles", "1500", "--cache", cache, "--threads", "2",
-                                  "--quiet", "--select-level", "0.5", "--no-choice"}) == 0);
+    CHECK(afford::cli::cmd_learn({"--meshes",
+                                  (root / "train").string(),
+                                  "--relation",
+                                  "U2",
+                                  "--sigma",
+                                  "5",
+                                  "--db",
+                                  db.string(),
+                                  "--candidate-frames",
+                                  "3",
+                                  "--particles",
+                                  "1500",
+                                  "--cache",
+                                  cache,
+                                  "--threads",
+                                  "2",
+                                  "--quiet",
+                                  "--select-level",
+                                  "0.5",
+                                  "--no-choice"}) == 0);
   });
   // What predict and evaluate see: the database's settings and the flags below.
   afford::cli::Args flags(

@@ -301,11 +301,25 @@ TEST_CASE("learn chooses what its flags leave open, evaluate applies it", "[e2e]
   const std::string db = (root / "box.afdb").string();
   // Fold 0 of four box objects; the relation and sigma fixed to keep it
   // small, the multiplier, voting particles, scorer and selection chosen.
-  const std::vector<std::string> small{"--set", "box", "--objects", "4", "--fold", "0",
-                                       "--particles", "300",
-                                       "--candidate-frames", "2", "--relation", "U2", "--sigma",
-                                       "5", "--cache", (root / "cache").string(), "--threads",
-                                       "2", "--quiet"};
+  const std::vector<std::string> small{"--set",
+                                       "box",
+                                       "--objects",
+                                       "4",
+                                       "--fold",
+                                       "0",
+                                       "--particles",
+                                       "300",
+                                       "--candidate-frames",
+                                       "2",
+                                       "--relation",
+                                       "U2",
+                                       "--sigma",
+                                       "5",
+                                       "--cache",
+                                       (root / "cache").string(),
+                                       "--threads",
+                                       "2",
+                                       "--quiet"};
   std::vector<std::string> learn = small;
   learn.insert(learn.end(), {"--db", db});
   const std::string printed = stdout_of([&] { CHECK(afford::cli::cmd_learn(learn) == 0); });
@@ -318,8 +332,8 @@ TEST_CASE("learn chooses what its flags leave open, evaluate applies it", "[e2e]
   CHECK(record.selection_source == afford::SelectionSource::chosen_on_training);
   CHECK(record.scorer_source == afford::SelectionSource::chosen_on_training);
   CHECK(record.selection != afford::SelectionKind::none);
-  CHECK(record.choices.find("chosen.scorer=" +
-                            std::string(afford::format_scorer_kind(record.scorer)) + "\n") !=
+  CHECK(record.choices.find(
+            "chosen.scorer=" + std::string(afford::format_scorer_kind(record.scorer)) + "\n") !=
         std::string::npos);
   CHECK(record.choices.find("chosen.relation=U2\nchosen.sigma=5\n") == 0);
   // A second run reads every inner choice from the cache: the same file.
@@ -330,10 +344,20 @@ TEST_CASE("learn chooses what its flags leave open, evaluate applies it", "[e2e]
 
   // evaluate on the other built-in box objects' fold 1 applies the stored
   // scorer and selection; the ceiling beside them.
-  const std::vector<std::string> evaluate{"--db", db, "--set", "box", "--fold", "1",
-                                          "--candidate-frames", "2", "--out",
-                                          (root / "ev").string(), "--cache",
-                                          (root / "cache").string(), "--threads", "2",
+  const std::vector<std::string> evaluate{"--db",
+                                          db,
+                                          "--set",
+                                          "box",
+                                          "--fold",
+                                          "1",
+                                          "--candidate-frames",
+                                          "2",
+                                          "--out",
+                                          (root / "ev").string(),
+                                          "--cache",
+                                          (root / "cache").string(),
+                                          "--threads",
+                                          "2",
                                           "--quiet"};
   const std::string ev = stdout_of([&] { CHECK(afford::cli::cmd_evaluate(evaluate) == 0); });
   CHECK(ev.find("evaluate: chosen_avg1=") != std::string::npos);
@@ -347,8 +371,9 @@ TEST_CASE("learn chooses what its flags leave open, evaluate applies it", "[e2e]
   CHECK(summary.find(",chosen,") != std::string::npos);
   // The chosen row equals the row of its scorer at the same selection.
   const char* same_row = record.scorer == afford::ScorerKind::learned ? ",selected,"
-                         : record.scorer == afford::ScorerKind::rule  ? ",rule_selected,"
-                                                                      : ",rule_times_learned_selected,";
+                         : record.scorer == afford::ScorerKind::rule
+                             ? ",rule_selected,"
+                             : ",rule_times_learned_selected,";
   const auto row_after = [&](const std::string& method) {
     const auto at = summary.find(method);
     REQUIRE(at != std::string::npos);

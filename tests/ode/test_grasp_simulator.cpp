@@ -20,7 +20,6 @@
 #include "ode/geometric_oracle.hpp"
 #include "ode/ode_grasp_simulator.hpp"
 #include "ode/pose_noise.hpp"
-
 #include "test_meshes.hpp"
 
 namespace {

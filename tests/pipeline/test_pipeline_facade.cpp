@@ -456,9 +456,9 @@ TEST_CASE("Facade: the hand is recorded in the database and keys the cache only 
   const afford::LearnOptions learn = facade_test::small_learn();
   const PoseRuleSimulator sim;
   const auto pipeline = [&](afford::Hand hand) {
-    return facade_test::TestPipeline<afford::DirectoryCache>(
-        SampleSensor{}, sim, afford::DirectoryCache{dir.path, {}}, facade_test::small_options(),
-        hand);
+    return facade_test::TestPipeline<afford::DirectoryCache>(SampleSensor{}, sim,
+                                                             afford::DirectoryCache{dir.path, {}},
+                                                             facade_test::small_options(), hand);
   };
 
   // The parallel jaw adds nothing to a key: the grasp key is the recipe of

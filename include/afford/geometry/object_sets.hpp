@@ -216,8 +216,7 @@ inline std::vector<ObjectRecipe> box_recipes() {
       {"tall_box", 300, [](J j) { return shapes::box(V3(j(0.06), j(0.035), j(0.16))); }},
       {"rounded_box", 500,
        [](J j) { return shapes::rounded_box(V3(j(0.09), j(0.06), j(0.03)), 0.01); }},
-      {"rounded_box", 500,
-       [](J j) { return shapes::rounded_box(V3::Constant(j(0.06)), 0.008); }},
+      {"rounded_box", 500, [](J j) { return shapes::rounded_box(V3::Constant(j(0.06)), 0.008); }},
       {"rounded_box", 500,
        [](J j) { return shapes::rounded_box(V3(j(0.10), j(0.065), j(0.045)), 0.006); }},
       {"rounded_box", 500,
@@ -257,10 +256,8 @@ inline std::vector<ObjectRecipe> round_recipes() {
       {"cylinder", 700, [](J j) { return shapes::cylinder(j(0.035), j(0.07)); }},
       {"sphere", 400, [](J j) { return shapes::sphere(j(0.035)); }},
       {"sphere", 400, [](J j) { return shapes::sphere(j(0.05)); }},
-      {"ellipsoid", 500,
-       [](J j) { return shapes::ellipsoid(V3(j(0.025), j(0.025), j(0.035))); }},
-      {"ellipsoid", 500,
-       [](J j) { return shapes::ellipsoid(V3(j(0.045), j(0.032), j(0.025))); }},
+      {"ellipsoid", 500, [](J j) { return shapes::ellipsoid(V3(j(0.025), j(0.025), j(0.035))); }},
+      {"ellipsoid", 500, [](J j) { return shapes::ellipsoid(V3(j(0.045), j(0.032), j(0.025))); }},
       {"bottle", 600, [](J j) { return bottle(j(0.033), j(0.20), 0.013, 0.035); }},
       {"bottle", 600, [](J j) { return bottle(j(0.025), j(0.15), 0.011, 0.03); }},
       {"bottle", 600, [](J j) { return bottle(j(0.038), j(0.22), 0.015, 0.05); }},
@@ -384,10 +381,8 @@ inline std::vector<ObjectRecipe> open_other_recipes() {
          m.append(stick_handle(p, 0.8 * h, 0.11, 0.012, 0.005));
          return m;
        }},
-      {"open_box", 500,
-       [](J j) { return shapes::open_box(V3(j(0.10), j(0.08), j(0.06)), 0.004); }},
-      {"open_box", 500,
-       [](J j) { return shapes::open_box(V3(j(0.07), j(0.07), j(0.05)), 0.005); }},
+      {"open_box", 500, [](J j) { return shapes::open_box(V3(j(0.10), j(0.08), j(0.06)), 0.004); }},
+      {"open_box", 500, [](J j) { return shapes::open_box(V3(j(0.07), j(0.07), j(0.05)), 0.005); }},
       {"bowl", 1000,
        [](J j) {  // shallow: a soup plate / serving dish
          const double rr = j(0.065), h = j(0.03);
@@ -397,8 +392,8 @@ inline std::vector<ObjectRecipe> open_other_recipes() {
       {"plate", 1000,
        [](J j) {
          const double rr = j(0.1), h = j(0.022);
-         return container(
-             {{0.55 * rr, 0}, {0.62 * rr, 0.25 * h}, {0.75 * rr, 0.6 * h}, {rr, h}}, 0.004);
+         return container({{0.55 * rr, 0}, {0.62 * rr, 0.25 * h}, {0.75 * rr, 0.6 * h}, {rr, h}},
+                          0.004);
        }},
       {"plate", 1000,
        [](J j) {
@@ -406,8 +401,7 @@ inline std::vector<ObjectRecipe> open_other_recipes() {
          return container({{0.55 * rr, 0}, {0.65 * rr, 0.3 * h}, {0.8 * rr, 0.7 * h}, {rr, h}},
                           0.003);
        }},
-      {"tray", 700,
-       [](J j) { return shapes::open_box(V3(j(0.18), j(0.12), j(0.025)), 0.003); }},
+      {"tray", 700, [](J j) { return shapes::open_box(V3(j(0.18), j(0.12), j(0.025)), 0.003); }},
       {"tray", 700, [](J j) { return shapes::open_box(V3(j(0.15), j(0.11), j(0.03)), 0.003); }},
   };
 }

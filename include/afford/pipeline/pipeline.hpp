@@ -351,10 +351,10 @@ struct ReportingSimulator {
 /// @endcode
 template <DepthSensor Sensor, GraspSimulator Simulator, PipelineCache Cache = NoCache>
 struct Pipeline {
-  Sensor sensor;                ///< sees each object (docs/architecture.md §4.1)
-  Simulator simulator;          ///< judges each candidate grasp (§8)
-  Cache cache{};                ///< keeps grasp outcomes and databases between runs
-  PipelineOptions options{};    ///< perception, candidates, relations, seed, threads
+  Sensor sensor;              ///< sees each object (docs/architecture.md §4.1)
+  Simulator simulator;        ///< judges each candidate grasp (§8)
+  Cache cache{};              ///< keeps grasp outcomes and databases between runs
+  PipelineOptions options{};  ///< perception, candidates, relations, seed, threads
   /// The hand that executes the candidates (action/hand.hpp): recorded in
   /// every database learn() makes and part of every cache key. The parallel
   /// jaw adds nothing to a key, so its keys are those of pipelines before
