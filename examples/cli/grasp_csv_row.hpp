@@ -21,6 +21,7 @@
 
 #include "afford/action/gripper.hpp"
 #include "afford/action/hand.hpp"
+#include "afford/core/csv.hpp"
 #include "afford/core/error.hpp"
 #include "afford/core/pose.hpp"
 #include "args.hpp"
@@ -36,34 +37,6 @@ struct GraspCsvRow {
   std::string outcome;  ///< empty when the CSV has no outcome column
   std::string reason;   ///< empty when the CSV has no reason column
 };
-
-/// The fields of one CSV line (RFC 4180: a field in double quotes may hold
-/// commas and doubled quotes); std::nullopt for an unclosed quote.
-inline std::optional<std::vector<std::string>> split_csv_record(const std::string& line) {
-  std::vector<std::string> out(1);
-  bool quoted = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
-    const char c = line[i];
-    if (quoted) {
-      if (c != '"') {
-        out.back() += c;
-      } else if (i + 1 < line.size() && line[i + 1] == '"') {
-        out.back() += '"';
-        ++i;
-      } else {
-        quoted = false;
-      }
-    } else if (c == '"') {
-      quoted = true;
-    } else if (c == ',') {
-      out.emplace_back();
-    } else if (c != '\r') {
-      out.back() += c;
-    }
-  }
-  if (quoted) return std::nullopt;
-  return out;
-}
 
 namespace detail_grasp_csv {
 

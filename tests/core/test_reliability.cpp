@@ -510,3 +510,15 @@ TEST_CASE("csv_field quotes per RFC 4180", "[core][reliability][csv]") {
   CHECK(afford::csv_field(" padded") == "\" padded\"");
   CHECK_FALSE(afford::csv_needs_quotes("plain name.obj"));
 }
+
+TEST_CASE("split_csv_record reads back what csv_field writes", "[core][reliability][csv]") {
+  const std::vector<std::string> fields{"box_03", "", "0.25", "a,b\"q.obj", " padded"};
+  std::string line;
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    line += (i == 0 ? "" : ",") + afford::csv_field(fields[i]);
+  }
+  const auto back = afford::split_csv_record(line + "\r");
+  REQUIRE(back.has_value());
+  CHECK(*back == fields);
+  CHECK_FALSE(afford::split_csv_record("a,\"open").has_value());
+}

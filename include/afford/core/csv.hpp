@@ -3,11 +3,14 @@
 /// CSV field quoting per RFC 4180: a field that holds a comma, a double
 /// quote, a CR or an LF (or leading / trailing spaces, which readers trim) is
 /// written in double quotes, its double quotes doubled; any other field is
-/// written as is, so files of plain names and numbers are unchanged.
+/// written as is, so files of plain names and numbers are unchanged; and the
+/// reader that splits such a line back into its fields.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace afford {
 
@@ -33,6 +36,35 @@ inline std::string csv_field(std::string_view field) {
     out.push_back(c);
   }
   out.push_back('"');
+  return out;
+}
+
+/// The fields of one CSV line, the inverse of csv_field() (RFC 4180: a field
+/// in double quotes may hold commas and doubled quotes; a CR is dropped);
+/// std::nullopt for an unclosed quote. Example: `a,"b,""c"""` → {`a`, `b,"c"`}.
+inline std::optional<std::vector<std::string>> split_csv_record(const std::string& line) {
+  std::vector<std::string> out(1);
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted) {
+      if (c != '"') {
+        out.back() += c;
+      } else if (i + 1 < line.size() && line[i + 1] == '"') {
+        out.back() += '"';
+        ++i;
+      } else {
+        quoted = false;
+      }
+    } else if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
+      out.emplace_back();
+    } else if (c != '\r') {
+      out.back() += c;
+    }
+  }
+  if (quoted) return std::nullopt;
   return out;
 }
 
