@@ -42,7 +42,8 @@ inline constexpr const char* help_text =
                     [--no-choice] [--depth-noise none|kinect]
                     [--dump-particles P.csv] [--threshold manual:M|scott:M]
                     [--threshold-scope per-stage|global]
-                    [--support-level Q] [--particles N] [--candidate-frames F]
+                    [--support-level Q] [--particles N] [--test-frames F]
+                    [--train-frames F]
                     [--voting-particles K] [--cache DIR] [--no-cache] [--seed N]
                     [--threads N] [--quiet] [--force]
                     [--select-level RHO | --select-tau T | --choose-selection]
@@ -104,8 +105,15 @@ flags:
   --support-level Q      stage-1 support filter by rank: keep the best-supported 1 - Q of
                          each object's particles, Q in [0, 1] (default 0 = keep all)
   --particles N          particles per object (default 10000)
-  --candidate-frames F   sigma=3 surflings per object that carry candidates (default 24;
-                         each gives 2 templates x 32 rotations)
+  --test-frames F        sigma=3 surflings per object that carry the candidates the
+                         inner cross-validation votes on and scores (default 24; each
+                         gives 2 templates x 32 rotations); --candidate-frames F is a
+                         synonym
+  --train-frames F       sigma=3 surflings per object that carry the candidates its
+                         particles come from, 0 = every one (default: the test frames);
+                         simulated once with the test candidates; recorded in the DB's
+                         training objects; the line ends with train_frames=F
+                         train_candidates=N
   --voting-particles K   voting particles per candidate recorded in the DB as the
                          default of predict and evaluate (default: chosen among 16, 48,
                          96; with --no-choice 16)
@@ -270,8 +278,8 @@ inline LearnRequest validate(const Args& args, Progress& progress) {
   req.depth_noise = apply_depth_noise_flag(args, config);
   config.options.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
   config.options.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
-  config.options.candidate_frames =
-      static_cast<std::size_t>(args.get_int("--candidate-frames", 24, 1, 100000));
+  config.options.candidate_frames = test_frames_flag(args);
+  config.options.training_frames = train_frames_flag(args);
   LearnConfig& learn = req.learn;
   if (args.has("--threshold")) parse_threshold_flag(args.get("--threshold"), learn, "learn");
   learn.support_level = args.get_double("--support-level", 0.0, 0.0, 1.0);
@@ -333,8 +341,17 @@ inline void announce_cost(const Args& args, const LearnConfig& learn, std::size_
   }
 }
 
+/// The training record's frames: nothing when the training frames are the
+/// test frames (PipelineOptions::training_frames unset), else
+/// " train_frames=N test_frames=M" (0 = every σ = 3 surfling).
+inline std::string frames_record(const PipelineOptions& options) {
+  if (!options.training_frames) return {};
+  return train_frames_suffix(options) + " test_frames=" + std::to_string(options.candidate_frames);
+}
+
 /// The database's record: σ, the learning settings, the training objects
-/// (set, count, support level, scope, the meshes' density) and the selection.
+/// (set, count, support level, scope, the meshes' density, the training
+/// frames when given) and the selection.
 inline LearningRecord record_of(const Args& args, const LearnRequest& req, std::size_t objects,
                                 double density) {
   const LearnConfig& learn = req.learn;
@@ -345,13 +362,25 @@ inline LearningRecord record_of(const Args& args, const LearnRequest& req, std::
                           (learn.scope == ThresholdScope::global ? " threshold_scope=global" : "") +
                           (args.has("--meshes") ? " density=" + csv_number(density) : "") +
                           (args.has("--fold") ? " fold=" + args.get("--fold") : "") +
-                          (req.depth_noise != "none" ? " depth_noise=" + req.depth_noise : ""),
+                          (req.depth_noise != "none" ? " depth_noise=" + req.depth_noise : "") +
+                          frames_record(req.config.options),
                       req.config.hand);
   record.selection = req.select_kind;
   record.selection_value = req.select_value;
   if (args.has("--scorer")) record.scorer = parse_scorer_flag(args);
   if (req.chosen) record_choices(*req.chosen, record);
   return record;
+}
+
+/// The end of the figure line with training frames given (nothing
+/// without): " train_frames=F train_candidates=N", N the training
+/// candidates of @p objects (PipelineObject::training_candidates()).
+inline std::string training_suffix(const PipelineOptions& options,
+                                   const std::vector<PipelineObject>& objects) {
+  if (!options.training_frames) return {};
+  std::size_t n = 0;
+  for (const auto& o : objects) n += o.training_candidates().size();
+  return train_frames_suffix(options) + " train_candidates=" + std::to_string(n);
 }
 
 /// The figure line of a saved database.
@@ -371,7 +400,7 @@ void print_learned(const LearnRequest& req, const std::vector<PipelineObject>& o
   std::printf(
       "db=%s relation=%s sigma=%zu objects=%zu candidates=%zu random=%.3f "
       "particles=%zu db_particles=%zu thresholds=%s selection=%s selection_source=%s "
-      "threshold_scope=%s scorer=%s scorer_source=%s%s\n",
+      "threshold_scope=%s scorer=%s scorer_source=%s%s%s\n",
       req.db_path.string().c_str(), req.relation.c_str(), req.sigma, objects.size(), candidates,
       objects.empty() ? 0.0 : random / static_cast<double>(objects.size()), model.stage1_particles,
       model.db.size(), thresholds.c_str(),
@@ -380,7 +409,7 @@ void print_learned(const LearnRequest& req, const std::vector<PipelineObject>& o
       req.learn.scope == ThresholdScope::global ? "global" : "per-stage",
       std::string(format_scorer_kind(record.scorer)).c_str(),
       std::string(format_selection_source(record.scorer_source)).c_str(),
-      hand_suffix(req.config.hand).c_str());
+      hand_suffix(req.config.hand).c_str(), training_suffix(req.config.options, objects).c_str());
   if (req.chosen) print_choices(*req.chosen);
 }
 
@@ -545,7 +574,8 @@ inline int cmd_learn(const std::vector<std::string>& words) {
                          "--select-level", "--select-tau",
                          "--density",      "--threshold-scope",
                          "--scorer",       "--fold",
-                         "--depth-noise",  "--hand"},
+                         "--depth-noise",  "--hand",
+                         "--test-frames",  "--train-frames"},
                         {"--no-cache", "--quiet", "--force", "--choose-selection", "--no-choice"}},
                        detail_learn::help_text);
   if (!args) return 0;

@@ -4,9 +4,10 @@
 /// (`--cache DIR`, `--no-cache`, one default location), the threshold policy
 /// (`manual:M` / `scott:M`), folders of user meshes (`--meshes DIR
 /// --scale S`), progress (`--quiet`), and the preamble of the long
-/// subcommands (--seed, --threads, --candidate-frames, the cache and
-/// progress on the pipeline: apply_pipeline_flags(); output folders made on
-/// rank 0: make_output_folders()).
+/// subcommands (--seed, --threads, --test-frames / --candidate-frames, the
+/// cache and progress on the pipeline: apply_pipeline_flags(); the training
+/// frames: train_frames_flag(); output folders made on rank 0:
+/// make_output_folders()).
 #pragma once
 
 #include <algorithm>
@@ -16,6 +17,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <initializer_list>
+#include <optional>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -141,18 +143,56 @@ inline Progress subcommand_progress(const Args& args) {
   return Progress(args.command(), args.has("--quiet") || !mpi::world().root());
 }
 
+/// `--test-frames F`, or its synonym `--candidate-frames F`: the σ = 3
+/// surflings that carry a test object's candidates (default @p frames, at
+/// least @p min_frames; 0 = every one where @p min_frames allows it).
+/// @throws usage_error for a value out of range, or both flags with
+///         different values.
+inline std::size_t test_frames_flag(const Args& args, std::size_t frames = 24,
+                                    std::int64_t min_frames = 1) {
+  const auto read = [&](const char* flag) {
+    return static_cast<std::size_t>(
+        args.get_int(flag, static_cast<std::int64_t>(frames), min_frames, 100000));
+  };
+  const std::size_t test = read("--test-frames");
+  if (args.has("--test-frames") && args.has("--candidate-frames") &&
+      read("--candidate-frames") != test) {
+    throw usage_error(args.command() +
+                      ": --test-frames and --candidate-frames name one setting (the test "
+                      "objects' candidate frames); give one, or the same value");
+  }
+  return args.has("--test-frames") ? test : read("--candidate-frames");
+}
+
+/// `--train-frames N`: the σ = 3 surflings that carry a training object's
+/// candidates (PipelineOptions::training_frames), 0 = every one; without
+/// the flag @p fallback (nullopt: the test frames).
+/// @throws usage_error for a value out of range.
+inline std::optional<std::size_t> train_frames_flag(const Args& args,
+                                                    std::optional<std::size_t> fallback = {}) {
+  if (!args.has("--train-frames")) return fallback;
+  return static_cast<std::size_t>(args.get_int("--train-frames", 0, 0, 100000));
+}
+
+/// The suffix of a `key=value` figure line that names the training frames
+/// of @p options: empty when unset (the test frames), else
+/// " train_frames=N" (0 = every σ = 3 surfling).
+inline std::string train_frames_suffix(const PipelineOptions& options) {
+  if (!options.training_frames) return {};
+  return " train_frames=" + std::to_string(*options.training_frames);
+}
+
 /// The pipeline flags the long subcommands share, on @p config: `--seed N`
 /// (default 1), `--threads N` (0 = all cores, the default),
-/// `--candidate-frames F` (default @p frames, at least @p min_frames) and the
-/// cache (`--cache DIR`, `--no-cache`); the pipeline's progress goes to
-/// @p progress.
+/// `--test-frames F` / `--candidate-frames F` (test_frames_flag(), default
+/// @p frames, at least @p min_frames) and the cache (`--cache DIR`,
+/// `--no-cache`); the pipeline's progress goes to @p progress.
 /// @throws usage_error for a value out of range.
 inline void apply_pipeline_flags(const Args& args, CliPipeline& config, Progress& progress,
                                  std::size_t frames = 24, std::int64_t min_frames = 1) {
   config.options.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
   config.options.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
-  config.options.candidate_frames = static_cast<std::size_t>(
-      args.get_int("--candidate-frames", static_cast<std::int64_t>(frames), min_frames, 100000));
+  config.options.candidate_frames = test_frames_flag(args, frames, min_frames);
   config.cache.directory = cache_dir_flag(args);
   report_progress(config, progress);
 }

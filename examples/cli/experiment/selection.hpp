@@ -77,7 +77,8 @@ namespace detail {
 /// Hashes what the inner selection sees of one training object: its
 /// identity (name, category, id, set: the inner folds and the random
 /// streams), its candidates with their poses, templates and outcomes (what
-/// the inner votes are scored against), its sensed sub-features (the
+/// the inner votes are scored against; its training candidates when it has
+/// its own), its sensed sub-features (the
 /// geometric rule's gate) and its relations of type R at @p sigma (what
 /// votes), so that a change anywhere upstream (sensor, perception, candidate
 /// generation, simulator, densities, relation sampling) misses the cache.
@@ -87,6 +88,11 @@ void hash_select_object(Fnv1a& h, PipelineObject& o, std::size_t sigma, const Cl
   h.f64(o.density);
   afford::detail::pipeline::hash_grasps(h, o.grasps);
   for (const auto& g : o.grasps) h.u64(static_cast<std::uint64_t>(g.outcome));
+  if (o.training_grasps) {  // training candidates of their own (none: the keys of runs before)
+    h.str("training");
+    afford::detail::pipeline::hash_grasps(h, *o.training_grasps);
+    for (const auto& g : *o.training_grasps) h.u64(static_cast<std::uint64_t>(g.outcome));
+  }
   h.u64(o.subfeatures.size());
   for (const auto& f : o.subfeatures.features) {
     h.f64(f.position.x()).f64(f.position.y()).f64(f.position.z());

@@ -16,10 +16,12 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "afford/action/grasp.hpp"
 #include "afford/core/error.hpp"
+#include "afford/core/parallel.hpp"
 #include "afford/learning/particle.hpp"
 #include "afford/learning/two_stage.hpp"
 #include "afford/pipeline/object.hpp"
@@ -68,7 +70,9 @@ Particle<R, Grasp> read_particle(ByteReader& r) {
 /// particles of every object are returned in object order; elsewhere those
 /// of the rank's own objects (the others' stay empty), for stage 1.
 /// Their point clouds, sub-features and surflings stay on the rank that
-/// made them (learn needs only grasps and particles afterwards).
+/// made them (learn needs only grasps and particles afterwards), unless
+/// training frames are given: then every rank senses every object, to
+/// split its candidates into test and training ones (Pipeline::keep_candidates()).
 /// @param done progress after each simulated chunk of this rank (see spread())
 /// @throws rank_failure (on every rank) when an object fails on any rank
 template <FeatureRelation R, class P, class Done>
@@ -82,12 +86,22 @@ std::vector<std::vector<Particle<R, Grasp>>> spread_particles(const Ranks& ranks
       ranks, config, objects,
       [&](PipelineObject& o) {
         config.sense_and_extract(o);
-        return config.candidates(o);
+        return config.simulated_candidates(o);
       },
       done, threads, 2 * config.options.candidates.rotations, true);
+  // Splitting the test and the training candidates needs the surflings of
+  // the objects another rank sensed (only with training frames given).
+  if (config.options.training_frames) {
+    parallel_for(
+        objects.size(),
+        [&](std::size_t i) {
+          if (objects[i].subfeatures.empty()) config.sense_and_extract(objects[i]);
+        },
+        threads, 1);
+  }
   // As Pipeline::prepare(): the grasps with a verdict usable for training.
   for (std::size_t i = 0; i < objects.size(); ++i) {
-    objects[i].keep_simulated(sim.grasps[i], sim.from_cache[i]);
+    config.keep_candidates(objects[i], std::move(sim.grasps[i]), sim.from_cache[i]);
   }
   std::vector<std::vector<Particle<R, Grasp>>> out(objects.size());
   const std::vector<std::string> blobs = spread(

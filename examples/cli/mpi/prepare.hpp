@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstddef>
+#include <utility>
 #include <vector>
 
 #include "afford/action/grasp.hpp"
@@ -20,7 +21,8 @@ namespace afford::cli::mpi {
 
 /// What config.prepare(objects) leaves, on every rank of @p ranks (over
 /// config.options.threads threads on each): perception, the grasps with a
-/// verdict usable for training, dropped_grasps and grasps_from_cache.
+/// verdict usable for training (the test and the training candidates,
+/// Pipeline::keep_candidates()), dropped_grasps and grasps_from_cache.
 /// @param done progress after each simulated chunk of this rank
 /// @throws rank_failure (on every rank) naming the rank and the object
 template <class P, class Done>
@@ -29,11 +31,11 @@ void prepare_everywhere(const Ranks& ranks, const P& config, std::vector<Pipelin
   const unsigned threads = config.options.threads;
   parallel_for(
       objects.size(), [&](std::size_t i) { config.sense_and_extract(objects[i]); }, threads, 1);
-  const SimulatedCandidates sim = spread_simulation(
-      ranks, config, objects, [&](PipelineObject& o) { return config.candidates(o); }, done,
-      threads, 2 * config.options.candidates.rotations, true);
+  SimulatedCandidates sim = spread_simulation(
+      ranks, config, objects, [&](PipelineObject& o) { return config.simulated_candidates(o); },
+      done, threads, 2 * config.options.candidates.rotations, true);
   for (std::size_t i = 0; i < objects.size(); ++i) {
-    objects[i].keep_simulated(sim.grasps[i], sim.from_cache[i]);
+    config.keep_candidates(objects[i], std::move(sim.grasps[i]), sim.from_cache[i]);
   }
 }
 

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -37,8 +38,8 @@ inline constexpr const char* help_text =
                         [--sets box,round,open] [--sigmas LIST] [--seed N]
                         [--hand parallel|sdh2]
                         [--threads N] [--multipliers LIST] [--voting-particles LIST]
-                        [--paper-scale] [--candidate-frames N] [--particles N]
-                        [--sweep-levels LIST]
+                        [--paper-scale] [--test-frames N] [--train-frames N]
+                        [--particles N] [--sweep-levels LIST]
 
 Runs the paper's experiment matrix on the built-in object sets with 2-fold
 cross-validation (learn on fold 0, test on fold 1, and back; every object is
@@ -119,12 +120,16 @@ flags:
                    (default 16,48,96; --quick: 12,36,72)
   --paper-scale    the paper's scale (full run only): 45000 particles per
                    training object (>= 250k particles in every DB when a
-                   training fold has >= 6 objects) and candidates on every
-                   sigma = 3 surfling; far beyond 30 min on 2 cores
-                   (measured on the box set, docs/benchmarks.md)
-  --candidate-frames N
-                   sigma = 3 surflings carrying candidates per object, 0 =
-                   every one (default 24; --quick: 10; --paper-scale: 0)
+                   training fold has >= 6 objects) and training candidates
+                   on every sigma = 3 surfling (--train-frames 0); test
+                   objects keep 24 frames (docs/benchmarks.md)
+  --test-frames N  sigma = 3 surflings carrying a test object's candidates
+                   (voted, scored, the baselines), 0 = every one (default
+                   24; --quick: 10); --candidate-frames N is a synonym
+  --train-frames N sigma = 3 surflings carrying a training object's
+                   candidates (its particles, Alg. 1), 0 = every one
+                   (default: the test frames; --paper-scale: 0); the
+                   candidates are simulated once for both roles
   --particles N    particles per training object, Alg. 1 (default 10000;
                    --quick: 5000; --paper-scale: 45000)
   --sweep-levels LIST
@@ -234,8 +239,11 @@ inline void configure(const Args& args, Reproduction& run, Progress& progress) {
   }
   run.config = make_pipeline(run.quick ? PipelineOptions::quick() : PipelineOptions{});
   apply_hand_flag(args, run.config, "reproduce");
-  const std::size_t frames = paper_scale ? 0 : run.config.options.candidate_frames;
-  apply_pipeline_flags(args, run.config, progress, frames, 0);
+  // --paper-scale: every frame for the training objects, the test objects
+  // keep the full run's frames (what the voting costs).
+  apply_pipeline_flags(args, run.config, progress, run.config.options.candidate_frames, 0);
+  run.config.options.training_frames =
+      train_frames_flag(args, paper_scale ? std::optional<std::size_t>(0) : std::nullopt);
   run.config.times = &run.times;
   run.progress = &progress;
   learning_settings(args, run, paper_scale);
@@ -283,7 +291,8 @@ inline int cmd_reproduce(const std::vector<std::string>& words) {
       parse_subcommand("reproduce", words,
                        {{"--out", "--cache", "--sets", "--sigmas", "--seed", "--threads",
                          "--multipliers", "--voting-particles", "--objects", "--candidate-frames",
-                         "--particles", "--sweep-levels", "--hand"},
+                         "--particles", "--sweep-levels", "--hand", "--test-frames",
+                         "--train-frames"},
                         {"--quick", "--no-cache", "--quiet", "--paper-scale"}},
                        reproduce::help_text);
   if (!args) return 0;

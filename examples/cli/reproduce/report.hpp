@@ -429,6 +429,18 @@ inline void report_selection(const Reproduction& run, std::ostringstream& r) {
   }
 }
 
+/// The parameter line's training frames: nothing when they are the test
+/// frames (PipelineOptions::training_frames unset), else what the training
+/// objects' particles come from.
+inline std::string training_frames_text(const PipelineOptions& options) {
+  if (!options.training_frames) return {};
+  const std::size_t f = *options.training_frames;
+  return "; training objects: candidates on " +
+         (f == 0 ? std::string("every") : std::to_string(f)) +
+         " σ=3 surflings per object (test objects: the " +
+         std::to_string(options.candidate_frames) + " above)";
+}
+
 /// REPORT.md: Parameters fixed before the run.
 inline void report_parameters(const Reproduction& run, std::ostringstream& r) {
   r << "\n## Parameters (fixed before the run, the same for every set and fold)\n\n";
@@ -437,7 +449,7 @@ inline void report_parameters(const Reproduction& run, std::ostringstream& r) {
                                         : std::to_string(run.matrix.objects_per_set))
     << "; candidates: " << run.config.options.candidate_frames
     << " σ=3 surflings per object × 2 templates × " << run.config.options.candidates.rotations
-    << " rotations\n";
+    << " rotations" << training_frames_text(run.config.options) << "\n";
   r << "- particles per training object (Alg. 1): " << run.learn.particles_per_object
     << ", locality r_loc = " << run.learn.locality_radius << " m; order-2 pairs per object ≤ "
     << run.config.options.relations.max_pairs

@@ -11,6 +11,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <map>
+#include <optional>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -23,14 +25,27 @@
 #include "afford/geometry/triangle_mesh.hpp"
 #include "afford/perception/subfeatures.hpp"
 #include "afford/perception/surflings.hpp"
+#include "afford/pipeline/candidate_frames.hpp"
 
 namespace afford {
 
 /// One object in the pipeline.
 ///
-/// Invariant (once prepared): every grasp in `grasps` has a verdict that
-/// usable_for_training() accepts, so every E is ground truth; candidates
-/// without one (timeout, simulation failure) are counted in dropped_grasps.
+/// Invariants (once prepared):
+///  - every grasp in `grasps` and in `training_grasps` has a verdict that
+///    usable_for_training() accepts, so every E is ground truth; candidates
+///    of `grasps` without one (timeout, simulation failure) are counted in
+///    dropped_grasps;
+///  - `grasps` are the candidates the object is voted on, scored or
+///    predicted with as a test object (PipelineOptions::candidate_frames);
+///    training_candidates() those its particles come from as a training
+///    object (PipelineOptions::training_frames): `training_grasps` when the
+///    two draws of frames differ, else `grasps` themselves (nullopt);
+///  - both are in candidate order (frame by frame, in surfling order) and
+///    each equals, pose, order and verdict, the candidates of its frames
+///    made and simulated directly (the smaller draw's frames are the first
+///    of the larger's, and a verdict depends on its grasp and the mesh
+///    alone: docs/architecture.md §5.2, §13).
 /// Not thread-safe: one object is worked on by one thread at a time.
 struct PipelineObject {
   std::string name;           ///< unique within its set
@@ -42,7 +57,10 @@ struct PipelineObject {
   PointCloud cloud;           ///< fused cloud of the sensors
   SubFeatureSet subfeatures;  ///< with boundaries detected
   std::map<std::size_t, std::vector<Surfling>> surflings;  ///< by σ (built on first use)
-  std::vector<Grasp> grasps;                               ///< candidates with verdicts
+  std::vector<Grasp> grasps;                               ///< test candidates with verdicts
+  /// Training candidates with verdicts, when the object's training frames
+  /// differ from its test frames; nullopt: training_candidates() = grasps.
+  std::optional<std::vector<Grasp>> training_grasps;
   std::size_t dropped_grasps = 0;                          ///< candidates without a verdict
   bool grasps_from_cache = false;                          ///< outcomes came from the cache
   /// kg/m³ the simulator weighs the object with (a built-in object: its
@@ -54,6 +72,7 @@ struct PipelineObject {
   /// in dropped_grasps (the invariant above).
   void keep_simulated(const std::vector<Grasp>& simulated, bool from_cache) {
     grasps.clear();
+    training_grasps.reset();
     dropped_grasps = 0;
     grasps_from_cache = from_cache;
     for (const auto& g : simulated) {
@@ -63,6 +82,27 @@ struct PipelineObject {
         ++dropped_grasps;
       }
     }
+  }
+
+  /// Takes @p simulated, the candidates of a draw of frames that holds both
+  /// @p test_frames and @p training_frames (sorted surfling indices,
+  /// draw_candidate_frames()), with their outcomes: `grasps` become those on
+  /// the test frames (as keep_simulated() above, dropped ones counted),
+  /// `training_grasps` those on the training frames with a usable verdict.
+  void keep_simulated(std::vector<Grasp> simulated, bool from_cache,
+                      std::span<const std::uint32_t> test_frames,
+                      std::span<const std::uint32_t> training_frames) {
+    keep_simulated(grasps_on_frames(simulated, test_frames), from_cache);
+    std::erase_if(simulated, [&](const Grasp& g) {
+      return !on_frames(g, training_frames) || !usable_for_training(g.outcome);
+    });
+    training_grasps = std::move(simulated);
+  }
+
+  /// The candidates the object's particles come from as a training object.
+  [[nodiscard]] std::span<const Grasp> training_candidates() const {
+    return training_grasps ? std::span<const Grasp>(*training_grasps)
+                           : std::span<const Grasp>(grasps);
   }
 
   /// Stream key of this object (set and id), for every random choice about it.

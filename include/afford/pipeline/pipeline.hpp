@@ -56,7 +56,10 @@
 #include "afford/perception/subfeatures.hpp"
 #include "afford/perception/surflings.hpp"
 #include "afford/pipeline/cache.hpp"
+#include "afford/pipeline/candidate_frames.hpp"
+#include "afford/pipeline/detail/cache_bytes.hpp"
 #include "afford/pipeline/object.hpp"
+#include "afford/pipeline/options.hpp"
 #include "afford/pipeline/stage_times.hpp"
 #include "afford/prediction/direct.hpp"
 #include "afford/prediction/voting.hpp"
@@ -65,110 +68,6 @@
 #include "afford/simulation/grasp_simulator.hpp"
 
 namespace afford {
-
-// --------------------------------------------------------------- options --
-
-/// Parameters of the perception, candidate and relation stages.
-struct PipelineOptions {
-  PerceptionParams perception{};      ///< sub-features, boundaries, surflings (σ set per use)
-  std::size_t candidate_sigma = 3;    ///< σ of the surflings that carry candidates (§5.4)
-  std::size_t candidate_frames = 24;  ///< σ = 3 surflings drawn per object; 0 = every one
-  CandidateParams candidates{};       ///< 32 rotations, template depths
-  RelationParams relations{};         ///< d_max, caps on relations per object
-  std::uint64_t seed = 1;             ///< base seed of every stream
-  unsigned threads = 0;               ///< 0 = all cores
-
-  /// The reduced scale of `afford reproduce --quick`.
-  [[nodiscard]] static PipelineOptions quick() {
-    PipelineOptions o;
-    o.candidate_frames = 10;
-    o.relations.max_pairs = 3000;
-    return o;
-  }
-};
-
-/// Parameters of learning (Alg. 1, two-stage analysis) and of prediction.
-struct LearnOptions {
-  std::size_t particles_per_object = 10000;  ///< N of Alg. 1 per training object
-  double locality_radius = 0.12;             ///< r_loc (m): the action within r_loc of the relation
-  bool scott = false;                 ///< threshold policy: Scott (eq. 15–16) or Manual (eq. 14)
-  double multiplier = 2.0;            ///< M_m or M_s
-  double support_level = 0.0;         ///< stage-1 support filter by rank: keep the top 1 − level
-  bool database_probability = false;  ///< voting: P_k = mean stored P instead of mean E
-  std::size_t voting_particles = 16;  ///< particles combined per candidate (Alg. 3)
-  DirectParams direct{};              ///< direct proposition (§4.3.1)
-  /// Which thresholds the two stages use (§4.2.2): per_stage (the policy on
-  /// each object, then on the pooled survivors) or global (the policy once on
-  /// every particle pooled, used in both stages).
-  ThresholdScope scope = ThresholdScope::per_stage;
-
-  /// A short text key of everything that changes a learned database, every
-  /// number to 17 significant digits (a rounded key let M = 2.00001 reuse
-  /// the database of M = 2).
-  [[nodiscard]] std::string key() const {
-    char buf[160];
-    std::snprintf(buf, sizeof buf, "n%zu_r%.17g_%s%.17g_s%.17g%s", particles_per_object,
-                  locality_radius, scott ? "scott" : "manual", multiplier, support_level,
-                  // per_stage adds nothing, so that earlier keys stay valid
-                  scope == ThresholdScope::global ? "_global" : "");
-    return buf;
-  }
-};
-
-/// The LearningRecord (database header) of a database learned at
-/// granularity @p sigma with @p learn from the objects @p training describes,
-/// from grasps the hand @p hand executed: what prediction needs to rebuild
-/// relations and votes as learning did.
-inline LearningRecord learning_record(std::size_t sigma, const LearnOptions& learn,
-                                      std::string training, Hand hand = Hand::parallel) {
-  LearningRecord r;
-  r.hand = std::string(name(hand));
-  r.granularity = static_cast<std::uint32_t>(sigma);
-  r.locality_radius = learn.locality_radius;
-  r.policy = learn.scott ? ThresholdPolicyKind::scott : ThresholdPolicyKind::manual;
-  r.multiplier = learn.multiplier;
-  r.voting_particles = static_cast<std::uint32_t>(learn.voting_particles);
-  r.training_objects = std::move(training);
-  if (r.training_objects.size() > 60000) r.training_objects.resize(60000);
-  return r;
-}
-
-/// @p learn as a database recorded it: locality, policy, multiplier and the
-/// voting particles chosen at learning (the rest of @p base is kept).
-inline LearnOptions learn_options_of(const LearningRecord& record, LearnOptions base = {}) {
-  base.locality_radius = record.locality_radius;
-  base.scott = record.policy == ThresholdPolicyKind::scott;
-  base.multiplier = record.multiplier;
-  base.voting_particles = record.voting_particles;
-  return base;
-}
-
-/// Whether the database whose header is @p record was learned for @p hand
-/// (LearningRecord::hand names it; a database is only meaningful for the
-/// hand whose grasps it learned).
-[[nodiscard]] inline bool learned_for(const LearningRecord& record, Hand hand) {
-  return record.hand == name(hand);
-}
-
-/// Refuses a database learned for another hand than @p hand.
-/// @param source names the database in the message (e.g. its file)
-/// @throws afford::invalid_argument naming both hands unless learned_for().
-inline void require_learned_for(const LearningRecord& record, Hand hand,
-                                const std::string& source) {
-  if (learned_for(record, hand)) return;
-  throw invalid_argument(source + ": the database was learned for the hand '" + record.hand +
-                         "', not for the hand '" + std::string(name(hand)) +
-                         "' this run uses; its associations do not carry over to another hand");
-}
-
-/// What a long stage reports: @p done of @p total items of @p task
-/// ("prepare", …) are finished, the last one being @p item.
-struct PipelineProgress {
-  std::string_view task;
-  std::size_t done = 0;
-  std::size_t total = 0;
-  std::string_view item;
-};
 
 // --------------------------------------------------------------- results --
 
@@ -224,76 +123,6 @@ inline ObjectPredictions object_predictions(const PipelineObject& object,
 }
 
 namespace detail::pipeline {
-
-inline void hash_mesh(Fnv1a& h, const TriangleMesh& mesh) {
-  h.u64(mesh.vertices.size());
-  for (const auto& v : mesh.vertices) h.f64(v.x()).f64(v.y()).f64(v.z());
-  h.u64(mesh.faces.size());
-  for (const auto& f : mesh.faces) h.u64(f[0]).u64(f[1]).u64(f[2]);
-}
-
-inline void hash_grasps(Fnv1a& h, std::span<const Grasp> grasps) {
-  h.u64(grasps.size());
-  for (const auto& g : grasps) {
-    const Eigen::Matrix4d& m = g.T_world_gripper.matrix();
-    for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 4; ++c) h.f64(m(r, c));
-    }
-    h.u64(static_cast<std::uint64_t>(g.gripper));
-  }
-}
-
-template <FeatureRelation R>
-void hash_particles(Fnv1a& h, const std::vector<std::vector<Particle<R, Grasp>>>& objects) {
-  h.u64(objects.size());
-  for (const auto& o : objects) {
-    h.u64(o.size());
-    for (const auto& p : o) {
-      for (Eigen::Index j = 0; j < p.parameters.size(); ++j) h.f64(p.parameters[j]);
-      h.f64(p.position.x()).f64(p.position.y()).f64(p.position.z());
-      h.f64(p.rotation.w()).f64(p.rotation.x()).f64(p.rotation.y()).f64(p.rotation.z());
-      h.u64(static_cast<std::uint64_t>(p.kind)).f64(p.evaluation);
-      // Stored in the database (and used by voting's back-projection).
-      h.u64(p.relation_index).u64(p.action_index).u64(static_cast<std::uint64_t>(p.object));
-    }
-  }
-}
-
-/// Verdicts as cache bytes: per grasp, its outcome (one byte) and its
-/// reason (GraspResult::reason) up to a newline.
-inline std::string verdict_bytes(std::span<const Grasp> grasps,
-                                 std::span<const std::string> reasons) {
-  std::string out;
-  for (std::size_t i = 0; i < grasps.size(); ++i) {
-    out.push_back(static_cast<char>(grasps[i].outcome));
-    out += reasons[i];
-    out.push_back('\n');
-  }
-  return out;
-}
-
-/// Reads verdict_bytes() into @p grasps and @p reasons; false (nothing
-/// written) unless the bytes hold exactly one valid verdict per grasp.
-inline bool read_verdicts(std::string_view bytes, std::span<Grasp> grasps,
-                          std::vector<std::string>& reasons) {
-  std::vector<GraspOutcome> outcomes;
-  std::vector<std::string> why;
-  std::size_t at = 0;
-  while (at < bytes.size() && outcomes.size() < grasps.size()) {
-    const auto b = static_cast<unsigned char>(bytes[at]);
-    const std::size_t nl = bytes.find('\n', at + 1);
-    if (b > static_cast<unsigned char>(GraspOutcome::unevaluated) || nl == std::string_view::npos) {
-      return false;
-    }
-    outcomes.push_back(static_cast<GraspOutcome>(b));
-    why.emplace_back(bytes.substr(at + 1, nl - at - 1));
-    at = nl + 1;
-  }
-  if (outcomes.size() != grasps.size() || at != bytes.size()) return false;
-  for (std::size_t i = 0; i < grasps.size(); ++i) grasps[i].outcome = outcomes[i];
-  reasons = std::move(why);
-  return true;
-}
 
 /// The one lock of a pipeline's progress reports (prepare()'s per object,
 /// simulate()'s per grasp), so the callback runs one call at a time.
@@ -432,30 +261,58 @@ struct Pipeline {
 
   // ---------------------------------------------------- candidates, outcomes --
 
-  /// The candidate grasps of @p object (§5.4): options.candidate_frames of
-  /// its σ = candidate_sigma surflings drawn at random (every one when 0 or
+  /// The σ = candidate_sigma surflings (indices) that carry @p object's
+  /// candidates when @p frames are drawn: draw_candidate_frames() from the
+  /// stream (seed, "cand", object), so a smaller draw is part of a larger.
+  std::vector<std::uint32_t> candidate_surflings(PipelineObject& object,
+                                                 std::size_t frames) const {
+    const std::size_t count = surflings(object, options.candidate_sigma).size();
+    RandomStream rng(options.seed, {0x63616e64ULL /* cand */, object.key()});
+    return draw_candidate_frames(count, frames, rng);
+  }
+
+  /// The candidate grasps of @p object (§5.4) on @p frames of its σ =
+  /// candidate_sigma surflings (candidate_surflings(); every one when 0 or
   /// when it has fewer), each carrying both templates × the rotations.
   /// Outcomes are unevaluated; Grasp::source is the surfling's index.
-  std::vector<Grasp> candidates(PipelineObject& object) const {
+  std::vector<Grasp> candidates(PipelineObject& object, std::size_t frames) const {
     const std::vector<Surfling>& s = surflings(object, options.candidate_sigma);
-    std::vector<std::uint32_t> order(s.size());
-    for (std::uint32_t i = 0; i < order.size(); ++i) order[i] = i;
-    RandomStream rng(options.seed, {0x63616e64ULL /* cand */, object.key()});
-    const std::size_t take = options.candidate_frames == 0
-                                 ? order.size()
-                                 : std::min(options.candidate_frames, order.size());
-    for (std::size_t k = 0; k < take && take < order.size(); ++k) {
-      const std::size_t j = k + static_cast<std::size_t>(rng.below(order.size() - k));
-      std::swap(order[k], order[j]);
-    }
-    order.resize(take);
-    std::sort(order.begin(), order.end());
-    std::vector<Eigen::Isometry3d> frames;
-    frames.reserve(take);
-    for (const auto i : order) frames.push_back(s[i].T_world_surfling);
-    auto grasps = make_candidates(std::span<const Eigen::Isometry3d>(frames), options.candidates);
+    const std::vector<std::uint32_t> order = candidate_surflings(object, frames);
+    std::vector<Eigen::Isometry3d> poses;
+    poses.reserve(order.size());
+    for (const auto i : order) poses.push_back(s[i].T_world_surfling);
+    auto grasps = make_candidates(std::span<const Eigen::Isometry3d>(poses), options.candidates);
     for (auto& g : grasps) g.source = order[g.source];
     return grasps;
+  }
+
+  /// The candidates of @p object as a test object: options.candidate_frames.
+  std::vector<Grasp> candidates(PipelineObject& object) const {
+    return candidates(object, options.candidate_frames);
+  }
+
+  /// The candidates prepare() simulates: those of options.simulated_frames(),
+  /// which hold the test and the training candidates.
+  std::vector<Grasp> simulated_candidates(PipelineObject& object) const {
+    return candidates(object, options.simulated_frames());
+  }
+
+  /// Takes @p simulated (simulated_candidates() with their outcomes) as
+  /// @p object's test and training candidates (PipelineObject's
+  /// invariants): one set when options.training_frames is unset or both
+  /// draws are the same frames, else the test frames' and the training
+  /// frames' parts.
+  void keep_candidates(PipelineObject& object, std::vector<Grasp> simulated,
+                       bool from_cache) const {
+    if (options.training_frames) {
+      const auto test = candidate_surflings(object, options.candidate_frames);
+      const auto train = candidate_surflings(object, options.train_frames());
+      if (test != train) {
+        object.keep_simulated(std::move(simulated), from_cache, test, train);
+        return;
+      }
+    }
+    object.keep_simulated(simulated, from_cache);
   }
 
   /// The cache key of simulating @p grasps on @p mesh; nullopt when the
@@ -530,18 +387,21 @@ struct Pipeline {
   }
 
   /// Sense, extract, make candidates and (unless @p simulate_grasps is
-  /// false) simulate them, keeping those with a verdict.
+  /// false) simulate them, keeping those with a verdict: the test and the
+  /// training candidates simulated once (keep_candidates()). Unsimulated,
+  /// the object gets its test candidates alone (a novel object).
   void prepare(PipelineObject& object, unsigned threads = 1, bool simulate_grasps = true) const {
     sense_and_extract(object);
-    std::vector<Grasp> grasps = candidates(object);
     if (!simulate_grasps) {
-      object.grasps = std::move(grasps);
+      object.grasps = candidates(object);
+      object.training_grasps.reset();
       object.dropped_grasps = 0;
       return;
     }
+    std::vector<Grasp> grasps = simulated_candidates(object);
     const bool from_cache =
         simulate(object.mesh, grasps, threads, nullptr, object.density, object.name);
-    object.keep_simulated(grasps, from_cache);
+    keep_candidates(object, std::move(grasps), from_cache);
   }
 
   /// prepare() on every object, in parallel over objects (one thread each),
@@ -564,7 +424,8 @@ struct Pipeline {
   // ------------------------------------------------------------- learning --
 
   /// The particles of one training object at σ (relations of type R × its
-  /// simulated grasps, Alg. 1 with locality), single-threaded.
+  /// simulated training candidates, PipelineObject::training_candidates();
+  /// Alg. 1 with locality), single-threaded.
   template <FeatureRelation R>
   std::vector<Particle<R, Grasp>> particles(PipelineObject& object, std::size_t sigma,
                                             const LearnOptions& learn) const {
@@ -577,7 +438,7 @@ struct Pipeline {
     co.locality_radius = learn.locality_radius;
     co.seed = derive_seed(options.seed, {0x636f6dULL /* com */, h.value()});
     co.threads = 1;
-    return combine<R, Grasp>(std::span<const R>(rel), std::span<const Grasp>(object.grasps), co,
+    return combine<R, Grasp>(std::span<const R>(rel), object.training_candidates(), co,
                              static_cast<std::int32_t>(object.id));
   }
 
