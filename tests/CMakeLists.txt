@@ -40,7 +40,8 @@ function(afford_add_test name)
 endfunction()
 
 afford_add_test(test_core SOURCES core/test_core.cpp)
-afford_add_test(test_pipeline SOURCES pipeline/test_pipeline_cache.cpp pipeline/test_pipeline_facade.cpp)
+afford_add_test(test_pipeline SOURCES pipeline/test_pipeline_cache.cpp pipeline/test_pipeline_facade.cpp
+  pipeline/test_training_frames.cpp)
 # Special files, signals, stale temporaries, bounded and checked inputs.
 afford_add_test(test_reliability SOURCES core/test_reliability.cpp)
 afford_add_test(test_geometry SOURCES geometry/test_geometry.cpp)
