@@ -5,9 +5,10 @@
 ///
 ///   mesh → sensed cloud (DepthSensor) → sub-features with boundaries →
 ///   surflings at σ → relations of type R;
-///   σ = 3 surflings → candidate grasps → simulated outcomes (GraspSimulator,
-///   cached through a PipelineCache);
-///   relations × grasps → particles (Alg. 1) → two-stage analysis (§4.2.2) →
+///   σ = 3 surflings → candidate grasps (test and training frames:
+///   docs/architecture.md §5.2) →
+///   simulated outcomes (GraspSimulator, cached through a PipelineCache);
+///   relations × training grasps → particles (Alg. 1) → two-stage analysis (§4.2.2) →
 ///   ActionPerceptionDB;
 ///   novel object → voting (Alg. 3) or direct proposition (§4.3.1).
 ///
