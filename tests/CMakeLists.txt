@@ -117,6 +117,15 @@ if(AFFORD_MPI_ENABLED AND TARGET afford_cli)
       ${_mpi_work}/learn --db model.afdb --
       learn --no-choice --set box --objects 3 --relation U2 --sigma 5 --particles 400 --candidate-frames 2
       --threads 1 --no-cache --quiet)
+  # Training frames apart from the test frames: every rank senses every
+  # object to split its candidates (mpi/learn.hpp); rank 0 scores the
+  # selection on every object's test candidates.
+  add_test(NAME mpi_learn_identical_train_frames
+    COMMAND bash ${_mpi_run} same ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:afford_cli>
+      ${_mpi_work}/learn_frames --db model.afdb --
+      learn --no-choice --choose-selection --set box --objects 3 --relation U2 --sigma 5
+      --particles 400 --voting-particles 4 --test-frames 2 --train-frames 3 --threads 1
+      --no-cache --quiet)
   # Stage 1 on the ranks with a rank filter level (the survivors differ per
   # object) and 3 ranks over 4 objects (rank 0 owns two).
   add_test(NAME mpi_learn_identical_support_level

@@ -436,9 +436,9 @@ inline std::string training_frames_text(const PipelineOptions& options) {
   if (!options.training_frames) return {};
   const std::size_t f = *options.training_frames;
   return "; training objects: candidates on " +
-         (f == 0 ? std::string("every") : std::to_string(f)) +
-         " σ=3 surflings per object (test objects: the " +
-         std::to_string(options.candidate_frames) + " above)";
+         (f == 0 ? std::string("every σ=3 surfling") : std::to_string(f) + " σ=3 surflings") +
+         " per object (test objects: the " + std::to_string(options.candidate_frames) +
+         " above)";
 }
 
 /// REPORT.md: Parameters fixed before the run.
