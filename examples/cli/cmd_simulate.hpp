@@ -328,7 +328,8 @@ inline int run(const Args& args, SimulateRequest& req, Progress& progress) {
   // User meshes; built-in objects carry their category's (--density with --set is refused).
   apply_density_flag(args, objects, config.simulator.params().density);
   announce_cost(args, objects.size(), config.options.candidate_frames,
-                2 * config.options.candidates.rotations, req.cap, req.noise, req.threads, ranks);
+                2 * config.options.candidates.rotations, req.cap, req.noise, req.threads, ranks,
+                req.hand);
   const auto t_work = std::chrono::steady_clock::now();  // the figure line's seconds
   const bool chunks = ranks.distributed() && !req.noise;
   if (!chunks) progress.update("objects", 0, objects.size());

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "afford/action/grasp.hpp"
+#include "afford/action/hand.hpp"
 #include "afford/core/atomic_file.hpp"
 #include "afford/core/csv.hpp"
 #include "afford/core/error.hpp"
@@ -72,10 +73,14 @@ inline void write_row(std::ostream& csv, const std::string& object, const Grasp&
   csv << '\n';
 }
 
-/// CPU seconds per simulated grasp measured on the 2-core VM with the
-/// sustained hold test (docs/simulator.md: 2.8–3.6 ms): the cost model of
-/// announce_cost().
-inline constexpr double seconds_per_grasp = 0.003;
+/// CPU seconds per simulated grasp of @p hand on the 2-core VM with the
+/// sustained hold test, the slower of its measured hosts
+/// (docs/simulator.md, Throughput: `BM_box_set/1` 4.84 ms, `BM_sdh2_box_set/1`
+/// 9.47 ms):
+/// the cost model of announce_cost().
+[[nodiscard]] constexpr double seconds_per_grasp(Hand hand) {
+  return hand == Hand::sdh2 ? 0.0095 : 0.005;
+}
 /// A hand-sized object has at most a few hundred σ = 3 surflings, so larger
 /// --candidate-frames (meaning "all") count as this many.
 inline constexpr std::size_t typical_max_frames = 400;
@@ -87,7 +92,7 @@ inline constexpr std::size_t typical_max_frames = 400;
 inline void announce_cost(const Args& args, std::size_t objects, std::size_t frames,
                           std::size_t per_frame, std::size_t cap,
                           const std::optional<ode::PoseNoise>& noise, unsigned threads,
-                          const mpi::Ranks& ranks) {
+                          const mpi::Ranks& ranks, Hand hand) {
   const std::size_t grasps_per_object = std::min(frames, typical_max_frames) * per_frame;
   const double per_object =
       static_cast<double>(cap > 0 ? std::min(cap, grasps_per_object) : grasps_per_object);
@@ -95,11 +100,13 @@ inline void announce_cost(const Args& args, std::size_t objects, std::size_t fra
   const double grasps = static_cast<double>(objects) * per_object * trials;
   const double workers = (1.0 + 0.7 * (static_cast<double>(resolve_threads(threads)) - 1.0)) *
                          static_cast<double>(ranks.size());
-  const double estimate = grasps * seconds_per_grasp / workers;
+  const double per_grasp = seconds_per_grasp(hand);
+  const double estimate = grasps * per_grasp / workers;
   if (estimate > 4.0 * 3600.0 && !args.has("--force")) {
     throw usage_error("simulate: about " + format_number(grasps) + " grasps would take about " +
                       format_number(std::round(estimate / 3600.0)) +
-                      " h (3 ms each); pass --force to run it, or lower --candidate-frames");
+                      " h (" + format_number(per_grasp * 1000.0) +
+                      " ms each); pass --force to run it, or lower --candidate-frames");
   }
   if (estimate > 120.0 && !args.has("--quiet") && ranks.root()) {
     std::fprintf(stderr, "simulate: about %.0f grasps, estimated %.0f min\n", grasps,

@@ -74,6 +74,23 @@ inline std::string fusion_lift(const TrainingChoice& tc, const SetBaselines& b,
               : "learning adds nothing clear to the rule's ranking.");
 }
 
+/// The lift line's "everything chosen, the scorer included, vs the rule":
+/// the figure the headline leads with against the rule at each of its
+/// policies (τ, ρ, each chosen on training); clear only against both.
+inline std::string scorer_choice_lift(const Reproduction& run, const std::string& set,
+                                      const SetBaselines& b, double clear_margin) {
+  const ScorerChoiceResult* sc = scorer_choice_of(run, set);
+  if (sc == nullptr) return {};
+  const double over_tau = sc->point.avg1 - b.rule.point.avg1;
+  const double over_rank = sc->point.avg1 - b.rule_rank.point.avg1;
+  const bool clear = std::isfinite(over_tau) && std::isfinite(over_rank) &&
+                     std::min(over_tau, over_rank) >= clear_margin;
+  return " Chosen with the scorer (" + fmt(sc->point.avg1) + ") − rule τ / ρ = " +
+         fmt(over_tau) + " / " + fmt(over_rank) + " → " +
+         (clear ? "the scorer chosen on training beats the rule clearly."
+                : "the scorer chosen on training does not beat the rule clearly.");
+}
+
 /// REPORT.md: whether learning beats the rule baseline clearly, per set.
 inline void report_lift(const Reproduction& run, std::ostringstream& r) {
   constexpr double clear_margin = 0.05;  // fixed before any run
@@ -94,7 +111,8 @@ inline void report_lift(const Reproduction& run, std::ostringstream& r) {
       << (std::isfinite(on_top) && on_top >= clear_margin
               ? "learning adds clearly to the rule's gate."
               : "learning adds nothing clear on top of the rule.")
-      << fusion_lift(tc, b, clear_margin) << "\n";
+      << fusion_lift(tc, b, clear_margin) << scorer_choice_lift(run, set, b, clear_margin)
+      << "\n";
   }
   r << "\n";
 }
