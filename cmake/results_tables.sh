@@ -23,6 +23,9 @@
 # A generated block in a markdown file lies between
 #   <!-- BEGIN results_tables.sh TABLE -->  and  <!-- END results_tables.sh -->
 # (each on a line of its own; --update writes a blank line inside each).
+# A BEGIN line may name its own run after TABLE, as a folder relative to the
+# repository root (<!-- BEGIN results_tables.sh headline docs/results/full -->):
+# that block comes from that run, whatever RUN --update or --check is given.
 set -euo pipefail
 
 die() {
@@ -208,14 +211,20 @@ AWK
 
 all_tables=(headline predictors voting direct source)
 
-# FILE with every generated block replaced by its table from RUN, on stdout.
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+begin_re='^<!-- BEGIN results_tables\.sh ([a-z]+)( ([A-Za-z0-9_./-]+))? -->$'
+
+# FILE with every generated block replaced by its table from RUN (or from
+# the run its BEGIN line names), on stdout.
 rewrite() {
   local run=$1 file=$2 line name="" state=out
   while IFS= read -r line || [[ -n $line ]]; do
-    if [[ $state == out && $line =~ ^\<!--\ BEGIN\ results_tables\.sh\ ([a-z]+)\ --\>$ ]]; then
+    if [[ $state == out && $line =~ $begin_re ]]; then
       name=${BASH_REMATCH[1]}
+      local from=$run
+      [[ -z ${BASH_REMATCH[3]} ]] || from=$root/${BASH_REMATCH[3]}
       printf '%s\n\n' "$line"
-      table "$run" "$name"
+      table "$from" "$name"
       echo
       state=in
     elif [[ $state == in && $line == '<!-- END results_tables.sh -->' ]]; then
