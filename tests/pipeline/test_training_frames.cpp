@@ -145,10 +145,17 @@ TEST_CASE("Training frames: simulated once, particles from the training candidat
   for (auto o : split) all += every.candidates(o, 0).size();
   CHECK(sim.rule.calls->load() == all);  // every candidate once, the test ones included
 
-  auto a = split;
-  auto b = frames_test::prepared(frames_test::options(0, std::nullopt));
+  // Candidates the object's own draw does not hold (an object not sensed:
+  // no surflings name the frames) are refused, not silently kept.
+  auto bare = afford::builtin_objects(afford::ObjectSet::box, 2, 1);
+  const std::span<const afford::Grasp> t = split[0].training_candidates();
   const frames_test::FramesPipeline<> pa(facade_test::SampleSensor{}, sim, afford::NoCache{},
                                          frames_test::options(4, 0));
+  CHECK_THROWS_AS(pa.keep_candidates(bare[0], std::vector<afford::Grasp>(t.begin(), t.end()), false),
+                  afford::invalid_argument);
+
+  auto a = split;
+  auto b = frames_test::prepared(frames_test::options(0, std::nullopt));
   const frames_test::FramesPipeline<> pb(facade_test::SampleSensor{}, sim, afford::NoCache{},
                                          frames_test::options(0, std::nullopt));
   afford::LearnOptions learn;

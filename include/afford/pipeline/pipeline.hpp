@@ -302,12 +302,23 @@ struct Pipeline {
   /// @p object's test and training candidates (PipelineObject's
   /// invariants): one set when options.training_frames is unset or both
   /// draws are the same frames, else the test frames' and the training
-  /// frames' parts.
+  /// frames' parts. With training frames, @p object must be sensed (its
+  /// surflings name the frames).
+  /// @throws afford::invalid_argument when a candidate of @p simulated is on
+  ///         neither draw's frames (not simulated_candidates() of this object).
   void keep_candidates(PipelineObject& object, std::vector<Grasp> simulated,
                        bool from_cache) const {
     if (options.training_frames) {
       const auto test = candidate_surflings(object, options.candidate_frames);
       const auto train = candidate_surflings(object, options.train_frames());
+      const auto& larger = test.size() >= train.size() ? test : train;
+      for (const auto& g : simulated) {
+        if (on_frames(g, larger)) continue;
+        throw invalid_argument("object '" + object.name + "': candidate on surfling " +
+                               std::to_string(g.source) +
+                               ", which neither the test nor the training frames hold (are "
+                               "these the object's simulated_candidates(), on its sensed cloud?)");
+      }
       if (test != train) {
         object.keep_simulated(std::move(simulated), from_cache, test, train);
         return;
