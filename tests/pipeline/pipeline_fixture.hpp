@@ -94,7 +94,6 @@ inline std::string describe_simulator(const PoseRuleSimulator& s) {
   return "pose-rule-sim-1 max_tilt_sin=" + afford::format_number(s.max_tilt_sin);
 }
 
-
 /// A fresh directory under the system's temporary one, removed on scope exit.
 struct TempDir {
   std::filesystem::path path;

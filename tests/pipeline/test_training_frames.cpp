@@ -135,8 +135,7 @@ TEST_CASE("Training frames: both candidate sets equal those made and simulated d
   }
 }
 
-TEST_CASE("Training frames: simulated once, particles from the training candidates",
-          "[pipeline]") {
+TEST_CASE("Training frames: simulated once, particles from the training candidates", "[pipeline]") {
   const frames_test::DroppingSimulator sim;
   const auto split = frames_test::prepared(frames_test::options(4, 0), sim);
   const frames_test::FramesPipeline<> every(facade_test::SampleSensor{}, sim, afford::NoCache{},
@@ -151,8 +150,9 @@ TEST_CASE("Training frames: simulated once, particles from the training candidat
   const std::span<const afford::Grasp> t = split[0].training_candidates();
   const frames_test::FramesPipeline<> pa(facade_test::SampleSensor{}, sim, afford::NoCache{},
                                          frames_test::options(4, 0));
-  CHECK_THROWS_AS(pa.keep_candidates(bare[0], std::vector<afford::Grasp>(t.begin(), t.end()), false),
-                  afford::invalid_argument);
+  CHECK_THROWS_AS(
+      pa.keep_candidates(bare[0], std::vector<afford::Grasp>(t.begin(), t.end()), false),
+      afford::invalid_argument);
 
   auto a = split;
   auto b = frames_test::prepared(frames_test::options(0, std::nullopt));
@@ -180,8 +180,8 @@ TEST_CASE("Training frames: the grasp cache keeps the test and the training sets
   const facade_test::TempDir dir("afford_test_training_frames");
   const auto run = [&](const afford::PipelineOptions& o) {
     const frames_test::DroppingSimulator sim;
-    frames_test::FramesPipeline<afford::DirectoryCache> p(
-        facade_test::SampleSensor{}, sim, afford::DirectoryCache{dir.path, {}}, o);
+    frames_test::FramesPipeline<afford::DirectoryCache> p(facade_test::SampleSensor{}, sim,
+                                                          afford::DirectoryCache{dir.path, {}}, o);
     auto objects = afford::builtin_objects(afford::ObjectSet::box, 2, 1);
     p.prepare(objects);
     return std::make_pair(std::move(objects), sim.rule.calls->load());

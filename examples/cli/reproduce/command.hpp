@@ -287,14 +287,13 @@ inline int run_reproduction(Reproduction& run) {
 
 /// `afford reproduce` (see the help text): parse, validate, run.
 inline int cmd_reproduce(const std::vector<std::string>& words) {
-  const auto args =
-      parse_subcommand("reproduce", words,
-                       {{"--out", "--cache", "--sets", "--sigmas", "--seed", "--threads",
-                         "--multipliers", "--voting-particles", "--objects", "--candidate-frames",
-                         "--particles", "--sweep-levels", "--hand", "--test-frames",
-                         "--train-frames"},
-                        {"--quick", "--no-cache", "--quiet", "--paper-scale"}},
-                       reproduce::help_text);
+  const auto args = parse_subcommand(
+      "reproduce", words,
+      {{"--out", "--cache", "--sets", "--sigmas", "--seed", "--threads", "--multipliers",
+        "--voting-particles", "--objects", "--candidate-frames", "--particles", "--sweep-levels",
+        "--hand", "--test-frames", "--train-frames"},
+       {"--quick", "--no-cache", "--quiet", "--paper-scale"}},
+      reproduce::help_text);
   if (!args) return 0;
   Progress progress = subcommand_progress(*args);
   reproduce::Reproduction run;

@@ -61,8 +61,8 @@ struct PipelineObject {
   /// Training candidates with verdicts, when the object's training frames
   /// differ from its test frames; nullopt: training_candidates() = grasps.
   std::optional<std::vector<Grasp>> training_grasps;
-  std::size_t dropped_grasps = 0;                          ///< candidates without a verdict
-  bool grasps_from_cache = false;                          ///< outcomes came from the cache
+  std::size_t dropped_grasps = 0;  ///< candidates without a verdict
+  bool grasps_from_cache = false;  ///< outcomes came from the cache
   /// kg/m³ the simulator weighs the object with (a built-in object: its
   /// category's, object_sets.hpp); 0: the simulator's default.
   double density = 0.0;

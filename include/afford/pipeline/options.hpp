@@ -28,8 +28,8 @@ namespace afford {
 
 /// Parameters of the perception, candidate and relation stages.
 struct PipelineOptions {
-  PerceptionParams perception{};      ///< sub-features, boundaries, surflings (σ set per use)
-  std::size_t candidate_sigma = 3;    ///< σ of the surflings that carry candidates (§5.4)
+  PerceptionParams perception{};    ///< sub-features, boundaries, surflings (σ set per use)
+  std::size_t candidate_sigma = 3;  ///< σ of the surflings that carry candidates (§5.4)
   /// σ = 3 surflings drawn per object for its candidates as a test object
   /// (voted, scored, predicted); 0 = every one.
   std::size_t candidate_frames = 24;

@@ -265,8 +265,7 @@ struct Pipeline {
   /// The σ = candidate_sigma surflings (indices) that carry @p object's
   /// candidates when @p frames are drawn: draw_candidate_frames() from the
   /// stream (seed, "cand", object), so a smaller draw is part of a larger.
-  std::vector<std::uint32_t> candidate_surflings(PipelineObject& object,
-                                                 std::size_t frames) const {
+  std::vector<std::uint32_t> candidate_surflings(PipelineObject& object, std::size_t frames) const {
     const std::size_t count = surflings(object, options.candidate_sigma).size();
     RandomStream rng(options.seed, {0x63616e64ULL /* cand */, object.key()});
     return draw_candidate_frames(count, frames, rng);

@@ -22,7 +22,6 @@
 
 namespace afford::detail::pipeline {
 
-
 inline void hash_mesh(Fnv1a& h, const TriangleMesh& mesh) {
   h.u64(mesh.vertices.size());
   for (const auto& v : mesh.vertices) h.f64(v.x()).f64(v.y()).f64(v.z());
