@@ -49,7 +49,7 @@ namespace detail_evaluate {
 inline constexpr const char* help_text =
     R"(usage: afford evaluate --db DB (--meshes DIR | --set S [--fold K]) --out DIR2
                        [--scale S] [--sigma S]
-                       [--candidate-frames F] [--voting-particles K] [--cache DIR]
+                       [--test-frames F] [--voting-particles K] [--cache DIR]
                        [--no-cache] [--seed N] [--threads N] [--quiet]
                        [--select-level RHO | --select-tau T] [--density D]
                        [--hand parallel|sdh2]
@@ -95,7 +95,8 @@ flags:
   --density D            kg/m^3 of the meshes in the simulated hold test (default 500;
                          stated in REPORT.md)
   --sigma S              relation granularity (default: the database's)
-  --candidate-frames F   sigma=3 surflings per object that carry candidates (default 24)
+  --test-frames F        sigma=3 surflings per object that carry candidates (default 24;
+                         --candidate-frames F is the same flag)
   --voting-particles K   voting particles per candidate (default: the database's)
   --cache DIR            cache of simulated grasps (default $XDG_CACHE_HOME/afford,
                          else ~/.cache/afford)
@@ -535,7 +536,7 @@ inline int cmd_evaluate(const std::vector<std::string>& words) {
   const auto args =
       parse_subcommand("evaluate", words,
                        {{"--db", "--meshes", "--out", "--scale", "--sigma", "--candidate-frames",
-                         "--cache", "--seed", "--threads", "--voting-particles", "--select-level",
+                         "--test-frames", "--cache", "--seed", "--threads", "--voting-particles", "--select-level",
                          "--select-tau", "--density", "--set", "--fold", "--hand"},
                         {"--no-cache", "--db-probability", "--quiet"}},
                        detail_evaluate::help_text);

@@ -32,7 +32,7 @@ namespace detail_predict {
 
 inline constexpr const char* help_text =
     R"(usage: afford predict --db DB --mesh FILE --out PRED.ply [--scale S] [--sigma S]
-                      [--csv PRED.csv] [--candidate-frames F] [--voting-particles K]
+                      [--csv PRED.csv] [--test-frames F] [--voting-particles K]
                       [--db-probability] [--seed N] [--threads N]
                       [--hand parallel|sdh2]
 
@@ -62,7 +62,8 @@ flags:
                          candidate from the sensed surface, as `afford reproduce`
                          scores it: 0 unless the open hand fits and something lies
                          between the fingers, 1 = antipodal; no learning)
-  --candidate-frames F   sigma=3 surflings that carry candidates (default 24)
+  --test-frames F        sigma=3 surflings that carry candidates (default 24;
+                         --candidate-frames F is the same flag)
   --voting-particles K   voting particles per candidate (default: the database's)
   --db-probability       voting: P_k = mean learned P of the DB neighbours
                          (default: their mean E, Alg. 3)
@@ -210,8 +211,8 @@ inline int run(const PredictRequest& req) {
 inline int cmd_predict(const std::vector<std::string>& words) {
   const auto args = parse_subcommand(
       "predict", words,
-      {{"--db", "--mesh", "--out", "--scale", "--sigma", "--csv", "--candidate-frames", "--seed",
-        "--threads", "--voting-particles", "--hand"},
+      {{"--db", "--mesh", "--out", "--scale", "--sigma", "--csv", "--candidate-frames", "--test-frames",
+        "--seed", "--threads", "--voting-particles", "--hand"},
        {"--db-probability"}},
       detail_predict::help_text);
   if (!args) return 0;

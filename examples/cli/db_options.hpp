@@ -18,6 +18,7 @@
 #include "cli_pipeline.hpp"
 #include "hand_flag.hpp"
 #include "mpi/ranks.hpp"
+#include "pipeline_flags.hpp"
 
 namespace afford::cli {
 
@@ -72,8 +73,7 @@ inline DatabaseRun read_database_run(const Args& args, const std::filesystem::pa
   run.hand = apply_hand_flag(args, run.config, args.command());
   run.config.options.seed = static_cast<std::uint64_t>(args.get_int("--seed", 1, 0));
   run.config.options.threads = static_cast<unsigned>(args.get_int("--threads", 0, 0, 1024));
-  run.config.options.candidate_frames =
-      static_cast<std::size_t>(args.get_int("--candidate-frames", 24, 1, 100000));
+  run.config.options.candidate_frames = test_frames_flag(args);
   const DatabaseHeader header = read_database_header(db_path);
   run.relation = header.relation;
   run.sigma = args.has("--sigma") ? static_cast<std::size_t>(args.get_int("--sigma", 5, 1, 1000))

@@ -52,6 +52,11 @@ expect 0 "train_frames=3 train_candidates=" "${tiny[@]}" --threads 1 --db f1.afd
 expect 0 "train_frames=3 train_candidates=" "${tiny[@]}" --threads 2 --db f2.afdb
 cmp f1.afdb f2.afdb || fail "learn --train-frames: the database differs on 1 and 2 threads"
 grep -aq "train_frames=3 test_frames=2" f1.afdb || fail "the database does not record its frames"
+expect 2 "--test-frames and --candidate-frames name one setting" evaluate --db f1.afdb \
+  --set box --out ev --test-frames 3 --candidate-frames 4 --no-cache
+expect 2 "--test-frames and --candidate-frames name one setting" predict --db f1.afdb \
+  --mesh m.obj --out p.ply --test-frames 3 --candidate-frames 4
+[ ! -e ev ] && [ ! -e p.ply ] || fail "a refused evaluate or predict wrote an output"
 
 # Relative output folders of any depth (the README's results/quick).
 expect 0 "objects=17" objects --set box --out results/quick/objects
