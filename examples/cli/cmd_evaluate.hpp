@@ -533,13 +533,13 @@ inline int run(const Args& args, EvaluateRequest& req, Progress& progress) {
 
 /// `afford evaluate` (see the help text): parse, validate, run.
 inline int cmd_evaluate(const std::vector<std::string>& words) {
-  const auto args =
-      parse_subcommand("evaluate", words,
-                       {{"--db", "--meshes", "--out", "--scale", "--sigma", "--candidate-frames",
-                         "--test-frames", "--cache", "--seed", "--threads", "--voting-particles", "--select-level",
-                         "--select-tau", "--density", "--set", "--fold", "--hand"},
-                        {"--no-cache", "--db-probability", "--quiet"}},
-                       detail_evaluate::help_text);
+  const auto args = parse_subcommand(
+      "evaluate", words,
+      {{"--db", "--meshes", "--out", "--scale", "--sigma", "--candidate-frames", "--test-frames",
+        "--cache", "--seed", "--threads", "--voting-particles", "--select-level", "--select-tau",
+        "--density", "--set", "--fold", "--hand"},
+       {"--no-cache", "--db-probability", "--quiet"}},
+      detail_evaluate::help_text);
   if (!args) return 0;
   Progress progress = subcommand_progress(*args);
   detail_evaluate::EvaluateRequest req = detail_evaluate::validate(*args, progress);

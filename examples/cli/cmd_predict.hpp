@@ -211,8 +211,8 @@ inline int run(const PredictRequest& req) {
 inline int cmd_predict(const std::vector<std::string>& words) {
   const auto args = parse_subcommand(
       "predict", words,
-      {{"--db", "--mesh", "--out", "--scale", "--sigma", "--csv", "--candidate-frames", "--test-frames",
-        "--seed", "--threads", "--voting-particles", "--hand"},
+      {{"--db", "--mesh", "--out", "--scale", "--sigma", "--csv", "--candidate-frames",
+        "--test-frames", "--seed", "--threads", "--voting-particles", "--hand"},
        {"--db-probability"}},
       detail_predict::help_text);
   if (!args) return 0;

@@ -104,8 +104,8 @@ inline void announce_cost(const Args& args, std::size_t objects, std::size_t fra
   const double estimate = grasps * per_grasp / workers;
   if (estimate > 4.0 * 3600.0 && !args.has("--force")) {
     throw usage_error("simulate: about " + format_number(grasps) + " grasps would take about " +
-                      format_number(std::round(estimate / 3600.0)) +
-                      " h (" + format_number(per_grasp * 1000.0) +
+                      format_number(std::round(estimate / 3600.0)) + " h (" +
+                      format_number(per_grasp * 1000.0) +
                       " ms each); pass --force to run it, or lower --candidate-frames");
   }
   if (estimate > 120.0 && !args.has("--quiet") && ranks.root()) {

@@ -85,8 +85,8 @@ inline std::string scorer_choice_lift(const Reproduction& run, const std::string
   const double over_rank = sc->point.avg1 - b.rule_rank.point.avg1;
   const bool clear = std::isfinite(over_tau) && std::isfinite(over_rank) &&
                      std::min(over_tau, over_rank) >= clear_margin;
-  return " Chosen with the scorer (" + fmt(sc->point.avg1) + ") − rule τ / ρ = " +
-         fmt(over_tau) + " / " + fmt(over_rank) + " → " +
+  return " Chosen with the scorer (" + fmt(sc->point.avg1) + ") − rule τ / ρ = " + fmt(over_tau) +
+         " / " + fmt(over_rank) + " → " +
          (clear ? "the scorer chosen on training beats the rule clearly."
                 : "the scorer chosen on training does not beat the rule clearly.");
 }
@@ -111,8 +111,7 @@ inline void report_lift(const Reproduction& run, std::ostringstream& r) {
       << (std::isfinite(on_top) && on_top >= clear_margin
               ? "learning adds clearly to the rule's gate."
               : "learning adds nothing clear on top of the rule.")
-      << fusion_lift(tc, b, clear_margin) << scorer_choice_lift(run, set, b, clear_margin)
-      << "\n";
+      << fusion_lift(tc, b, clear_margin) << scorer_choice_lift(run, set, b, clear_margin) << "\n";
   }
   r << "\n";
 }
@@ -455,8 +454,7 @@ inline std::string training_frames_text(const PipelineOptions& options) {
   const std::size_t f = *options.training_frames;
   return "; training objects: candidates on " +
          (f == 0 ? std::string("every σ=3 surfling") : std::to_string(f) + " σ=3 surflings") +
-         " per object (test objects: the " + std::to_string(options.candidate_frames) +
-         " above)";
+         " per object (test objects: the " + std::to_string(options.candidate_frames) + " above)";
 }
 
 /// REPORT.md: Parameters fixed before the run.
