@@ -134,10 +134,12 @@ TEST_CASE("object sets have the expected categories and dimensions", "[object_se
     for (const auto& o : afford::make_object_set(s)) n += o.info.category == cat ? 1 : 0;
     return n;
   };
-  for (const char* c : {"cube", "carton", "flat_box", "tall_box", "rounded_box", "chamfered_box"}) {
+  for (const char* c : {"cube", "carton", "flat_box", "tall_box", "rounded_box", "chamfered_box",
+                        "slim_box"}) {
     CHECK(count(ObjectSet::box, c) >= 2);
   }
-  for (const char* c : {"can", "cylinder", "sphere", "ellipsoid", "bottle", "frustum"}) {
+  for (const char* c : {"can", "cylinder", "sphere", "ellipsoid", "bottle", "frustum", "thin_rod",
+                        "disc"}) {
     CHECK(count(ObjectSet::round, c) >= 2);
   }
   for (const char* c : {"cup", "mug", "bowl", "pitcher", "pot", "open_box", "plate", "tray"}) {
@@ -287,6 +289,33 @@ TEST_CASE("handles do not poke into the cavity", "[object_sets]") {
       }
       CHECK(hi - lo < 0.0008);
     }
+  }
+}
+
+TEST_CASE("appended objects keep every earlier object's name and fold", "[object_sets]") {
+  // The sets as first published (id order, "name,fold"); new objects go after them.
+  const std::map<ObjectSet, std::string> earlier{
+      {ObjectSet::box,
+       "cube_0,0 cube_1,1 cube_2,0 carton_0,1 carton_1,0 flat_box_0,0 flat_box_1,1 tall_box_0,1 "
+       "tall_box_1,0 rounded_box_0,1 rounded_box_1,0 rounded_box_2,1 rounded_box_3,0 "
+       "flat_box_2,0 carton_2,1 chamfered_box_0,1 chamfered_box_1,0 "},
+      {ObjectSet::round,
+       "can_0,0 can_1,1 cylinder_0,1 cylinder_1,0 sphere_0,1 sphere_1,0 ellipsoid_0,0 "
+       "ellipsoid_1,1 bottle_0,0 bottle_1,1 bottle_2,0 frustum_0,0 frustum_1,1 can_2,0 "
+       "sphere_2,1 bottle_3,1 "},
+      {ObjectSet::open,
+       "cup_0,0 cup_1,1 cup_2,0 mug_0,1 mug_1,0 bowl_0,1 bowl_1,0 pitcher_0,0 pitcher_1,1 "
+       "pot_0,0 pot_1,1 open_box_0,0 open_box_1,1 bowl_2,1 plate_0,0 plate_1,1 tray_0,0 "
+       "tray_1,1 "}};
+  for (const auto& [set, expected] : earlier) {
+    const auto objects = afford::make_object_set(set);
+    std::string got;
+    for (const auto& o : objects) {
+      got += o.info.name + "," + std::to_string(o.info.fold) + " ";
+      if (got.size() >= expected.size()) break;
+    }
+    INFO(afford::format_object_set(set));
+    CHECK(got == expected);
   }
 }
 

@@ -202,8 +202,8 @@ inline std::vector<ObjectRecipe> box_recipes() {
   // box or a phone box, up to 14 cm across (the Top template's opening);
   // tall boxes like a toothpaste or spaghetti box; rounded boxes like a soap
   // bar or a rounded cube (edge radii 6–12 mm); chamfered boxes (bevelled
-  // edges, like a tin or a jewellery box). Densities are those of filled
-  // packages.
+  // edges, like a tin or a jewellery box); slim boxes like a cassette case or a
+  // chocolate box (17–18 mm thick). Densities are those of filled packages.
   r = {
       {"cube", 250, [](J j) { return shapes::box(V3::Constant(j(0.04))); }},
       {"cube", 250, [](J j) { return shapes::box(V3::Constant(j(0.06))); }},
@@ -227,6 +227,10 @@ inline std::vector<ObjectRecipe> box_recipes() {
        [](J j) { return shapes::chamfered_box(V3(j(0.08), j(0.08), j(0.05)), 0.008); }},
       {"chamfered_box", 400,
        [](J j) { return shapes::chamfered_box(V3(j(0.11), j(0.045), j(0.035)), 0.005); }},
+      // Appended (a new category keeps every earlier object's name and fold): slim
+      // boxes, a cassette case and a chocolate box, thinner than any box above.
+      {"slim_box", 350, [](J j) { return shapes::box(V3(j(0.11), j(0.07), j(0.017))); }},
+      {"slim_box", 350, [](J j) { return shapes::box(V3(j(0.155), j(0.08), j(0.018))); }},
   };
   return r;
 }
@@ -240,7 +244,9 @@ inline std::vector<ObjectRecipe> round_recipes() {
   // with bevelled rims, a rod and a squat cylinder, balls of 4.4, 7 and
   // 10 cm, an egg-like and a flat ellipsoid, four bottles (body, smooth
   // shoulder, neck, cap; one a slim wine bottle) and frustums standing on the
-  // wide and on the narrow end. All are closed solids.
+  // wide and on the narrow end; thin rods like a marker and a candle (18 and
+  // 22 mm across) and discs like a jar lid and a polish tin (16 and 20 mm
+  // high). All are closed solids.
   r = {
       {"can", 900,
        [](J j) {
@@ -270,6 +276,21 @@ inline std::vector<ObjectRecipe> round_recipes() {
        }},
       {"sphere", 400, [](J j) { return shapes::sphere(j(0.022)); }},
       {"bottle", 700, [](J j) { return bottle(j(0.037), j(0.23), 0.0125, 0.08); }},
+      // Appended (new categories keep every earlier object's name and fold): round
+      // objects thinner than any above, rods like a marker and a candle, discs
+      // like a jar lid and a polish tin with rounded rims.
+      {"thin_rod", 700, [](J j) { return shapes::cylinder(j(0.009), j(0.13)); }},
+      {"thin_rod", 700, [](J j) { return shapes::cylinder(j(0.011), j(0.16)); }},
+      {"disc", 500,
+       [](J j) {
+         const double rr = j(0.04), h = j(0.016);
+         return solid({{rr * 0.95, 0}, {rr, 0.002}, {rr, h - 0.002}, {rr * 0.95, h}});
+       }},
+      {"disc", 500,
+       [](J j) {
+         const double rr = j(0.036), h = j(0.02);
+         return solid({{rr * 0.94, 0}, {rr, 0.003}, {rr, h - 0.003}, {rr * 0.94, h}});
+       }},
   };
   return r;
 }
