@@ -59,7 +59,7 @@ expect 2 "--test-frames and --candidate-frames name one setting" predict --db f1
 [ ! -e ev ] && [ ! -e p.ply ] || fail "a refused evaluate or predict wrote an output"
 
 # Relative output folders of any depth (the README's results/quick).
-expect 0 "objects=17" objects --set box --out results/quick/objects
+expect 0 "objects=19" objects --set box --out results/quick/objects
 [ -f results/quick/objects/manifest.csv ] || fail "no manifest.csv"
 touch afile
 expect 1 "'afile' is a file, not a directory" objects --set box --out afile/sub
