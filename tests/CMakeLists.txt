@@ -28,6 +28,10 @@ endif()
 
 add_library(afford_catch_main OBJECT catch_main.cpp)
 target_link_libraries(afford_catch_main PUBLIC Catch2::Catch2)
+# The tests' own standard: Catch2 defines its std::string_view printer only
+# from C++17, and a compiler whose default is older (clang++ 14: C++14)
+# would leave the tests' references to it unresolved.
+target_compile_features(afford_catch_main PUBLIC cxx_std_20)
 
 # afford_add_test(<name> SOURCES <files...> [LIBS <targets...>])
 function(afford_add_test name)

@@ -84,7 +84,7 @@ inline void ensure_ode_thread() {
   if (!ok) throw invalid_argument("ODE: dInitODE2 failed");
   thread_local bool allocated = false;
   if (!allocated) {
-    if (dAllocateODEDataForThread(dAllocateMaskAll) == 0) {
+    if (dAllocateODEDataForThread(static_cast<unsigned>(dAllocateMaskAll)) == 0) {
       throw invalid_argument("ODE: dAllocateODEDataForThread failed");
     }
     allocated = true;

@@ -25,7 +25,7 @@ patterns=(
   "\\b(second|third|$ord)[ -]pass(es)?\\b"                     # "the fourth pass"
   "\\bthe ($ord)\\b(?![ -]($ordinary)s?\\b)"                    # "appended in the ninth"
   "\\b($ord)'s\\b"                                              # "the seventh's full run"
-  'DESIGN\.md'
+  '(?-i:\bDESIGN(\.md\b|:))'
 )
 regex=$(IFS='|'; echo "${patterns[*]}")
 

@@ -376,6 +376,11 @@ TEST_CASE("Boundaries of a plane: none inside, all along the border, pointing ou
     const afford::PointCloud c = sampled(shapes::plane(0.1), 20000, noise, 21);
     const auto set = features_of(c);
     std::size_t border_checked = 0;
+    double dot_sum = 0.0;
+    // Noise tilts single sub-features (by how much differs from compiler to
+    // compiler): each within 37° of the side's normal without noise, 45°
+    // with it, and on average within 25°.
+    const double min_dot = noise == 0.0 ? 0.8 : 0.7;
     for (const auto& f : set.features) {
       const double ex = 0.05 - std::fabs(f.position.x());
       const double ey = 0.05 - std::fabs(f.position.y());
@@ -389,12 +394,14 @@ TEST_CASE("Boundaries of a plane: none inside, all along the border, pointing ou
         if (std::max(ex, ey) > 0.01 && e < 0.004) {
           const Eigen::Vector3d out = ex < ey ? Eigen::Vector3d(f.position.x() > 0 ? 1 : -1, 0, 0)
                                               : Eigen::Vector3d(0, f.position.y() > 0 ? 1 : -1, 0);
-          CHECK(f.boundary_direction.dot(out) > 0.8);
+          CHECK(f.boundary_direction.dot(out) > min_dot);
+          dot_sum += f.boundary_direction.dot(out);
           ++border_checked;
         }
       }
     }
     CHECK(border_checked > 40);
+    CHECK(dot_sum / static_cast<double>(border_checked) > 0.9);
     // Every point of the border has a boundary sub-feature near it.
     for (int k = -9; k <= 9; ++k) {
       for (const Eigen::Vector3d& q :

@@ -184,8 +184,8 @@ void write_off_mesh(const fs::path& p, const TriangleMesh& m, bool exact = false
   out << "OFF\n# a test mesh\n" << m.vertices.size() << " " << m.faces.size() << " 0\n";
   char buf[128];
   for (const auto& v : m.vertices) {
-    const double x = static_cast<float>(v.x()), y = static_cast<float>(v.y()),
-                 z = static_cast<float>(v.z());
+    const auto as_float = [](double c) { return static_cast<double>(static_cast<float>(c)); };
+    const double x = as_float(v.x()), y = as_float(v.y()), z = as_float(v.z());
     if (exact) {
       std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g\n", x, y, z);
     } else {

@@ -372,9 +372,11 @@ void voting_particles_into(std::span<const R> relations, const PairingContext& c
     }
     return;
   }
-  const std::span<std::uint32_t> local(
-      scratch.local.data(),
-      local_relations_into(context, position, params.locality_radius, scratch));
+  // The count first: local_relations_into() may grow scratch.local, which
+  // moves its data (the two arguments of one call are unsequenced).
+  const std::size_t n_local =
+      local_relations_into(context, position, params.locality_radius, scratch);
+  const std::span<std::uint32_t> local(scratch.local.data(), n_local);
   RandomStream rng(params.seed, {0x766f7465ULL /* "vote" */, params.object_id, l});
   const std::size_t take = std::min(params.particles_per_candidate, local.size());
   for (std::size_t k = 0; k < take; ++k) {

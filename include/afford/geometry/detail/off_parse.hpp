@@ -151,7 +151,7 @@ inline TriangleMesh parse_mesh(std::string_view all, const std::string& file) {
   parse_counts(tok, first, file, lines.line(), nv, nf);
   // The shortest vertex line is "0 0 0\n" (6 bytes), the shortest face "0\n"
   // (2): a header that claims more than the file holds is refused before
-  // anything is reserved (DESIGN: never allocate unboundedly).
+  // anything is reserved (docs/architecture.md §12).
   const long double needed =
       6.0L * static_cast<long double>(nv) + 2.0L * static_cast<long double>(nf);
   if (needed > static_cast<long double>(lines.left()) + 1.0L) {

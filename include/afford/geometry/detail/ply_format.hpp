@@ -14,6 +14,7 @@
 #include <cmath>
 #include <concepts>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <optional>
@@ -359,7 +360,7 @@ inline Header parse_header(std::string_view all, const std::string& file,
 /// scalar sizes and a list's count (binary), or one digit and one separator
 /// per value (ASCII). long double: counts up to 2^64 times record sizes must
 /// not overflow. A header claiming more than the file holds is rejected with
-/// this before anything is reserved (DESIGN: never allocate unboundedly).
+/// this before anything is reserved (docs/architecture.md §12).
 inline long double min_body_bytes(const Header& h) {
   long double needed = 0.0L;
   for (const auto& e : h.elements) {
@@ -371,6 +372,16 @@ inline long double min_body_bytes(const Header& h) {
         static_cast<long double>(e.count) * static_cast<long double>(std::max<std::size_t>(per, 1));
   }
   return needed;
+}
+
+/// min_body_bytes() as text: the integer below 2^64, else in scientific
+/// notation (a hostile header's count times its record size can exceed
+/// every integer type, and converting such a value to one is undefined).
+inline std::string byte_count_text(long double bytes) {
+  if (bytes < 0x1p64L) return std::to_string(static_cast<unsigned long long>(bytes));
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3Le", bytes);
+  return buf;
 }
 
 /// What a record walker calls; `line` is the ASCII line (0 in binary).
