@@ -134,12 +134,12 @@ TEST_CASE("object sets have the expected categories and dimensions", "[object_se
     for (const auto& o : afford::make_object_set(s)) n += o.info.category == cat ? 1 : 0;
     return n;
   };
-  for (const char* c : {"cube", "carton", "flat_box", "tall_box", "rounded_box", "chamfered_box",
-                        "slim_box"}) {
+  for (const char* c :
+       {"cube", "carton", "flat_box", "tall_box", "rounded_box", "chamfered_box", "slim_box"}) {
     CHECK(count(ObjectSet::box, c) >= 2);
   }
-  for (const char* c : {"can", "cylinder", "sphere", "ellipsoid", "bottle", "frustum", "thin_rod",
-                        "disc"}) {
+  for (const char* c :
+       {"can", "cylinder", "sphere", "ellipsoid", "bottle", "frustum", "thin_rod", "disc"}) {
     CHECK(count(ObjectSet::round, c) >= 2);
   }
   for (const char* c : {"cup", "mug", "bowl", "pitcher", "pot", "open_box", "plate", "tray"}) {

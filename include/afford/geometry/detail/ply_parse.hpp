@@ -96,8 +96,8 @@ inline PointCloud parse_cloud(std::string_view all, const std::string& file) {
   if (needed > static_cast<long double>(body_bytes)) {
     throw io_error(where(file, ve.header_line, "vertex") + ": header declares " +
                    std::to_string(ve.count) + " vertices (and other elements) needing at least " +
-                   byte_count_text(needed) +
-                   " bytes, but the file has only " + std::to_string(body_bytes) +
+                   byte_count_text(needed) + " bytes, but the file has only " +
+                   std::to_string(body_bytes) +
                    " bytes after the header (truncated or wrong count)");
   }
   PointCloud cloud;
@@ -206,8 +206,7 @@ inline TriangleMesh parse_mesh(std::string_view all, const std::string& file) {
   if (needed > static_cast<long double>(body_bytes)) {
     throw io_error(where(file, ve.header_line, "vertex") + ": header declares " +
                    std::to_string(ve.count) + " vertices and " + std::to_string(fe.count) +
-                   " faces (and other elements) needing at least " +
-                   byte_count_text(needed) +
+                   " faces (and other elements) needing at least " + byte_count_text(needed) +
                    " bytes, but the file has only " + std::to_string(body_bytes) +
                    " bytes after the header (truncated or wrong count)");
   }
