@@ -270,10 +270,15 @@ TEST_CASE("read_point_cloud_ply: hostile files give io_error naming the problem"
                "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\n"
                "property float x\nproperty float y\nproperty float z\nend_header\n0123456789ab",
                "4000000000");
+  expect_error("absurd_bytes.ply",
+               "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\n"
+               "property float x\nproperty float y\nproperty float z\nend_header\n0123456789ab",
+               "needing at least 48000000000 bytes");
+  // A byte count beyond every integer type is printed, never converted.
   expect_error("absurd_ascii.ply",
                "ply\nformat ascii 1.0\nelement vertex 18446744073709551615\n"
                "property float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n",
-               "vertices");
+               "needing at least 1.107e+20 bytes");
   expect_error("hugecount.ply",
                "ply\nformat ascii 1.0\nelement vertex 99999999999999999999999\nend_header\n",
                "element");
