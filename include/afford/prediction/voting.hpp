@@ -278,18 +278,19 @@ AFFORD_SIMD_AVX2 inline void locality_words_avx2(const float* fx, const float* f
 #endif
 
 /// local_relations() from the context's origins into the first m entries
-/// of s.local, returning m (s.local keeps its size: no refill per
-/// candidate). The same list: four origins at a time in float (eight where
-/// simd::wide()), relative to the centre, every origin whose float squared
+/// of s.local, returned as a span over them (s.local keeps its size: no
+/// refill per candidate; the span is taken after any growth). The same
+/// list: four origins at a time in float (eight where simd::wide()),
+/// relative to the centre, every origin whose float squared
 /// distance is clear of r² by M = 64·2⁻²⁴·(E + r)² (E bounds every
 /// coordinate's distance from the centre; M exceeds the error of the float
 /// rounding of the offsets and of the float arithmetic, fused or not,
 /// several times) is decided at once, and the reference test, Eigen's
 /// squaredNorm() <= r², decides the rest (all of them where E is not below
 /// 1e30).
-inline std::size_t local_relations_into(const PairingContext& context,
-                                        const Eigen::Vector3d& position, double radius,
-                                        DrawScratch& s) {
+inline std::span<std::uint32_t> local_relations_into(const PairingContext& context,
+                                                     const Eigen::Vector3d& position, double radius,
+                                                     DrawScratch& s) {
   const std::size_t n = context.origin[0].size();
   const double r2 = radius * radius;
   const double* ox = context.origin[0].data();
@@ -342,7 +343,7 @@ inline std::size_t local_relations_into(const PairingContext& context,
     for (; in != 0; in &= in - 1)
       local[m++] = static_cast<std::uint32_t>(w0 + simd::lowest_bit(in));
   }
-  return m;
+  return {local, m};
 }
 
 /// voting_particles() into @p out with the shared @p context and reused
@@ -372,11 +373,8 @@ void voting_particles_into(std::span<const R> relations, const PairingContext& c
     }
     return;
   }
-  // The count first: local_relations_into() may grow scratch.local, which
-  // moves its data (the two arguments of one call are unsequenced).
-  const std::size_t n_local =
+  const std::span<std::uint32_t> local =
       local_relations_into(context, position, params.locality_radius, scratch);
-  const std::span<std::uint32_t> local(scratch.local.data(), n_local);
   RandomStream rng(params.seed, {0x766f7465ULL /* "vote" */, params.object_id, l});
   const std::size_t take = std::min(params.particles_per_candidate, local.size());
   for (std::size_t k = 0; k < take; ++k) {
