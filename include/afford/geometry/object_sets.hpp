@@ -192,6 +192,12 @@ inline TriangleMesh bottle(double r, double h, double neck_r, double neck_h) {
   return solid(p);
 }
 
+/// A disc (a jar lid, a polish tin): radius r, height h, its rims rounded
+/// over @p rim of height to @p inset_factor · r at the bottom and the top.
+inline TriangleMesh disc(double r, double h, double inset_factor, double rim) {
+  return solid({{r * inset_factor, 0}, {r, rim}, {r, h - rim}, {r * inset_factor, h}});
+}
+
 /// The recipes of the box set, in order (id = index).
 inline std::vector<ObjectRecipe> box_recipes() {
   using V3 = Eigen::Vector3d;
@@ -281,16 +287,8 @@ inline std::vector<ObjectRecipe> round_recipes() {
       // like a jar lid and a polish tin with rounded rims.
       {"thin_rod", 700, [](J j) { return shapes::cylinder(j(0.009), j(0.13)); }},
       {"thin_rod", 700, [](J j) { return shapes::cylinder(j(0.011), j(0.16)); }},
-      {"disc", 500,
-       [](J j) {
-         const double rr = j(0.04), h = j(0.016);
-         return solid({{rr * 0.95, 0}, {rr, 0.002}, {rr, h - 0.002}, {rr * 0.95, h}});
-       }},
-      {"disc", 500,
-       [](J j) {
-         const double rr = j(0.036), h = j(0.02);
-         return solid({{rr * 0.94, 0}, {rr, 0.003}, {rr, h - 0.003}, {rr * 0.94, h}});
-       }},
+      {"disc", 500, [](J j) { return disc(j(0.04), j(0.016), 0.95, 0.002); }},
+      {"disc", 500, [](J j) { return disc(j(0.036), j(0.02), 0.94, 0.003); }},
   };
   return r;
 }
