@@ -358,7 +358,8 @@ TEST_CASE("native OBJ: errors name the file, the line and the field", "[mesh_loa
              Catch::StartsWith((d / "zero.obj").string() + ":4: face: vertex index 0"));
   CHECK_THAT(error_of("range.obj", tri + "f 1 2 9\n"),
              Catch::Contains(":4: face: vertex index 9 is not in 1..3"));
-  CHECK_THAT(error_of("back.obj", tri + "f -1 -2 -4\n"), Catch::Contains(":4: face: vertex index -4"));
+  CHECK_THAT(error_of("back.obj", tri + "f -1 -2 -4\n"),
+             Catch::Contains(":4: face: vertex index -4"));
   CHECK_THAT(error_of("corner.obj", tri + "f 1 2 x/3\n"), Catch::Contains("'x/3' is not a vertex"));
   CHECK_THAT(error_of("nan.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n"),
              Catch::Contains(":2: vertex 2: field 'y': is not finite"));
