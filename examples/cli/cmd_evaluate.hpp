@@ -62,7 +62,8 @@ voting (Alg. 3). Writes
   DIR2/curve.csv     tau,avg1,avg2,random,coverage,objects_selected,candidates_selected
   DIR2/curve.png     Avg-1 (full), Avg-2 (dashed), random (dashed black),
                      the geometric rule's Avg-1 (grey, dash-dotted)
-  DIR2/objects.csv   object,candidates,predicted,random,success_at_top
+  DIR2/objects.csv   object,candidates,predicted,random,success_at_top,
+                     success_at_chosen,ceiling
   DIR2/summary.csv   set,relation,sigma,method,top_avg1,top_avg2,tau_at_top,random,coverage_at_top
                      (set = the name of DIR); methods voting, rule_baseline (the
                      geometric rule's top point on these meshes, no learning), and
@@ -323,6 +324,7 @@ struct Scores {
   CurvePoint at_fixed, fused_fixed, rule_fixed;
   CurvePoint chosen;   ///< the database's scorer at the fixed selection
   double ceiling = 0;  ///< share of objects with a successful candidate
+  std::vector<ObjectPredictions> chosen_by;  ///< what the database's scorer ranks by
 };
 
 /// Scores @p preds and @p rule and writes curve.csv, rule_curve.csv and
@@ -346,18 +348,26 @@ inline Scores score(const EvaluateRequest& req, const std::vector<ObjectPredicti
   s.fused_fixed = req.fixed.apply(fused);
   s.rule_fixed = req.fixed.apply(rule);
   // The database's own scorer at its selection, and the ceiling beside it.
-  s.chosen = req.fixed.apply(by_scorer(req.run.record.scorer, preds, rule, fused));
+  s.chosen_by = by_scorer(req.run.record.scorer, preds, rule, fused);
+  s.chosen = req.fixed.apply(s.chosen_by);
   s.ceiling = success_ceiling(preds);
   return s;
 }
 
 /// objects.csv: per object its candidates, the predicted ones, random
-/// chance and the success rate of those selected at the top point's τ.
+/// chance and the success rate of those selected at the top point's τ;
+/// appended: the object's part of chosen_avg1 (its Avg-1 under the
+/// database's scorer @p chosen_by at @p fixed, nan without a selection) and
+/// its part of the ceiling (its best E), so that each column's mean over the
+/// rows is the printed figure.
 inline void write_objects_table(const std::filesystem::path& out,
-                                const std::vector<ObjectPredictions>& preds, const TopPoint& top) {
+                                const std::vector<ObjectPredictions>& preds, const TopPoint& top,
+                                const std::vector<ObjectPredictions>& chosen_by,
+                                const FixedSelection& fixed) {
   std::ostringstream objs;
-  objs << "object,candidates,predicted,random,success_at_top\n";
-  for (const auto& p : preds) {
+  objs << "object,candidates,predicted,random,success_at_top,success_at_chosen,ceiling\n";
+  for (std::size_t j = 0; j < preds.size(); ++j) {
+    const ObjectPredictions& p = preds[j];
     std::size_t n_pred = 0;
     double sel = 0.0;
     std::size_t n_sel = 0;
@@ -369,9 +379,11 @@ inline void write_objects_table(const std::filesystem::path& out,
         ++n_sel;
       }
     }
+    const std::vector<ObjectPredictions> one{chosen_by[j]};
     objs << csv_field(p.name) << ',' << p.predicted.size() << ',' << n_pred << ','
          << csv_number(random_chance(p)) << ','
-         << (n_sel ? csv_number(sel / static_cast<double>(n_sel)) : std::string("nan")) << '\n';
+         << (n_sel ? csv_number(sel / static_cast<double>(n_sel)) : std::string("nan")) << ','
+         << csv_number(fixed.apply(one).avg1) << ',' << csv_number(success_ceiling(one)) << '\n';
   }
   write_file_atomically(out / "objects.csv", [&](std::ostream& o) { o << objs.str(); });
 }
@@ -520,7 +532,7 @@ inline int run(const Args& args, EvaluateRequest& req, Progress& progress) {
                                             std::to_string(req.run.sigma) + " (voting)",
                                         {{req.run.relation, req.out / "curve.csv"}},
                                         CurveExtras{{}, {{"rule", req.out / "rule_curve.csv"}}});
-    write_objects_table(req.out, v.preds, s.top);
+    write_objects_table(req.out, v.preds, s.top, s.chosen_by, req.fixed);
     write_summary(req, s);
     write_report(req, s, v.db_particles, objects.size(), density, plot);
     print_lines(req, s, objects.size());

@@ -1229,6 +1229,31 @@ TEST_CASE("e2e: the selection travels with the database to predict and evaluate"
   auto [chosen_row, chosen_printed] = evaluate_selected_row("chosen.afdb", {});
   CHECK(afford::cli::split_list(chosen_row, ',').at(6) == afford::csv_number(rec.selection_value));
   CHECK_THAT(chosen_printed, Catch::Contains("selection_source=chosen_on_training"));
+  // objects.csv's appended columns are each object's part of the printed
+  // chosen_avg1 and ceiling: their means over the rows are those figures.
+  const auto printed_figure = [&](const std::string& key) {
+    const auto at = chosen_printed.find(" " + key + "=");
+    REQUIRE(at != std::string::npos);
+    return std::stod(chosen_printed.substr(at + key.size() + 2));
+  };
+  std::ifstream objects_csv(root / "eval_chosen.afdb0" / "objects.csv");
+  std::string header;
+  std::getline(objects_csv, header);
+  CHECK(header == "object,candidates,predicted,random,success_at_top,success_at_chosen,ceiling");
+  double chosen_sum = 0.0;
+  double ceiling_sum = 0.0;
+  std::size_t object_rows = 0;
+  for (std::string object_row; std::getline(objects_csv, object_row); ++object_rows) {
+    const auto f = afford::cli::split_list(object_row, ',');
+    REQUIRE(f.size() == 7);
+    chosen_sum += std::stod(f[5]);
+    ceiling_sum += std::stod(f[6]);
+  }
+  REQUIRE(object_rows > 0);
+  CHECK(chosen_sum / static_cast<double>(object_rows) ==
+        Approx(printed_figure("chosen_avg1")).margin(1e-6));
+  CHECK(ceiling_sum / static_cast<double>(object_rows) ==
+        Approx(printed_figure("ceiling")).margin(1e-6));
 
   // Refusals, before any work.
   using afford::cli::usage_error;
