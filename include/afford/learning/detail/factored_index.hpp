@@ -75,8 +75,9 @@ class FactoredIndex {
     std::vector<std::uint32_t> qslot;  ///< the group's kind slots
     QueryGrid grid;                    ///< the group's queries by x, y
     std::vector<double> qz;            ///< the group's z
-    /// (query in group, original index, tree position) of every hit.
-    std::vector<std::array<std::uint32_t, 3>> hits;
+    /// Every hit as (query in group) << 32 | (original index): one integer
+    /// sort puts them in the order the sums are taken in.
+    std::vector<std::uint64_t> hits;
     /// (query in group, tree position) of a leaf chunk's matches within t
     /// of a query in x, y, z (kind and rotation still to test).
     std::vector<std::array<std::uint32_t, 2>> near;
@@ -217,7 +218,7 @@ class FactoredIndex {
   Lattice lattice_;  ///< the x–y–z cells of every group's QueryGrid
   std::vector<ActionPoint> act_;
   std::vector<std::uint32_t> order_;  ///< tree position → original index
-  std::vector<std::array<double, V>> value_;
+  std::vector<std::array<double, V>> value_;  ///< by original index (not reordered)
   std::vector<int> kinds_;  ///< the distinct kinds, sorted
 
   /// Most kinds with their own cells in the query grid; with more, all
@@ -258,8 +259,7 @@ class FactoredIndex {
     };
     for (auto& v : par_) move(v);
     move(act_);
-    move(order_);
-    move(value_);
+    move(order_);  // value_ stays in original order (sum_hits())
   }
 
   /// std::fmin without the library call (same result, NaN operands included).
@@ -334,7 +334,9 @@ class FactoredIndex {
         for (; w != 0; w &= w - 1) found = gather(c + simd::lowest_bit(w), tv, s, found);
         for (std::size_t k = 0; k < found; ++k) {
           const auto [g, i] = s.near[k];
-          if (action_rest_within(*group[g], act_[i])) s.hits.push_back({g, order_[i], i});
+          if (action_rest_within(*group[g], act_[i])) {
+            s.hits.push_back(std::uint64_t{g} << 32 | order_[i]);
+          }
         }
       }
     }
@@ -563,10 +565,11 @@ class FactoredIndex {
   /// Counts and sums the hits per query, each query's in original order.
   void sum_hits(Scratch& s, std::span<Answer> out) const {
     std::sort(s.hits.begin(), s.hits.end());  // by (query, original index)
-    for (const auto& h : s.hits) {
-      Answer& a = out[h[0]];
+    for (const std::uint64_t h : s.hits) {
+      Answer& a = out[h >> 32];
       ++a.count;
-      for (std::size_t v = 0; v < V; ++v) a.sum[v] += value_[h[2]][v];
+      const auto& value = value_[h & 0xffffffffu];
+      for (std::size_t v = 0; v < V; ++v) a.sum[v] += value[v];
     }
   }
 
