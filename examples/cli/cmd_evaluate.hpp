@@ -322,8 +322,8 @@ struct Scores {
   SelectionCurve curve, rule_curve, fused_curve;
   TopPoint top, rule_top, fused_top;
   CurvePoint at_fixed, fused_fixed, rule_fixed;
-  CurvePoint chosen;   ///< the database's scorer at the fixed selection
-  double ceiling = 0;  ///< share of objects with a successful candidate
+  CurvePoint chosen;                         ///< the database's scorer at the fixed selection
+  double ceiling = 0;                        ///< share of objects with a successful candidate
   std::vector<ObjectPredictions> chosen_by;  ///< what the database's scorer ranks by
 };
 

@@ -1231,10 +1231,11 @@ TEST_CASE("e2e: the selection travels with the database to predict and evaluate"
   CHECK_THAT(chosen_printed, Catch::Contains("selection_source=chosen_on_training"));
   // objects.csv's appended columns are each object's part of the printed
   // chosen_avg1 and ceiling: their means over the rows are those figures.
-  const auto printed_figure = [&](const std::string& key) {
-    const auto at = chosen_printed.find(" " + key + "=");
+  const std::string chosen_lines = chosen_printed;  // clang 14 captures no structured binding
+  const auto printed_figure = [&chosen_lines](const std::string& key) {
+    const auto at = chosen_lines.find(" " + key + "=");
     REQUIRE(at != std::string::npos);
-    return std::stod(chosen_printed.substr(at + key.size() + 2));
+    return std::stod(chosen_lines.substr(at + key.size() + 2));
   };
   std::ifstream objects_csv(root / "eval_chosen.afdb0" / "objects.csv");
   std::string header;

@@ -217,9 +217,9 @@ class FactoredIndex {
   };
   Lattice lattice_;  ///< the x–y–z cells of every group's QueryGrid
   std::vector<ActionPoint> act_;
-  std::vector<std::uint32_t> order_;  ///< tree position → original index
+  std::vector<std::uint32_t> order_;          ///< tree position → original index
   std::vector<std::array<double, V>> value_;  ///< by original index (not reordered)
-  std::vector<int> kinds_;  ///< the distinct kinds, sorted
+  std::vector<int> kinds_;                    ///< the distinct kinds, sorted
 
   /// Most kinds with their own cells in the query grid; with more, all
   /// share slot 0 (visit() tests kinds anyway).
