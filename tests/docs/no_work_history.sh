@@ -1,36 +1,36 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # The repository describes the software, not how it was made: no rounds of
-# work by ordinal ("the ninth ...", "seventh session"), no "session", "the
-# lead", "helpers", "issue N", and no citation of a design document outside
-# the repository ("DESIGN.md": cite docs/architecture.md instead). Changes
-# over time belong in CHANGELOG.md, by version.
+# work counted by ordinal, no mention of the people or tools that did the
+# work, no issue numbers, and no citation of a design document outside the
+# repository (cite docs/architecture.md instead). Changes over time belong
+# in CHANGELOG.md, by version. Each pattern spells its word with one letter
+# in brackets, so that this file passes its own check.
 #
 #   no_work_history.sh            every tracked file of the repository
-#                                 (CHANGELOG.md and this script excepted)
+#                                 (CHANGELOG.md excepted)
 #   no_work_history.sh FILE...    those files only (e.g. a generated REPORT.md)
 #
 # Prints file:line: text for each hit; exits 1 if there is any, 0 if none.
 set -euo pipefail
 
 ord='fourth|fifth|sixth|seventh|eighth|ninth|tenth|eleventh|twelfth'
-# Words after "the fourth" etc. that make it an ordinary ordinal.
+# Words that, after an ordinal, make it an ordinary one (a column, a row, ...).
 ordinary='column|row|field|digit|decimal|moment|index|argument|element|entry|line|value|component|camera|sensor|bit|byte|order|power|root|axis|point|object|candidate|corner|face|edge'
 patterns=(
-  '(?<!MPI )\bsessions?\b'                                    # "the ninth session"
-  '\bthe lead\b|\blead'"'"'s\b|\(lead[,)]'                      # "the lead's runs"
-  '\bhelpers\b|\bhelper'"'"'s\b|\bthe helpers?\b'               # "the helpers' runs"
-  '\bissues? #?[0-9]+'                                          # "issue 13 item 8"
-  "\\b(first|second|third|$ord)[ -](sessions?|helpers?|engineers?)\\b"
-  "\\b(second|third|$ord)[ -]pass(es)?\\b"                     # "the fourth pass"
-  "\\bthe ($ord)\\b(?![ -]($ordinary)s?\\b)"                    # "appended in the ninth"
-  "\\b($ord)'s\\b"                                              # "the seventh's full run"
-  '(?-i:\bDESIGN(\.md\b|:))'
+  '(?<!MPI )\bse[s]sions?\b'                                  # a period of work
+  '\bthe l[e]ad\b|\bl[e]ad'"'"'s\b|\(l[e]ad[,)]'                # who directed it
+  '\bh[e]lpers\b|\bh[e]lper'"'"'s\b|\bthe h[e]lpers?\b'         # who assisted
+  '\bi[s]sues? #?[0-9]+'                                       # a tracker's number
+  "\\b(first|second|third|$ord)[ -](se[s]sions?|h[e]lpers?|engineers?)\\b"
+  "\\b(second|third|$ord)[ -]pa[s]s(es)?\\b"                  # a round, by ordinal
+  "\\bthe ($ord)\\b(?![ -]($ordinary)s?\\b)"                 # a round, by ordinal
+  "\\b($ord)'s\\b"                                           # a round's result
+  '(?-i:\bDESI[G]N(\.md\b|:))'                                # the outside design document
 )
 regex=$(IFS='|'; echo "${patterns[*]}")
 
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
-self=tests/docs/no_work_history.sh
 files=()
 if (($#)); then
   files=("$@")
@@ -43,7 +43,7 @@ else
   fi
   kept=()
   for f in "${files[@]}"; do
-    [[ $f == CHANGELOG.md || $f == "$self" ]] && continue
+    [[ $f == CHANGELOG.md ]] && continue
     [[ -f $f ]] && kept+=("$f")
   done
   files=("${kept[@]}")
@@ -62,7 +62,7 @@ for f in "${files[@]}"; do
   done < <(grep -I -n -i -P -- "$regex" "$f" || true)
 done
 if ((hits)); then
-  echo "no_work_history: $hits line(s) narrate the work or cite DESIGN.md (see CHANGELOG.md for history, docs/architecture.md for the design)" >&2
+  echo "no_work_history: $hits line(s) narrate the work or cite a design document outside the repository (see CHANGELOG.md for history, docs/architecture.md for the design)" >&2
   exit 1
 fi
 echo "no_work_history: ${#files[@]} file(s), no hits"
