@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <limits>
 #include <sstream>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -322,9 +323,9 @@ struct Scores {
   SelectionCurve curve, rule_curve, fused_curve;
   TopPoint top, rule_top, fused_top;
   CurvePoint at_fixed, fused_fixed, rule_fixed;
-  CurvePoint chosen;                         ///< the database's scorer at the fixed selection
-  double ceiling = 0;                        ///< share of objects with a successful candidate
-  std::vector<ObjectPredictions> chosen_by;  ///< what the database's scorer ranks by
+  CurvePoint chosen;                      ///< the database's scorer at the fixed selection
+  double ceiling = 0;                     ///< share of objects with a successful candidate
+  std::vector<double> chosen_per_object;  ///< each object's Avg-1 in `chosen`
 };
 
 /// Scores @p preds and @p rule and writes curve.csv, rule_curve.csv and
@@ -348,22 +349,23 @@ inline Scores score(const EvaluateRequest& req, const std::vector<ObjectPredicti
   s.fused_fixed = req.fixed.apply(fused);
   s.rule_fixed = req.fixed.apply(rule);
   // The database's own scorer at its selection, and the ceiling beside it.
-  s.chosen_by = by_scorer(req.run.record.scorer, preds, rule, fused);
-  s.chosen = req.fixed.apply(s.chosen_by);
+  const auto& chosen_by = by_scorer(req.run.record.scorer, preds, rule, fused);
+  s.chosen = req.fixed.apply(chosen_by);
+  for (const ObjectPredictions& o : chosen_by)
+    s.chosen_per_object.push_back(req.fixed.apply({o}).avg1);
   s.ceiling = success_ceiling(preds);
   return s;
 }
 
 /// objects.csv: per object its candidates, the predicted ones, random
 /// chance and the success rate of those selected at the top point's τ;
-/// appended: the object's part of chosen_avg1 (its Avg-1 under the
-/// database's scorer @p chosen_by at @p fixed, nan without a selection) and
+/// appended: the object's part of chosen_avg1 (@p chosen_per_object: its
+/// Avg-1 under the database's scorer at its selection, nan without one) and
 /// its part of the ceiling (its best E), so that each column's mean over the
 /// rows is the printed figure.
 inline void write_objects_table(const std::filesystem::path& out,
                                 const std::vector<ObjectPredictions>& preds, const TopPoint& top,
-                                const std::vector<ObjectPredictions>& chosen_by,
-                                const FixedSelection& fixed) {
+                                std::span<const double> chosen_per_object) {
   std::ostringstream objs;
   objs << "object,candidates,predicted,random,success_at_top,success_at_chosen,ceiling\n";
   for (std::size_t j = 0; j < preds.size(); ++j) {
@@ -379,11 +381,10 @@ inline void write_objects_table(const std::filesystem::path& out,
         ++n_sel;
       }
     }
-    const std::vector<ObjectPredictions> one{chosen_by[j]};
     objs << csv_field(p.name) << ',' << p.predicted.size() << ',' << n_pred << ','
          << csv_number(random_chance(p)) << ','
          << (n_sel ? csv_number(sel / static_cast<double>(n_sel)) : std::string("nan")) << ','
-         << csv_number(fixed.apply(one).avg1) << ',' << csv_number(success_ceiling(one)) << '\n';
+         << csv_number(chosen_per_object[j]) << ',' << csv_number(success_ceiling({p})) << '\n';
   }
   write_file_atomically(out / "objects.csv", [&](std::ostream& o) { o << objs.str(); });
 }
@@ -532,7 +533,7 @@ inline int run(const Args& args, EvaluateRequest& req, Progress& progress) {
                                             std::to_string(req.run.sigma) + " (voting)",
                                         {{req.run.relation, req.out / "curve.csv"}},
                                         CurveExtras{{}, {{"rule", req.out / "rule_curve.csv"}}});
-    write_objects_table(req.out, v.preds, s.top, s.chosen_by, req.fixed);
+    write_objects_table(req.out, v.preds, s.top, s.chosen_per_object);
     write_summary(req, s);
     write_report(req, s, v.db_particles, objects.size(), density, plot);
     print_lines(req, s, objects.size());
